@@ -1,0 +1,47 @@
+"""Matrix exponential for the plant's exact discretisation: balancing, scaling and squaring
+with a degree-12 Taylor polynomial evaluated by Paterson-Stockmeyer (five products, no solve).
+
+Why not scipy.linalg.expm: the drive matrices are badly scaled (1-norm ~2e5 at dt = 1 ms,
+from Kf / Jl of the tool roll) though their eigenvalues are modest; balanced once with a
+fixed diagonal similarity their norm is ~30-90, and a solve-free polynomial avoids this
+machine's slow small LU. The result agrees with scipy to ~1e-13 relative (tests).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.linalg import matrix_balance
+
+_TAYLOR = [1.0 / math.factorial(k) for k in range(13)]
+_SCALED_NORM = 0.5  # after scaling; the degree-12 remainder is below 0.5^13 / 13! ~ 2e-14
+
+
+class BalancedExpm:
+    """exp(M) for matrices with the sparsity and scale of `template` (balanced once, reused)."""
+
+    def __init__(self, template: np.ndarray):
+        _, (scale, _) = matrix_balance(template, permute=False, separate=True)
+        self.scale = scale
+        self._outer = np.outer(1.0 / scale, scale)   # D^-1 M D, elementwise
+        self._unscale = np.outer(scale, 1.0 / scale)
+        self._eye = np.eye(template.shape[0])
+
+    def __call__(self, m: np.ndarray) -> np.ndarray:
+        a = m * self._outer
+        norm = np.abs(a).sum(axis=0).max()
+        s = max(0, int(math.ceil(math.log2(norm / _SCALED_NORM)))) if norm > _SCALED_NORM else 0
+        if s:
+            a = a * (0.5**s)
+        c = _TAYLOR
+        ident = self._eye
+        a2 = a @ a
+        a3 = a2 @ a
+        a4 = a2 @ a2
+        b0 = c[0] * ident + c[1] * a + c[2] * a2 + c[3] * a3
+        b1 = c[4] * ident + c[5] * a + c[6] * a2 + c[7] * a3
+        b2 = c[8] * ident + c[9] * a + c[10] * a2 + c[11] * a3 + c[12] * a4
+        r = b0 + a4 @ (b1 + a4 @ b2)
+        for _ in range(s):
+            r = r @ r
+        return r * self._unscale

@@ -1,0 +1,202 @@
+"""The simulated RRC K-1607: rigid-body arm, seven flexible drives and their analog loops.
+
+Block (Drake style): continuous. State: ``AnalogStack`` layout (link q, qd; gear g, gd; RRC
+lead state; velocity-loop integrator or model-following states by mode). Input: one command
+vector per tick through the DAC and a zero-order hold: Tc (N m, modes torque/rigid), w_c
+(rad/s, mode velocity) or Td (N m, mode cmf). Outputs: resolver angle (rad), joint rate
+(rad/s), transducer torque Ts (N m), tool pose (m, rotation matrix).
+
+Integration: each tick of dt_s the linear analog stack is advanced by its exact discretisation
+(matrix exponential, so the stiff drive and lead modes cost nothing extra) with the link
+inertia M(q) frozen and the bias -h(q, q') and the friction held over the tick. M(q) is
+refreshed every inertia_refresh_s. The step-halving test in tests/ shows what these choices
+cost in accuracy (see PlantConfig).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from rrc_description.drive_params import DriveSet
+from rrc_description.payload import Payload
+from rrc_description.robot_model import build_model, inertia_matrix, tool_pose
+from torque_loop_node.model_following import CTCMF_BASELINE, ModelFollowingSpec, continuous_design
+
+from .balanced_expm import BalancedExpm
+from .analog_model import BIAS_GEAR, BIAS_LINK, CMD, N_INPUTS, AnalogStack
+from .safety import Fault, SafetyLimits
+
+COMMAND_KIND = {"torque": "torque", "rigid": "torque", "cmf": "torque", "velocity": "velocity"}
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """How the plant is simulated. Times in s."""
+
+    mode: str = "torque"
+    # 1 ms: the 1 kHz tick of the discrete torque loop and of the hardware's analog-to-digital
+    # sampling; the linear stack is exact at any step, the tick only sets how long -h and friction are held.
+    dt_s: float = 1e-3
+    # 10 ms: at the ISO test's 0.25 m/s joints move < 5 mrad in 10 ms, so M(q) changes < 0.5%;
+    # halving it changes the metrics by < 1% (tests/test_step_convergence.py).
+    inertia_refresh_s: float = 0.01
+    # 0 in the Chapter 4 simulations (the thesis's model has viscous damping only); 1 for the
+    # Chapter 5 hardware-like arm, which carries the drive file's Coulomb friction.
+    friction_scale: float = 0.0
+    # Coulomb friction is smoothed as tanh(gd / w): 0.02 rad/s keeps it resolvable by a 1 ms tick.
+    coulomb_smoothing_rad_s: float = 0.02
+    resolver_lsb_rad: float = 0.0  # 0: ideal resolver
+    dac_lsb: float = 0.0           # 0: ideal DAC; otherwise in the command's unit (N m or rad/s)
+    cmf_spec: ModelFollowingSpec = CTCMF_BASELINE
+    cmf_design_inertia: tuple[float, ...] | None = None  # default: each joint's minimum Jl (SPEC 4)
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the hardware reads at time t_s: resolver angle (rad), rate (rad/s), transducer torque (N m)."""
+
+    t_s: float
+    q: np.ndarray
+    qd: np.ndarray
+    ts: np.ndarray
+
+
+class FlexibleArmPlant:
+    """The arm with its analog loops; see the module docstring for state, inputs and outputs."""
+
+    def __init__(self, drives: DriveSet, config: PlantConfig = PlantConfig(), payload: Payload | None = None):
+        self.drives, self.config, self.payload = drives, config, payload
+        self.model = build_model(payload)
+        self.data = self.model.createData()
+        designs = None
+        if config.mode == "cmf":
+            jl = config.cmf_design_inertia
+            if jl is None:
+                from rrc_description.inertia_range import inertia_envelope
+
+                jl = tuple(inertia_envelope().minimum)
+            designs = [continuous_design(d, j, config.cmf_spec) for d, j in zip(drives.joints, jl)]
+        self.cmf_designs = designs
+        self.stack = AnalogStack(drives, config.mode, designs)
+        self.layout = self.stack.layout
+        self.limits = SafetyLimits(drives)
+        self._kind = COMMAND_KIND[config.mode]
+        self._coulomb = config.friction_scale * drives.vector("coulomb")
+        self.link_disturbance = np.zeros(7)  # N m on the links, an input for disturbance tests
+        self.x = np.zeros(self.layout.size)
+        self._u = np.zeros(N_INPUTS)
+        self.t = self._t0 = 0.0
+        self._tick = 0
+        self._refresh_every = max(1, int(round(config.inertia_refresh_s / config.dt_s)))
+        self.fault: Fault | None = None
+        self._phi = self._gamma = None
+        self._expm: BalancedExpm | None = None
+
+    # ----------------------------------------------------------------- set-up
+    def reset(self, q0: np.ndarray, t0: float = 0.0) -> np.ndarray:
+        """Put the arm at rest at q0 (rad), holding gravity; return the command that holds it there."""
+        q0 = np.asarray(q0, dtype=float)
+        self.t, self._t0, self._tick, self.fault = t0, t0, 0, None
+        gravity = pin.computeGeneralizedGravity(self.model, self.data, q0)
+        minv = np.linalg.inv(inertia_matrix(self.model, self.data, q0))
+        a_mat, b_mat = self.stack.matrices(minv)
+        n = self.layout.size
+        u = np.zeros(N_INPUTS)
+        u[BIAS_LINK] = -gravity
+        x = np.zeros(n)
+        x[self.layout.q] = q0
+        if self.config.mode == "rigid":
+            cmd = gravity + 0.0
+        else:
+            # Solve A x + B u = 0 for every state but q, and for the command: a square linear system.
+            free = np.setdiff1d(np.arange(n), np.arange(7))
+            lhs = np.hstack([a_mat[:, free], b_mat[:, CMD]])
+            rhs = -(a_mat[:, :7] @ q0 + b_mat[:, BIAS_LINK] @ u[BIAS_LINK])
+            sol = np.linalg.solve(lhs, rhs)
+            x[free] = sol[: free.size]
+            cmd = sol[free.size:]
+        self.x = x
+        self._u[:] = u
+        self._u[CMD] = cmd
+        self._discretise()
+        return cmd
+
+    def _discretise(self) -> None:
+        q = self.x[self.layout.q]
+        minv = pin.computeMinverse(self.model, self.data, q)
+        minv = np.triu(minv) + np.triu(minv, 1).T
+        a_mat, b_mat = self.stack.matrices(minv)
+        n = a_mat.shape[0]
+        block = np.zeros((n + N_INPUTS, n + N_INPUTS))
+        block[:n, :n] = a_mat * self.config.dt_s
+        block[:n, n:] = b_mat * self.config.dt_s
+        if self._expm is None:
+            self._expm = BalancedExpm(block)
+        e = self._expm(block)
+        self._phi, self._gamma = e[:n, :n].copy(), e[:n, n:].copy()
+
+    # ----------------------------------------------------------------- stepping
+    def step(self, cmd: np.ndarray) -> Fault | None:
+        """Advance one tick with `cmd` held (DAC + ZOH). Returns the fault if one latches now."""
+        dt = self.config.dt_s
+        if self.fault is not None:
+            self.t += dt
+            return None
+        cmd = np.asarray(cmd, dtype=float)
+        if not self.limits.command_ok(cmd, self._kind):
+            return self._trip(self.limits.check_command(self.t, cmd, self._kind))
+        if self.config.dac_lsb > 0.0:
+            cmd = np.round(cmd / self.config.dac_lsb) * self.config.dac_lsb
+        if self._tick % self._refresh_every == 0:
+            self._discretise()
+        x, u = self.x, self._u
+        q, qd = x[:7], x[7:14]
+        u[CMD] = cmd
+        u[BIAS_LINK] = self.link_disturbance - pin.nonLinearEffects(self.model, self.data, q, qd)
+        if self.config.friction_scale:
+            u[BIAS_GEAR] = -self._coulomb * np.tanh(x[21:28] / self.config.coulomb_smoothing_rad_s)
+        self.x = self._phi @ x + self._gamma @ u
+        self._tick += 1
+        self.t = self._t0 + self._tick * dt  # no drift from summing dt
+        x = self.x
+        ts = self.transducer_torque()
+        if not self.limits.state_ok(x[:7], x[7:14], ts):
+            return self._trip(self.limits.check_state(self.t, x[:7], x[7:14], ts))
+        return None
+
+    def _trip(self, fault: Fault) -> Fault:
+        """Latch the fault and apply the brakes: link and gear rates to zero, commands ignored."""
+        self.fault = fault
+        if np.all(np.isfinite(self.x)):
+            self.x[self.layout.qd] = 0.0
+            self.x[self.layout.gd] = 0.0
+        else:
+            self.x[~np.isfinite(self.x)] = 0.0
+        return fault
+
+    # ----------------------------------------------------------------- outputs
+    def transducer_torque(self) -> np.ndarray:
+        """Ts (N m)."""
+        return self.stack.transducer_torque(self.x, self._u)
+
+    def torque_command(self) -> np.ndarray:
+        """Tc (N m) entering the RRC loops during the last tick."""
+        return self.stack.torque_command(self.x, self._u)
+
+    def measurement(self) -> Measurement:
+        q = self.x[:7].copy()
+        lsb = self.config.resolver_lsb_rad
+        if lsb > 0.0:
+            q = np.round(q / lsb) * lsb
+        return Measurement(self.t, q, self.x[7:14].copy(), self.transducer_torque())
+
+    def tool_pose(self) -> pin.SE3:
+        """Tool pose from forward kinematics of the link angles (m, rotation matrix)."""
+        return tool_pose(self.model, self.data, self.x[:7])
+
+    @property
+    def enabled(self) -> bool:
+        return self.fault is None

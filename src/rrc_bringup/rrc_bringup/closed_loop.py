@@ -1,0 +1,140 @@
+"""The headless diagram: plant (continuous, 1 ms ticks), optional 1 kHz model-following loop,
+motion controller at 1/hc, wired through DAC + zero-order holds, stepped in one process.
+
+The same blocks run as separate ROS 2 nodes in the graph; here they are called in the order
+the hardware runs them: at a control instant the controller reads the resolvers and updates
+its command, which the DAC then holds until the next instant.
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from arm_sim_node.plant import FlexibleArmPlant, PlantConfig
+from arm_sim_node.safety import Fault
+from ct_controller_node.control_laws import ControllerGains, MotionController
+from rrc_description.drive_params import DriveSet
+from rrc_description.payload import Payload
+from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
+
+from .schemes import SCHEMES, Scheme
+
+DesiredSource = Callable[[float], np.ndarray]  # t (s) -> q_d (rad)
+
+
+@dataclass
+class RunLog:
+    """Samples at every control instant: t (s), q_d and q (rad), qd (rad/s), ts and cmd (SI)."""
+
+    t: list = field(default_factory=list)
+    q_d: list = field(default_factory=list)
+    q: list = field(default_factory=list)
+    qd: list = field(default_factory=list)
+    ts: list = field(default_factory=list)
+    cmd: list = field(default_factory=list)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(v) for k, v in self.__dict__.items()}
+
+
+@dataclass(frozen=True)
+class RunResult:
+    scheme: str
+    log: dict[str, np.ndarray]
+    fault: Fault | None
+    sim_time_s: float
+    wall_time_s: float
+
+
+@dataclass(frozen=True)
+class ArmSetup:
+    """What differs between cases: the real arm (drives, payload, plant config) and the
+    controllers' model of it (drives, payload estimate)."""
+
+    drives: DriveSet
+    payload: Payload | None = None
+    model_drives: DriveSet | None = None
+    payload_estimate: Payload | None = None
+    plant_config: PlantConfig = PlantConfig()
+
+
+def build(scheme: Scheme | str, setup: ArmSetup, gains: ControllerGains | None = None):
+    """Instantiate the blocks of one scheme: (plant, controller, discrete loop or None)."""
+    scheme = SCHEMES[scheme] if isinstance(scheme, str) else scheme
+    gains = gains or scheme.gains
+    model_drives = setup.model_drives or setup.drives
+    cfg = replace(setup.plant_config, mode=scheme.plant_mode)
+    if scheme.analog_loop is not None:
+        cfg = replace(cfg, cmf_spec=scheme.analog_loop)
+    plant = FlexibleArmPlant(setup.drives, cfg, setup.payload)
+    controller = MotionController(scheme.law, gains, model_drives, setup.payload_estimate)
+    loop = DiscreteModelFollowingLoop(model_drives, scheme.discrete_loop) if scheme.discrete_loop else None
+    return plant, controller, loop
+
+
+def simulate(
+    scheme: Scheme | str,
+    setup: ArmSetup,
+    desired: DesiredSource,
+    duration_s: float,
+    gains: ControllerGains | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> RunResult:
+    """Run the closed loop from rest at desired(0) for duration_s (s)."""
+    scheme = SCHEMES[scheme] if isinstance(scheme, str) else scheme
+    plant, controller, loop = build(scheme, setup, gains)
+    dt = plant.config.dt_s
+    ticks_per_control = int(round(controller.period_s / dt))
+    if abs(ticks_per_control * dt - controller.period_s) > 1e-12:
+        raise ValueError(f"hc = {controller.period_s} s is not a multiple of the plant tick {dt} s")
+    n_ticks = int(round(duration_s / dt))
+    q0 = np.asarray(desired(0.0), dtype=float)
+    hold = plant.reset(q0)
+    controller.activate(q0)
+    cmd = hold
+    demand = None
+    if loop is not None:
+        loop.schedule(np.diag(_inertia(controller, q0)))
+        loop.activate(hold, plant.transducer_torque())
+    log = RunLog()
+    wall0 = time.perf_counter()
+    for k in range(n_ticks):
+        if k % ticks_per_control == 0:
+            meas = plant.measurement()
+            q_d = np.asarray(desired(meas.t_s), dtype=float)
+            fault = plant.limits.check_position_targets(meas.t_s, q_d)
+            if fault is not None:
+                plant._trip(fault)
+            out = controller.update(q_d, meas.q, meas.qd)
+            if loop is not None:
+                demand = out
+                loop.schedule(controller.last_inertia_diag)
+            else:
+                cmd = out
+            _record(log, meas, q_d, out)
+            if progress is not None and k % (ticks_per_control * 40) == 0:
+                progress(k / n_ticks)
+        if loop is not None:
+            cmd = loop.update(demand, plant.transducer_torque())
+        plant.step(cmd)
+        if plant.fault is not None:
+            break
+    return RunResult(scheme.name, log.arrays(), plant.fault, plant.t, time.perf_counter() - wall0)
+
+
+def _inertia(controller: MotionController, q: np.ndarray) -> np.ndarray:
+    from rrc_description.robot_model import inertia_matrix
+
+    return inertia_matrix(controller.model, controller.data, q)
+
+
+def _record(log: RunLog, meas, q_d, out) -> None:
+    log.t.append(meas.t_s)
+    log.q_d.append(q_d)
+    log.q.append(meas.q)
+    log.qd.append(meas.qd)
+    log.ts.append(meas.ts)
+    log.cmd.append(np.array(out))

@@ -1,0 +1,89 @@
+"""Published kinematics and mass data of the RRC K-1607 arm, as plain numbers.
+
+Source: ../shared/reference/RRC_K1607.md, which takes them from Stephen Leake's SAL library
+(sal-1.70, ``sal-math_float_rrc_k1607_nominal.adb``), citing "Robotics Research Corporation
+K-1607 Mass, CG & Inertia Data", January 15, 1990. Only the figures are carried over; the model
+built from them is the project's own (see ``urdf_builder``).
+
+RRC units are pounds, inches and lb in s^2; everything leaving this module is SI.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+INCH_M = 0.0254
+LB_KG = 0.453592
+LB_IN_S2_KG_M2 = 0.1129848
+# The tabulated inertias reproduce the reference's check values (SAL's own test) only when read
+# in units of 0.1 lb in s^2: with 0.1129848 every inertia diagonal comes out too large (joint 7:
+# 0.00158 instead of 0.00016 kg m^2, joint 1 at q = 0: 3.86 instead of 1.92). The factor 0.1 is
+# applied to inertias only, never to masses or CMs; with it gravity matches to 3e-4 N m and the
+# diagonals to 0.09 kg m^2. We follow the check values, as the reference asks.
+TABLE_INERTIA_UNIT_KG_M2 = 0.1 * LB_IN_S2_KG_M2
+
+N_JOINTS = 7
+JOINT_NAMES = tuple(f"joint_{i}" for i in range(1, N_JOINTS + 1))
+LINK_NAMES = tuple(f"link_{i}" for i in range(1, N_JOINTS + 1))
+
+# Craig's modified DH, T(i-1, i) = Rx(alpha[i-1]) Tx(a[i-1]) Rz(theta[i]) Tz(d[i]); (a m, alpha rad, d m).
+DH_A_M = (0.0, 0.0, -5.625 * INCH_M, -4.250 * INCH_M, 4.250 * INCH_M, -3.125 * INCH_M, 3.125 * INCH_M)
+DH_ALPHA_RAD = (0.0, math.pi / 2, -math.pi / 2, math.pi / 2, -math.pi / 2, math.pi / 2, -math.pi / 2)
+DH_D_M = (0.0, 0.0, 27.0 * INCH_M, 0.0, 27.0 * INCH_M, 0.0, 0.0)
+
+# Tool plate along z7: the check values use the original aluminium plate (6.6 in); the arm as
+# delivered adds 5 mm (reference: "6.6 in + 0.005 m").
+FLANGE_Z_M = 6.6 * INCH_M            # 0.16764 m, frame `flange`
+TOOL0_Z_M = 6.6 * INCH_M + 0.005     # 0.17264 m, frame `tool0`
+
+GRAVITY_M_S2 = 9.80665
+
+# Singular configurations (reference): | |q3| - pi/2 | < 0.12, |q4| < 0.6, |q6| < 0.02 rad.
+SINGULAR_Q3_MARGIN_RAD = 0.12
+SINGULAR_Q4_RAD = 0.6
+SINGULAR_Q6_RAD = 0.02
+
+
+@dataclass(frozen=True)
+class MassPart:
+    """One lumped part of a moving body, in RRC units, as the reference tabulates it.
+
+    The part's CM (in) and principal inertia about the CM (lb in s^2) are given in a local
+    frame placed at ``origin_in`` of the joint frame and rotated by ``rot_x_rad`` about x.
+    """
+
+    mass_lb: float
+    cm_in: tuple[float, float, float]
+    inertia_lb_in_s2: tuple[float, float, float]
+    origin_in: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rot_x_rad: float = 0.0
+    extra_mass_kg: float = 0.0  # SI correction the reference states in kg (body 6 and 7)
+
+
+_ROT = -math.pi / 2
+# Bodies 1..7 (moving with joint i), assembled as SAL does (reference table "Mass properties").
+BODIES: tuple[tuple[MassPart, ...], ...] = (
+    (MassPart(53.0, (0.0, -1.90, -1.0), (5.7, 5.5 + 4.1, 3.6), rot_x_rad=_ROT),),
+    (MassPart(67.5, (-0.70, 0.40, 1.20), (3.6, 2.1, 3.0)),
+     MassPart(64.0, (0.0, 0.0, 13.25), (5.0, 5.0, 1.4), origin_in=(-5.625, 0.0, 0.0), rot_x_rad=_ROT)),
+    (MassPart(19.0, (1.50, -0.90, -0.50), (1.1, 1.3 + 0.8, 0.94), rot_x_rad=_ROT),),
+    (MassPart(25.0, (1.25, 0.50, 0.75), (1.0, 1.2, 0.92)),
+     MassPart(25.5, (0.0, 0.0, 11.25), (2.07, 2.07, 0.15), origin_in=(4.250, 0.0, 0.0), rot_x_rad=_ROT)),
+    (MassPart(7.5, (1.10, -0.70, -0.40), (0.33, 0.39 + 0.8, 0.28), rot_x_rad=_ROT),),
+    (MassPart(15.5, (1.50, 0.35, 0.20), (0.58, 0.44, 0.62), extra_mass_kg=-0.5),),
+    (MassPart(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.014), extra_mass_kg=0.5),),
+)
+
+# Check values (tool plate 0.16764 m, gravity (0, 0, -9.80665) m/s^2).
+CHECK_POSE_NOMINAL = (0.0, -math.pi / 2, 0.0, math.pi / 2, 0.0, math.pi / 2, 0.0)
+CHECK_INERTIA_DIAG_NOMINAL = (26.77647, 41.35367, 9.17234, 6.61263, 0.06711, 0.02029, 0.00016)
+CHECK_INERTIA_OFFDIAG_NOMINAL = {(1, 3): -10.77653, (2, 4): 10.87810}  # 1-based (i, j)
+CHECK_INERTIA_DIAG_ZERO = (1.92047, 45.94892, 0.13300, 6.31635, 0.02276, 0.02029, 0.00016)
+# Torque gravity exerts on each joint (= minus Pinocchio's holding torque g(q)), N m.
+CHECK_GRAVITY = {
+    "zero": ((0.0,) * 7, (0, 111.76547, 0, -25.10846, 0, -2.82928, 0)),
+    "shoulder": ((0, 1.5708, 0, 0, 0, 0, 0), (0, 488.12375, -3.85611, 105.15102, -0.66430, 0.56936, 0)),
+    "shoulder_elbow": ((0, 1.5708, 0, -1.5708, 0, 0, 0), (0, 357.86423, -3.85612, -25.1085, 0, -2.82928, 0)),
+}
+CHECK_GRAVITY_TOL_NM = 5e-3
+CHECK_INERTIA_TOL_KG_M2 = 0.15

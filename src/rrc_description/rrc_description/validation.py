@@ -1,0 +1,41 @@
+"""Shared checks for parameter files: every refusal names the joint (or block) and the key."""
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+
+
+class ParameterError(ValueError):
+    """A parameter file or value that cannot be used; the message names what is wrong."""
+
+
+def require_keys(raw: Mapping, keys: Iterable[str], where: str) -> None:
+    missing = [k for k in keys if k not in raw]
+    if missing:
+        raise ParameterError(f"{where}: missing key(s) {', '.join(missing)}")
+
+
+def require_number(value, where: str, key: str) -> float:
+    if isinstance(value, bool):
+        raise ParameterError(f"{where}: {key} must be a number, got {value!r}")
+    try:
+        number = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"{where}: {key} must be a number, got {value!r}") from exc
+    if not math.isfinite(number):
+        raise ParameterError(f"{where}: {key} must be finite, got {value!r}")
+    return number
+
+
+def require_positive(value, where: str, key: str) -> float:
+    number = require_number(value, where, key)
+    if number <= 0.0:
+        raise ParameterError(f"{where}: {key} must be positive, got {number:g}")
+    return number
+
+
+def require_non_negative(value, where: str, key: str) -> float:
+    number = require_number(value, where, key)
+    if number < 0.0:
+        raise ParameterError(f"{where}: {key} must not be negative, got {number:g}")
+    return number
