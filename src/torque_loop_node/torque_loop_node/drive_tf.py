@@ -111,3 +111,30 @@ def bandwidth_rad_s(num: np.ndarray, den: np.ndarray, w_ref: float = 10.0, w_max
 def passband_gain(num: np.ndarray, den: np.ndarray, w_ref: float = 10.0) -> float:
     """|num/den (j w_ref)|: the fraction of the commanded torque the loop delivers in its passband."""
     return float(abs(frequency_response(num, den, np.array([w_ref]))[0]))
+
+
+def single_joint_state_space(d, jl: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One joint with its RRC loop and a rigid link of inertia Jl (Eqs. 3.2, 3.5, 3.9, 3.13).
+
+    State [theta_l rad, theta_l' rad/s, theta_g rad, theta_g' rad/s, c lead state N m];
+    inputs [Tc, Tdist] (N m; Tdist acts on the link); output Ts (N m). Returns (A, B, C).
+    """
+    n2jm = d.N**2 * d.Jm
+    ratio = d.T1 / d.T2
+    c_ts = np.array([-d.Kf, -d.Bf, d.Kf, d.Bf, 0.0])          # Ts = Kf (g - l) + Bf (g' - l')
+    a = np.zeros((5, 5))
+    b = np.zeros((5, 2))
+    a[0, 1] = 1.0
+    a[1] = c_ts / jl
+    a[1, 1] -= d.Bl / jl
+    b[1, 1] = 1.0 / jl
+    a[2, 3] = 1.0
+    # Tm = Kc (ratio e + (1 - ratio) c), e = Tc - Ts
+    a[3] = (-c_ts - d.N * d.Kc * ratio * c_ts) / n2jm
+    a[3, 3] -= d.N**2 * d.Bm / n2jm
+    a[3, 4] += d.N * d.Kc * (1.0 - ratio) / n2jm
+    b[3, 0] = d.N * d.Kc * ratio / n2jm
+    a[4] = -c_ts / d.T2
+    a[4, 4] -= 1.0 / d.T2
+    b[4, 0] = 1.0 / d.T2
+    return a, b, c_ts.reshape(1, 5)

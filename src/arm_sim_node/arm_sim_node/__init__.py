@@ -1,0 +1,1 @@
+"""The simulated arm: rigid-body dynamics, flexible drives, analog torque and velocity loops, safety."""

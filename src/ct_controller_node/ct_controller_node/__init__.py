@@ -1,0 +1,1 @@
+"""The 40 Hz motion controllers: PD, computed torque and Equivalent Computed Torque."""

@@ -1,0 +1,182 @@
+"""`rrcsim analyze --out DIR`: the Chapter 3 analysis plots (and Figs. 4.8, 4.17) as PNG files,
+with an index.md. Built with python-control from ``torque_loop_node`` transfer functions."""
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import control
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from rrc_description.drive_params import DriveSet, load_drives  # noqa: E402
+from rrc_description.inertia_range import RATED_PAYLOAD_FACTOR, inertia_envelope  # noqa: E402
+from torque_loop_node import drive_tf  # noqa: E402
+from torque_loop_node.disturbance import discrete_disturbance_step, simulate_discrete_loop  # noqa: E402
+from torque_loop_node.model_following import continuous_design, robustness_M  # noqa: E402
+
+from .model_facts import disturbance_inertias  # noqa: E402
+
+
+def _cases(env, j: int) -> list[tuple[str, float]]:
+    if j == 6:  # joint 7: Jl does not vary with pose; vary the payload (Fig. 3.11)
+        return [("no payload", env.minimum[6]), ("median payload (thesis beam)", env.median[6]), (f"rated payload ({RATED_PAYLOAD_FACTOR:g}x beam)", env.maximum[6])]
+    return [("min Jl", env.minimum[j]), ("median Jl", env.median[j]), ("max Jl", env.maximum[j])]
+
+
+def _label(name: str, jl: float) -> str:
+    return f"{name}: Jl = {jl:.4g} kg m$^2$"
+
+
+def _step_plot(ax, systems: list[tuple[str, control.TransferFunction]], t_end: float) -> None:
+    t = np.linspace(0.0, t_end, 2000)
+    for label, sys in systems:
+        resp = control.step_response(sys, t)
+        ax.plot(resp.time * 1e3, np.squeeze(resp.outputs), label=label)
+    ax.set_xlabel("time (ms)")
+    ax.set_ylabel("Ts (N m) per N m step")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+
+
+def _rrc_tf(d, jl: float) -> control.TransferFunction:
+    loop = drive_tf.rrc_loop(d, jl)
+    return control.tf(loop.num, loop.den)
+
+
+def figures(drives: DriveSet) -> dict[str, tuple[str, Callable]]:
+    env = inertia_envelope()
+    d1, d7 = drives[0], drives[6]
+
+    def root_locus(ax):
+        jls = np.geomspace(env.minimum[0] / 10, env.maximum[0] * 100, 400)
+        roots = np.array([np.sort_complex(np.roots(drive_tf.drive_denominator(d1, jl))) for jl in jls])
+        for k in range(roots.shape[1]):
+            ax.plot(roots[:, k].real, roots[:, k].imag, ".", ms=2)
+        lim = drive_tf.drive_pole_limit(d1)
+        ax.plot(lim.real, lim.imag, "kx", ms=10, label=f"Eq. 3.12 limit {lim[0].real:.1f} +/- j{abs(lim[0].imag):.1f}")
+        ax.set_xlim(-80, 5)
+        ax.set_xlabel("Re (rad/s)")
+        ax.set_ylabel("Im (rad/s)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+
+    def open_loop_step(ax):
+        jl = env.median[0]
+        g = control.tf(drive_tf.drive_numerator(d1, jl), drive_tf.drive_denominator(d1, jl)) / d1.N
+        _step_plot(ax, [(_label("median Jl", jl), g)], 0.3)
+        ax.set_ylabel("Ts / (N Tm)")
+
+    def rrc_step(j, single=False):
+        def draw(ax):
+            d = drives[j]
+            cases = _cases(env, j)[1:2] if single else _cases(env, j)
+            _step_plot(ax, [(_label(n, jl), _rrc_tf(d, jl)) for n, jl in cases], 0.06)
+        return draw
+
+    def bode(j):
+        def draw(ax):
+            w = np.geomspace(1, 1e4, 800)
+            for n, jl in _cases(env, j):
+                loop = drive_tf.rrc_loop(drives[j], jl)
+                ax.semilogx(w, 20 * np.log10(np.abs(drive_tf.frequency_response(loop.num, loop.den, w))), label=_label(n, jl))
+            ax.axhline(-3, color="k", lw=0.5, ls="--")
+            ax.set_xlabel("frequency (rad/s)")
+            ax.set_ylabel("|Ts/Tc| (dB)")
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=8)
+        return draw
+
+    def inv_m(j):
+        def draw(ax):
+            d = drives[j]
+            design = continuous_design(d, env.minimum[j])
+            w = np.geomspace(0.1, 1e5, 2000)
+            ax.loglog(w, 1.0 / np.abs(robustness_M(d, design, w)), label="1/|M(jw)|")
+            ax.axhline(1.0, color="r", lw=1, label="|Delta| <= 1")
+            ax.set_xlabel("frequency (rad/s)")
+            ax.set_ylabel("magnitude")
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=8)
+        return draw
+
+    def cmf_step(j):
+        def draw(ax):
+            d = drives[j]
+            design = continuous_design(d, env.minimum[j])
+            systems = []
+            for n, jl in _cases(env, j):
+                loop = drive_tf.rrc_loop(d, jl)
+                num, den = design.closed_loop(loop.num, loop.den)
+                systems.append((_label(n, jl), control.tf(num, den)))
+            systems.append(("model wn = 400, zeta = 1", control.tf(design.model_num, design.model_den)))
+            _step_plot(ax, systems, 0.03)
+        return draw
+
+    def dmf_step(j):
+        def draw(ax):
+            for n, jl in _cases(env, j):
+                t, ts = simulate_discrete_loop(drives[j], jl, 1.0, 0.0, duration_s=0.03)
+                ax.step(t * 1e3, ts, where="post", label=_label(n, jl))
+            ax.set_xlabel("time (ms)")
+            ax.set_ylabel("Ts (N m) per N m step of Td")
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=8)
+        return draw
+
+    def disturbance(case, joints):
+        def draw(ax):
+            jl = disturbance_inertias(env)[case]
+            for j in joints:
+                t, ts = discrete_disturbance_step(drives[j], float(jl[j]), duration_s=0.3)
+                ax.plot(t * 1e3, ts, label=f"{drives[j].name}: Jl = {jl[j]:.4g} kg m$^2$, final {ts[-1]:.3f} N m")
+            ax.set_xlabel("time (ms)")
+            ax.set_ylabel("Ts (N m) per N m of disturbance")
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=8)
+        return draw
+
+    return {
+        "fig_3_06_root_locus.png": ("Fig. 3.6: drive poles of joint 1 as Jl varies", root_locus),
+        "fig_3_07_open_loop_step.png": ("Fig. 3.7: open-loop drive step response, joint 1", open_loop_step),
+        "fig_3_09_rrc_step_joint1.png": ("Fig. 3.9: RRC torque loop step response, joint 1", rrc_step(0, single=True)),
+        "fig_3_10_rrc_step_joint1_inertias.png": ("Fig. 3.10: RRC torque loop step, joint 1, min/median/max Jl", rrc_step(0)),
+        "fig_3_11_rrc_step_joint7_payloads.png": ("Fig. 3.11: RRC torque loop step, joint 7, no/median/rated payload", rrc_step(6)),
+        "fig_3_15_bode_joint1.png": ("Fig. 3.15: Bode magnitude of the RRC torque loop, joint 1", bode(0)),
+        "fig_3_16_bode_joint7.png": ("Fig. 3.16: Bode magnitude of the RRC torque loop, joint 7", bode(6)),
+        "fig_3_18_inv_M_joint1.png": ("Fig. 3.18: small-gain test 1/|M|, CTCMF, joint 1", inv_m(0)),
+        "fig_3_19_inv_M_joint7.png": ("Fig. 3.19: small-gain test 1/|M|, CTCMF, joint 7", inv_m(6)),
+        "fig_3_20_cmf_step_joint1.png": ("Fig. 3.20: continuous model-following step, joint 1", cmf_step(0)),
+        "fig_3_21_cmf_step_joint7.png": ("Fig. 3.21: continuous model-following step, joint 7", cmf_step(6)),
+        "fig_3_22_dmf_step_joint1.png": ("Fig. 3.22: discrete model-following step, joint 1", dmf_step(0)),
+        "fig_3_23_dmf_step_joint7.png": ("Fig. 3.23: discrete model-following step, joint 7", dmf_step(6)),
+        "fig_4_08_dmf_disturbance_unloaded.png": ("Fig. 4.8: discrete loop, unit disturbance step, joints 1, 6, 7 unloaded", disturbance("unloaded", (0, 5, 6))),
+        "fig_4_17_dmf_disturbance_payload.png": ("Fig. 4.17: discrete loop, unit disturbance step, joints 6, 7 with payload", disturbance("payload", (5, 6))),
+    }
+
+
+def write_analysis(out_dir: Path | str, drives: DriveSet | None = None, progress: Callable[[str], None] | None = None) -> list[Path]:
+    """Write every figure and index.md into out_dir; return the paths written."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    drives = drives or load_drives()
+    written = []
+    lines = ["# rrcsim: Chapter 3 analysis", "", "Each figure reproduces the thesis figure in its title, from the packaged drive parameters.", ""]
+    figs = figures(drives)
+    for k, (name, (title, draw)) in enumerate(figs.items(), 1):
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        draw(ax)
+        ax.set_title(title, fontsize=10)
+        fig.tight_layout()
+        path = out / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+        lines.append(f"- [{title}]({name})")
+        if progress:
+            progress(f"[{k}/{len(figs)}] {name}")
+    (out / "index.md").write_text("\n".join(lines) + "\n")
+    return written + [out / "index.md"]

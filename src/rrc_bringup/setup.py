@@ -1,0 +1,20 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "rrc_bringup"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="rrcsim team",
+    maintainer_email="rrcsim@example.org",
+    description="The rrcsim command: model checks, Chapter 3 analysis, benchmarks, headless runs and graph bring-up.",
+    license="Apache-2.0",
+    entry_points={"console_scripts": ['rrcsim = rrc_bringup.cli:main']},
+)

@@ -1,0 +1,1 @@
+"""The ISO 9283 test path and its inverse kinematics."""
