@@ -1,0 +1,65 @@
+"""The URDF reproduces the reference's check values (../shared/reference/RRC_K1607.md)."""
+import numpy as np
+import pytest
+
+from rrc_description import k1607_reference as ref
+from rrc_description.payload import load_payload
+from rrc_description.robot_model import build_model, holding_torque, inertia_matrix, tool_pose
+from rrc_description.urdf_builder import URDF_PATH, build_urdf
+
+
+@pytest.fixture(scope="module")
+def model():
+    return build_model()
+
+
+def test_committed_urdf_is_the_generated_one():
+    assert URDF_PATH.read_text() == build_urdf()
+
+
+def test_frames_and_joints_are_named_as_conventions(model):
+    assert [model.names[i] for i in range(1, model.njoints)] == list(ref.JOINT_NAMES)
+    for frame in ("base_link", *ref.LINK_NAMES, "flange", "tool0"):
+        assert model.existFrame(frame), frame
+
+
+@pytest.mark.parametrize("pose, expected", [(ref.CHECK_POSE_NOMINAL, ref.CHECK_INERTIA_DIAG_NOMINAL), ((0.0,) * 7, ref.CHECK_INERTIA_DIAG_ZERO)])
+def test_inertia_diagonal_matches_reference(model, pose, expected):
+    m = inertia_matrix(model, model.createData(), np.array(pose, float))
+    np.testing.assert_allclose(np.diag(m), expected, atol=ref.CHECK_INERTIA_TOL_KG_M2)
+
+
+def test_inertia_off_diagonal_samples(model):
+    m = inertia_matrix(model, model.createData(), np.array(ref.CHECK_POSE_NOMINAL))
+    for (i, j), value in ref.CHECK_INERTIA_OFFDIAG_NOMINAL.items():  # 1-based in the reference
+        assert m[i - 1, j - 1] == pytest.approx(value, abs=ref.CHECK_INERTIA_TOL_KG_M2)
+    assert np.allclose(m, m.T)
+
+
+@pytest.mark.parametrize("case", list(ref.CHECK_GRAVITY))
+def test_gravity_matches_reference_with_its_sign_convention(model, case):
+    q, expected = ref.CHECK_GRAVITY[case]
+    # The reference lists the torque gravity exerts: minus the holding torque g(q).
+    np.testing.assert_allclose(-holding_torque(model, model.createData(), np.array(q, float)), expected, atol=ref.CHECK_GRAVITY_TOL_NM)
+
+
+def test_zero_pose_is_straight_up(model):
+    pose = tool_pose(model, model.createData(), np.zeros(7))
+    np.testing.assert_allclose(pose.translation, [-0.142875, 0.0, 1.54424], atol=1e-6)
+    np.testing.assert_allclose(pose.rotation, np.eye(3), atol=1e-12)
+    assert sum(i.mass for i in model.inertias) == pytest.approx(125.6, abs=0.1)
+
+
+def test_payload_adds_the_beam_at_the_tool(model):
+    beam = load_payload()
+    loaded = build_model(beam)
+    q = np.array(ref.CHECK_POSE_NOMINAL)
+    assert sum(i.mass for i in loaded.inertias) - sum(i.mass for i in model.inertias) == pytest.approx(12.2)
+    m0 = inertia_matrix(model, model.createData(), q)
+    m1 = inertia_matrix(loaded, loaded.createData(), q)
+    # Joint 7 turns the beam about tool z: its 1.5 kg m^2 (CM on the axis) is all joint 7 gains.
+    assert m1[6, 6] - m0[6, 6] == pytest.approx(1.5, rel=1e-9)
+    assert m1[1, 1] - m0[1, 1] > 12.2 * 1.0**2  # the beam's mass sits over a metre from joint 2
+    under, over = beam.scaled(0.75), beam.scaled(1.25)
+    assert under.mass_kg == pytest.approx(9.15) and over.mass_kg == pytest.approx(15.25)
+    assert over.inertia_kg_m2[0][0] == pytest.approx(1.875) and under.com_m == beam.com_m

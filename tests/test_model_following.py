@@ -1,0 +1,126 @@
+"""Pole-placement designs: exact model following, robustness, refusals, gain scheduling."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from rrc_bringup.model_facts import disturbance_inertias
+from torque_loop_node import drive_tf
+from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
+from torque_loop_node.disturbance import discrete_disturbance_step
+from torque_loop_node.model_following import (
+    CTDMF_BASELINE,
+    ModelFollowingSpec,
+    continuous_design,
+    discrete_design,
+    robustness_M,
+)
+from torque_loop_node.pole_placement import DesignError, solve_diophantine
+
+W = np.geomspace(1.0, 1e5, 3000)
+
+
+@pytest.mark.parametrize("joint", range(7))
+def test_continuous_design_follows_the_model(drives, envelope, joint):
+    d = drives[joint]
+    design = continuous_design(d, envelope.minimum[joint])
+    num, den = design.closed_loop()
+    got = drive_tf.frequency_response(num, den, W)
+    want = drive_tf.frequency_response(design.model_num, design.model_den, W)
+    assert np.max(np.abs(got / want - 1.0)) < 1e-6
+    assert len(design.R) == 4 and len(design.S) == 4 and len(design.T) == 3  # deg R = S = 3, deg T = 2
+
+
+@pytest.mark.parametrize("joint", range(7))
+def test_discrete_design_follows_the_model(drives, envelope, joint):
+    d = drives[joint]
+    design = discrete_design(d, envelope.median[joint])
+    z = np.exp(1j * np.geomspace(1.0, 3000.0, 2000) * CTDMF_BASELINE.h_s)
+    num, den = design.closed_loop()
+    got = np.polyval(num, z) / np.polyval(den, z)
+    want = np.polyval(design.model_num, z) / np.polyval(design.model_den, z)
+    assert np.max(np.abs(got / want - 1.0)) < 1e-6
+    assert np.polyval(design.model_num, 1.0) / np.polyval(design.model_den, 1.0) == pytest.approx(1.0)
+    assert len(design.R) == len(design.S) == len(design.T) == 4
+
+
+def test_small_gain_holds_at_joint_1(drives, envelope):
+    d = drives[0]
+    design = continuous_design(d, envelope.minimum[0])
+    assert (1.0 / np.abs(robustness_M(d, design, W))).min() > 1.0
+
+
+@pytest.mark.xfail(strict=True, reason="joint 7's link inertia (1.6e-4 kg m^2, from the reference) is 1/1600 of its reflected rotor inertia")
+def test_small_gain_holds_at_joint_7(drives, envelope):
+    """Thesis Fig. 3.19: 1/|M| > 1 at joint 7. Does not hold here: 1/|M| scales with Jl / (N^2 Jm),
+    which is 6e-4 for the unloaded tool roll (the reference's 0.00016 kg m^2 against N^2 Jm =
+    0.25 kg m^2, fixed by the 154 rad/s drive frequency). It would need a rotor ~1000x lighter
+    than any motor that can drive a 60 N m tool roll. Strict xfail: a parameter change that
+    makes it hold shows up here."""
+    d = drives[6]
+    design = continuous_design(d, envelope.minimum[6])
+    assert (1.0 / np.abs(robustness_M(d, design, W))).min() > 1.0
+
+
+def test_small_gain_means_stable_for_larger_inertia(drives, envelope):
+    """Where 1/|M| > 1 (joint 1) the fixed design stays stable up to the rated-payload inertia."""
+    d = drives[0]
+    design = continuous_design(d, envelope.minimum[0])
+    for jl in np.geomspace(envelope.minimum[0], envelope.maximum[0], 50):
+        loop = drive_tf.rrc_loop(d, jl)
+        assert np.all(np.roots(design.closed_loop(loop.num, loop.den)[1]).real < 0)
+
+
+def test_singular_sylvester_matrix_is_refused():
+    # a = (s + 1)(s + 2) and b = (s + 1) share a root: the poles cannot be placed
+    with pytest.raises(DesignError, match="singular"):
+        solve_diophantine(np.polymul([1, 1], [1, 2]), [1, 1], [1, 6, 11, 6], deg_x=1, deg_y=1)
+    with pytest.raises(DesignError, match="do not fit"):
+        solve_diophantine([1, 2, 1], [1, 1], [1, 1], deg_x=2, deg_y=2)
+
+
+def test_bad_specs_and_unstable_designs_are_refused(drives):
+    with pytest.raises(DesignError, match="wn must be positive"):
+        continuous_design(drives[0], 1.0, ModelFollowingSpec(wn=-400.0, zeta=1.0, a=800.0))
+    with pytest.raises(DesignError, match="unstable"):
+        bad = dataclasses.replace(drives[0], Bl=-0.5)  # zero -Bl/Jl > 0: CTCMF would cancel an unstable zero
+        continuous_design(bad, 1.0)
+    with pytest.raises(DesignError, match="period"):
+        discrete_design(drives[0], 1.0, ModelFollowingSpec(wn=300.0, zeta=1.0, a=600.0, h_s=0.0))
+
+
+def test_scheduled_loop_equals_joint_by_joint_design(drives, envelope, rng):
+    loop = DiscreteModelFollowingLoop(drives)
+    for _ in range(3):
+        jl = np.exp(rng.uniform(np.log(envelope.minimum), np.log(envelope.maximum)))
+        loop.schedule(jl)
+        for j, d in enumerate(drives.joints):
+            ref = discrete_design(d, jl[j])
+            scale = ref.R[0]
+            for got, want in ((loop.R[j], ref.R), (loop.S[j], ref.S), (loop.T[j], ref.T)):
+                np.testing.assert_allclose(got / scale, want / scale, rtol=1e-7, atol=1e-9 * np.abs(want / scale).max())
+
+
+def test_scheduled_loop_refuses_bad_inertia(drives):
+    loop = DiscreteModelFollowingLoop(drives)
+    with pytest.raises(DesignError, match="7 positive finite"):
+        loop.schedule(np.array([1.0, 1.0, 1.0, np.nan, 1.0, 1.0, 1.0]))
+
+
+def test_scheduled_loop_hand_over_has_no_jump(drives, envelope):
+    loop = DiscreteModelFollowingLoop(drives)
+    loop.schedule(envelope.median)
+    tc, ts = np.linspace(-50, 50, 7), np.linspace(-30, 30, 7)
+    loop.activate(tc, ts)
+    td_hold = (loop.R.sum(1) * tc + loop.S.sum(1) * ts) / loop.T.sum(1)
+    np.testing.assert_allclose(loop.update(td_hold, ts), tc, rtol=1e-9, atol=1e-9)
+
+
+def test_disturbance_rejection_matches_figs_4_8_and_4_17(drives, envelope):
+    """Fig. 4.8: unit link-disturbance step, Td = 0: Ts returns to ~0 at joint 1 but keeps a
+    large steady value at joints 6 and 7 unloaded. Fig. 4.17: with the beam on, 6 and 7 are robust."""
+    jl = disturbance_inertias(envelope)
+    final = {case: {j: discrete_disturbance_step(drives[j], float(jl[case][j]), duration_s=1.0)[1][-1] for j in (0, 5, 6)} for case in jl}
+    assert abs(final["unloaded"][0]) < 0.05
+    assert abs(final["unloaded"][5]) > 0.5 and abs(final["unloaded"][6]) > 0.5
+    assert abs(final["payload"][5]) < 0.05 and abs(final["payload"][6]) < 0.05
