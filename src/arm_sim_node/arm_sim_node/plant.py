@@ -8,7 +8,8 @@ vector per tick through the DAC and a zero-order hold: Tc (N m, modes torque/rig
 
 Integration: each tick of dt_s the linear analog stack is advanced by its exact discretisation
 (matrix exponential, so the stiff drive and lead modes cost nothing extra) with the link
-inertia M(q) frozen and the bias -h(q, q') and the friction held over the tick. M(q) is
+inertia M(q) frozen (at the window's predicted mid-point configuration), the bias -h(q, q') held at its mid-tick extrapolation and the friction
+held over the tick. M(q) is
 refreshed every inertia_refresh_s. The step-halving test in tests/ shows what these choices
 cost in accuracy (see PlantConfig).
 """
@@ -40,9 +41,10 @@ class PlantConfig:
     # 1 ms: the 1 kHz tick of the discrete torque loop and of the hardware's analog-to-digital
     # sampling; the linear stack is exact at any step, the tick only sets how long -h and friction are held.
     dt_s: float = 1e-3
-    # 10 ms: at the ISO test's 0.25 m/s joints move < 5 mrad in 10 ms, so M(q) changes < 0.5%;
-    # halving it changes the metrics by < 1% (tests/test_step_convergence.py).
-    inertia_refresh_s: float = 0.01
+    # 20 ms, with M taken at the window's predicted mid-point: against RK4 of the full model a
+    # 0.4 s, 0.09 rad transient is off by 3e-6 rad (1e-6 at 10 ms, 2e-5 at 50 ms; tests/test_plant.py),
+    # and halving dt and this together changes the run metrics by < 1% (tests/test_step_convergence.py).
+    inertia_refresh_s: float = 0.02
     # 0 in the Chapter 4 simulations (the thesis's model has viscous damping only); 1 for the
     # Chapter 5 hardware-like arm, which carries the drive file's Coulomb friction.
     friction_scale: float = 0.0
@@ -92,6 +94,7 @@ class FlexibleArmPlant:
         self._tick = 0
         self._refresh_every = max(1, int(round(config.inertia_refresh_s / config.dt_s)))
         self.fault: Fault | None = None
+        self._h_prev = np.zeros(7)
         self._phi = self._gamma = None
         self._expm: BalancedExpm | None = None
 
@@ -121,11 +124,15 @@ class FlexibleArmPlant:
         self.x = x
         self._u[:] = u
         self._u[CMD] = cmd
+        self._h_prev = gravity.copy()
         self._discretise()
         return cmd
 
     def _discretise(self) -> None:
-        q = self.x[self.layout.q]
+        # M(q) frozen at the configuration predicted for the middle of the refresh window
+        # (second order in the window length instead of first).
+        window = self._refresh_every * self.config.dt_s
+        q = self.x[self.layout.q] + 0.5 * window * self.x[self.layout.qd]
         minv = pin.computeMinverse(self.model, self.data, q)
         minv = np.triu(minv) + np.triu(minv, 1).T
         a_mat, b_mat = self.stack.matrices(minv)
@@ -155,7 +162,11 @@ class FlexibleArmPlant:
         x, u = self.x, self._u
         q, qd = x[:7], x[7:14]
         u[CMD] = cmd
-        u[BIAS_LINK] = self.link_disturbance - pin.nonLinearEffects(self.model, self.data, q, qd)
+        # -h held over the tick at its extrapolated mid-tick value (second order in dt):
+        # the tick-average of h_k + (t - t_k)(h_k - h_{k-1})/dt.
+        h = pin.nonLinearEffects(self.model, self.data, q, qd)
+        u[BIAS_LINK] = self.link_disturbance - (1.5 * h - 0.5 * self._h_prev)
+        self._h_prev = h.copy()
         if self.config.friction_scale:
             u[BIAS_GEAR] = -self._coulomb * np.tanh(x[21:28] / self.config.coulomb_smoothing_rad_s)
         self.x = self._phi @ x + self._gamma @ u
