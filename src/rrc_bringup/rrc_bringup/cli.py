@@ -7,10 +7,17 @@ import sys
 from pathlib import Path
 
 
+def _plain(obj):
+    """numpy scalars and arrays as plain JSON values."""
+    if hasattr(obj, "tolist"):
+        return obj.tolist()
+    raise TypeError(f"cannot write {type(obj).__name__} as JSON")
+
+
 def _emit_json(obj, target: str | None) -> None:
     if target is None:
         return
-    text = json.dumps(obj, indent=2)
+    text = json.dumps(obj, indent=2, default=_plain)
     if target == "-":
         print(text)
     else:
@@ -28,7 +35,7 @@ def cmd_model(args) -> int:
     from .model_facts import facts
 
     numbers, checks = facts()
-    numbers["checks"] = [{"name": c.name, "holds": c.holds, "detail": c.detail} for c in checks]
+    numbers["checks"] = [{"name": c.name, "holds": bool(c.holds), "detail": c.detail} for c in checks]
     quiet_table = args.json == "-"
     if not quiet_table:
         width = max(len(c.name) for c in checks)

@@ -82,8 +82,10 @@ def simulate(
     duration_s: float,
     gains: ControllerGains | None = None,
     progress: Callable[[float], None] | None = None,
+    q_start: np.ndarray | None = None,
 ) -> RunResult:
-    """Run the closed loop from rest at desired(0) for duration_s (s)."""
+    """Run the closed loop for duration_s (s) from rest at q_start (rad; default desired(0)),
+    the controller handed over at desired(0)."""
     scheme = SCHEMES[scheme] if isinstance(scheme, str) else scheme
     plant, controller, loop = build(scheme, setup, gains)
     dt = plant.config.dt_s
@@ -92,7 +94,7 @@ def simulate(
         raise ValueError(f"hc = {controller.period_s} s is not a multiple of the plant tick {dt} s")
     n_ticks = int(round(duration_s / dt))
     q0 = np.asarray(desired(0.0), dtype=float)
-    hold = plant.reset(q0)
+    hold = plant.reset(q0 if q_start is None else np.asarray(q_start, dtype=float))
     controller.activate(q0)
     cmd = hold
     demand = None

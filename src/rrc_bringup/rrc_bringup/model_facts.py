@@ -32,6 +32,9 @@ class Check:
     holds: bool
     detail: str
 
+    def __post_init__(self):
+        object.__setattr__(self, "holds", bool(self.holds))
+
 
 def _joint_dict(values) -> dict:
     return {name: v for name, v in zip(ref.JOINT_NAMES, values)}

@@ -1,0 +1,96 @@
+"""The rrcsim command and the package layout."""
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("rrc_description", "torque_loop_node", "arm_sim_node", "ct_controller_node", "trajectory_node", "metrics_node", "rrc_bringup")
+
+
+def _rrcsim(*args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "rrc_bringup.cli", *args], capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+
+
+def test_model_check_json_has_the_facts_and_exit_code_follows_them():
+    run = _rrcsim("model", "--check", "--json", "-")
+    facts = json.loads(run.stdout)
+    assert len(facts["inertia_diag"]["nominal"]) == 7 and len(facts["inertia_diag"]["zero"]) == 7
+    assert set(facts["gravity"]) == {"zero", "shoulder", "shoulder_elbow"}
+    assert set(facts["drive_pole_limit"]) == {f"joint_{i}" for i in range(1, 8)}
+    re1, im1 = facts["drive_pole_limit"]["joint_1"]
+    assert abs(re1 + 12) < 0.6 and abs(im1 - 154) < 7.7
+    lo, hi = facts["link_damping_ratio_joint_1"]
+    assert lo < hi < 0
+    assert facts["torque_loop_stable_all_inertias"] is True
+    assert 300 <= facts["torque_loop_bandwidth_rad_s"]["joint_1"] <= 500
+    assert set(facts["model_following_min_inv_M"]) == {f"joint_{i}" for i in range(1, 8)}
+    failed = [c["name"] for c in facts["checks"] if not c["holds"]]
+    assert run.returncode == (1 if failed else 0)
+    # the one known deviation (tests/test_model_following.py explains it)
+    assert failed == ["CTCMF small-gain test 1/|M| > 1 at joint_7 (Figs. 3.18-3.19)"]
+
+
+def test_model_without_check_prints_a_table_and_succeeds():
+    run = _rrcsim("model")
+    assert run.returncode == 0
+    assert "11 of 12 stated facts hold" in run.stdout
+
+
+def test_analyze_writes_every_figure_and_an_index(tmp_path):
+    run = _rrcsim("analyze", "--out", str(tmp_path))
+    assert run.returncode == 0, run.stderr
+    index = (tmp_path / "index.md").read_text()
+    pngs = sorted(p.name for p in tmp_path.glob("*.png"))
+    for fig in ("3_06", "3_07", "3_09", "3_10", "3_11", "3_15", "3_16", "3_18", "3_19", "3_20", "3_21", "3_22", "3_23", "4_08", "4_17"):
+        assert any(f"fig_{fig}" in name for name in pngs), fig
+    for name in pngs:
+        assert name in index
+        assert (tmp_path / name).stat().st_size > 10_000
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bench_json_keys():
+    run = _rrcsim("bench", "--duration", "0.3", "--json", "-")
+    assert run.returncode == 0, run.stderr
+    out = json.loads(run.stdout)
+    assert out["plant_rtf"] > 0 and out["rhs_us"] > 0
+    assert set(out["closed_loop_rtf"]) == {"pd", "ect", "ctcmf", "ctdmf"}
+    assert all(v > 0 for v in out["closed_loop_rtf"].values())
+
+
+def test_bad_parameter_file_is_a_clear_error_not_a_traceback(tmp_path, monkeypatch):
+    from rrc_bringup import cli
+    from rrc_description import drive_params
+
+    bad = tmp_path / "drives.yaml"
+    bad.write_text("joint_1: {N: 1}\n")
+    monkeypatch.setattr(drive_params, "DRIVES_PATH", bad)
+    monkeypatch.setattr(drive_params.load_drives, "__defaults__", (bad,))
+    code = cli.main(["model"])
+    assert code == 2
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_each_package_is_ament_python(pkg):
+    base = ROOT / "src" / pkg
+    xml = (base / "package.xml").read_text()
+    assert f"<name>{pkg}</name>" in xml and "<build_type>ament_python</build_type>" in xml and 'format="3"' in xml
+    assert (base / "resource" / pkg).exists()
+    cfg = (base / "setup.cfg").read_text()
+    assert f"script_dir=$base/lib/{pkg}" in cfg and f"install_scripts=$base/lib/{pkg}" in cfg
+    setup = (base / "setup.py").read_text()
+    assert "share/ament_index/resource_index/packages" in setup
+
+
+def test_numerics_never_import_rclpy():
+    offenders = []
+    for path in (ROOT / "src").glob("*/*/*.py"):
+        if path.name.endswith("_node.py") or path.name == "cli.py":
+            continue
+        if re.search(r"^\s*(import|from)\s+rclpy", path.read_text(), re.M):
+            offenders.append(str(path))
+    assert offenders == []
