@@ -95,8 +95,19 @@ class FlexibleArmPlant:
         self._refresh_every = max(1, int(round(config.inertia_refresh_s / config.dt_s)))
         self.fault: Fault | None = None
         self._h_prev = np.zeros(7)
-        self._phi = self._gamma = None
+        self._phi = self._gamma = self._step_matrix = None
         self._expm: BalancedExpm | None = None
+        n = self.layout.size
+        self._z = np.zeros(n + N_INPUTS)   # [x; u] of the current tick
+        self._ts = np.zeros(7)
+        self._dt = config.dt_s
+        self._dac_lsb = config.dac_lsb
+        self._friction_on = bool(config.friction_scale)
+        self._cmd_bound = self.limits.tau_max if self._kind == "torque" else self.limits.v_max
+        # [q, qd] are out[:14], Ts is out[n:]: one centred comparison checks them all (NaN fails)
+        self._check_index = np.concatenate([np.arange(14), n + np.arange(7)])
+        self._state_mid = np.concatenate([(self.limits.q_min + self.limits.q_max) / 2, np.zeros(14)])
+        self._state_half = np.concatenate([(self.limits.q_max - self.limits.q_min) / 2, self.limits.v_max, self.limits.tau_max])
 
     # ----------------------------------------------------------------- set-up
     def reset(self, q0: np.ndarray, t0: float = 0.0) -> np.ndarray:
@@ -124,6 +135,7 @@ class FlexibleArmPlant:
         self.x = x
         self._u[:] = u
         self._u[CMD] = cmd
+        self._ts = self.stack.transducer_torque(x, self._u)
         self._h_prev = gravity.copy()
         self._discretise()
         return cmd
@@ -144,43 +156,50 @@ class FlexibleArmPlant:
             self._expm = BalancedExpm(block)
         e = self._expm(block)
         self._phi, self._gamma = e[:n, :n].copy(), e[:n, n:].copy()
+        transition = np.hstack([self._phi, self._gamma])
+        ts_rows = self.stack.ts_x @ transition
+        ts_rows[:, n:] += self.stack.ts_u
+        self._step_matrix = np.vstack([transition, ts_rows])
 
     # ----------------------------------------------------------------- stepping
     def step(self, cmd: np.ndarray) -> Fault | None:
         """Advance one tick with `cmd` held (DAC + ZOH). Returns the fault if one latches now."""
-        dt = self.config.dt_s
         if self.fault is not None:
-            self.t += dt
+            self._tick += 1
+            self.t = self._t0 + self._tick * self._dt
             return None
         cmd = np.asarray(cmd, dtype=float)
-        if not self.limits.command_ok(cmd, self._kind):
+        if cmd.shape != (7,) or not (np.abs(cmd) <= self._cmd_bound).all():
             return self._trip(self.limits.check_command(self.t, cmd, self._kind))
-        if self.config.dac_lsb > 0.0:
-            cmd = np.round(cmd / self.config.dac_lsb) * self.config.dac_lsb
+        if self._dac_lsb:
+            cmd = np.round(cmd / self._dac_lsb) * self._dac_lsb
         if self._tick % self._refresh_every == 0:
             self._discretise()
-        x, u = self.x, self._u
-        q, qd = x[:7], x[7:14]
-        u[CMD] = cmd
+        x, z = self.x, self._z
+        n = x.shape[0]
+        z[:n] = x
+        z[n:n + 7] = cmd
         # -h held over the tick at its extrapolated mid-tick value (second order in dt):
         # the tick-average of h_k + (t - t_k)(h_k - h_{k-1})/dt.
-        h = pin.nonLinearEffects(self.model, self.data, q, qd)
-        u[BIAS_LINK] = self.link_disturbance - (1.5 * h - 0.5 * self._h_prev)
+        h = pin.nonLinearEffects(self.model, self.data, x[:7], x[7:14])
+        z[n + 7:n + 14] = self.link_disturbance - 1.5 * h + 0.5 * self._h_prev
         self._h_prev = h.copy()
-        if self.config.friction_scale:
-            u[BIAS_GEAR] = -self._coulomb * np.tanh(x[21:28] / self.config.coulomb_smoothing_rad_s)
-        self.x = self._phi @ x + self._gamma @ u
+        if self._friction_on:
+            z[n + 14:] = -self._coulomb * np.tanh(x[21:28] / self.config.coulomb_smoothing_rad_s)
+        out = self._step_matrix @ z          # [x_{k+1}; Ts_{k+1}] in one product
+        self.x = out[:n]
+        self._ts = out[n:]
+        self._u[:] = z[n:]
         self._tick += 1
-        self.t = self._t0 + self._tick * dt  # no drift from summing dt
-        x = self.x
-        ts = self.transducer_torque()
-        if not self.limits.state_ok(x[:7], x[7:14], ts):
-            return self._trip(self.limits.check_state(self.t, x[:7], x[7:14], ts))
+        self.t = self._t0 + self._tick * self._dt  # no drift from summing dt
+        if not (np.abs(out[self._check_index] - self._state_mid) <= self._state_half).all():
+            return self._trip(self.limits.check_state(self.t, self.x[:7], self.x[7:14], self._ts))
         return None
 
     def _trip(self, fault: Fault) -> Fault:
         """Latch the fault and apply the brakes: link and gear rates to zero, commands ignored."""
         self.fault = fault
+        self._ts = np.where(np.isfinite(self._ts), self._ts, 0.0)
         if np.all(np.isfinite(self.x)):
             self.x[self.layout.qd] = 0.0
             self.x[self.layout.gd] = 0.0
@@ -190,8 +209,8 @@ class FlexibleArmPlant:
 
     # ----------------------------------------------------------------- outputs
     def transducer_torque(self) -> np.ndarray:
-        """Ts (N m)."""
-        return self.stack.transducer_torque(self.x, self._u)
+        """Ts (N m) at the current instant."""
+        return self._ts.copy()
 
     def torque_command(self) -> np.ndarray:
         """Tc (N m) entering the RRC loops during the last tick."""

@@ -7,7 +7,7 @@ polynomials are recomputed from Jl = M_ii(q) by `schedule` at the computed-torqu
 
 Scheduling is vectorised over the seven joints: A(s) and B(s) of the RRC loop are affine in Jl,
 so their Tustin images are too, and the Diophantine equation (Eq. 3.23) is solved as a batch of
-5x5 Sylvester systems (``pole_placement.sylvester_matrix``). `tests/` checks it against
+5x5 Sylvester systems (the batched form of ``pole_placement.sylvester_matrix``). `tests/` checks it against
 ``model_following.discrete_design`` joint by joint.
 """
 from __future__ import annotations
@@ -16,7 +16,7 @@ import numpy as np
 
 from . import drive_tf
 from .model_following import CTDMF_BASELINE, ModelFollowingSpec, zoh_model
-from .pole_placement import DesignError, sylvester_matrix, tustin_polynomials
+from .pole_placement import DesignError, tustin_polynomials
 
 NJ = 7
 
@@ -47,38 +47,45 @@ class DiscreteModelFollowingLoop:
         self.S = np.zeros((NJ, 4))
         self.T = np.zeros((NJ, 4))
         self.jl = np.full(NJ, np.nan)
-        self._td = np.zeros((NJ, 4))  # [k, k-1, k-2, k-3]
-        self._ts = np.zeros((NJ, 4))
-        self._tc = np.zeros((NJ, 4))
+        self._hist = np.zeros((NJ, 12))
+        self._coef = np.zeros((NJ, 12))
 
     def schedule(self, jl: np.ndarray) -> None:
         """Recompute R, S, T for link inertias jl (kg m^2, one per joint). Raises DesignError if
-        a Sylvester matrix is singular or a closed loop would be unstable."""
+        a Sylvester matrix is singular."""
         jl = np.asarray(jl, dtype=float)
         if jl.shape != (NJ,) or not np.all(np.isfinite(jl)) or np.any(jl <= 0.0):
             raise DesignError(f"link inertias must be 7 positive finite values, got {jl!r}")
         az = self._a0 + jl[:, None] * self._a1
         bz = self._b0 + jl[:, None] * self._b1
-        syl = np.empty((NJ, 5, 5))
-        b_plus = np.empty((NJ, 4))
-        b_lead = np.empty(NJ)
-        for j in range(NJ):
-            quotient, _ = np.polydiv(bz[j], [1.0, 1.0])  # B = b_lead (z + 1) B+
-            b_lead[j] = quotient[0]
-            b_plus[j] = quotient / quotient[0]
-            syl[j] = sylvester_matrix(az[j], b_lead[j] * np.array([1.0, 1.0]), 0, 3)
+        # B = b_lead (z + 1) B+: synthetic division by (z + 1), all joints at once
+        quotient = np.empty((NJ, 4))
+        quotient[:, 0] = bz[:, 0]
+        for k in range(1, 4):
+            quotient[:, k] = bz[:, k] - quotient[:, k - 1]
+        b_lead = quotient[:, 0]
+        b_plus = quotient / b_lead[:, None]
+        # Sylvester matrices of A R' + b_lead (z + 1) S = A0 Am, deg R' = 0, deg S = 3
+        # (the batched form of pole_placement.sylvester_matrix(az, b_lead (z + 1), 0, 3)).
+        syl = np.zeros((NJ, 5, 5))
+        syl[:, :, 0] = az
+        for k in range(4):
+            syl[:, k, 1 + k] = b_lead
+            syl[:, k + 1, 1 + k] = b_lead
         scale = np.linalg.norm(syl, axis=1, keepdims=True)
         scaled = syl / scale
         cond = np.linalg.cond(scaled)
-        if np.any(~np.isfinite(cond)) or np.any(cond > 1e13):
+        if not np.all(np.isfinite(cond) & (cond < 1e13)):
             j = int(np.argmax(np.where(np.isfinite(cond), cond, np.inf)))
-            raise DesignError(f"{self.drives[j].name}: Sylvester matrix singular at Jl={jl[j]:g} kg m^2")
+            raise DesignError(f"{self.drives[j].name}: Sylvester matrix singular at Jl={jl[j]:g} kg m^2 (condition {cond[j]:.3g})")
         sol = np.linalg.solve(scaled, np.broadcast_to(self._target, (NJ, 5))[..., None])[..., 0] / scale[:, 0, :]
         r_prime, s = sol[:, 0], sol[:, 1:]
         self.R = r_prime[:, None] * b_plus
         self.S = s
         self.T = self._t_unit[None, :] / b_lead[:, None]
         self.jl = jl
+        r0 = self.R[:, :1]
+        self._coef = np.hstack([self.T, -self.S, np.zeros((NJ, 1)), -self.R[:, 1:]]) / r0
 
     def activate(self, tc: np.ndarray, ts: np.ndarray) -> None:
         """Hand-over from the current Tc and Ts (N m): histories at rest, with the Td that keeps
@@ -87,18 +94,18 @@ class DiscreteModelFollowingLoop:
             raise DesignError("schedule() must run before activate()")
         tc, ts = np.asarray(tc, float), np.asarray(ts, float)
         td = (self.R.sum(axis=1) * tc + self.S.sum(axis=1) * ts) / self.T.sum(axis=1)
-        self._td[:] = td[:, None]
-        self._ts[:] = ts[:, None]
-        self._tc[:] = tc[:, None]
+        self._hist[:, 0:4] = td[:, None]
+        self._hist[:, 4:8] = ts[:, None]
+        self._hist[:, 8:12] = tc[:, None]
 
     def update(self, td: np.ndarray, ts: np.ndarray) -> np.ndarray:
         """One 1 kHz tick: new Td and sampled Ts (N m) in, Tc (N m) out."""
-        self._td[:, 1:] = self._td[:, :-1]
-        self._ts[:, 1:] = self._ts[:, :-1]
-        self._tc[:, 1:] = self._tc[:, :-1]
-        self._td[:, 0] = td
-        self._ts[:, 0] = ts
-        acc = (self.T * self._td).sum(axis=1) - (self.S * self._ts).sum(axis=1) - (self.R[:, 1:] * self._tc[:, 1:]).sum(axis=1)
-        tc = acc / self.R[:, 0]
-        self._tc[:, 0] = tc
+        h = self._hist  # columns: Td[k..k-3], Ts[k..k-3], Tc[k..k-3]
+        h[:, 1:4] = h[:, 0:3]
+        h[:, 5:8] = h[:, 4:7]
+        h[:, 9:12] = h[:, 8:11]
+        h[:, 0] = td
+        h[:, 4] = ts
+        tc = (self._coef * h).sum(axis=1)
+        h[:, 8] = tc
         return tc
