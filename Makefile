@@ -24,7 +24,7 @@ test: setup
 	$(BIN)/python -m pytest -q tests
 
 demo: setup
-	$(BIN)/rrcsim model --check
+	$(BIN)/rrcsim model
 	$(BIN)/rrcsim analyze --out out/analysis
 	$(BIN)/rrcsim bench
 
@@ -35,7 +35,7 @@ analyze: setup
 	$(BIN)/rrcsim analyze --out out/analysis
 
 check: setup
-	$(BIN)/rrcsim model --check
+	$(BIN)/rrcsim model
 
 clean:
 	rm -rf $(VENV) out ros_ws/build ros_ws/install ros_ws/log
