@@ -35,7 +35,7 @@ analyze: setup
 	$(BIN)/rrcsim analyze --out out/analysis
 
 check: setup
-	$(BIN)/rrcsim model
+	$(BIN)/rrcsim model --check
 
 clean:
 	rm -rf $(VENV) out ros_ws/build ros_ws/install ros_ws/log
