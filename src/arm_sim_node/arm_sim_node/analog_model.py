@@ -10,6 +10,11 @@ gd gear rate (rad/s), c RRC lead-compensator state (N m), then per mode: velocit
 PI integrator of w_c - qd (rad); cmf: three states of the analog model-following filter (N m).
 Input u = [cmd (7), bias_link (7) N m, bias_gear (7) N m]; cmd is Tc (N m, mode torque or
 rigid), w_c (rad/s, mode velocity) or Td (N m, mode cmf).
+The analog velocity loop of the PD stack (its law is not given in the thesis; ours): a PI on
+the joint rate the resolver gives, Tc = Kv (w_c - qd) + Ki z, z' = w_c - qd, per joint, into
+the RRC torque loop. The integral removes the gravity droop a P loop would leave at kp = 6.
+The analog model-following loop (mode cmf) is R Tc = T Td - S Ts (Eq. 3.24) realised in
+observable canonical form, fixed gains designed at each joint's minimum Jl.
 Mode rigid replaces each drive by an ideal torque source (Ts = Tc, drive states unused): the
 stiff-drive plant on which standard computed torque must give Eq. 2.3.
 """
