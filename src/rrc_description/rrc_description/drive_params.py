@@ -14,10 +14,9 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from .k1607_reference import JOINT_NAMES
-from .validation import ParameterError, require_keys, require_non_negative, require_number, require_positive
+from .validation import ParameterError, read_yaml_mapping, require_keys, require_non_negative, require_number, require_positive
 
 DRIVES_PATH = Path(__file__).parent / "data" / "drives.yaml"
 
@@ -94,12 +93,7 @@ def parse_joint(name: str, raw) -> JointDrive:
 
 def load_drives(path: Path | str = DRIVES_PATH) -> DriveSet:
     """Load `path` (default: the packaged drives.yaml): a mapping joint_1..joint_7 -> parameters."""
-    try:
-        raw = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise ParameterError(f"{path}: cannot read drive parameter file: {exc}") from exc
-    if not isinstance(raw, dict):
-        raise ParameterError(f"{path}: drive parameter file must be a mapping of joint_1..joint_7")
+    raw = read_yaml_mapping(path, "drive parameter file", "a mapping of joint_1..joint_7")
     require_keys(raw, JOINT_NAMES, str(path))
     extra = sorted(set(raw) - set(JOINT_NAMES))
     if extra:

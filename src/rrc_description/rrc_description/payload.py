@@ -9,9 +9,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from .validation import ParameterError, require_keys, require_positive
+from .validation import ParameterError, read_yaml_mapping, require_keys, require_positive
 
 PAYLOAD_PATH = Path(__file__).parent / "data" / "payload.yaml"
 
@@ -39,12 +38,7 @@ class Payload:
 
 def load_payload(path: Path | str = PAYLOAD_PATH) -> Payload:
     """Load and validate a payload YAML file (keys: name, mass_kg, com_m, inertia_diag_kg_m2)."""
-    try:
-        raw = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise ParameterError(f"{path}: cannot read payload file: {exc}") from exc
-    if not isinstance(raw, dict):
-        raise ParameterError(f"{path}: payload file must be a mapping")
+    raw = read_yaml_mapping(path, "payload file")
     require_keys(raw, ("name", "mass_kg", "com_m", "inertia_diag_kg_m2"), "payload")
     mass = require_positive(raw["mass_kg"], "payload", "mass_kg")
     com = _vector3(raw["com_m"], "com_m")

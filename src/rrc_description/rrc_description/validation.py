@@ -3,10 +3,24 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
+from pathlib import Path
+
+import yaml
 
 
 class ParameterError(ValueError):
     """A parameter file or value that cannot be used; the message names what is wrong."""
+
+
+def read_yaml_mapping(path: Path | str, what: str, shape: str = "a mapping") -> dict:
+    """Parse a YAML file that must hold a mapping; `what` names the file kind in errors."""
+    try:
+        raw = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ParameterError(f"{path}: cannot read {what}: {exc}") from exc
+    if not isinstance(raw, dict):
+        raise ParameterError(f"{path}: {what} must be {shape}")
+    return raw
 
 
 def require_keys(raw: Mapping, keys: Iterable[str], where: str) -> None:
