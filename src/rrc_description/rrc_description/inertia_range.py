@@ -81,8 +81,10 @@ def _polish(model: pin.Model, joint: int, starts: np.ndarray, lo: np.ndarray, hi
     return sign * best
 
 
-def compute_inertia_range(payload: Payload | None = None, drives: DriveSet | None = None, n: int = 3000, seed: int = 0) -> InertiaRange:
-    """Statistics of M_ii(q) over `n` sampled non-singular configurations, min/max polished."""
+def compute_inertia_range(payload: Payload | None = None, drives: DriveSet | None = None, n: int = 3000, seed: int = 0,
+                          polish: tuple[str, ...] = ("min", "max")) -> InertiaRange:
+    """Statistics of M_ii(q) over `n` sampled non-singular configurations; the extremes named
+    in `polish` are refined by local search (the others are the sample extremes)."""
     drives = drives or load_drives()
     model = build_model(payload)
     data = model.createData()
@@ -92,8 +94,10 @@ def compute_inertia_range(payload: Payload | None = None, drives: DriveSet | Non
     minimum, maximum = diag.min(axis=0), diag.max(axis=0)
     for j in range(ref.N_JOINTS):
         order = np.argsort(diag[:, j])
-        minimum[j] = _polish(model, j, qs[order[:4]], lo, hi, +1.0)
-        maximum[j] = _polish(model, j, qs[order[-4:]], lo, hi, -1.0)
+        if "min" in polish:
+            minimum[j] = _polish(model, j, qs[order[:4]], lo, hi, +1.0)
+        if "max" in polish:
+            maximum[j] = _polish(model, j, qs[order[-4:]], lo, hi, -1.0)
     return InertiaRange(minimum, np.median(diag, axis=0), maximum, np.percentile(diag, 5, axis=0), np.percentile(diag, 95, axis=0))
 
 
@@ -114,9 +118,11 @@ class JointInertiaEnvelope:
 def inertia_envelope(n: int = 3000, seed: int = 0) -> JointInertiaEnvelope:
     """Cached envelope for the packaged drive file and payload (about 1 s to compute)."""
     beam = load_payload()
-    unloaded = compute_inertia_range(None, n=n, seed=seed)
-    rated = compute_inertia_range(beam.scaled(RATED_PAYLOAD_FACTOR), n=n, seed=seed)
-    with_beam = compute_inertia_range(beam, n=n, seed=seed)
+    unloaded = compute_inertia_range(None, n=n, seed=seed, polish=("min",))
+    rated = compute_inertia_range(beam.scaled(RATED_PAYLOAD_FACTOR), n=n, seed=seed, polish=("max",))
     median = unloaded.median.copy()
-    median[6] = with_beam.median[6]  # joint 7's Jl does not vary with pose; Fig. 3.11 varies the payload
+    # joint 7's Jl does not vary with pose (its axis carries only the tool roll and the beam);
+    # Fig. 3.11 varies the payload instead: its median case is the thesis beam.
+    loaded = build_model(beam)
+    median[6] = inertia_matrix(loaded, loaded.createData(), np.zeros(ref.N_JOINTS))[6, 6]
     return JointInertiaEnvelope(unloaded.minimum, median, rated.maximum, unloaded, rated)
