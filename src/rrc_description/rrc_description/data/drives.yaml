@@ -24,7 +24,7 @@ joint_1:
   coulomb: 15.0       # estimate: ~2% of the 900 N m limit; used by the Chapter 5 hardware case
   q_min:   -2.9       # estimate: +/-166 deg roll range, hard stops not published
   q_max:   2.9        # estimate: symmetric with q_min
-  v_max:   1.5        # catalog: CSG-50 max input 3500 rpm / 160 = 2.3 rad/s, safety margin 35%
+  v_max:   2.0        # catalog: CSG-50 max input 3500 rpm / 160 = 2.3 rad/s, margin 13%; the ISO circle passes 0.15 m from axis 1 and asks 1.7 rad/s
   tau_max: 900.0      # catalog: CSG-50 ratio 160 repeated peak torque ~ 1180 N m, margin 25%
 joint_2:
   N:       160        # catalog: CSG-50 ratio 160; same shoulder module as joint 1
@@ -41,7 +41,7 @@ joint_2:
   coulomb: 15.0       # estimate: as joint 1
   q_min:   -2.0       # estimate: +/-115 deg shoulder pitch
   q_max:   2.0        # estimate: symmetric
-  v_max:   1.5        # catalog: as joint 1
+  v_max:   1.5        # catalog: CSG-50 max input 3500 rpm / 160 = 2.3 rad/s, margin 35%
   tau_max: 900.0      # catalog: as joint 1; gravity 488 N m unloaded, ~680 N m with payload
 joint_3:
   N:       160        # catalog: CSG-32 ratio 160; elbow roll module
