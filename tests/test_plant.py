@@ -129,8 +129,17 @@ def test_command_limits_wrong_length_and_velocity_limit(drives):
     assert "wrong length" in f.limit
     torque = FlexibleArmPlant(drives, PlantConfig(mode="torque"))
     torque.reset(POSE)
-    f = torque.step(np.array([0, 0, 0, 0, 0, 0, 61.0]))
-    assert (f.joint, f.limit, f.bound) == ("joint_7", "commanded torque", 60.0)
+    # Tc into the RRC loop may reach tau_max (1 + N Kc)/(N Kc) (N Kc = 1.96) at joint 7
+    tau = drives[6].tau_max
+    tc_max = tau * 2.96 / 1.96
+    assert torque.step(np.array([0, 0, 0, 0, 0, 0, tau + 1.0])) is None
+    torque.reset(POSE)
+    f = torque.step(np.array([0, 0, 0, 0, 0, 0, tc_max + 1.0]))
+    assert (f.joint, f.limit) == ("joint_7", "commanded torque") and f.bound == pytest.approx(tc_max)
+    ideal = FlexibleArmPlant(drives, PlantConfig(mode="rigid"))
+    ideal.reset(POSE)
+    f = ideal.step(np.array([0, 0, 0, 0, 0, 0, tau + 1.0]))
+    assert (f.joint, f.limit, f.bound) == ("joint_7", "commanded torque_demand", tau)
 
 
 def test_actual_rate_limit(drives):

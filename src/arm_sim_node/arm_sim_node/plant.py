@@ -30,7 +30,7 @@ from .balanced_expm import BalancedExpm
 from .analog_model import BIAS_GEAR, BIAS_LINK, CMD, N_INPUTS, AnalogStack
 from .safety import Fault, SafetyLimits
 
-COMMAND_KIND = {"torque": "torque", "rigid": "torque", "cmf": "torque", "velocity": "velocity"}
+COMMAND_KIND = {"torque": "torque", "rigid": "torque_demand", "cmf": "torque_demand", "velocity": "velocity"}
 
 
 @dataclass(frozen=True)
@@ -51,7 +51,7 @@ class PlantConfig:
     # Coulomb friction is smoothed as tanh(gd / w): 0.02 rad/s keeps it resolvable by a 1 ms tick.
     coulomb_smoothing_rad_s: float = 0.02
     resolver_lsb_rad: float = 0.0  # 0: ideal resolver
-    dac_lsb: float = 0.0           # 0: ideal DAC; otherwise in the command's unit (N m or rad/s)
+    dac_lsb: float | tuple[float, ...] = 0.0  # 0: ideal DAC; else per-joint (or one) LSB in the command's unit (N m or rad/s)
     cmf_spec: ModelFollowingSpec = CTCMF_BASELINE
     cmf_design_inertia: tuple[float, ...] | None = None  # default: each joint's minimum Jl (SPEC 4)
 
@@ -101,9 +101,9 @@ class FlexibleArmPlant:
         self._z = np.zeros(n + N_INPUTS)   # [x; u] of the current tick
         self._ts = np.zeros(7)
         self._dt = config.dt_s
-        self._dac_lsb = config.dac_lsb
+        self._dac_lsb = np.broadcast_to(np.asarray(config.dac_lsb, dtype=float), (7,)).copy() if np.any(np.asarray(config.dac_lsb) > 0) else None
         self._friction_on = bool(config.friction_scale)
-        self._cmd_bound = self.limits.tau_max if self._kind == "torque" else self.limits.v_max
+        self._cmd_bound = self.limits.bound(self._kind)
         # [q, qd] are out[:14], Ts is out[n:]: one centred comparison checks them all (NaN fails)
         self._check_index = np.concatenate([np.arange(14), n + np.arange(7)])
         self._state_mid = np.concatenate([(self.limits.q_min + self.limits.q_max) / 2, np.zeros(14)])
@@ -171,7 +171,7 @@ class FlexibleArmPlant:
         cmd = np.asarray(cmd, dtype=float)
         if cmd.shape != (7,) or not (np.abs(cmd) <= self._cmd_bound).all():
             return self._trip(self.limits.check_command(self.t, cmd, self._kind))
-        if self._dac_lsb:
+        if self._dac_lsb is not None:
             cmd = np.round(cmd / self._dac_lsb) * self._dac_lsb
         if self._tick % self._refresh_every == 0:
             self._discretise()

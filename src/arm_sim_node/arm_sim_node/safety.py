@@ -36,23 +36,23 @@ class Fault:
 
 
 class SafetyLimits:
-    """Per-joint bounds from the drive set: q_min/q_max (rad), v_max (rad/s), tau_max (N m)."""
+    """Per-joint bounds from the drive set: q_min/q_max (rad), v_max (rad/s), tau_max (N m).
+
+    Command kinds: "velocity" (w_c, against v_max), "torque_demand" (a torque the link should
+    receive: Td of a model-following loop or the ideal source's Tc, against tau_max), "torque"
+    (Tc into an RRC loop, against tau_max (1 + N Kc)/(N Kc): the Tc that holds tau_max on the
+    transducer in steady state, Eq. 3.55; a bound of tau_max would refuse holding torques the
+    drive carries).
+    """
 
     def __init__(self, drives):
         self.q_min, self.q_max = drives.vector("q_min"), drives.vector("q_max")
         self.v_max, self.tau_max = drives.vector("v_max"), drives.vector("tau_max")
-        # Fast path: one comparison of [q, qd, Ts] against centred half-widths (NaN fails <=).
-        self._mid = np.concatenate([(self.q_min + self.q_max) / 2, np.zeros(14)])
-        self._half = np.concatenate([(self.q_max - self.q_min) / 2, self.v_max, self.tau_max])
+        n_kc = drives.vector("N") * drives.vector("Kc")
+        self.tc_max = self.tau_max * (1.0 + n_kc) / n_kc
 
-    def state_ok(self, q: np.ndarray, qd: np.ndarray, ts: np.ndarray) -> bool:
-        """True when every actual value is finite and within its limit (cheap; call check_state if not)."""
-        return bool(np.all(np.abs(np.concatenate((q, qd, ts)) - self._mid) <= self._half))
-
-    def command_ok(self, cmd: np.ndarray, kind: str) -> bool:
-        """True when `cmd` is a finite 7-vector within its limit (cheap; call check_command if not)."""
-        bound = self.tau_max if kind == "torque" else self.v_max
-        return cmd.shape == (7,) and bool(np.all(np.abs(cmd) <= bound))
+    def bound(self, kind: str) -> np.ndarray:
+        return {"velocity": self.v_max, "torque_demand": self.tau_max, "torque": self.tc_max}[kind]
 
     @staticmethod
     def _first(values: np.ndarray, over: np.ndarray) -> int | None:
@@ -60,14 +60,14 @@ class SafetyLimits:
         return int(hits[0]) if hits.size else None
 
     def check_command(self, t: float, cmd: np.ndarray, kind: str) -> Fault | None:
-        """`kind` 'torque' (N m against tau_max) or 'velocity' (rad/s against v_max)."""
+        """`kind` as in `bound` (the command's unit: N m or rad/s)."""
         if cmd.shape != (7,):
             return Fault(t, "all", f"commanded {kind}: wrong length {cmd.shape}", float("nan"), 7.0)
         bad = ~np.isfinite(cmd)
         if bad.any():
             j = int(np.flatnonzero(bad)[0])
             return Fault(t, JOINT_NAMES[j], f"non-finite commanded {kind}", float(cmd[j]), float("nan"))
-        bound = self.tau_max if kind == "torque" else self.v_max
+        bound = self.bound(kind)
         j = self._first(cmd, np.abs(cmd) > bound)
         if j is not None:
             return Fault(t, JOINT_NAMES[j], f"commanded {kind}", float(cmd[j]), float(bound[j] * np.sign(cmd[j])))

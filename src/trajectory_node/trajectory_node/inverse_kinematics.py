@@ -3,7 +3,7 @@
 Each new Cartesian point is reached from the previous joint solution by Newton steps
   dq = J+ e + (I - J+ J) z,   e = [p_d - p(q); log3(R_d R(q)^T)]  (base-frame twist error),
 with the 6x7 frame Jacobian of `tool0` in the base-aligned frame (Pinocchio). The redundancy is
-resolved explicitly: z = -k (q - q_ref) = -(k/2) grad H, H = |q - q_ref|^2, a pull towards a
+resolved explicitly: z = -k hc (q - q_ref) = -(k hc/2) grad H, H = |q - q_ref|^2, a pull towards a
 reference posture (the path's start posture, chosen away from the reference's singularities and
 the joint limits), so the elbow and wrist stay where they started instead of drifting.
 """
@@ -30,9 +30,9 @@ class PathError(ValueError):
 @dataclass(frozen=True)
 class IkSettings:
     max_iterations: int = 20
-    # fraction of the posture error removed per Newton step, in the null space only: 0.05 pulls
-    # back within ~20 command periods without fighting the task (dimensionless)
-    nullspace_gain: float = 0.05
+    # rate (1/s) at which the posture error decays in the null space: 2 1/s (0.05 per 40 Hz
+    # point) pulls back within ~0.5 s without fighting the task; per point it is rate * period
+    nullspace_rate_per_s: float = 2.0
     damping: float = 1e-8           # Tikhonov term of the pseudo-inverse (m^2): regularises only near singularities
 
 
@@ -40,7 +40,7 @@ class RecursiveIk:
     """Stateful solver: `solve(p, R)` starts from the last solution (the recursive scheme)."""
 
     def __init__(self, model: pin.Model, q_start: np.ndarray, q_min: np.ndarray, q_max: np.ndarray,
-                 q_ref: np.ndarray | None = None, settings: IkSettings = IkSettings()):
+                 q_ref: np.ndarray | None = None, settings: IkSettings = IkSettings(), period_s: float = 0.025):
         self.model, self.data = model, model.createData()
         self.frame = model.getFrameId(TOOL_FRAME)
         self.q = np.asarray(q_start, dtype=float).copy()
@@ -48,6 +48,7 @@ class RecursiveIk:
         self.q_ref = self.q.copy() if q_ref is None else np.asarray(q_ref, dtype=float)
         self.range = q_max - q_min
         self.settings = settings
+        self.period_s = period_s
 
     def pose(self, q: np.ndarray) -> pin.SE3:
         pin.framesForwardKinematics(self.model, self.data, q)
@@ -70,7 +71,7 @@ class RecursiveIk:
             j_pinv = jac.T @ np.linalg.solve(jjt, np.eye(6))
             q = q + j_pinv @ e
             if it == 0:  # the posture pull once per point, in the null space of the task
-                q = q + (np.eye(7) - j_pinv @ jac) @ (-s.nullspace_gain * (q - self.q_ref))
+                q = q + (np.eye(7) - j_pinv @ jac) @ (-s.nullspace_rate_per_s * self.period_s * (q - self.q_ref))
         e = self.error(q, p_d, r_d)
         self.q = q
         return q, float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))

@@ -53,7 +53,7 @@ class StreamingPath:
         self.spec = spec
         self.model = build_model()
         self.q_min, self.q_max = drives.vector("q_min"), drives.vector("q_max")
-        self.ik = RecursiveIk(self.model, q_start, self.q_min, self.q_max, q_ref=q_start)
+        self.ik = RecursiveIk(self.model, q_start, self.q_min, self.q_max, q_ref=q_start, period_s=spec.hc_s)
         self._points = cartesian_points(spec)
 
     def __iter__(self):

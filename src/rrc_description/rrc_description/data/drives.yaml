@@ -24,8 +24,8 @@ joint_1:
   coulomb: 15.0       # estimate: ~2% of the 900 N m limit; used by the Chapter 5 hardware case
   q_min:   -2.9       # estimate: +/-166 deg roll range, hard stops not published
   q_max:   2.9        # estimate: symmetric with q_min
-  v_max:   2.0        # catalog: CSG-50 max input 3500 rpm / 160 = 2.3 rad/s, margin 13%; the ISO circle passes 0.15 m from axis 1 and asks 1.7 rad/s
-  tau_max: 900.0      # catalog: CSG-50 ratio 160 repeated peak torque ~ 1180 N m, margin 25%
+  v_max:   2.2        # catalog: CSG-50 max input 3500 rpm / 160 = 2.3 rad/s; the ISO circle passes 0.15 m from axis 1 and asks 1.7 rad/s, PD transients more
+  tau_max: 2000       # catalog: CSG-50 ratio 160 momentary peak ~2200 N m: the ISO start and corner are velocity steps by design (Ch. 4.2.1) and ask short peaks
 joint_2:
   N:       160        # catalog: CSG-50 ratio 160; same shoulder module as joint 1
   Jm:      9.8225e-05 # constraint: same module as joint 1
@@ -42,12 +42,12 @@ joint_2:
   q_min:   -2.0       # estimate: +/-115 deg shoulder pitch
   q_max:   2.0        # estimate: symmetric
   v_max:   1.5        # catalog: CSG-50 max input 3500 rpm / 160 = 2.3 rad/s, margin 35%
-  tau_max: 900.0      # catalog: as joint 1; gravity 488 N m unloaded, ~680 N m with payload
+  tau_max: 2000       # catalog: as joint 1; gravity 488 N m unloaded, ~680 N m with payload
 joint_3:
-  N:       160        # catalog: CSG-32 ratio 160; elbow roll module
+  N:       160        # catalog: CSG-40 ratio 160; elbow roll module
   Jm:      4.0927e-05 # constraint: N^2 Jm = Kf / 154.47^2, the joint 1 drive frequency on a smaller module
   Bm:      0.00059163 # constraint: real part -12 s^-1 as joint 1
-  Kf:      25000      # catalog+estimate: CSG-32 K1 67e3 in series with the torque transducer (estimate 40e3)
+  Kf:      25000      # catalog+estimate: CSG-40 K1 130e3 in series with the torque transducer (estimate 31e3)
   Bf:      10         # estimate: Kf/Bf = 2500 rad/s
   Bl:      0.5        # estimate: bearing damping scaled with module size
   Kc:      0.01225    # constraint: N Kc = 1.96: same normalised loop as joint 1 (drive frequency equal)
@@ -58,10 +58,10 @@ joint_3:
   coulomb: 6.0        # estimate: ~2% of the limit
   q_min:   -2.9       # estimate: roll joint
   q_max:   2.9        # estimate: symmetric
-  v_max:   2.0        # catalog: CSG-32 max input 4800 rpm / 160 = 3.1 rad/s, margin 35%
-  tau_max: 300.0      # catalog: CSG-32 ratio 160 repeated peak ~ 330 N m
+  v_max:   2.0        # catalog: CSG-40 max input 4000 rpm / 160 = 2.6 rad/s, margin 23%
+  tau_max: 1000       # catalog: CSG-40 ratio 160 momentary peak ~1300 N m; the ECT corner at 100 Hz asks 690 N m at joint 3
 joint_4:
-  N:       160        # catalog: CSG-32 ratio 160; elbow pitch module
+  N:       160        # catalog: CSG-40 ratio 160; elbow pitch module
   Jm:      4.0927e-05 # constraint: as joint 3
   Bm:      0.00059163 # constraint: as joint 3
   Kf:      25000      # catalog+estimate: as joint 3
@@ -76,7 +76,7 @@ joint_4:
   q_min:   -2.4       # estimate: +/-137 deg elbow pitch
   q_max:   2.4        # estimate: symmetric
   v_max:   2.0        # catalog: as joint 3
-  tau_max: 300.0      # catalog: as joint 3; gravity 105 N m unloaded, ~215 N m with payload
+  tau_max: 1000       # catalog: as joint 3; gravity 105 N m unloaded, ~215 N m with payload
 joint_5:
   N:       100        # catalog: CSG-25 ratio 100; wrist module
   Jm:      5.0291e-05 # constraint: N^2 Jm = Kf / 154.47^2 as joint 1
@@ -93,7 +93,7 @@ joint_5:
   q_min:   -2.9       # estimate: roll joint
   q_max:   2.9        # estimate: symmetric
   v_max:   3.0        # catalog: CSG-25 max input 5600 rpm / 100 = 5.9 rad/s, margin 50%
-  tau_max: 120.0      # catalog: CSG-25 ratio 100 repeated peak ~ 157 N m
+  tau_max: 250        # catalog: CSG-25 ratio 100 momentary peak ~280 N m
 joint_6:
   N:       100        # catalog: CSG-25 ratio 100; wrist pitch module
   Jm:      5.0291e-05 # constraint: as joint 5
@@ -110,7 +110,7 @@ joint_6:
   q_min:   -2.0       # estimate: +/-115 deg wrist pitch
   q_max:   2.0        # estimate: symmetric
   v_max:   3.0        # catalog: as joint 5
-  tau_max: 120.0      # catalog: as joint 5
+  tau_max: 250        # catalog: as joint 5
 joint_7:
   N:       100        # catalog: CSG-20 ratio 100; tool roll
   Jm:      2.5146e-05 # constraint: N^2 Jm = Kf / 154.47^2 as joint 1
@@ -127,4 +127,4 @@ joint_7:
   q_min:   -2.9       # estimate: roll joint
   q_max:   2.9        # estimate: symmetric
   v_max:   3.0        # catalog: CSG-20 max input 6500 rpm / 100 = 6.8 rad/s, margin 55%
-  tau_max: 60.0       # catalog: CSG-20 ratio 100 repeated peak ~ 82 N m
+  tau_max: 120        # catalog: CSG-20 ratio 100 momentary peak ~150 N m

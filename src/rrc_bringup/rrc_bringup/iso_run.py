@@ -1,0 +1,77 @@
+"""`rrcsim run`: one controller on one case of the ISO 9283 test, headless, scored.
+
+The commanded tool points are the path's; the actual ones come from forward kinematics of the
+resolver angles at the same command instants (what /tool_pose carries). A run that trips a
+safety limit returns the fault and no metrics.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from metrics_node.iso_metrics import PathSamples, iso_metrics
+from rrc_description.drive_params import DriveSet, load_drives
+from rrc_description.robot_model import build_model, tool_pose
+from trajectory_node.iso_path import PathSpec
+from trajectory_node.joint_path import TOOL_ROTATION, JointPath, plan
+
+from .cases import build_case
+from .closed_loop import RunResult, simulate
+
+
+@dataclass(frozen=True)
+class IsoRun:
+    controller: str
+    case: str
+    description: str
+    metrics: dict | None
+    fault: dict | None
+    sim_time_s: float
+    wall_time_s: float
+    parameters: dict
+    result: RunResult
+    path: JointPath
+
+    def record(self) -> dict:
+        return {"controller": self.controller, "case": self.case, "description": self.description,
+                "metrics": self.metrics, "faults": [self.fault] if self.fault else [],
+                "sim_time_s": self.sim_time_s, "wall_time_s": self.wall_time_s, "parameters": self.parameters}
+
+
+def score(path: JointPath, q_actual: np.ndarray) -> dict:
+    """The five ISO measures from the actual joint angles at the path's command instants."""
+    model = build_model()
+    data = model.createData()
+    poses = [tool_pose(model, data, q) for q in q_actual]
+    p_act = np.array([p.translation for p in poses])
+    r_act = np.array([p.rotation for p in poses])
+    r_cmd = np.broadcast_to(TOOL_ROTATION, r_act.shape)
+    seg = path.segment_ranges
+    k0, k1 = seg["edge1"][1] - 1, seg["corner"][1]       # from the corner K on
+    corner = PathSamples(path.p_m[k0:k1], p_act[k0:k1], r_cmd[k0:k1], r_act[k0:k1])
+    m = path.spec.circle_points
+    c0 = seg["circle"][0]
+    reps = [PathSamples(path.p_m[c0 + i * m:c0 + (i + 1) * m], p_act[c0 + i * m:c0 + (i + 1) * m],
+                        r_cmd[c0 + i * m:c0 + (i + 1) * m], r_act[c0 + i * m:c0 + (i + 1) * m]) for i in range(path.spec.repetitions)]
+    return iso_metrics(corner, reps)
+
+
+def run_iso(controller: str, case: str = "baseline", repetitions: int = 5, drives: DriveSet | None = None, progress=None) -> IsoRun:
+    drives = drives or load_drives()
+    spec_case = build_case(case, controller, drives)
+    spec = PathSpec(hc_s=spec_case.gains.hc_s, repetitions=repetitions)
+    path = plan(spec, drives)
+    wall0 = time.perf_counter()
+    result = simulate(controller, spec_case.setup, path.desired, path.duration_s, spec_case.gains, progress)
+    metrics = None
+    if result.fault is None:
+        metrics = score(path, result.log["q"][: len(path.q)])
+    g = spec_case.gains
+    params = {"hc_s": g.hc_s, "kp": g.kp, "kd": g.kd, "use_acceleration": g.use_acceleration, "use_velocity": g.use_velocity,
+              "repetitions": repetitions, "payload": spec_case.setup.payload.name if spec_case.setup.payload else None,
+              "payload_estimate": spec_case.setup.payload_estimate.name if spec_case.setup.payload_estimate else None,
+              "plant_dt_s": spec_case.setup.plant_config.dt_s, "friction_scale": spec_case.setup.plant_config.friction_scale}
+    return IsoRun(controller, case, spec_case.description, metrics, result.fault.to_dict() if result.fault else None,
+                  result.sim_time_s, time.perf_counter() - wall0, params, result, path)
