@@ -9,7 +9,7 @@ export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 export MPLBACKEND := Agg
 
-.PHONY: setup test demo bench analyze check clean
+.PHONY: setup test demo bench analyze check reproduce clean
 
 setup: $(STAMP)
 
@@ -26,13 +26,16 @@ test: setup
 demo: setup
 	$(BIN)/rrcsim model
 	$(BIN)/rrcsim analyze --out out/analysis
-	$(BIN)/rrcsim bench
+	$(BIN)/rrcsim demo
 
 bench: setup
 	$(BIN)/rrcsim bench
 
 analyze: setup
 	$(BIN)/rrcsim analyze --out out/analysis
+
+reproduce: setup
+	$(BIN)/rrcsim reproduce --out out/reproduce
 
 check: setup
 	$(BIN)/rrcsim model --check

@@ -71,6 +71,70 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_run(args) -> int:
+    from metrics_node.iso_metrics import KEYS
+
+    from .iso_run import run_iso
+
+    say = _say(args.json == "-")
+    say(f"running {args.controller} on {args.case} ({args.repetitions} repetitions)")
+    last = [-1]
+
+    def progress(frac: float) -> None:
+        pct = int(frac * 100) // 10 * 10
+        if pct != last[0]:
+            last[0] = pct
+            say(f"  {pct:3d}%")
+
+    run = run_iso(args.controller, args.case, args.repetitions, progress=progress)
+    record = run.record()
+    if args.json != "-":
+        print(f"{args.controller.upper()} / {args.case}: {run.description}")
+        if run.metrics:
+            for k in KEYS:
+                print(f"  {k:<12} {run.metrics[k]:10.3f}")
+        else:
+            print(f"  no metrics: {run.fault['message']}")
+        print(f"  simulated {run.sim_time_s:.2f} s in {run.wall_time_s:.2f} s wall ({run.sim_time_s / run.wall_time_s:.1f}x real time)")
+    if args.plot:
+        from .plots import run_plots
+
+        for path in run_plots(run, args.plot):
+            say(f"wrote {path}")
+    _emit_json(record, args.json)
+    return 0 if run.metrics else 1
+
+
+def cmd_demo(args) -> int:
+    """PD and ECT on the baseline ISO test, metrics side by side (what `make demo` shows)."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from metrics_node.iso_metrics import KEYS
+
+    from .plots import LABELS
+    from .reproduce import _one
+
+    say = _say(False)
+    say(f"running PD and ECT on the baseline ISO 9283 test ({args.repetitions} circle repetitions, both cores)")
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        pd, ect = pool.map(_one, [("pd", "baseline", args.repetitions), ("ect", "baseline", args.repetitions)])
+    print(f"{'measure':<14}{'PD':>10}{'ECT':>10}{'ECT vs PD':>12}")
+    for k in KEYS:
+        a, b = pd["metrics"][k], ect["metrics"][k]
+        print(f"{LABELS[k]:<14}{a:10.3f}{b:10.3f}{100 * (b - a) / a:+11.0f}%")
+    print(f"(simulated {pd['sim_time_s']:.1f} s per run; wall {pd['wall_time_s']:.1f} s PD, {ect['wall_time_s']:.1f} s ECT)")
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from .reproduce import run_matrix, write_report
+
+    records, wall = run_matrix(jobs=args.jobs, repetitions=args.repetitions)
+    report = write_report(records, wall, args.out, args.jobs)
+    print(f"{len(records)} runs in {wall:.1f} s; wrote {report}, {Path(args.out) / 'results.json'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="rrcsim", description="Emulation of the RRC K-1607 arm and its computed-torque controllers.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -85,6 +149,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="FILE|-", help="write the figures as JSON to FILE or stdout")
     p.add_argument("--duration", type=float, default=5.0, help="simulated seconds per measurement (default 5)")
     p.set_defaults(func=cmd_bench)
+    from .cases import CASES
+    from .schemes import CONTROLLERS
+
+    p = sub.add_parser("run", help="one controller on one case of the ISO 9283 test, headless, scored")
+    p.add_argument("--controller", required=True, choices=CONTROLLERS)
+    p.add_argument("--case", default="baseline", choices=CASES)
+    p.add_argument("--repetitions", type=int, default=5, help="circle repetitions (default 5)")
+    p.add_argument("--json", metavar="FILE|-", help="write the run record as JSON to FILE or stdout")
+    p.add_argument("--plot", metavar="DIR", help="write path and error plots (PNG) into DIR")
+    p.set_defaults(func=cmd_run)
+    p = sub.add_parser("demo", help="PD and ECT on the baseline ISO test, side by side")
+    p.add_argument("--repetitions", type=int, default=5)
+    p.set_defaults(func=cmd_demo)
+    p = sub.add_parser("reproduce", help="every controller on every case, report with the thesis's findings")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2: both cores)")
+    p.add_argument("--repetitions", type=int, default=5, help="circle repetitions per run (default 5)")
+    p.set_defaults(func=cmd_reproduce)
     return parser
 
 

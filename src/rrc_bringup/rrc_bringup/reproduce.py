@@ -1,0 +1,99 @@
+"""`rrcsim reproduce --out DIR`: every controller on every case, both cores, with a report.
+
+Writes DIR/results.json (one record per run), DIR/report.md (tables, the findings of SPEC
+section 8 with holds / does not hold, the wall time) and one bar chart per case (PNG).
+"""
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+from metrics_node.iso_metrics import KEYS
+
+from .cases import CASES
+from .findings import evaluate
+from .plots import LABELS, case_bar_chart
+from .schemes import CONTROLLERS
+
+THESIS_FIGURES = {"baseline": "Fig. 4.6", "rate100": "Figs. 4.9-4.11", "payload": "Figs. 4.12-4.16", "payload_under": "Figs. 4.14-4.16",
+                  "payload_over": "Figs. 4.14-4.16", "no_acc": "Figs. 4.18-4.20", "no_acc_vel": "Figs. 4.18-4.20",
+                  "hardware": "Figs. 5.3-5.5", "hardware_payload": "Figs. 5.6-5.8"}
+
+
+def _one(job: tuple[str, str, int]) -> dict:
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from .iso_run import run_iso
+
+    controller, case, repetitions = job
+    return run_iso(controller, case, repetitions).record()
+
+
+def _bar(done: int, total: int, t0: float) -> None:
+    width = 30
+    filled = int(width * done / total)
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} runs, {time.perf_counter() - t0:5.1f} s")
+    sys.stderr.flush()
+
+
+def run_matrix(jobs: int = 2, repetitions: int = 5, controllers=CONTROLLERS, cases=CASES, progress: bool = True) -> tuple[list[dict], float]:
+    work = [(c, k, repetitions) for k in cases for c in controllers]
+    t0 = time.perf_counter()
+    records = []
+    if jobs <= 1:
+        for i, job in enumerate(work):
+            records.append(_one(job))
+            if progress:
+                _bar(i + 1, len(work), t0)
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = [pool.submit(_one, job) for job in work]
+            for i, fut in enumerate(as_completed(futures)):
+                records.append(fut.result())
+                if progress:
+                    _bar(i + 1, len(work), t0)
+    if progress:
+        sys.stderr.write("\n")
+    order = {(c, k): i for i, (c, k, _) in enumerate(work)}
+    records.sort(key=lambda r: order[(r["controller"], r["case"])])
+    return records, time.perf_counter() - t0
+
+
+def write_report(records: list[dict], wall_s: float, out_dir: Path | str, jobs: int) -> Path:
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps({"wall_time_s": wall_s, "jobs": jobs, "runs": records}, indent=2) + "\n")
+    table = {(r["controller"], r["case"]): r["metrics"] for r in records}
+    cases = list(dict.fromkeys(r["case"] for r in records))
+    lines = ["# rrcsim: the thesis's test matrix", "",
+             f"{len(records)} runs (ISO 9283 path, {records[0]['parameters']['repetitions']} circle repetitions each) in "
+             f"{wall_s:.1f} s wall time on {jobs} process(es). Units: mm and 10^-3 rad.", ""]
+    lines += ["## Findings (SPEC section 8)", "", "| thesis | ours | status |", "|---|---|---|"]
+    findings = evaluate(table)
+    for f in findings:
+        lines.append(f"| {f['finding']} | {f['ours']} | **{f['status']}** |")
+    lines.append("")
+    for case in cases:
+        rows = {r["controller"]: r for r in records if r["case"] == case}
+        lines += [f"## {case} ({THESIS_FIGURES.get(case, '')})", "", rows[next(iter(rows))]["description"], "",
+                  "| controller | " + " | ".join(LABELS[k] for k in KEYS) + " | fault |", "|---" * (len(KEYS) + 2) + "|"]
+        for c, r in rows.items():
+            m = r["metrics"]
+            cells = [f"{m[k]:.3f}" for k in KEYS] if m else ["-"] * len(KEYS)
+            fault = r["faults"][0]["message"] if r["faults"] else ""
+            lines.append(f"| {c.upper()} | " + " | ".join(cells) + f" | {fault} |")
+        png = case_bar_chart(case, {c: r["metrics"] for c, r in rows.items()}, out / f"case_{case}.png",
+                             f"{case}: ISO 9283 measures (style of {THESIS_FIGURES.get(case, '')})")
+        lines += ["", f"![{case}]({png.name})", ""]
+    lines += ["## Why findings do not hold", "",
+              "- Model-following schemes (CTCMF, CTDMF): with the reference's wrist inertias (joint 6: 0.020 kg m^2, "
+              "joint 7: 1.6e-4 kg m^2) far below the reflected rotor inertias (0.5 and 0.25 kg m^2), the discrete loop's "
+              "response to a link disturbance keeps Ts = -1.04 and -66 N m per N m at joints 6 and 7 (Fig. 4.8 reproduced, "
+              "but far larger than the thesis's), so computed torque's gravity term is counted twice at the wrist and the "
+              "wrist runs away within a few command periods; the fixed CTCMF gains designed at joint 7's 1.6e-4 kg m^2 are "
+              "unstable from 1.5x that inertia. These runs trip a safety limit and have no metrics.", ""]
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+    return out / "report.md"
