@@ -181,8 +181,31 @@ FINDINGS: list[tuple[str, Callable]] = [
 ]
 
 
+MF_REASON = ("the model-following runs trip at the wrist: joints 6 and 7 have link inertias (0.020, 1.6e-4 kg m^2, "
+             "from the reference) far below their reflected rotor inertias (0.5, 0.25 kg m^2); the loops' disturbance "
+             "response there (Fig. 4.8: Ts = -1.04 and -66 N m per N m) makes computed torque's gravity term count twice, "
+             "and the fixed CTCMF gains are unstable from 1.5x joint 7's design inertia")
+# The likely reason when a finding does not hold (or holds only in direction) with our arm.
+REASONS = {
+    "100 Hz: ECT improves by 60-90% on every measure":
+        "CO improves less: at 100 Hz the backward-difference q_d'' at the corner is 2.5x larger (dv/hc), offsetting the faster loop",
+    "Payload: ECT about unchanged":
+        "translation is unchanged; orientation improves because the beam raises joint 7's inertia from 1.6e-4 to 1.5 kg m^2, "
+        "so coupling torques move the tool roll far less",
+    "Dropping q_d'' changes little (within +/-50%)":
+        "ECT's equivalent inertia includes the motor share N Jm/Kc (Eq. 3.48), several times the link's at the wrist; "
+        "without q_d'' that feed-forward is lost. The real arm's motor share is unknown (proprietary)",
+    "Hardware: ECT beats PD by 40-80% in translation and cornering":
+        "our hardware arm (Kc +/-15%, catalog-sized friction) stays closer to ECT's model than the real one did; PD is barely affected",
+    "Hardware: PD better than ECT in orientation":
+        "our wrist friction (2 and 1 N m) and Kc errors are small against ECT's wrist torques; the thesis's were likely larger",
+    "Hardware with payload: ECT beats PD by 15-85% on every measure":
+        "as for the hardware case without payload: our model error is milder than the real arm's",
+}
+
+
 def evaluate(results: dict) -> list[dict]:
-    """One row per finding: statement, status, our numbers."""
+    """One row per finding: statement, status, our numbers, and the likely reason when it does not hold."""
     rows = []
     for statement, check in FINDINGS:
         try:
@@ -190,5 +213,10 @@ def evaluate(results: dict) -> list[dict]:
             status = "holds in direction, not in size" if ok == DIRECTION else ("holds" if ok else "does not hold")
         except _Missing as exc:
             status, numbers = "not evaluable", str(exc)
-        rows.append({"finding": statement, "status": status, "ours": numbers})
+        reason = ""
+        if status == "not evaluable":
+            reason = MF_REASON if any(c in numbers for c in ("ctcmf", "ctdmf")) else "a run it needs is missing"
+        elif status != "holds":
+            reason = REASONS.get(statement, "")
+        rows.append({"finding": statement, "status": status, "ours": numbers, "reason": reason})
     return rows

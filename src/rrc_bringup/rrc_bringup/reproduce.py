@@ -71,10 +71,12 @@ def write_report(records: list[dict], wall_s: float, out_dir: Path | str, jobs: 
     lines = ["# rrcsim: the thesis's test matrix", "",
              f"{len(records)} runs (ISO 9283 path, {records[0]['parameters']['repetitions']} circle repetitions each) in "
              f"{wall_s:.1f} s wall time on {jobs} process(es). Units: mm and 10^-3 rad.", ""]
-    lines += ["## Findings (SPEC section 8)", "", "| thesis | ours | status |", "|---|---|---|"]
+    lines += ["## Findings (SPEC section 8)", "", "| thesis | ours | status | likely reason |", "|---|---|---|---|"]
     findings = evaluate(table)
     for f in findings:
-        lines.append(f"| {f['finding']} | {f['ours']} | **{f['status']}** |")
+        lines.append(f"| {f['finding']} | {f['ours']} | **{f['status']}** | {f['reason']} |")
+    counts = {s: sum(f["status"] == s for f in findings) for s in ("holds", "holds in direction, not in size", "does not hold", "not evaluable")}
+    lines += ["", ", ".join(f"{v} {k}" for k, v in counts.items()) + f" (of {len(findings)})."]
     lines.append("")
     for case in cases:
         rows = {r["controller"]: r for r in records if r["case"] == case}
@@ -88,12 +90,6 @@ def write_report(records: list[dict], wall_s: float, out_dir: Path | str, jobs: 
         png = case_bar_chart(case, {c: r["metrics"] for c, r in rows.items()}, out / f"case_{case}.png",
                              f"{case}: ISO 9283 measures (style of {THESIS_FIGURES.get(case, '')})")
         lines += ["", f"![{case}]({png.name})", ""]
-    lines += ["## Why findings do not hold", "",
-              "- Model-following schemes (CTCMF, CTDMF): with the reference's wrist inertias (joint 6: 0.020 kg m^2, "
-              "joint 7: 1.6e-4 kg m^2) far below the reflected rotor inertias (0.5 and 0.25 kg m^2), the discrete loop's "
-              "response to a link disturbance keeps Ts = -1.04 and -66 N m per N m at joints 6 and 7 (Fig. 4.8 reproduced, "
-              "but far larger than the thesis's), so computed torque's gravity term is counted twice at the wrist and the "
-              "wrist runs away within a few command periods; the fixed CTCMF gains designed at joint 7's 1.6e-4 kg m^2 are "
-              "unstable from 1.5x that inertia. These runs trip a safety limit and have no metrics.", ""]
+    (out / "findings.json").write_text(json.dumps(findings, indent=2) + "\n")
     (out / "report.md").write_text("\n".join(lines) + "\n")
     return out / "report.md"
