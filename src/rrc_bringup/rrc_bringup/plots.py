@@ -69,9 +69,10 @@ def run_plots(run, out_dir: Path | str) -> list[Path]:
 
 
 def case_bar_chart(case: str, rows: dict, path: Path, title: str) -> Path:
-    """Grouped bars in the style of Fig. 4.6: one group per measure, one bar per controller."""
+    """Grouped bars in the style of Fig. 4.6: one group per measure, one bar per entry of `rows`
+    (controllers of one case, or cases of one controller as in Figs. 4.9-4.20)."""
     controllers = list(rows)
-    fig, ax = plt.subplots(figsize=(8, 4.2))
+    fig, ax = plt.subplots(figsize=(9.5, 4.2))
     width = 0.8 / max(1, len(controllers))
     x = np.arange(len(KEYS))
     for i, c in enumerate(controllers):
@@ -79,11 +80,14 @@ def case_bar_chart(case: str, rows: dict, path: Path, title: str) -> Path:
         values = [m[k] if m else np.nan for k in KEYS]  # a tripped run has no bars
         ax.bar(x + (i - (len(controllers) - 1) / 2) * width, values, width, label=c.upper() + ("" if m else " (tripped: no metrics)"))
     ax.set_xticks(x, [LABELS[k] for k in KEYS])
-    ax.set_yscale("log")
+    if any(m for m in rows.values()):
+        ax.set_yscale("log")
+    else:
+        ax.text(0.5, 0.5, "every run tripped a safety limit: no metrics", transform=ax.transAxes, ha="center")
     ax.set_ylabel("error (mm or 10^-3 rad)")
     ax.set_title(title, fontsize=10)
     ax.grid(True, axis="y", alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

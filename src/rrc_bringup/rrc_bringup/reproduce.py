@@ -90,6 +90,11 @@ def write_report(records: list[dict], wall_s: float, out_dir: Path | str, jobs: 
         png = case_bar_chart(case, {c: r["metrics"] for c, r in rows.items()}, out / f"case_{case}.png",
                              f"{case}: ISO 9283 measures (style of {THESIS_FIGURES.get(case, '')})")
         lines += ["", f"![{case}]({png.name})", ""]
+    lines += ["## Per controller across cases (style of Figs. 4.9-4.20, 5.3-5.8)", ""]
+    for controller in dict.fromkeys(r["controller"] for r in records):
+        rows = {r["case"]: r["metrics"] for r in records if r["controller"] == controller}
+        png = case_bar_chart(controller, rows, out / f"controller_{controller}.png", f"{controller.upper()}: ISO 9283 measures per case")
+        lines += [f"![{controller}]({png.name})", ""]
     (out / "findings.json").write_text(json.dumps(findings, indent=2) + "\n")
     (out / "report.md").write_text("\n".join(lines) + "\n")
     return out / "report.md"
