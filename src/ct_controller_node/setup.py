@@ -16,5 +16,5 @@ setup(
     maintainer_email="rrcsim@example.org",
     description="The 40 Hz motion controllers: PD, computed torque and Equivalent Computed Torque.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["ct_controller_node = ct_controller_node.ct_controller_node:main"]},
 )

@@ -16,5 +16,5 @@ setup(
     maintainer_email="rrcsim@example.org",
     description="The ISO 9283 test path and its inverse kinematics.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["trajectory_node = trajectory_node.trajectory_node:main"]},
 )

@@ -196,6 +196,10 @@ class FlexibleArmPlant:
             return self._trip(self.limits.check_state(self.t, self.x[:7], self.x[7:14], self._ts))
         return None
 
+    def disable(self, limit: str, value: float = float("nan"), bound: float = float("nan")) -> Fault:
+        """Disable the arm for a reason outside the plant (a watchdog, a lost controller)."""
+        return self._trip(Fault(self.t, "all", limit, value, bound))
+
     def _trip(self, fault: Fault) -> Fault:
         """Latch the fault and apply the brakes: link and gear rates to zero, commands ignored."""
         self.fault = fault

@@ -1,0 +1,191 @@
+"""ROS 2 node: the simulated arm with its analog loops (a thin wrapper over ``plant``).
+
+Publishes /clock and /joint_states every tick, /tool_pose at the command period, /diagnostics;
+takes /torque_command (effort = Tc or Td) or /velocity_command (velocity = w_c).
+Lockstep (default): at every tick where a command is due (every command_period_s) the plant
+waits, at most watchdog_timeout_s, for the command stamped with that tick's measurement, then
+steps; between them the DAC holds the last command. The arm's start posture comes from the
+latched /run_info (YAML, key q_start).
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from rrc_description.drive_params import load_drives
+from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns, to_time
+from rrc_description.payload import load_payload
+
+from .plant import FlexibleArmPlant, PlantConfig
+
+STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+PLANT_MODE = {("torque", "rrc"): "torque", ("torque", "cmf"): "cmf", ("velocity", "rrc"): "velocity"}
+
+
+class ArmSimNode(Node):
+    def __init__(self):
+        super().__init__("arm_sim_node")
+        p = self.declare_parameter
+        self.mode = p("mode", "lockstep").value
+        self.command_kind = p("command", "torque").value
+        self.torque_loop = p("torque_loop", "rrc").value
+        self.tick_s = p("tick_s", 0.001).value
+        self.command_period_s = p("command_period_s", 0.025).value
+        self.watchdog_s = p("watchdog_timeout_s", 2.0).value      # lockstep: longest wait for a due command
+        self.startup_s = p("startup_timeout_s", 30.0).value        # longest wait for /run_info at start
+        self.duration_s = p("duration_s", 0.0).value
+        payload = p("payload", "none").value
+        key = (self.command_kind, self.torque_loop)
+        if key not in PLANT_MODE:
+            raise ValueError(f"arm_sim_node: unsupported command={self.command_kind} with torque_loop={self.torque_loop}")
+        if self.mode != "lockstep":
+            raise ValueError(f"arm_sim_node: mode {self.mode!r} is not available yet; only lockstep is (issue 4)")
+        drives = load_drives(p("limits_file", "").value or load_drives.__defaults__[0])
+        beam = load_payload() if payload == "beam" else None
+        self.plant = FlexibleArmPlant(drives, PlantConfig(mode=PLANT_MODE[key], dt_s=self.tick_s), beam)
+        self.field = "effort" if self.command_kind == "torque" else "velocity"
+        self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
+        self.pub_state = self.create_publisher(JointState, "/joint_states", STATE_QOS)
+        self.pub_pose = self.create_publisher(PoseStamped, "/tool_pose", STATE_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS)
+        topic = "/torque_command" if self.command_kind == "torque" else "/velocity_command"
+        self.create_subscription(JointState, topic, self._on_command, STATE_QOS)
+        self.create_subscription(String, "/run_info", self._on_run_info, LATCHED_QOS)
+        self.q_start = None
+        self.pending: dict[int, np.ndarray] = {}
+        self.rejected = 0
+        self.rejections: list[str] = []
+
+    def _on_run_info(self, msg: String) -> None:
+        info = yaml.safe_load(msg.data) or {}
+        if self.q_start is None and "q_start" in info:
+            self.q_start = np.array(info["q_start"], dtype=float)
+
+    def _on_command(self, msg: JointState) -> None:
+        try:
+            cmd = joint_vector(msg, self.field)
+        except MessageError as exc:
+            self._reject(f"command refused: {exc}")
+            return
+        self.pending[to_ns(msg.header.stamp)] = cmd
+
+    def _reject(self, why: str) -> None:
+        self.rejected += 1
+        self.rejections.append(why)
+        self.get_logger().warning(why)
+        self._diagnose(DiagnosticStatus.WARN, why)
+
+    def _diagnose(self, level, message: str, values: dict | None = None) -> None:
+        arr = DiagnosticArray()
+        arr.header.stamp = to_time(self.plant.t)
+        status = DiagnosticStatus(level=level, name="arm_sim_node", message=message, hardware_id="rrc_k1607")
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in (values or {}).items()]
+        arr.status = [status]
+        self.pub_diag.publish(arr)
+
+    def _publish_state(self) -> None:
+        m = self.plant.measurement()
+        self.pub_clock.publish(Clock(clock=to_time(m.t_s)))
+        self.pub_state.publish(joint_state(m.t_s, m.q, m.qd, m.ts))
+
+    def _publish_pose(self) -> None:
+        pose = self.plant.tool_pose()
+        msg = PoseStamped()
+        msg.header.stamp = to_time(self.plant.t)
+        msg.header.frame_id = "base_link"
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in pose.translation)
+        qx, qy, qz, qw = _quaternion(pose.rotation)
+        msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z, msg.pose.orientation.w = qx, qy, qz, qw
+        self.pub_pose.publish(msg)
+
+    def _wait(self, predicate, what: str, timeout_s: float | None = None, republish=None) -> bool:
+        """Spin until predicate() or timeout; `republish` re-sends the due state every 0.25 s
+        (a late subscriber then still gets it; the controller ignores stamps it has answered)."""
+        timeout_s = self.watchdog_s if timeout_s is None else timeout_s
+        start = time.monotonic()
+        last = start
+        while not predicate():
+            now = time.monotonic()
+            if now - start > timeout_s:
+                self._fault_message = f"lockstep: waited {timeout_s:g} s for {what}; arm disabled"
+                return False
+            if republish is not None and now - last > 0.25:
+                republish()
+                last = now
+            rclpy.spin_once(self, timeout_sec=0.01)
+        return True
+
+    def run_lockstep(self) -> int:
+        if not self._wait(lambda: self.q_start is not None, "/run_info with q_start", self.startup_s):
+            self.get_logger().error(self._fault_message)
+            self._diagnose(DiagnosticStatus.ERROR, self._fault_message)
+            return 1
+        cmd = self.plant.reset(self.q_start)
+        every = int(round(self.command_period_s / self.tick_s))
+        n_ticks = int(round(self.duration_s / self.tick_s)) if self.duration_s > 0 else None
+        k = 0
+        while rclpy.ok() and (n_ticks is None or k < n_ticks):
+            self._publish_state()
+            if k % every == 0:
+                self._publish_pose()
+                due = to_ns(to_time(self.plant.t))
+                if not self._wait(lambda: due in self.pending, f"the {self.field} command stamped t={self.plant.t:.3f} s",
+                                  republish=self._publish_state):
+                    self.plant.disable(self._fault_message)
+                    self.get_logger().error(self._fault_message)
+                    self._diagnose(DiagnosticStatus.ERROR, self._fault_message)
+                    return 1
+                cmd = self.pending.pop(due)
+                for stale in [s for s in self.pending if s < due]:
+                    self.pending.pop(stale)
+                    self._reject(f"stale command stamped {stale / 1e9:.3f} s refused")
+            fault = self.plant.step(cmd)
+            if fault is not None:
+                self.get_logger().error(fault.message)
+                self._diagnose(DiagnosticStatus.ERROR, fault.message, fault.to_dict())
+                self._publish_state()
+                return 1
+            k += 1
+        self._publish_state()
+        self._diagnose(DiagnosticStatus.OK, "done", {"ticks": k, "rejected": self.rejected})
+        return 0
+
+
+def _quaternion(r: np.ndarray) -> tuple[float, float, float, float]:
+    import pinocchio as pin
+
+    q = pin.Quaternion(r)
+    return float(q.x), float(q.y), float(q.z), float(q.w)
+
+
+def main(argv=None) -> int:
+    rclpy.init(args=argv if argv is not None else sys.argv)
+    code = 0
+    try:
+        node = ArmSimNode()
+        code = node.run_lockstep()
+        node.destroy_node()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 130
+    finally:
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

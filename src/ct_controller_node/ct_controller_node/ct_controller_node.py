@@ -1,0 +1,142 @@
+"""ROS 2 lifecycle node: the 1/hc motion controller (PD, CT or ECT), a thin wrapper over
+``control_laws``. configure: validate gains, build the model; activate: start answering.
+
+Lockstep: at each control instant t_k (a multiple of hc on the plant's clock) it waits for the
+/joint_states and the /desired_joint_states stamped t_k and publishes the command stamped t_k:
+/velocity_command (pd), /torque_command (ect; ct with the analog loop) or /torque_demand (ct with
+the 1 kHz loop). On its first tick after activation it seeds its backward differences at q_d.
+"""
+from __future__ import annotations
+
+import sys
+
+from sensor_msgs.msg import JointState
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from rrc_description.drive_params import load_drives
+from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns
+from rrc_description.payload import load_payload
+
+from .control_laws import ControllerGains, GainError, MotionController
+
+STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+NS = 1_000_000_000
+
+
+class CtControllerNode(LifecycleNode):
+    def __init__(self):
+        super().__init__("ct_controller_node")
+        p = self.declare_parameter
+        p("law", "ect")
+        p("kp", 200.0)
+        p("kd", 20.0)
+        p("hc_s", 0.025)
+        p("use_acceleration", True)
+        p("use_velocity", True)
+        p("torque_loop", "rrc")   # for law ct: cmf (analog) -> /torque_command, dmf (1 kHz) -> /torque_demand
+        p("payload_estimate", "none")  # none | beam | beam_x0.75 | beam_x1.25
+        p("autostart", False)
+        self.controller: MotionController | None = None
+        self.active = False
+        self.seeded = False
+        self.states: dict[int, JointState] = {}
+        self.desired: dict[int, JointState] = {}
+        self.pub = None
+        self.last_answered = -1  # stamp (ns) of the last command sent: a re-sent state is not answered twice
+        self.last_msg = None
+
+    def on_configure(self, state: State) -> TransitionCallbackReturn:
+        g = lambda name: self.get_parameter(name).value  # noqa: E731
+        law = g("law")
+        try:
+            gains = ControllerGains(kp=float(g("kp")), kd=float(g("kd")), hc_s=float(g("hc_s")),
+                                    use_acceleration=bool(g("use_acceleration")), use_velocity=bool(g("use_velocity")))
+            estimate = None
+            name = g("payload_estimate")
+            if name != "none":
+                beam = load_payload()
+                estimate = beam if name == "beam" else beam.scaled(float(name.split("x")[-1]))
+            self.controller = MotionController(law, gains, load_drives(), estimate)
+        except (GainError, ValueError) as exc:
+            self.get_logger().error(f"configure refused: {exc}")
+            return TransitionCallbackReturn.FAILURE
+        topic = {"pd": "/velocity_command", "ect": "/torque_command"}.get(law)
+        if law == "ct":
+            topic = "/torque_demand" if g("torque_loop") == "dmf" else "/torque_command"
+        self.pub = self.create_publisher(JointState, topic, STATE_QOS)
+        self.create_subscription(JointState, "/joint_states", self._on_state, STATE_QOS)
+        self.create_subscription(JointState, "/desired_joint_states", self._on_desired, STATE_QOS)
+        self.period_ns = int(round(gains.hc_s * NS))
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: State) -> TransitionCallbackReturn:
+        self.active, self.seeded = True, False
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: State) -> TransitionCallbackReturn:
+        self.active = False
+        return super().on_deactivate(state)
+
+    def _on_state(self, msg: JointState) -> None:
+        stamp = to_ns(msg.header.stamp)
+        if stamp % self.period_ns == 0:
+            self.states[stamp] = msg
+            self._try(stamp)
+
+    def _on_desired(self, msg: JointState) -> None:
+        stamp = to_ns(msg.header.stamp)
+        self.desired[stamp] = msg
+        self._try(stamp)
+
+    def _try(self, stamp: int) -> None:
+        if stamp <= self.last_answered:
+            # a re-sent state (the plant is still waiting: our command may have been lost before
+            # discovery completed): send the same command again, never recompute it
+            if stamp == self.last_answered and stamp in self.states and self.last_msg is not None:
+                self.pub.publish(self.last_msg)
+            self.states.pop(stamp, None)
+            self.desired.pop(stamp, None)
+            return
+        if not self.active or stamp not in self.states or stamp not in self.desired:
+            return
+        try:
+            state, desired = self.states.pop(stamp), self.desired.pop(stamp)
+            q, qd = joint_vector(state, "position"), joint_vector(state, "velocity")
+            q_d = joint_vector(desired, "position")
+        except MessageError as exc:
+            self.get_logger().warning(f"message refused: {exc}")
+            return
+        if not self.seeded:
+            self.controller.activate(q_d)
+            self.seeded = True
+        out = self.controller.update(q_d, q, qd)
+        t_s = stamp / NS
+        msg = joint_state(t_s, velocity=out) if self.controller.law == "pd" else joint_state(t_s, effort=out)
+        self.pub.publish(msg)
+        self.last_answered, self.last_msg = stamp, msg
+        for old in [s for s in self.states if s < stamp]:
+            self.states.pop(old)
+
+
+def main(argv=None) -> int:
+    rclpy.init(args=argv if argv is not None else sys.argv)
+    try:
+        node = CtControllerNode()
+        if node.get_parameter("autostart").value:
+            if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+                return 1
+            node.trigger_activate()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,54 @@
+"""JointState conventions of CONVENTIONS.md: names joint_1..joint_7, SI units, the stamp of the
+measurement a command answers. Conversion and validation, shared by every node.
+
+Imports ROS message types only (no rclpy): plain data in, plain data out.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from sensor_msgs.msg import JointState
+
+from .k1607_reference import JOINT_NAMES
+
+NS = 1_000_000_000
+
+
+def to_time(t_s: float) -> Time:
+    """Sim time in s -> builtin_interfaces/Time, rounded to the nanosecond (stamps must match exactly)."""
+    ns = int(round(t_s * NS))
+    return Time(sec=ns // NS, nanosec=ns % NS)
+
+
+def to_ns(stamp: Time) -> int:
+    return stamp.sec * NS + stamp.nanosec
+
+
+def joint_state(t_s: float, position=None, velocity=None, effort=None) -> JointState:
+    msg = JointState()
+    msg.header.stamp = to_time(t_s)
+    msg.name = list(JOINT_NAMES)
+    msg.position = [] if position is None else [float(v) for v in position]
+    msg.velocity = [] if velocity is None else [float(v) for v in velocity]
+    msg.effort = [] if effort is None else [float(v) for v in effort]
+    return msg
+
+
+class MessageError(ValueError):
+    """A message refused at the boundary; the text says what is wrong with it."""
+
+
+def joint_vector(msg: JointState, field: str) -> np.ndarray:
+    """The `field` (position|velocity|effort) of a JointState as a (7,) array, validated."""
+    names = list(msg.name)
+    if names != list(JOINT_NAMES):
+        raise MessageError(f"joint names {names} are not {list(JOINT_NAMES)}")
+    values = list(getattr(msg, field))
+    if len(values) != len(JOINT_NAMES):
+        raise MessageError(f"{field} has {len(values)} values, expected 7")
+    bad = [JOINT_NAMES[i] for i, v in enumerate(values) if not math.isfinite(v)]
+    if bad:
+        raise MessageError(f"{field} is not finite at {', '.join(bad)}")
+    return np.array(values, dtype=float)

@@ -1,0 +1,77 @@
+"""ROS 2 node: the ISO path (a thin wrapper over ``joint_path``). Publishes the latched
+/run_info (YAML: q_start, rates, repetitions, segments) once, then on each /clock tick that is a
+control instant /desired_joint_states (position = q_d) and /desired_pose, stamped with that tick.
+"""
+from __future__ import annotations
+
+import sys
+
+import yaml
+from geometry_msgs.msg import PoseStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from rrc_description.drive_params import load_drives
+from rrc_description.messages import joint_state, to_ns, to_time
+
+from .iso_path import PathSpec
+from .joint_path import plan
+
+STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+NS = 1_000_000_000
+
+
+class TrajectoryNode(Node):
+    def __init__(self):
+        super().__init__("trajectory_node")
+        hc = self.declare_parameter("hc_s", 0.025).value
+        reps = self.declare_parameter("repetitions", 5).value
+        controller = self.declare_parameter("controller", "").value
+        self.path = plan(PathSpec(hc_s=hc, repetitions=reps), load_drives())
+        self.period_ns = int(round(hc * NS))
+        self.pub_q = self.create_publisher(JointState, "/desired_joint_states", STATE_QOS)
+        self.pub_p = self.create_publisher(PoseStamped, "/desired_pose", STATE_QOS)
+        info = self.create_publisher(String, "/run_info", LATCHED_QOS)
+        info.publish(String(data=yaml.safe_dump({
+            "path": "ISO 9283 corner + circle (trajectory_node.iso_path)", "hc_s": hc, "repetitions": reps,
+            "controller": controller, "q_start": [float(v) for v in self.path.q[0]],
+            "segments": {k: list(v) for k, v in self.path.segment_ranges.items()},
+            "circle_points": self.path.spec.circle_points, "duration_s": self.path.duration_s})))
+        self.create_subscription(Clock, "/clock", self._on_clock, CLOCK_QOS)
+
+    def _on_clock(self, msg: Clock) -> None:
+        stamp = to_ns(msg.clock)
+        if stamp % self.period_ns:
+            return
+        t_s = stamp / NS
+        self.pub_q.publish(joint_state(t_s, position=self.path.desired(t_s)))
+        k = min(int(round(t_s / self.path.spec.hc_s)), len(self.path.p_m) - 1)
+        pose = PoseStamped()
+        pose.header.stamp = to_time(t_s)
+        pose.header.frame_id = "base_link"
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in self.path.p_m[k])
+        pose.pose.orientation.w = 1.0
+        self.pub_p.publish(pose)
+
+
+def main(argv=None) -> int:
+    rclpy.init(args=argv if argv is not None else sys.argv)
+    try:
+        rclpy.spin(TrajectoryNode())
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

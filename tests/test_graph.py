@@ -1,0 +1,113 @@
+"""The first slice of the ROS 2 node graph (issue 4): plant, controller and trajectory as
+separate processes in lockstep reproduce the headless run exactly; a missing controller is
+waited for at most the watchdog timeout, then the arm is disabled with a message."""
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from rrc_bringup.closed_loop import ArmSetup, simulate
+from rrc_description.drive_params import load_drives
+from trajectory_node.iso_path import PathSpec
+from trajectory_node.joint_path import plan
+
+_DOMAIN = [60 + os.getpid() % 100]
+
+
+def _env():
+    _DOMAIN[0] += 1  # every test its own DDS domain, so runs never cross-talk
+    return dict(os.environ, ROS_DOMAIN_ID=str(_DOMAIN[0] % 200 + 1), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+                AMENT_PREFIX_PATH=sys.prefix, OPENBLAS_NUM_THREADS="1")
+
+
+def _start(env, module, *params):
+    args = [sys.executable, "-m", module, "--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _stop(procs):
+    for p in procs:
+        if p.poll() is None:
+            p.terminate()
+    for p in procs:
+        try:
+            p.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def _record_run(env, plant_params, others, duration_s):
+    """Start `others`, then the plant; record /joint_states positions at the 40 Hz instants."""
+    import rclpy
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    procs = [_start(env, *o) for o in others]
+    old = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
+    os.environ.update({k: env[k] for k in old})
+    rclpy.init()
+    rec = {}
+    try:
+        node = Node("graph_test_probe")
+
+        def on_state(msg):
+            ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            if ns % 25_000_000 == 0:
+                rec[ns] = np.array(msg.position)
+
+        node.create_subscription(JointState, "/joint_states", on_state, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        time.sleep(1.0)
+        plant = _start(env, "arm_sim_node.arm_sim_node", f"duration_s:={duration_s}", *plant_params)
+        procs.append(plant)
+        deadline = time.monotonic() + 120
+        while plant.poll() is None and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        for _ in range(20):
+            rclpy.spin_once(node, timeout_sec=0.02)
+        output = plant.stdout.read() if plant.poll() is not None else ""
+        return plant.returncode, output, rec
+    finally:
+        rclpy.try_shutdown()
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        _stop(procs)
+
+
+@pytest.mark.parametrize("law, command", [("ect", "torque"), ("pd", "velocity")])
+def test_lockstep_graph_equals_headless_run(law, command):
+    duration = 6.0  # the 5 s settle and the first second of the corner section
+    env = _env()
+    code, output, rec = _record_run(env, [f"command:={command}"],
+                                    [("trajectory_node.trajectory_node", "repetitions:=1"),
+                                     ("ct_controller_node.ct_controller_node", f"law:={law}", "autostart:=true",
+                                      f"kp:={200.0 if law == 'ect' else 6.0}")], duration)
+    assert code == 0, output
+    drives = load_drives()
+    path = plan(PathSpec(repetitions=1), drives)
+    ref = simulate(law, ArmSetup(drives), path.desired, duration)
+    pairs = [(rec[int(round(t * 1e9))], q) for t, q in zip(ref.log["t"], ref.log["q"]) if int(round(t * 1e9)) in rec]
+    assert len(pairs) > 200  # nearly every control instant was seen
+    moved = np.abs(ref.log["q"][-1] - ref.log["q"][0]).max()
+    assert moved > 1e-3  # the compared stretch includes motion
+    worst = max(np.abs(a - b).max() for a, b in pairs)
+    assert worst <= 1e-9 * max(1.0, moved)
+
+
+def test_lockstep_waits_at_most_the_watchdog_then_disables_the_arm():
+    env = _env()
+    t0 = time.monotonic()
+    code, output, _ = _record_run(env, ["watchdog_timeout_s:=1.5"], [("trajectory_node.trajectory_node", "repetitions:=1")], 2.0)
+    waited = time.monotonic() - t0
+    assert code == 1
+    assert "waited 1.5 s for the effort command stamped t=0.000 s; arm disabled" in output
+    assert waited < 30
