@@ -16,5 +16,5 @@ setup(
     maintainer_email="rrcsim@example.org",
     description="ISO 9283 path metrics: cornering overshoot, path accuracy, L2 and orientation errors.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["metrics_node = metrics_node.metrics_node:main"]},
 )

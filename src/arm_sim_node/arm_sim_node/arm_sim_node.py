@@ -50,6 +50,7 @@ class ArmSimNode(Node):
         self.startup_s = p("startup_timeout_s", 30.0).value        # longest wait for /run_info at start
         self.duration_s = p("duration_s", 0.0).value
         payload = p("payload", "none").value
+        self.require_pose_subscriber = p("require_pose_subscriber", False).value  # a metrics node must listen first
         key = (self.command_kind, self.torque_loop)
         if key not in PLANT_MODE:
             raise ValueError(f"arm_sim_node: unsupported command={self.command_kind} with torque_loop={self.torque_loop}")
@@ -131,7 +132,8 @@ class ArmSimNode(Node):
         return True
 
     def run_lockstep(self) -> int:
-        if not self._wait(lambda: self.q_start is not None, "/run_info with q_start", self.startup_s):
+        ready = lambda: self.q_start is not None and (not self.require_pose_subscriber or self.pub_pose.get_subscription_count() > 0)  # noqa: E731
+        if not self._wait(ready, "/run_info with q_start" + (" and a /tool_pose subscriber" if self.require_pose_subscriber else ""), self.startup_s):
             self.get_logger().error(self._fault_message)
             self._diagnose(DiagnosticStatus.ERROR, self._fault_message)
             return 1

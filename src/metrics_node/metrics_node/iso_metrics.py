@@ -94,3 +94,22 @@ def iso_metrics(corner: PathSamples, repetitions: list[PathSamples]) -> dict[str
     out = circle_metrics(repetitions)
     out["CO_mm"] = cornering_overshoot_mm(corner)
     return {k: out[k] for k in KEYS}
+
+
+def score_path(p_cmd: np.ndarray, p_act: np.ndarray, r_cmd: np.ndarray, r_act: np.ndarray,
+               segments: dict, circle_points: int, repetitions: int) -> dict[str, float]:
+    """The five measures of a whole ISO run sampled at the command instants (index k = t/hc).
+
+    `segments` maps edge1/corner/circle to [start, stop) sample ranges (trajectory_node's
+    /run_info); the cornering section runs from the corner point (last sample of edge1) to the
+    end of the second edge; the circle is cut into `repetitions` runs of `circle_points`.
+    """
+    k0, k1 = segments["edge1"][1] - 1, segments["corner"][1]
+    c0 = segments["circle"][0]
+    need = c0 + circle_points * repetitions
+    if len(p_act) < need:
+        raise MetricsError(f"run has {len(p_act)} samples, the path needs {need}")
+    corner = PathSamples(p_cmd[k0:k1], p_act[k0:k1], r_cmd[k0:k1], r_act[k0:k1])
+    reps = [PathSamples(*(a[c0 + i * circle_points:c0 + (i + 1) * circle_points] for a in (p_cmd, p_act, r_cmd, r_act)))
+            for i in range(repetitions)]
+    return iso_metrics(corner, reps)

@@ -126,6 +126,21 @@ def cmd_demo(args) -> int:
     return 0
 
 
+def cmd_bringup(args) -> int:
+    from .bringup import run_graph
+
+    record = run_graph(args.controller, args.case, args.repetitions, args.mode, say=_say(False), log_dir=args.logs)
+    if args.json != "-":
+        if record["metrics"]:
+            for k, v in record["metrics"].items():
+                print(f"  {k:<12} {v:10.3f}")
+            print(f"  simulated {record['sim_time_s']:.2f} s in {record['wall_time_s']:.1f} s wall (lockstep {record['lockstep_speed']:.2f}x real time)")
+        else:
+            print(f"  no metrics: {record['faults'][0]['message']}")
+    _emit_json(record, args.json)
+    return 0 if record["metrics"] else 1
+
+
 def cmd_reproduce(args) -> int:
     from .reproduce import run_matrix, write_report
 
@@ -159,6 +174,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="FILE|-", help="write the run record as JSON to FILE or stdout")
     p.add_argument("--plot", metavar="DIR", help="write path and error plots (PNG) into DIR")
     p.set_defaults(func=cmd_run)
+    p = sub.add_parser("bringup", help="the node graph, one process per node, run to the end and scored")
+    p.add_argument("--controller", required=True, choices=CONTROLLERS)
+    p.add_argument("--case", default="baseline", choices=CASES)
+    p.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
+    p.add_argument("--repetitions", type=int, default=5)
+    p.add_argument("--json", metavar="FILE|-")
+    p.add_argument("--logs", metavar="DIR", help="where each node's output goes (default: a temporary directory)")
+    p.set_defaults(func=cmd_bringup)
     p = sub.add_parser("demo", help="PD and ECT on the baseline ISO test, side by side")
     p.add_argument("--repetitions", type=int, default=5)
     p.set_defaults(func=cmd_demo)
@@ -177,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except (ValueError, OSError) as exc:  # ParameterError, DesignError, file errors: no traceback for the user
+    except (ValueError, OSError, RuntimeError) as exc:  # ParameterError, DesignError, file errors, a failed graph
         print(f"rrcsim: error: {exc}", file=sys.stderr)
         return 2
 

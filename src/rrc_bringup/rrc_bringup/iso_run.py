@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from metrics_node.iso_metrics import PathSamples, iso_metrics
+from metrics_node.iso_metrics import score_path
 from rrc_description.drive_params import DriveSet, load_drives
 from rrc_description.robot_model import build_model, tool_pose
 from trajectory_node.iso_path import PathSpec
@@ -48,14 +48,7 @@ def score(path: JointPath, q_actual: np.ndarray) -> dict:
     p_act = np.array([p.translation for p in poses])
     r_act = np.array([p.rotation for p in poses])
     r_cmd = np.broadcast_to(TOOL_ROTATION, r_act.shape)
-    seg = path.segment_ranges
-    k0, k1 = seg["edge1"][1] - 1, seg["corner"][1]       # from the corner K on
-    corner = PathSamples(path.p_m[k0:k1], p_act[k0:k1], r_cmd[k0:k1], r_act[k0:k1])
-    m = path.spec.circle_points
-    c0 = seg["circle"][0]
-    reps = [PathSamples(path.p_m[c0 + i * m:c0 + (i + 1) * m], p_act[c0 + i * m:c0 + (i + 1) * m],
-                        r_cmd[c0 + i * m:c0 + (i + 1) * m], r_act[c0 + i * m:c0 + (i + 1) * m]) for i in range(path.spec.repetitions)]
-    return iso_metrics(corner, reps)
+    return score_path(path.p_m[: len(p_act)], p_act, r_cmd, r_act, path.segment_ranges, path.spec.circle_points, path.spec.repetitions)
 
 
 def run_iso(controller: str, case: str = "baseline", repetitions: int = 5, drives: DriveSet | None = None, progress=None) -> IsoRun:

@@ -35,17 +35,31 @@ class TrajectoryNode(Node):
         hc = self.declare_parameter("hc_s", 0.025).value
         reps = self.declare_parameter("repetitions", 5).value
         controller = self.declare_parameter("controller", "").value
+        # with a metrics node in the graph: hold /run_info (which starts the plant) until the
+        # metrics node listens, so no commanded pose is published into the void
+        self.require_pose_subscriber = self.declare_parameter("require_pose_subscriber", False).value
         self.path = plan(PathSpec(hc_s=hc, repetitions=reps), load_drives())
         self.period_ns = int(round(hc * NS))
         self.pub_q = self.create_publisher(JointState, "/desired_joint_states", STATE_QOS)
         self.pub_p = self.create_publisher(PoseStamped, "/desired_pose", STATE_QOS)
-        info = self.create_publisher(String, "/run_info", LATCHED_QOS)
-        info.publish(String(data=yaml.safe_dump({
+        self.pub_info = self.create_publisher(String, "/run_info", LATCHED_QOS)
+        self.info_text = yaml.safe_dump({
             "path": "ISO 9283 corner + circle (trajectory_node.iso_path)", "hc_s": hc, "repetitions": reps,
             "controller": controller, "q_start": [float(v) for v in self.path.q[0]],
             "segments": {k: list(v) for k, v in self.path.segment_ranges.items()},
-            "circle_points": self.path.spec.circle_points, "duration_s": self.path.duration_s})))
+            "circle_points": self.path.spec.circle_points, "duration_s": self.path.duration_s})
         self.create_subscription(Clock, "/clock", self._on_clock, CLOCK_QOS)
+        self.info_sent = False
+        self.info_timer = self.create_timer(0.05, self._publish_info_when_ready)
+
+    def _publish_info_when_ready(self) -> None:
+        if self.info_sent:
+            return
+        if self.require_pose_subscriber and (self.pub_p.get_subscription_count() < 1 or self.pub_q.get_subscription_count() < 1):
+            return
+        self.pub_info.publish(String(data=self.info_text))
+        self.info_sent = True
+        self.info_timer.cancel()
 
     def _on_clock(self, msg: Clock) -> None:
         stamp = to_ns(msg.clock)

@@ -1,0 +1,107 @@
+"""ROS 2 node: scores the run live (a thin wrapper over ``iso_metrics.score_path``).
+
+Takes the latched /run_info (segments, circle points, repetitions), /desired_pose and
+/tool_pose matched by stamp; when every sample of the path has arrived it publishes the five
+measures on /diagnostics (name metrics_node, message "done"), writes them to json_path if set,
+and exits.
+"""
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from std_msgs.msg import String
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from rrc_description.messages import to_ns
+
+from .iso_metrics import MetricsError, score_path
+
+STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+NS = 1_000_000_000
+
+
+def pose_arrays(msg: PoseStamped) -> tuple[np.ndarray, np.ndarray]:
+    p, o = msg.pose.position, msg.pose.orientation
+    x, y, z, w = o.x, o.y, o.z, o.w
+    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return np.array([p.x, p.y, p.z]), r
+
+
+class MetricsNode(Node):
+    def __init__(self):
+        super().__init__("metrics_node")
+        self.json_path = self.declare_parameter("json_path", "").value
+        self.info = None
+        self.cmd: dict[int, PoseStamped] = {}
+        self.act: dict[int, PoseStamped] = {}
+        self.result: dict | None = None
+        self.pub = self.create_publisher(DiagnosticArray, "/diagnostics", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        self.create_subscription(String, "/run_info", self._on_info, LATCHED_QOS)
+        self.create_subscription(PoseStamped, "/desired_pose", lambda m: self._on_pose(self.cmd, m), STATE_QOS)
+        self.create_subscription(PoseStamped, "/tool_pose", lambda m: self._on_pose(self.act, m), STATE_QOS)
+
+    def _on_info(self, msg: String) -> None:
+        self.info = yaml.safe_load(msg.data)
+        self.period_ns = int(round(self.info["hc_s"] * NS))
+        seg = self.info["segments"]
+        self.need = seg["circle"][0] + self.info["circle_points"] * self.info["repetitions"]
+
+    def _on_pose(self, store: dict, msg: PoseStamped) -> None:
+        store[to_ns(msg.header.stamp)] = msg
+        if self.info is not None and self.result is None:
+            self._maybe_score()
+
+    def _maybe_score(self) -> None:
+        stamps = [k * self.period_ns for k in range(self.need)]
+        if not all(s in self.cmd and s in self.act for s in stamps):
+            return
+        cmd = [pose_arrays(self.cmd[s]) for s in stamps]
+        act = [pose_arrays(self.act[s]) for s in stamps]
+        try:
+            self.result = score_path(np.array([c[0] for c in cmd]), np.array([a[0] for a in act]),
+                                     np.array([c[1] for c in cmd]), np.array([a[1] for a in act]),
+                                     self.info["segments"], self.info["circle_points"], self.info["repetitions"])
+        except MetricsError as exc:
+            self.get_logger().error(f"cannot score the run: {exc}")
+            self.result = {}
+            return
+        arr = DiagnosticArray()
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name="metrics_node", message="done")
+        status.values = [KeyValue(key=k, value=repr(v)) for k, v in self.result.items()]
+        arr.status = [status]
+        self.pub.publish(arr)
+        if self.json_path:
+            with open(self.json_path, "w") as f:
+                json.dump(self.result, f, indent=2)
+        self.get_logger().info("ISO metrics: " + ", ".join(f"{k} {v:.4f}" for k, v in self.result.items()))
+
+
+def main(argv=None) -> int:
+    rclpy.init(args=argv if argv is not None else sys.argv)
+    code = 0
+    try:
+        node = MetricsNode()
+        while rclpy.ok() and node.result is None:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        code = 0 if node.result else 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 130
+    finally:
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,104 @@
+"""ROS 2 node: the 1 kHz discrete model-following torque loop of CTDMF (a thin wrapper over
+``discrete_loop``). /torque_demand (Td, 1/hc) and /joint_states (Ts in effort, every tick) in,
+/torque_command (Tc) out every tick, stamped with the state it answers. R, S, T are rescheduled
+from M_ii(q) of the controllers' model whenever a new Td arrives (the computed-torque rate).
+Lockstep: at a control instant it waits for the Td of that instant before answering.
+"""
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from sensor_msgs.msg import JointState
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from rrc_description.drive_params import load_drives
+from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns
+from rrc_description.payload import load_payload
+from rrc_description.robot_model import build_model, inertia_matrix
+
+from .discrete_loop import DiscreteModelFollowingLoop
+
+STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+NS = 1_000_000_000
+
+
+class TorqueLoopNode(Node):
+    def __init__(self):
+        super().__init__("torque_loop_node")
+        self.hc_ns = int(round(self.declare_parameter("hc_s", 0.025).value * NS))
+        estimate = self.declare_parameter("payload_estimate", "none").value
+        beam = None
+        if estimate != "none":
+            beam = load_payload() if estimate == "beam" else load_payload().scaled(float(estimate.split("x")[-1]))
+        drives = load_drives()
+        self.model = build_model(beam)
+        self.data = self.model.createData()
+        self.loop = DiscreteModelFollowingLoop(drives)
+        n_kc = drives.vector("N") * drives.vector("Kc")
+        self.hold_scale = (1.0 + n_kc) / n_kc   # the RRC loop holds a still link with Tc = S Ts (Eq. 3.55)
+        self.pub = self.create_publisher(JointState, "/torque_command", STATE_QOS)
+        self.create_subscription(JointState, "/torque_demand", self._on_demand, STATE_QOS)
+        self.create_subscription(JointState, "/joint_states", self._on_state, STATE_QOS)
+        self.demands: dict[int, np.ndarray] = {}
+        self.states: dict[int, JointState] = {}
+        self.td = None
+        self.started = False
+        self.last_answered = -1
+        self.last_msg = None
+
+    def _on_demand(self, msg: JointState) -> None:
+        try:
+            self.demands[to_ns(msg.header.stamp)] = joint_vector(msg, "effort")
+        except MessageError as exc:
+            self.get_logger().warning(f"torque demand refused: {exc}")
+            return
+        self._drain()
+
+    def _on_state(self, msg: JointState) -> None:
+        stamp = to_ns(msg.header.stamp)
+        if stamp <= self.last_answered:
+            if stamp == self.last_answered and self.last_msg is not None:
+                self.pub.publish(self.last_msg)  # a re-sent state: the same answer again
+            return
+        self.states[stamp] = msg
+        self._drain()
+
+    def _drain(self) -> None:
+        for stamp in sorted(self.states):
+            is_control = stamp % self.hc_ns == 0
+            if is_control and stamp not in self.demands:
+                return  # wait for this instant's Td
+            msg = self.states.pop(stamp)
+            q, ts = joint_vector(msg, "position"), joint_vector(msg, "effort")
+            if is_control:
+                self.td = self.demands.pop(stamp)
+                self.loop.schedule(np.diag(inertia_matrix(self.model, self.data, q)))
+                if not self.started:
+                    self.loop.activate(self.hold_scale * ts, ts)
+                    self.started = True
+            if self.td is None:
+                return
+            tc = self.loop.update(self.td, ts)
+            out = joint_state(stamp / NS, effort=tc)
+            self.pub.publish(out)
+            self.last_answered, self.last_msg = stamp, out
+
+
+def main(argv=None) -> int:
+    rclpy.init(args=argv if argv is not None else sys.argv)
+    try:
+        rclpy.spin(TorqueLoopNode())
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
