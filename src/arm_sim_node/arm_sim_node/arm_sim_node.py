@@ -69,6 +69,8 @@ class ArmSimNode(Node):
         self.create_subscription(String, "/run_info", self._on_run_info, LATCHED_QOS)
         self.q_start = None
         self.pending: dict[int, np.ndarray] = {}
+        self.due_ns: int | None = None      # stamp of the command the plant is waiting for
+        self.last_used_ns = -1
         self.rejected = 0
         self.rejections: list[str] = []
 
@@ -78,12 +80,21 @@ class ArmSimNode(Node):
             self.q_start = np.array(info["q_start"], dtype=float)
 
     def _on_command(self, msg: JointState) -> None:
+        """Validate at the boundary: names, length, finiteness, and the stamp (only the command
+        due now is taken; one stamped before it or after the plant's present is refused)."""
         try:
             cmd = joint_vector(msg, self.field)
         except MessageError as exc:
             self._reject(f"command refused: {exc}")
             return
-        self.pending[to_ns(msg.header.stamp)] = cmd
+        stamp = to_ns(msg.header.stamp)
+        now = to_ns(to_time(self.plant.t))
+        if stamp > now:
+            self._reject(f"command refused: stamp {stamp / 1e9:.6f} s is in the future (plant at {now / 1e9:.6f} s)")
+        elif self.due_ns is not None and stamp < self.due_ns or stamp <= self.last_used_ns:
+            self._reject(f"command refused: stamp {stamp / 1e9:.6f} s is in the past (due {now / 1e9:.6f} s)")
+        else:
+            self.pending[stamp] = cmd
 
     def _reject(self, why: str) -> None:
         self.rejected += 1
@@ -145,7 +156,7 @@ class ArmSimNode(Node):
             self._publish_state()
             if k % every == 0:
                 self._publish_pose()
-                due = to_ns(to_time(self.plant.t))
+                due = self.due_ns = to_ns(to_time(self.plant.t))
                 if not self._wait(lambda: due in self.pending, f"the {self.field} command stamped t={self.plant.t:.3f} s",
                                   republish=self._publish_state):
                     self.plant.disable(self._fault_message)
@@ -153,9 +164,8 @@ class ArmSimNode(Node):
                     self._diagnose(DiagnosticStatus.ERROR, self._fault_message)
                     return 1
                 cmd = self.pending.pop(due)
-                for stale in [s for s in self.pending if s < due]:
-                    self.pending.pop(stale)
-                    self._reject(f"stale command stamped {stale / 1e9:.3f} s refused")
+                self.due_ns, self.last_used_ns = None, due
+                self.pending.clear()
             fault = self.plant.step(cmd)
             if fault is not None:
                 self.get_logger().error(fault.message)
