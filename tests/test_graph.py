@@ -62,9 +62,13 @@ def _record_run(env, plant_params, others, duration_s):
             if ns % 25_000_000 == 0:
                 rec[ns] = np.array(msg.position)
 
+        from geometry_msgs.msg import PoseStamped
+
         node.create_subscription(JointState, "/joint_states", on_state, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        # the plant starts only once this probe listens to /tool_pose: discovery is done, nothing is missed
+        node.create_subscription(PoseStamped, "/tool_pose", lambda m: None, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
         time.sleep(1.0)
-        plant = _start(env, "arm_sim_node.arm_sim_node", f"duration_s:={duration_s}", *plant_params)
+        plant = _start(env, "arm_sim_node.arm_sim_node", f"duration_s:={duration_s}", "require_pose_subscriber:=true", *plant_params)
         procs.append(plant)
         deadline = time.monotonic() + 120
         while plant.poll() is None and time.monotonic() < deadline:
@@ -109,5 +113,45 @@ def test_lockstep_waits_at_most_the_watchdog_then_disables_the_arm():
     code, output, _ = _record_run(env, ["watchdog_timeout_s:=1.5"], [("trajectory_node.trajectory_node", "repetitions:=1")], 2.0)
     waited = time.monotonic() - t0
     assert code == 1
-    assert "waited 1.5 s for the effort command stamped t=0.000 s; arm disabled" in output
+    assert "t=0.0000 s: all: lockstep: waited 1.5 s for the effort command stamped t=0.000 s; arm disabled" in output
     assert waited < 30
+
+
+def _run_plant_realtime(env, others, params, timeout=120):
+    procs = [_start(env, *o) for o in others]
+    try:
+        time.sleep(1.5)
+        args = [sys.executable, "-m", "arm_sim_node.arm_sim_node", "--ros-args", "-p", "mode:=realtime"]
+        for p in params:
+            args += ["-p", p]
+        plant = subprocess.run(args, env=env, capture_output=True, text=True, timeout=timeout)
+        return plant.returncode, plant.stdout + plant.stderr
+    finally:
+        _stop(procs)
+
+
+def test_realtime_run_is_paced_by_the_wall_clock_and_reports_jitter():
+    import json
+
+    code, log = _run_plant_realtime(_env(), [("trajectory_node.trajectory_node", "repetitions:=1"),
+                                             ("ct_controller_node.ct_controller_node", "law:=pd", "kp:=6.0", "autostart:=true")],
+                                    ["command:=velocity", "duration_s:=10.0"])
+    assert code == 0, log
+    summary = json.loads(log.split("realtime summary: ", 1)[1].splitlines()[0])
+    assert summary["ticks"] == 10000
+    assert summary["wall_s"] >= 9.99  # never faster than the wall clock
+    for key in ("jitter_p50_us", "jitter_p99_us", "jitter_max_us", "latency_p50_ms", "latency_p99_ms", "latency_max_ms"):
+        assert np.isfinite(summary[key]) and summary[key] >= 0, key
+    assert summary["jitter_p50_us"] <= summary["jitter_p99_us"] <= summary["jitter_max_us"]
+    assert 0 <= summary["held_commands"] < 400 and summary["deadline_misses"] >= 0
+
+
+def test_realtime_watchdog_disables_the_arm_without_a_controller():
+    t0 = time.monotonic()
+    code, log = _run_plant_realtime(_env(), [("trajectory_node.trajectory_node", "repetitions:=1")],
+                                    ["command:=torque", "duration_s:=20.0", "watchdog_timeout_s:=1.0"])
+    assert code == 1
+    assert "watchdog: no valid command for 1 s; arm disabled" in log
+    fault_t = float(log.split("watchdog:")[0].rsplit("t=", 1)[1].split(" s")[0])
+    assert 0.9 <= fault_t <= 1.6  # within its timeout, on the plant's clock
+    assert time.monotonic() - t0 < 30

@@ -2,6 +2,8 @@
 
 Publishes /clock and /joint_states every tick, /tool_pose at the command period, /diagnostics;
 takes /torque_command (effort = Tc or Td) or /velocity_command (velocity = w_c).
+Real time (mode realtime): paced by the wall clock, the newest valid command held (ZOH), a
+watchdog, and a jitter/latency summary on /diagnostics at the end.
 Lockstep (default): at every tick where a command is due (every command_period_s) the plant
 waits, at most watchdog_timeout_s, for the command stamped with that tick's measurement, then
 steps; between them the DAC holds the last command. The arm's start posture comes from the
@@ -9,6 +11,7 @@ latched /run_info (YAML, key q_start).
 """
 from __future__ import annotations
 
+import json
 import sys
 import time
 
@@ -54,8 +57,8 @@ class ArmSimNode(Node):
         key = (self.command_kind, self.torque_loop)
         if key not in PLANT_MODE:
             raise ValueError(f"arm_sim_node: unsupported command={self.command_kind} with torque_loop={self.torque_loop}")
-        if self.mode != "lockstep":
-            raise ValueError(f"arm_sim_node: mode {self.mode!r} is not available yet; only lockstep is (issue 4)")
+        if self.mode not in ("lockstep", "realtime"):
+            raise ValueError(f"arm_sim_node: mode must be lockstep or realtime, got {self.mode!r}")
         drives = load_drives(p("limits_file", "").value or load_drives.__defaults__[0])
         beam = load_payload() if payload == "beam" else None
         self.plant = FlexibleArmPlant(drives, PlantConfig(mode=PLANT_MODE[key], dt_s=self.tick_s), beam)
@@ -89,12 +92,91 @@ class ArmSimNode(Node):
             return
         stamp = to_ns(msg.header.stamp)
         now = to_ns(to_time(self.plant.t))
+        if self.mode == "realtime":
+            self._accept_realtime(stamp, now, cmd)
+            return
         if stamp > now:
             self._reject(f"command refused: stamp {stamp / 1e9:.6f} s is in the future (plant at {now / 1e9:.6f} s)")
         elif self.due_ns is not None and stamp < self.due_ns or stamp <= self.last_used_ns:
             self._reject(f"command refused: stamp {stamp / 1e9:.6f} s is in the past (due {now / 1e9:.6f} s)")
         else:
             self.pending[stamp] = cmd
+
+    def _accept_realtime(self, stamp: int, now: int, cmd: np.ndarray) -> None:
+        """Real time: the newest command wins; a stamp ahead of the plant, older than the one held,
+        or older than the watchdog is refused."""
+        if stamp > now:
+            self._reject(f"command refused: stamp {stamp / 1e9:.6f} s is in the future (plant at {now / 1e9:.6f} s)")
+        elif stamp <= self.last_used_ns:
+            self._reject(f"command refused: stamp {stamp / 1e9:.6f} s is older than the command held")
+        elif now - stamp > self.watchdog_s * 1e9:
+            self._reject(f"command refused: stamp {stamp / 1e9:.6f} s is older than the watchdog ({self.watchdog_s:g} s)")
+        else:
+            self.rt_command, self.last_used_ns = cmd, stamp
+            self.rt_last_command_wall = time.perf_counter()
+            sent = self.rt_sent_wall.pop(stamp, None)
+            if sent is not None:
+                self.rt_latency.append(self.rt_last_command_wall - sent)
+
+    def run_realtime(self) -> int:
+        """Paced by the wall clock at 1/tick_s; a missing command is held (ZOH) and counted; no
+        command for watchdog_timeout_s disables the arm. Reports jitter, misses and latency."""
+        ready = lambda: self.q_start is not None and (not self.require_pose_subscriber or self.pub_pose.get_subscription_count() > 0)  # noqa: E731
+        if not self._wait(ready, "/run_info with q_start", self.startup_s):
+            self.get_logger().error(self._fault_message + "; arm not started")
+            return 1
+        self.rt_command = self.plant.reset(self.q_start)
+        self.rt_sent_wall, self.rt_latency = {}, []
+        every = int(round(self.command_period_s / self.tick_s))
+        n_ticks = int(round(self.duration_s / self.tick_s)) if self.duration_s > 0 else None
+        jitter, held, misses = [], 0, 0
+        start = time.perf_counter()
+        self.rt_last_command_wall = start
+        k, code, answered_at = 0, 0, -1
+        while rclpy.ok() and (n_ticks is None or k < n_ticks):
+            ideal = start + k * self.tick_s
+            while True:  # wait for the tick, taking commands meanwhile
+                remaining = ideal - time.perf_counter()
+                if remaining <= 0:
+                    break
+                rclpy.spin_once(self, timeout_sec=min(remaining, 0.0005))
+            late = time.perf_counter() - ideal
+            jitter.append(late)
+            misses += late > self.tick_s
+            rclpy.spin_once(self, timeout_sec=0.0)
+            if k % every == 0:
+                if k > 0 and answered_at < self.last_used_ns:
+                    answered_at = self.last_used_ns
+                elif k > 0:
+                    held += 1  # no new command for the last instant: the DAC holds the old one
+                self.rt_sent_wall[to_ns(to_time(self.plant.t))] = time.perf_counter()
+                self._publish_state()
+                self._publish_pose()
+            else:
+                self._publish_state()
+            if time.perf_counter() - self.rt_last_command_wall > self.watchdog_s:
+                fault = self.plant.disable(f"watchdog: no valid command for {self.watchdog_s:g} s")
+                self.get_logger().error(fault.message)
+                self._diagnose(DiagnosticStatus.ERROR, fault.message, fault.to_dict())
+                code = 1
+                break
+            fault = self.plant.step(self.rt_command)
+            if fault is not None:
+                self.get_logger().error(fault.message)
+                self._diagnose(DiagnosticStatus.ERROR, fault.message, fault.to_dict())
+                code = 1
+                break
+            k += 1
+        us = np.array(jitter) * 1e6
+        lat = np.array(self.rt_latency) * 1e3 if self.rt_latency else np.zeros(1)
+        summary = {"ticks": k, "wall_s": round(time.perf_counter() - start, 3), "jitter_p50_us": round(float(np.percentile(us, 50)), 1),
+                   "jitter_p99_us": round(float(np.percentile(us, 99)), 1), "jitter_max_us": round(float(us.max()), 1),
+                   "deadline_misses": int(misses), "held_commands": held, "latency_p50_ms": round(float(np.percentile(lat, 50)), 3),
+                   "latency_p99_ms": round(float(np.percentile(lat, 99)), 3), "latency_max_ms": round(float(lat.max()), 3),
+                   "rejected": self.rejected}
+        self.get_logger().info("realtime summary: " + json.dumps(summary))
+        self._diagnose(DiagnosticStatus.OK if code == 0 else DiagnosticStatus.ERROR, "done" if code == 0 else "disabled", summary)
+        return code
 
     def _reject(self, why: str) -> None:
         self.rejected += 1
@@ -134,7 +216,7 @@ class ArmSimNode(Node):
         while not predicate():
             now = time.monotonic()
             if now - start > timeout_s:
-                self._fault_message = f"lockstep: waited {timeout_s:g} s for {what}; arm disabled"
+                self._fault_message = f"lockstep: waited {timeout_s:g} s for {what}"
                 return False
             if republish is not None and now - last > 0.25:
                 republish()
@@ -145,8 +227,8 @@ class ArmSimNode(Node):
     def run_lockstep(self) -> int:
         ready = lambda: self.q_start is not None and (not self.require_pose_subscriber or self.pub_pose.get_subscription_count() > 0)  # noqa: E731
         if not self._wait(ready, "/run_info with q_start" + (" and a /tool_pose subscriber" if self.require_pose_subscriber else ""), self.startup_s):
-            self.get_logger().error(self._fault_message)
-            self._diagnose(DiagnosticStatus.ERROR, self._fault_message)
+            self.get_logger().error(self._fault_message + "; arm not started")
+            self._diagnose(DiagnosticStatus.ERROR, self._fault_message + "; arm not started")
             return 1
         cmd = self.plant.reset(self.q_start)
         every = int(round(self.command_period_s / self.tick_s))
@@ -159,9 +241,9 @@ class ArmSimNode(Node):
                 due = self.due_ns = to_ns(to_time(self.plant.t))
                 if not self._wait(lambda: due in self.pending, f"the {self.field} command stamped t={self.plant.t:.3f} s",
                                   republish=self._publish_state):
-                    self.plant.disable(self._fault_message)
-                    self.get_logger().error(self._fault_message)
-                    self._diagnose(DiagnosticStatus.ERROR, self._fault_message)
+                    fault = self.plant.disable(self._fault_message)
+                    self.get_logger().error(fault.message)
+                    self._diagnose(DiagnosticStatus.ERROR, fault.message, fault.to_dict())
                     return 1
                 cmd = self.pending.pop(due)
                 self.due_ns, self.last_used_ns = None, due
@@ -190,7 +272,7 @@ def main(argv=None) -> int:
     code = 0
     try:
         node = ArmSimNode()
-        code = node.run_lockstep()
+        code = node.run_lockstep() if node.mode == "lockstep" else node.run_realtime()
         node.destroy_node()
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 130

@@ -26,6 +26,8 @@ class Fault:
     def message(self) -> str:
         if self.limit.startswith("non-finite"):
             return f"t={self.time_s:.4f} s: {self.joint}: {self.limit} ({self.value!r}); arm disabled"
+        if np.isnan(self.value) and np.isnan(self.bound):  # a reason from outside the plant (watchdog)
+            return f"t={self.time_s:.4f} s: {self.joint}: {self.limit}; arm disabled"
         return f"t={self.time_s:.4f} s: {self.joint}: {self.limit} {self.value:.6g} beyond {self.bound:.6g}; arm disabled"
 
     def to_dict(self) -> dict:

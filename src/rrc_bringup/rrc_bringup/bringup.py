@@ -88,12 +88,13 @@ class Graph:
 
 def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mode: str = "lockstep",
               say=lambda s: None, log_dir: str | None = None, timeout_s: float = 3600.0) -> dict:
-    if mode != "lockstep":
-        raise ValueError("only --mode lockstep is available in the node graph so far")
+    if mode not in ("lockstep", "realtime"):
+        raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
     logs = Path(log_dir or tempfile.mkdtemp(prefix="rrcsim-graph-"))
     logs.mkdir(parents=True, exist_ok=True)
     metrics_json = logs / "metrics.json"
     nodes, duration = graph_nodes(controller, case, repetitions, str(metrics_json))
+    nodes[-1][1].append(f"mode:={mode}")
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
@@ -139,9 +140,14 @@ def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mod
                 metrics = json.loads(metrics_json.read_text())
             except (subprocess.TimeoutExpired, OSError, json.JSONDecodeError) as exc:
                 fault = {"message": f"metrics_node gave no result: {exc}"}
-        return {"controller": controller, "case": case, "mode": mode, "metrics": metrics, "faults": [fault] if fault else [],
-                "sim_time_s": duration, "wall_time_s": wall, "lockstep_speed": duration / wall if fault is None else None,
-                "logs": str(logs)}
+        record = {"controller": controller, "case": case, "mode": mode, "metrics": metrics, "faults": [fault] if fault else [],
+                  "sim_time_s": duration, "wall_time_s": wall, "logs": str(logs)}
+        if mode == "lockstep":
+            record["lockstep_speed"] = duration / wall if fault is None else None
+        else:
+            lines = [ln for ln in (logs / "arm_sim_node.log").read_text().splitlines() if "realtime summary: " in ln]
+            record["realtime"] = json.loads(lines[-1].split("realtime summary: ", 1)[1]) if lines else None
+        return record
     finally:
         graph.teardown()
         for s, h in previous.items():

@@ -134,7 +134,10 @@ def cmd_bringup(args) -> int:
         if record["metrics"]:
             for k, v in record["metrics"].items():
                 print(f"  {k:<12} {v:10.3f}")
-            print(f"  simulated {record['sim_time_s']:.2f} s in {record['wall_time_s']:.1f} s wall (lockstep {record['lockstep_speed']:.2f}x real time)")
+            if record["mode"] == "lockstep":
+                print(f"  simulated {record['sim_time_s']:.2f} s in {record['wall_time_s']:.1f} s wall (lockstep {record['lockstep_speed']:.2f}x real time)")
+            else:
+                print(f"  real time: {record['realtime']}")
         else:
             print(f"  no metrics: {record['faults'][0]['message']}")
     _emit_json(record, args.json)
