@@ -27,6 +27,7 @@ demo: setup
 	$(BIN)/rrcsim model
 	$(BIN)/rrcsim analyze --out out/analysis
 	$(BIN)/rrcsim demo
+	ROS_DOMAIN_ID=$${ROS_DOMAIN_ID:-42} $(BIN)/rrcsim bringup --controller ect --logs out/graph
 
 bench: setup
 	$(BIN)/rrcsim bench

@@ -59,8 +59,14 @@ def _record_run(env, plant_params, others, duration_s):
 
         def on_state(msg):
             ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            rec.setdefault("all_states", []).append(ns)
             if ns % 25_000_000 == 0:
                 rec[ns] = np.array(msg.position)
+
+        def on_desired(msg):
+            rec.setdefault("desired", []).append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
+
+        node.create_subscription(JointState, "/desired_joint_states", on_desired, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
 
         from geometry_msgs.msg import PoseStamped
 
@@ -101,6 +107,12 @@ def test_lockstep_graph_equals_headless_run(law, command):
     ref = simulate(law, ArmSetup(drives), path.desired, duration)
     pairs = [(rec[int(round(t * 1e9))], q) for t, q in zip(ref.log["t"], ref.log["q"]) if int(round(t * 1e9)) in rec]
     assert len(pairs) > 200  # nearly every control instant was seen
+    # topic rates as specified (sim time): /joint_states every 1 ms tick, /desired_joint_states every hc
+    # (a Python probe may drop a few of the 1 kHz messages under load: count >= 95%, all on the grid)
+    states = np.unique(rec["all_states"])
+    assert len(states) >= 0.95 * (duration * 1000 + 1) and np.all(states % 1_000_000 == 0) and np.diff(states).min() == 1_000_000
+    desired = np.unique(rec["desired"])
+    assert len(desired) >= 0.95 * (duration / 0.025) and np.all(desired % 25_000_000 == 0) and np.diff(desired).min() == 25_000_000
     moved = np.abs(ref.log["q"][-1] - ref.log["q"][0]).max()
     assert moved > 1e-3  # the compared stretch includes motion
     worst = max(np.abs(a - b).max() for a, b in pairs)
@@ -155,3 +167,33 @@ def test_realtime_watchdog_disables_the_arm_without_a_controller():
     fault_t = float(log.split("watchdog:")[0].rsplit("t=", 1)[1].split(" s")[0])
     assert 0.9 <= fault_t <= 1.6  # within its timeout, on the plant's clock
     assert time.monotonic() - t0 < 30
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_controller_killed_mid_run_disables_the_arm_within_the_watchdog(mode):
+    """SIGKILL the controller 3 s into the run: lockstep waits at most its timeout and names the
+    command it waited for; real time trips the watchdog."""
+    env = _env()
+    procs = [_start(env, "trajectory_node.trajectory_node", "repetitions:=1"),
+             _start(env, "ct_controller_node.ct_controller_node", "law:=pd", "kp:=6.0", "autostart:=true")]
+    try:
+        time.sleep(1.5)
+        args = [sys.executable, "-m", "arm_sim_node.arm_sim_node", "--ros-args", "-p", f"mode:={mode}", "-p", "command:=velocity",
+                "-p", "duration_s:=30.0", "-p", "watchdog_timeout_s:=1.0"]
+        plant = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        procs.append(plant)
+        time.sleep(4.0)
+        assert plant.poll() is None
+        procs[1].kill()  # SIGKILL: no goodbye
+        killed_at = time.monotonic()
+        plant.wait(timeout=30)
+        stopped_after = time.monotonic() - killed_at
+        log = plant.stdout.read()
+    finally:
+        _stop(procs)
+    assert plant.returncode == 1
+    assert stopped_after < 10
+    if mode == "lockstep":
+        assert "lockstep: waited 1 s for the velocity command stamped t=" in log and "arm disabled" in log
+    else:
+        assert "watchdog: no valid command for 1 s; arm disabled" in log

@@ -24,6 +24,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -43,23 +44,25 @@ PLANT_MODE = {("torque", "rrc"): "torque", ("torque", "cmf"): "cmf", ("velocity"
 class ArmSimNode(Node):
     def __init__(self):
         super().__init__("arm_sim_node")
-        p = self.declare_parameter
-        self.mode = p("mode", "lockstep").value
-        self.command_kind = p("command", "torque").value
-        self.torque_loop = p("torque_loop", "rrc").value
-        self.tick_s = p("tick_s", 0.001).value
-        self.command_period_s = p("command_period_s", 0.025).value
-        self.watchdog_s = p("watchdog_timeout_s", 2.0).value      # lockstep: longest wait for a due command
-        self.startup_s = p("startup_timeout_s", 30.0).value        # longest wait for /run_info at start
-        self.duration_s = p("duration_s", 0.0).value
-        payload = p("payload", "none").value
-        self.require_pose_subscriber = p("require_pose_subscriber", False).value  # a metrics node must listen first
+        def p(name, default, description):
+            return self.declare_parameter(name, default, ParameterDescriptor(description=description, read_only=True))
+
+        self.mode = p("mode", "lockstep", "lockstep (wait for every due command) or realtime (wall-clock paced)").value
+        self.command_kind = p("command", "torque", "torque: /torque_command into the torque loops; velocity: /velocity_command into the velocity loops").value
+        self.torque_loop = p("torque_loop", "rrc", "rrc (the RRC lead loop) or cmf (plus the analog model-following loop)").value
+        self.tick_s = p("tick_s", 0.001, "plant tick, s (1 kHz)").value
+        self.command_period_s = p("command_period_s", 0.025, "period at which commands are due, s (1/hc, or 0.001 with the 1 kHz loop)").value
+        self.watchdog_s = p("watchdog_timeout_s", 2.0, "lockstep: longest wait for a due command; realtime: oldest command kept, s").value
+        self.startup_s = p("startup_timeout_s", 30.0, "longest wait for /run_info at start, s").value
+        self.duration_s = p("duration_s", 0.0, "simulated time to run, s (0: until stopped)").value
+        payload = p("payload", "none", "none or beam (the thesis's 12.2 kg beam at tool0)").value
+        self.require_pose_subscriber = p("require_pose_subscriber", False, "start only once /tool_pose has a subscriber (a metrics node)").value
         key = (self.command_kind, self.torque_loop)
         if key not in PLANT_MODE:
             raise ValueError(f"arm_sim_node: unsupported command={self.command_kind} with torque_loop={self.torque_loop}")
         if self.mode not in ("lockstep", "realtime"):
             raise ValueError(f"arm_sim_node: mode must be lockstep or realtime, got {self.mode!r}")
-        drives = load_drives(p("limits_file", "").value or load_drives.__defaults__[0])
+        drives = load_drives(p("limits_file", "", "drive and limit parameter file (default: the packaged drives.yaml)").value or load_drives.__defaults__[0])
         beam = load_payload() if payload == "beam" else None
         self.plant = FlexibleArmPlant(drives, PlantConfig(mode=PLANT_MODE[key], dt_s=self.tick_s), beam)
         self.field = "effort" if self.command_kind == "torque" else "velocity"

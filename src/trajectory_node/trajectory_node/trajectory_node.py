@@ -1,12 +1,14 @@
 """ROS 2 node: the ISO path (a thin wrapper over ``joint_path``). Publishes the latched
 /run_info (YAML: q_start, rates, repetitions, segments) once, then on each /clock tick that is a
-control instant /desired_joint_states (position = q_d) and /desired_pose, stamped with that tick.
+control instant /desired_joint_states (position = q_d) and /desired_pose, stamped with that tick;
+"done" on /diagnostics when the last repetition is over (q_d is then held at the path's end).
 """
 from __future__ import annotations
 
 import sys
 
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -42,6 +44,8 @@ class TrajectoryNode(Node):
         self.period_ns = int(round(hc * NS))
         self.pub_q = self.create_publisher(JointState, "/desired_joint_states", STATE_QOS)
         self.pub_p = self.create_publisher(PoseStamped, "/desired_pose", STATE_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS)
+        self.done_sent = False
         self.pub_info = self.create_publisher(String, "/run_info", LATCHED_QOS)
         self.info_text = yaml.safe_dump({
             "path": "ISO 9283 corner + circle (trajectory_node.iso_path)", "hc_s": hc, "repetitions": reps,
@@ -66,6 +70,13 @@ class TrajectoryNode(Node):
         if stamp % self.period_ns:
             return
         t_s = stamp / NS
+        if t_s >= self.path.duration_s - 1e-9 and not self.done_sent:
+            arr = DiagnosticArray()
+            arr.header.stamp = to_time(t_s)
+            arr.status = [DiagnosticStatus(level=DiagnosticStatus.OK, name="trajectory_node", message="done",
+                                           values=[KeyValue(key="repetitions", value=str(self.path.spec.repetitions))])]
+            self.pub_diag.publish(arr)
+            self.done_sent = True
         self.pub_q.publish(joint_state(t_s, position=self.path.desired(t_s)))
         k = min(int(round(t_s / self.path.spec.hc_s)), len(self.path.p_m) - 1)
         pose = PoseStamped()
