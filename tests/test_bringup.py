@@ -71,3 +71,40 @@ def test_bringup_leaves_no_orphans_on_signal(tmp_path, sig):
     time.sleep(0.5)
     assert [p for p in nodes if _alive(p)] == []
     assert proc.returncode != 0
+
+
+def test_config_files_are_current_and_valid(tmp_path):
+    import yaml
+
+    from rrc_bringup.bringup import CONFIG_DIR, GRAPH_CASES, case_parameters
+
+    for case in GRAPH_CASES:
+        committed = yaml.safe_load((CONFIG_DIR / f"{case}.yaml").read_text())
+        assert committed == case_parameters(case), case
+        for node, body in committed.items():
+            assert set(body) == {"ros__parameters"}, node
+
+
+def test_params_file_wins_and_graph_timing_is_refused(tmp_path):
+    from rrc_bringup.bringup import apply_params_file
+
+    nodes = [("arm_sim_node.arm_sim_node", ["watchdog_timeout_s:=2.0", "payload:=none"])]
+    f = tmp_path / "p.yaml"
+    f.write_text("arm_sim_node:\n  ros__parameters:\n    watchdog_timeout_s: 0.5\n")
+    (module, params), = apply_params_file(nodes, str(f))
+    assert params == ["payload:=none", f"__params_file:={f}"]
+    f.write_text("trajectory_node:\n  ros__parameters:\n    hc_s: 0.01\n")
+    with pytest.raises(ValueError, match="trajectory_node sets hc_s: the graph's timing comes from --case"):
+        apply_params_file([("trajectory_node.trajectory_node", [])], str(f))
+
+
+def test_params_file_reaches_the_nodes(tmp_path):
+    """Gains from the file win over the case's: kp = -5 makes the controller refuse to configure,
+    and bring-up stops the whole graph with the node named."""
+    f = tmp_path / "p.yaml"
+    f.write_text("ct_controller_node:\n  ros__parameters:\n    kp: -5.0\n")
+    logs = tmp_path / "logs"
+    run = _bringup(_env(), "--controller", "ect", "--repetitions", "1", "--params", str(f), "--logs", str(logs), timeout=120)
+    assert run.returncode == 2
+    assert "node ct_controller_node exited" in run.stderr
+    assert "configure refused: ect: kp must be positive and finite, got -5.0" in (logs / "ct_controller_node.log").read_text()

@@ -129,7 +129,7 @@ def cmd_demo(args) -> int:
 def cmd_bringup(args) -> int:
     from .bringup import run_graph
 
-    record = run_graph(args.controller, args.case, args.repetitions, args.mode, say=_say(False), log_dir=args.logs)
+    record = run_graph(args.controller, args.case, args.repetitions, args.mode, say=_say(False), log_dir=args.logs, params_file=args.params)
     if args.json != "-":
         if record["metrics"]:
             for k, v in record["metrics"].items():
@@ -184,6 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repetitions", type=int, default=5)
     p.add_argument("--json", metavar="FILE|-")
     p.add_argument("--logs", metavar="DIR", help="where each node's output goes (default: a temporary directory)")
+    p.add_argument("--params", metavar="FILE", help="ros__parameters YAML (see src/rrc_bringup/config/); its keys win over the case's")
     p.set_defaults(func=cmd_bringup)
     p = sub.add_parser("demo", help="PD and ECT on the baseline ISO test, side by side")
     p.add_argument("--repetitions", type=int, default=5)
