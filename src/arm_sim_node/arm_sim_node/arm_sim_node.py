@@ -170,6 +170,10 @@ class ArmSimNode(Node):
                 code = 1
                 break
             k += 1
+            if k % 1000 == 0:  # 1 Hz
+                recent = np.array(jitter[-1000:]) * 1e6
+                self._diagnose(DiagnosticStatus.OK, "running", {"t_s": round(self.plant.t, 3), "jitter_p99_us": round(float(np.percentile(recent, 99)), 1),
+                                                                "deadline_misses": int(misses), "held_commands": held, "rejected": self.rejected})
         us = np.array(jitter) * 1e6
         lat = np.array(self.rt_latency) * 1e3 if self.rt_latency else np.zeros(1)
         summary = {"ticks": k, "wall_s": round(time.perf_counter() - start, 3), "jitter_p50_us": round(float(np.percentile(us, 50)), 1),
@@ -258,6 +262,8 @@ class ArmSimNode(Node):
                 self._publish_state()
                 return 1
             k += 1
+            if k % 1000 == 0:  # 1 Hz on the plant's clock
+                self._diagnose(DiagnosticStatus.OK, "running", {"t_s": round(self.plant.t, 3), "rejected": self.rejected})
         self._publish_state()
         self._diagnose(DiagnosticStatus.OK, "done", {"ticks": k, "rejected": self.rejected})
         return 0

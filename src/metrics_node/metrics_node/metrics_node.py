@@ -25,7 +25,7 @@ from rrc_description.messages import to_ns
 
 from .iso_metrics import MetricsError, score_path
 
-STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)  # a deep queue: nothing is dropped while scoring
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 NS = 1_000_000_000
 
@@ -47,6 +47,7 @@ class MetricsNode(Node):
         self.cmd: dict[int, PoseStamped] = {}
         self.act: dict[int, PoseStamped] = {}
         self.result: dict | None = None
+        self.pairs = 0
         self.pub = self.create_publisher(DiagnosticArray, "/diagnostics", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(String, "/run_info", self._on_info, LATCHED_QOS)
         self.create_subscription(PoseStamped, "/desired_pose", lambda m: self._on_pose(self.cmd, m), STATE_QOS)
@@ -59,8 +60,12 @@ class MetricsNode(Node):
         self.need = seg["circle"][0] + self.info["circle_points"] * self.info["repetitions"]
 
     def _on_pose(self, store: dict, msg: PoseStamped) -> None:
-        store[to_ns(msg.header.stamp)] = msg
-        if self.info is not None and self.result is None:
+        stamp = to_ns(msg.header.stamp)
+        store[stamp] = msg
+        other = self.act if store is self.cmd else self.cmd
+        if stamp in other:
+            self.pairs += 1  # both poses of this instant are in: O(1) per message
+        if self.info is not None and self.result is None and self.pairs >= self.need:
             self._maybe_score()
 
     def _maybe_score(self) -> None:

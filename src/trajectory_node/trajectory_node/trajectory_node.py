@@ -36,19 +36,21 @@ class TrajectoryNode(Node):
         super().__init__("trajectory_node")
         hc = self.declare_parameter("hc_s", 0.025).value
         reps = self.declare_parameter("repetitions", 5).value
+        speed = self.declare_parameter("speed_m_s", 0.25).value
         controller = self.declare_parameter("controller", "").value
         # with a metrics node in the graph: hold /run_info (which starts the plant) until the
         # metrics node listens, so no commanded pose is published into the void
         self.require_pose_subscriber = self.declare_parameter("require_pose_subscriber", False).value
-        self.path = plan(PathSpec(hc_s=hc, repetitions=reps), load_drives())
+        self.path = plan(PathSpec(hc_s=hc, repetitions=reps, speed_m_s=speed), load_drives())
         self.period_ns = int(round(hc * NS))
         self.pub_q = self.create_publisher(JointState, "/desired_joint_states", STATE_QOS)
         self.pub_p = self.create_publisher(PoseStamped, "/desired_pose", STATE_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS)
         self.done_sent = False
+        self.next_k = 0
         self.pub_info = self.create_publisher(String, "/run_info", LATCHED_QOS)
         self.info_text = yaml.safe_dump({
-            "path": "ISO 9283 corner + circle (trajectory_node.iso_path)", "hc_s": hc, "repetitions": reps,
+            "path": "ISO 9283 corner + circle (trajectory_node.iso_path)", "hc_s": hc, "repetitions": reps, "speed_m_s": speed,
             "controller": controller, "q_start": [float(v) for v in self.path.q[0]],
             "segments": {k: list(v) for k, v in self.path.segment_ranges.items()},
             "circle_points": self.path.spec.circle_points, "duration_s": self.path.duration_s})
@@ -66,10 +68,15 @@ class TrajectoryNode(Node):
         self.info_timer.cancel()
 
     def _on_clock(self, msg: Clock) -> None:
+        """Publish every control instant up to the clock's time (a dropped /clock message, at
+        depth 1 in real time, must not lose a point of the path)."""
         stamp = to_ns(msg.clock)
-        if stamp % self.period_ns:
-            return
-        t_s = stamp / NS
+        while self.next_k * self.period_ns <= stamp:
+            self._publish_point(self.next_k)
+            self.next_k += 1
+
+    def _publish_point(self, k: int) -> None:
+        t_s = k * self.period_ns / NS
         if t_s >= self.path.duration_s - 1e-9 and not self.done_sent:
             arr = DiagnosticArray()
             arr.header.stamp = to_time(t_s)
@@ -78,11 +85,11 @@ class TrajectoryNode(Node):
             self.pub_diag.publish(arr)
             self.done_sent = True
         self.pub_q.publish(joint_state(t_s, position=self.path.desired(t_s)))
-        k = min(int(round(t_s / self.path.spec.hc_s)), len(self.path.p_m) - 1)
+        idx = min(k, len(self.path.p_m) - 1)
         pose = PoseStamped()
         pose.header.stamp = to_time(t_s)
         pose.header.frame_id = "base_link"
-        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in self.path.p_m[k])
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in self.path.p_m[idx])
         pose.pose.orientation.w = 1.0
         self.pub_p.publish(pose)
 
