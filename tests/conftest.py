@@ -24,3 +24,16 @@ def envelope():
 @pytest.fixture
 def rng():
     return np.random.default_rng(1)
+
+
+_NEXT_DOMAIN = [os.getpid() % 50]
+
+
+def ros_env() -> dict:
+    """Environment for one ROS 2 test: its own DDS domain (0..100: safe ports on Linux, never
+    reused within the session), discovery on localhost only, the venv as ament prefix."""
+    import sys
+
+    _NEXT_DOMAIN[0] = (_NEXT_DOMAIN[0] + 1) % 100
+    return dict(os.environ, ROS_DOMAIN_ID=str(_NEXT_DOMAIN[0] + 1), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+                AMENT_PREFIX_PATH=sys.prefix, OPENBLAS_NUM_THREADS="1")

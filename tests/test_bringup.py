@@ -10,13 +10,7 @@ import pytest
 
 from rrc_bringup.iso_run import run_iso
 
-_DOMAIN = [140 + os.getpid() % 50]
-
-
-def _env():
-    _DOMAIN[0] += 1
-    return dict(os.environ, ROS_DOMAIN_ID=str(_DOMAIN[0] % 200 + 20), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-                AMENT_PREFIX_PATH=sys.prefix, OPENBLAS_NUM_THREADS="1")
+from conftest import ros_env as _env  # noqa: E402  every test its own DDS domain
 
 
 def _bringup(env, *args, timeout=240):

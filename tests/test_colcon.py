@@ -47,8 +47,9 @@ def _ros2_run_path(install: Path, pkg: str, exe: str) -> Path:
 def test_executable_found_like_ros2_run_and_starts(install, pkg):
     exe = _ros2_run_path(install, pkg, EXECUTABLES[pkg])
     assert exe.is_file() and os.access(exe, os.X_OK), exe
-    env = dict(os.environ, ROS_DOMAIN_ID=str(210 + list(EXECUTABLES).index(pkg)), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               AMENT_PREFIX_PATH=sys.prefix, OPENBLAS_NUM_THREADS="1")
+    from conftest import ros_env
+
+    env = ros_env()
     proc = subprocess.Popen([str(exe), "--ros-args", "-p", "use_sim_time:=false"], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         time.sleep(4.0)

@@ -14,13 +14,7 @@ from rrc_description.drive_params import load_drives
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 
-_DOMAIN = [60 + os.getpid() % 100]
-
-
-def _env():
-    _DOMAIN[0] += 1  # every test its own DDS domain, so runs never cross-talk
-    return dict(os.environ, ROS_DOMAIN_ID=str(_DOMAIN[0] % 200 + 1), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-                AMENT_PREFIX_PATH=sys.prefix, OPENBLAS_NUM_THREADS="1")
+from conftest import ros_env as _env  # noqa: E402  every test its own DDS domain
 
 
 def _start(env, module, *params):

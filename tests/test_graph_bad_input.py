@@ -22,8 +22,9 @@ def test_bad_commands_are_refused_counted_and_harmless():
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    env = dict(os.environ, ROS_DOMAIN_ID=str(190 + os.getpid() % 10), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               AMENT_PREFIX_PATH=sys.prefix, OPENBLAS_NUM_THREADS="1")
+    from conftest import ros_env
+
+    env = ros_env()
     old = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
     os.environ.update({k: env[k] for k in old})
     duration = 1.0
