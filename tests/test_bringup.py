@@ -17,13 +17,14 @@ def _bringup(env, *args, timeout=240):
     return subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "bringup", *args], env=env, capture_output=True, text=True, timeout=timeout)
 
 
-@pytest.mark.parametrize("controller", ["pd", "ect", "ctcmf", "ctdmf"])
-def test_lockstep_graph_matches_headless_run(controller, tmp_path):
+@pytest.mark.parametrize("controller, case", [("pd", "baseline"), ("ect", "baseline"), ("ctcmf", "baseline"), ("ctdmf", "baseline"),
+                                              ("ect", "hardware")])
+def test_lockstep_graph_matches_headless_run(controller, case, tmp_path):
     import json
 
-    run = _bringup(_env(), "--controller", controller, "--repetitions", "1", "--json", "-", "--logs", str(tmp_path))
+    run = _bringup(_env(), "--controller", controller, "--case", case, "--repetitions", "1", "--json", "-", "--logs", str(tmp_path))
     graph = json.loads(run.stdout)
-    ref = run_iso(controller, "baseline", repetitions=1).record()
+    ref = run_iso(controller, case, repetitions=1).record()
     if ref["metrics"] is None:   # the model-following schemes trip at the wrist (README): the same fault
         assert run.returncode == 1 and graph["metrics"] is None
         assert graph["faults"][0]["message"] == ref["faults"][0]["message"]

@@ -25,11 +25,14 @@ from std_msgs.msg import String
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from rrc_description.drive_params import load_drives
+from dataclasses import replace
+
+from rrc_description.drive_params import DriveSet, load_drives
 from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns, to_time
 from rrc_description.payload import load_payload
 
@@ -63,8 +66,18 @@ class ArmSimNode(Node):
         if self.mode not in ("lockstep", "realtime"):
             raise ValueError(f"arm_sim_node: mode must be lockstep or realtime, got {self.mode!r}")
         drives = load_drives(p("limits_file", "", "drive and limit parameter file (default: the packaged drives.yaml)").value or load_drives.__defaults__[0])
+        # the Chapter 5 hardware-like arm: the controllers keep the nominal model, the plant differs
+        kc_scale = list(p("kc_scale", [1.0] * 7, "per-joint factor on each torque loop's Kc (hardware case)").value)
+        friction = p("friction_scale", 0.0, "0: no Coulomb friction (Ch. 4); 1: the drive file's (Ch. 5)").value
+        resolver = p("resolver_lsb_rad", 0.0, "resolver quantum, rad (0: ideal)").value
+        dac = list(p("dac_lsb", [0.0] * 7, "DAC quantum per joint in the command's unit (0: ideal)").value)
+        if len(kc_scale) != 7 or len(dac) != 7 or min(kc_scale) <= 0:
+            raise ValueError("arm_sim_node: kc_scale needs 7 positive factors and dac_lsb 7 values")
+        drives = DriveSet(tuple(replace(j, Kc=j.Kc * f) for j, f in zip(drives.joints, kc_scale)))
         beam = load_payload() if payload == "beam" else None
-        self.plant = FlexibleArmPlant(drives, PlantConfig(mode=PLANT_MODE[key], dt_s=self.tick_s), beam)
+        config = PlantConfig(mode=PLANT_MODE[key], dt_s=self.tick_s, friction_scale=friction, resolver_lsb_rad=resolver,
+                             dac_lsb=tuple(dac))
+        self.plant = FlexibleArmPlant(drives, config, beam)
         self.field = "effort" if self.command_kind == "torque" else "velocity"
         self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
         self.pub_state = self.create_publisher(JointState, "/joint_states", STATE_QOS)
@@ -280,7 +293,11 @@ def main(argv=None) -> int:
     rclpy.init(args=argv if argv is not None else sys.argv)
     code = 0
     try:
-        node = ArmSimNode()
+        try:
+            node = ArmSimNode()
+        except (ValueError, TypeError, InvalidParameterTypeException) as exc:  # bad parameters or files: a clear line, no traceback
+            print(f"arm_sim_node: error: {exc}", file=sys.stderr)
+            return 2
         code = node.run_lockstep() if node.mode == "lockstep" else node.run_realtime()
         node.destroy_node()
     except (KeyboardInterrupt, ExternalShutdownException):

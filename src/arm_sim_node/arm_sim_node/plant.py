@@ -228,8 +228,9 @@ class FlexibleArmPlant:
         return Measurement(self.t, q, self.x[7:14].copy(), self.transducer_torque())
 
     def tool_pose(self) -> pin.SE3:
-        """Tool pose from forward kinematics of the link angles (m, rotation matrix)."""
-        return tool_pose(self.model, self.data, self.x[:7])
+        """Tool pose from forward kinematics of the resolver angles (m, rotation matrix), as
+        CONVENTIONS.md defines /tool_pose (quantised like the resolvers when they are)."""
+        return tool_pose(self.model, self.data, self.measurement().q)
 
     @property
     def enabled(self) -> bool:

@@ -15,6 +15,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from rrc_description.drive_params import load_drives
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
@@ -22,7 +24,7 @@ from trajectory_node.joint_path import plan
 from .cases import build_case
 from .schemes import SCHEMES
 
-GRAPH_CASES = ("baseline", "rate100", "payload", "payload_under", "payload_over", "no_acc", "no_acc_vel")
+GRAPH_CASES = ("baseline", "rate100", "payload", "payload_under", "payload_over", "no_acc", "no_acc_vel", "hardware", "hardware_payload")
 
 
 def _estimate_name(payload) -> str:
@@ -34,8 +36,7 @@ def _estimate_name(payload) -> str:
 def graph_nodes(controller: str, case: str, repetitions: int, metrics_json: str) -> tuple[list[tuple[str, list[str]]], float]:
     """[(module, ros params)] for every node but the plant, the plant's, and the run's duration (s)."""
     if case not in GRAPH_CASES:
-        raise ValueError(f"case {case!r} is not available in the node graph yet (the plant node has no hardware-arm parameters); "
-                         f"use one of {', '.join(GRAPH_CASES)} or the headless `rrcsim run`")
+        raise ValueError(f"unknown case {case!r}; choose one of {', '.join(GRAPH_CASES)}")
     scheme = SCHEMES[controller]
     spec_case = build_case(case, controller, load_drives())
     g = spec_case.gains
@@ -54,6 +55,12 @@ def graph_nodes(controller: str, case: str, repetitions: int, metrics_json: str)
     plant = [f"command:={command}", f"torque_loop:={'cmf' if scheme.analog_loop else 'rrc'}",
              f"command_period_s:={0.001 if scheme.discrete_loop else g.hc_s}", f"duration_s:={path.duration_s}",
              f"payload:={'beam' if spec_case.setup.payload else 'none'}", "require_pose_subscriber:=true"]
+    cfg = spec_case.setup.plant_config
+    if spec_case.setup.model_drives is not None:  # the hardware-like arm differs from the model
+        real, model = spec_case.setup.drives, spec_case.setup.model_drives
+        plant += [f"kc_scale:={[float(a.Kc / b.Kc) for a, b in zip(real.joints, model.joints)]}",
+                  f"friction_scale:={cfg.friction_scale}", f"resolver_lsb_rad:={cfg.resolver_lsb_rad!r}",
+                  f"dac_lsb:={[float(v) for v in np.broadcast_to(np.asarray(cfg.dac_lsb, float), (7,))]}"]
     return nodes + [("arm_sim_node.arm_sim_node", plant)], path.duration_s
 
 
