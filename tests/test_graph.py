@@ -60,19 +60,19 @@ def _record_run(env, plant_params, others, duration_s):
         def on_desired(msg):
             rec.setdefault("desired", []).append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
 
-        node.create_subscription(JointState, "/desired_joint_states", on_desired, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        node.create_subscription(JointState, "/desired_joint_states", on_desired, QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE))
 
         from geometry_msgs.msg import PoseStamped
 
-        node.create_subscription(JointState, "/joint_states", on_state, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        node.create_subscription(JointState, "/joint_states", on_state, QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE))
         # the plant starts only once this probe listens to /tool_pose: discovery is done, nothing is missed
-        node.create_subscription(PoseStamped, "/tool_pose", lambda m: None, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        node.create_subscription(PoseStamped, "/tool_pose", lambda m: None, QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE))
         time.sleep(1.0)
         plant = _start(env, "arm_sim_node.arm_sim_node", f"duration_s:={duration_s}", "require_pose_subscriber:=true", *plant_params)
         procs.append(plant)
         deadline = time.monotonic() + 120
         while plant.poll() is None and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            rclpy.spin_once(node, timeout_sec=0.01)
         for _ in range(20):
             rclpy.spin_once(node, timeout_sec=0.02)
         output = plant.stdout.read() if plant.poll() is not None else ""
