@@ -89,7 +89,7 @@ def test_each_package_is_ament_python(pkg):
 def test_numerics_never_import_rclpy():
     offenders = []
     for path in (ROOT / "src").glob("*/*/*.py"):
-        if path.name.endswith("_node.py") or path.name == "cli.py":
+        if path.name.endswith("_node.py") or path.name.startswith("ros_"):  # the ROS wrappers, by name
             continue
         if re.search(r"^\s*(import|from)\s+rclpy", path.read_text(), re.M):
             offenders.append(str(path))

@@ -28,19 +28,16 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from dataclasses import replace
 
 from rrc_description.drive_params import DriveSet, load_drives
+from rrc_description.ros_qos import STATE_QOS, CLOCK_QOS, LATCHED_QOS
 from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns, to_time
 from rrc_description.payload import load_payload
 
 from .plant import FlexibleArmPlant, PlantConfig
 
-STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
-LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 PLANT_MODE = {("torque", "rrc"): "torque", ("torque", "cmf"): "cmf", ("velocity", "rrc"): "velocity"}
 
 

@@ -15,15 +15,14 @@ from sensor_msgs.msg import JointState
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from rrc_description.drive_params import load_drives
+from rrc_description.ros_qos import STATE_QOS
 from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns
 from rrc_description.payload import load_payload
 
 from .control_laws import ControllerGains, GainError, MotionController
 
-STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 NS = 1_000_000_000
 
 

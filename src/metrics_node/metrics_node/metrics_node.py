@@ -19,14 +19,14 @@ from std_msgs.msg import String
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from rrc_description.ros_qos import LATCHED_QOS
 from rrc_description.messages import to_ns
 
 from .iso_metrics import MetricsError, score_path
 
-STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)  # a deep queue: nothing is dropped while scoring
-LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+POSE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)  # a deep queue: nothing is dropped while scoring
 NS = 1_000_000_000
 
 
@@ -50,8 +50,8 @@ class MetricsNode(Node):
         self.pairs = 0
         self.pub = self.create_publisher(DiagnosticArray, "/diagnostics", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(String, "/run_info", self._on_info, LATCHED_QOS)
-        self.create_subscription(PoseStamped, "/desired_pose", lambda m: self._on_pose(self.cmd, m), STATE_QOS)
-        self.create_subscription(PoseStamped, "/tool_pose", lambda m: self._on_pose(self.act, m), STATE_QOS)
+        self.create_subscription(PoseStamped, "/desired_pose", lambda m: self._on_pose(self.cmd, m), POSE_QOS)
+        self.create_subscription(PoseStamped, "/tool_pose", lambda m: self._on_pose(self.act, m), POSE_QOS)
 
     def _on_info(self, msg: String) -> None:
         self.info = yaml.safe_load(msg.data)

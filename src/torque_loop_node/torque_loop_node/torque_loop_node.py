@@ -14,16 +14,15 @@ from sensor_msgs.msg import JointState
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from rrc_description.drive_params import load_drives
+from rrc_description.ros_qos import STATE_QOS
 from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns
 from rrc_description.payload import load_payload
 from rrc_description.robot_model import build_model, inertia_matrix
 
 from .discrete_loop import DiscreteModelFollowingLoop
 
-STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 NS = 1_000_000_000
 
 

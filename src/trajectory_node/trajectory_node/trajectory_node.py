@@ -17,17 +17,14 @@ from std_msgs.msg import String
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from rrc_description.drive_params import load_drives
+from rrc_description.ros_qos import STATE_QOS, CLOCK_QOS, LATCHED_QOS
 from rrc_description.messages import joint_state, to_ns, to_time
 
 from .iso_path import PathSpec
 from .joint_path import plan
 
-STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
-LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 NS = 1_000_000_000
 
 
