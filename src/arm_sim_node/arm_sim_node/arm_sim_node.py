@@ -25,14 +25,13 @@ from std_msgs.msg import String
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from dataclasses import replace
 
 from rrc_description.drive_params import DriveSet, load_drives
 from rrc_description.ros_qos import STATE_QOS, CLOCK_QOS, LATCHED_QOS
+from rrc_description.ros_main import run_node
 from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns, to_time
 from rrc_description.payload import load_payload
 
@@ -286,23 +285,14 @@ def _quaternion(r: np.ndarray) -> tuple[float, float, float, float]:
     return float(q.x), float(q.y), float(q.z), float(q.w)
 
 
-def main(argv=None) -> int:
-    rclpy.init(args=argv if argv is not None else sys.argv)
-    code = 0
-    try:
-        try:
-            node = ArmSimNode()
-        except (ValueError, TypeError, InvalidParameterTypeException) as exc:  # bad parameters or files: a clear line, no traceback
-            print(f"arm_sim_node: error: {exc}", file=sys.stderr)
-            return 2
-        code = node.run_lockstep() if node.mode == "lockstep" else node.run_realtime()
-        node.destroy_node()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        code = 130
-    finally:
-        rclpy.try_shutdown()
+def _simulate(node: ArmSimNode) -> int:
+    code = node.run_lockstep() if node.mode == "lockstep" else node.run_realtime()
+    node.destroy_node()
     return code
 
+
+def main(argv=None) -> int:
+    return run_node(ArmSimNode, _simulate, argv)
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -13,11 +13,11 @@ import sys
 from sensor_msgs.msg import JointState
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 
 from rrc_description.drive_params import load_drives
 from rrc_description.ros_qos import STATE_QOS
+from rrc_description.ros_main import run_node
 from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns
 from rrc_description.payload import load_payload
 
@@ -121,21 +121,17 @@ class CtControllerNode(LifecycleNode):
             self.states.pop(old)
 
 
-def main(argv=None) -> int:
-    rclpy.init(args=argv if argv is not None else sys.argv)
-    try:
-        node = CtControllerNode()
-        if node.get_parameter("autostart").value:
-            if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
-                return 1
-            node.trigger_activate()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        rclpy.try_shutdown()
+def _serve(node: CtControllerNode) -> int:
+    if node.get_parameter("autostart").value:
+        if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            return 1
+        node.trigger_activate()
+    rclpy.spin(node)
     return 0
 
+
+def main(argv=None) -> int:
+    return run_node(CtControllerNode, _serve, argv)
 
 if __name__ == "__main__":
     sys.exit(main())

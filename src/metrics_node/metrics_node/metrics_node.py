@@ -17,11 +17,11 @@ from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import String
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from rrc_description.ros_qos import LATCHED_QOS
+from rrc_description.ros_main import run_node
 from rrc_description.messages import to_ns
 
 from .iso_metrics import MetricsError, score_path
@@ -93,20 +93,14 @@ class MetricsNode(Node):
         self.get_logger().info("ISO metrics: " + ", ".join(f"{k} {v:.4f}" for k, v in self.result.items()))
 
 
-def main(argv=None) -> int:
-    rclpy.init(args=argv if argv is not None else sys.argv)
-    code = 0
-    try:
-        node = MetricsNode()
-        while rclpy.ok() and node.result is None:
-            rclpy.spin_once(node, timeout_sec=0.1)
-        code = 0 if node.result else 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        code = 130
-    finally:
-        rclpy.try_shutdown()
-    return code
+def _score(node: MetricsNode) -> int:
+    while rclpy.ok() and node.result is None:
+        rclpy.spin_once(node, timeout_sec=0.1)
+    return 0 if node.result else 1
 
+
+def main(argv=None) -> int:
+    return run_node(MetricsNode, _score, argv)
 
 if __name__ == "__main__":
     sys.exit(main())

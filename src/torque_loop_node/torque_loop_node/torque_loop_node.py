@@ -11,12 +11,11 @@ import sys
 import numpy as np
 from sensor_msgs.msg import JointState
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from rrc_description.drive_params import load_drives
 from rrc_description.ros_qos import STATE_QOS
+from rrc_description.ros_main import run_node
 from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns
 from rrc_description.payload import load_payload
 from rrc_description.robot_model import build_model, inertia_matrix
@@ -89,15 +88,7 @@ class TorqueLoopNode(Node):
 
 
 def main(argv=None) -> int:
-    rclpy.init(args=argv if argv is not None else sys.argv)
-    try:
-        rclpy.spin(TorqueLoopNode())
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        rclpy.try_shutdown()
-    return 0
-
+    return run_node(TorqueLoopNode, argv=argv)
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -14,12 +14,11 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from rrc_description.drive_params import load_drives
 from rrc_description.ros_qos import STATE_QOS, CLOCK_QOS, LATCHED_QOS
+from rrc_description.ros_main import run_node
 from rrc_description.messages import joint_state, to_ns, to_time
 
 from .iso_path import PathSpec
@@ -92,15 +91,7 @@ class TrajectoryNode(Node):
 
 
 def main(argv=None) -> int:
-    rclpy.init(args=argv if argv is not None else sys.argv)
-    try:
-        rclpy.spin(TrajectoryNode())
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        rclpy.try_shutdown()
-    return 0
-
+    return run_node(TrajectoryNode, argv=argv)
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -1,0 +1,30 @@
+"""The one way every node's executable starts and stops (CONVENTIONS.md): rclpy.init, then
+try/finally try_shutdown, Ctrl-C and external shutdown taken quietly, bad parameters reported
+in one line (exit 2) instead of a traceback."""
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+
+import rclpy
+from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.executors import ExternalShutdownException
+
+
+def run_node(make_node: Callable, body: Callable | None = None, argv=None) -> int:
+    """Build the node with make_node(); run body(node) -> exit code, or spin until shut down."""
+    rclpy.init(args=argv if argv is not None else sys.argv)
+    try:
+        try:
+            node = make_node()
+        except (ValueError, TypeError, InvalidParameterTypeException) as exc:
+            print(f"{getattr(make_node, '__name__', 'node')}: error: {exc}", file=sys.stderr)
+            return 2
+        if body is not None:
+            return body(node)
+        rclpy.spin(node)
+        return 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 130
+    finally:
+        rclpy.try_shutdown()
