@@ -144,6 +144,30 @@ def cmd_bringup(args) -> int:
     return 0 if record["metrics"] else 1
 
 
+def cmd_score(args) -> int:
+    from .bag_tools import score
+
+    metrics = score(args.bag)
+    if args.json != "-":
+        for k, v in metrics.items():
+            print(f"  {k:<12} {v:10.3f}")
+    _emit_json(metrics, args.json)
+    return 0
+
+
+def cmd_info(args) -> int:
+    from .bag_tools import info
+
+    out = info(args.bag)
+    print(f"{out['path']}: {out['messages']} messages over {out['duration_s']:.2f} s")
+    for topic, t in sorted(out["topics"].items()):
+        rate = f"{t['rate_hz']:8.1f} Hz" if t["rate_hz"] else ""
+        print(f"  {topic:<24} {t['type']:<36} {t['count']:8d} {rate}")
+    if out["run_info"]:
+        print("run: " + ", ".join(f"{k}={out['run_info'][k]}" for k in ("controller", "hc_s", "repetitions") if k in out["run_info"]))
+    return 0
+
+
 def cmd_reproduce(args) -> int:
     from .reproduce import run_matrix, write_report
 
@@ -186,6 +210,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--logs", metavar="DIR", help="where each node's output goes (default: a temporary directory)")
     p.add_argument("--params", metavar="FILE", help="ros__parameters YAML (see src/rrc_bringup/config/); its keys win over the case's")
     p.set_defaults(func=cmd_bringup)
+    p = sub.add_parser("score", help="the five ISO measures from a bag alone")
+    p.add_argument("bag")
+    p.add_argument("--json", metavar="FILE|-")
+    p.set_defaults(func=cmd_score)
+    p = sub.add_parser("info", help="topics, counts, rates, duration and run description of a bag")
+    p.add_argument("bag")
+    p.set_defaults(func=cmd_info)
     p = sub.add_parser("demo", help="PD and ECT on the baseline ISO test, side by side")
     p.add_argument("--repetitions", type=int, default=5)
     p.set_defaults(func=cmd_demo)
@@ -204,7 +235,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except (ValueError, OSError, RuntimeError) as exc:  # ParameterError, DesignError, file errors, a failed graph
+    except (ValueError, OSError, RuntimeError) as exc:  # BagError too  # ParameterError, DesignError, file errors, a failed graph
         print(f"rrcsim: error: {exc}", file=sys.stderr)
         return 2
 

@@ -1,0 +1,170 @@
+"""Bags of rrcsim runs (rosbag2 as Jazzy writes it: MCAP, metadata v9): topics, QoS, and the
+ISO score of a bag alone (`rrcsim score`, `rrcsim info`). Uses rosbags only, never rclpy."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import yaml
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.typesys import Stores, get_typestore
+
+from metrics_node.iso_metrics import score_path
+from rrc_description.k1607_reference import JOINT_NAMES
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+_NEVER = QosTime(sec=9223372036, nsec=854775807)
+
+
+def qos(depth: int, latched: bool = False) -> Qos:
+    """The offered QoS of CONVENTIONS.md, for the bag's metadata."""
+    return Qos(QosHistory.KEEP_LAST, depth, QosReliability.RELIABLE,
+               QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
+               _NEVER, _NEVER, QosLiveliness.AUTOMATIC, _NEVER, False)
+
+
+# topic -> (message type, offered QoS)
+GRAPH_TOPICS = {
+    "/clock": ("rosgraph_msgs/msg/Clock", qos(1)),
+    "/joint_states": ("sensor_msgs/msg/JointState", qos(10)),
+    "/desired_joint_states": ("sensor_msgs/msg/JointState", qos(10)),
+    "/desired_pose": ("geometry_msgs/msg/PoseStamped", qos(10)),
+    "/tool_pose": ("geometry_msgs/msg/PoseStamped", qos(10)),
+    "/velocity_command": ("sensor_msgs/msg/JointState", qos(10)),
+    "/torque_command": ("sensor_msgs/msg/JointState", qos(10)),
+    "/torque_demand": ("sensor_msgs/msg/JointState", qos(10)),
+    "/run_info": ("std_msgs/msg/String", qos(1, latched=True)),
+    "/diagnostics": ("diagnostic_msgs/msg/DiagnosticArray", qos(10)),
+}
+
+
+class BagError(ValueError):
+    """A bag that cannot be read or scored; the message names the problem."""
+
+
+def _open(bag: Path | str) -> AnyReader:
+    path = Path(bag)
+    if not path.exists():
+        raise BagError(f"{path}: no such bag")
+    try:
+        reader = AnyReader([path], default_typestore=TYPESTORE)
+        reader.open()
+    except Exception as exc:  # rosbags raises several types for damaged bags
+        raise BagError(f"{path}: cannot read bag ({type(exc).__name__}: {exc})") from exc
+    return reader
+
+
+def info(bag: Path | str) -> dict:
+    """Topics with types and counts, duration, rates, and the run description."""
+    reader = _open(bag)
+    try:
+        duration = (reader.end_time - reader.start_time) / 1e9 if reader.message_count else 0.0
+        topics = {}
+        for c in reader.connections:
+            t = topics.setdefault(c.topic, {"type": c.msgtype, "count": 0})
+            t["count"] += c.msgcount
+        for t in topics.values():
+            t["rate_hz"] = t["count"] / duration if duration > 0 else None
+        run_info = _run_info(reader, required=False)
+        return {"path": str(bag), "duration_s": duration, "messages": reader.message_count, "topics": topics, "run_info": run_info}
+    finally:
+        reader.close()
+
+
+def _run_info(reader: AnyReader, required: bool = True) -> dict | None:
+    conns = [c for c in reader.connections if c.topic == "/run_info"]
+    # (an empty connection list means "every connection" to rosbags: check first)
+    for conn, _, raw in (reader.messages(connections=conns) if conns else ()):
+        return yaml.safe_load(reader.deserialize(raw, conn.msgtype).data)
+    if required:
+        raise BagError("bag has no /run_info: it does not say which path it ran, so it cannot be scored")
+    return None
+
+
+def _quat_matrix(o) -> np.ndarray:
+    x, y, z, w = o.x, o.y, o.z, o.w
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def score(bag: Path | str) -> dict:
+    """The five ISO measures from the bag's /run_info, /desired_pose and /tool_pose alone."""
+    reader = _open(bag)
+    try:
+        run = _run_info(reader)
+        for key in ("hc_s", "segments", "circle_points", "repetitions"):
+            if key not in run:
+                raise BagError(f"/run_info lacks {key!r}: not a run of this robot's ISO test")
+        states = [c for c in reader.connections if c.topic == "/joint_states"]
+        for conn, _, raw in (reader.messages(connections=states) if states else ()):
+            names = list(reader.deserialize(raw, conn.msgtype).name)
+            if names != list(JOINT_NAMES):
+                raise BagError(f"/joint_states names {names}: a bag of another robot")
+            break
+        period = int(round(run["hc_s"] * 1e9))
+        need = run["segments"]["circle"][0] + run["circle_points"] * run["repetitions"]
+        poses = {"/desired_pose": {}, "/tool_pose": {}}
+        conns = [c for c in reader.connections if c.topic in poses]
+        for conn, _, raw in (reader.messages(connections=conns) if conns else ()):
+            msg = reader.deserialize(raw, conn.msgtype)
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            p = msg.pose.position
+            poses[conn.topic][stamp] = (np.array([p.x, p.y, p.z]), _quat_matrix(msg.pose.orientation))
+        stamps = [k * period for k in range(need)]
+        missing = [t for t in ("/desired_pose", "/tool_pose") if any(s not in poses[t] for s in stamps)]
+        if missing:
+            got = min(len(poses[t]) for t in missing)
+            raise BagError(f"bag is incomplete: {', '.join(missing)} has {got} of the {need} path samples (cut short or a run that tripped)")
+        cmd = [poses["/desired_pose"][s] for s in stamps]
+        act = [poses["/tool_pose"][s] for s in stamps]
+        return score_path(np.array([c[0] for c in cmd]), np.array([a[0] for a in act]), np.array([c[1] for c in cmd]),
+                          np.array([a[1] for a in act]), run["segments"], run["circle_points"], run["repetitions"])
+    finally:
+        reader.close()
+
+
+def write_run_bag(path: Path | str, run) -> Path:
+    """A bag (MCAP, v9) of a headless `iso_run.IsoRun` at its command instants: /run_info,
+    /desired_pose, /tool_pose (FK of the resolver angles) and /joint_states, stamped on sim time."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from rrc_description.robot_model import build_model, tool_pose
+
+    import pinocchio as pin
+
+    ts = TYPESTORE
+    String = ts.types["std_msgs/msg/String"]
+    Pose = ts.types["geometry_msgs/msg/PoseStamped"]
+    Header = ts.types["std_msgs/msg/Header"]
+    Time = ts.types["builtin_interfaces/msg/Time"]
+    Point, Quaternion, PoseT = (ts.types[f"geometry_msgs/msg/{n}"] for n in ("Point", "Quaternion", "Pose"))
+    JointState = ts.types["sensor_msgs/msg/JointState"]
+    path_obj = run.path
+    info_text = yaml.safe_dump({"path": "ISO 9283 corner + circle", "hc_s": path_obj.spec.hc_s, "repetitions": path_obj.spec.repetitions,
+                                "controller": run.controller, "case": run.case, "q_start": [float(v) for v in path_obj.q[0]],
+                                "segments": {k: list(v) for k, v in path_obj.segment_ranges.items()},
+                                "circle_points": path_obj.spec.circle_points, "duration_s": path_obj.duration_s})
+    model = build_model()
+    data = model.createData()
+    out = Path(path)
+    with Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conns = {t: writer.add_connection(t, GRAPH_TOPICS[t][0], typestore=ts, offered_qos_profiles=[GRAPH_TOPICS[t][1]])
+                 for t in ("/run_info", "/desired_pose", "/tool_pose", "/joint_states")}
+        writer.write(conns["/run_info"], 0, ts.serialize_cdr(String(data=info_text), "std_msgs/msg/String"))
+        log = run.result.log
+        for k, (t, q, qd, tq) in enumerate(zip(log["t"], log["q"], log["qd"], log["ts"])):
+            ns = int(round(t * 1e9))
+            header = Header(stamp=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id="base_link")
+            idx = min(k, len(path_obj.p_m) - 1)
+            cmd = PoseT(position=Point(*map(float, path_obj.p_m[idx])), orientation=Quaternion(0.0, 0.0, 0.0, 1.0))
+            pose = tool_pose(model, data, q)
+            quat = pin.Quaternion(pose.rotation)
+            act = PoseT(position=Point(*map(float, pose.translation)), orientation=Quaternion(quat.x, quat.y, quat.z, quat.w))
+            writer.write(conns["/desired_pose"], ns, ts.serialize_cdr(Pose(header=header, pose=cmd), "geometry_msgs/msg/PoseStamped"))
+            writer.write(conns["/tool_pose"], ns, ts.serialize_cdr(Pose(header=header, pose=act), "geometry_msgs/msg/PoseStamped"))
+            js = JointState(header=header, name=list(JOINT_NAMES), position=np.asarray(q, float), velocity=np.asarray(qd, float),
+                            effort=np.asarray(tq, float))
+            writer.write(conns["/joint_states"], ns, ts.serialize_cdr(js, "sensor_msgs/msg/JointState"))
+    return out
