@@ -30,6 +30,13 @@ def rotation_angle(r: np.ndarray) -> np.ndarray:
     return np.arctan2(sin2, cos2)
 
 
+def quaternion_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """Rotation matrix of a unit quaternion (as geometry_msgs carries orientations)."""
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
 def orientation_error(r_cmd: np.ndarray, r_act: np.ndarray) -> np.ndarray:
     """alpha_j = angle of R_c,j^T R_j (rad) for stacks of rotation matrices (n, 3, 3)."""
     return rotation_angle(np.einsum("nji,njk->nik", r_cmd, r_act))

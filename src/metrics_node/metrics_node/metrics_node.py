@@ -24,7 +24,7 @@ from rrc_description.ros_qos import LATCHED_QOS
 from rrc_description.ros_main import run_node
 from rrc_description.messages import to_ns
 
-from .iso_metrics import MetricsError, score_path
+from .iso_metrics import MetricsError, quaternion_matrix, score_path
 
 POSE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)  # a deep queue: nothing is dropped while scoring
 NS = 1_000_000_000
@@ -32,11 +32,7 @@ NS = 1_000_000_000
 
 def pose_arrays(msg: PoseStamped) -> tuple[np.ndarray, np.ndarray]:
     p, o = msg.pose.position, msg.pose.orientation
-    x, y, z, w = o.x, o.y, o.z, o.w
-    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-    return np.array([p.x, p.y, p.z]), r
+    return np.array([p.x, p.y, p.z]), quaternion_matrix(o.x, o.y, o.z, o.w)
 
 
 class MetricsNode(Node):

@@ -10,7 +10,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.typesys import Stores, get_typestore
 
-from metrics_node.iso_metrics import score_path
+from metrics_node.iso_metrics import quaternion_matrix, score_path
 from rrc_description.k1607_reference import JOINT_NAMES
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -82,13 +82,6 @@ def _run_info(reader: AnyReader, required: bool = True) -> dict | None:
     return None
 
 
-def _quat_matrix(o) -> np.ndarray:
-    x, y, z, w = o.x, o.y, o.z, o.w
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
 def score(bag: Path | str) -> dict:
     """The five ISO measures from the bag's /run_info, /desired_pose and /tool_pose alone."""
     reader = _open(bag)
@@ -110,8 +103,8 @@ def score(bag: Path | str) -> dict:
         for conn, _, raw in (reader.messages(connections=conns) if conns else ()):
             msg = reader.deserialize(raw, conn.msgtype)
             stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-            p = msg.pose.position
-            poses[conn.topic][stamp] = (np.array([p.x, p.y, p.z]), _quat_matrix(msg.pose.orientation))
+            p, o = msg.pose.position, msg.pose.orientation
+            poses[conn.topic][stamp] = (np.array([p.x, p.y, p.z]), quaternion_matrix(o.x, o.y, o.z, o.w))
         stamps = [k * period for k in range(need)]
         missing = [t for t in ("/desired_pose", "/tool_pose") if any(s not in poses[t] for s in stamps)]
         if missing:
