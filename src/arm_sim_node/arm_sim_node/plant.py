@@ -95,7 +95,7 @@ class FlexibleArmPlant:
         self._refresh_every = max(1, int(round(config.inertia_refresh_s / config.dt_s)))
         self.fault: Fault | None = None
         self._h_prev = np.zeros(7)
-        self._phi = self._gamma = self._step_matrix = None
+        self._step_matrix = None
         self._expm: BalancedExpm | None = None
         n = self.layout.size
         self._z = np.zeros(n + N_INPUTS)   # [x; u] of the current tick
@@ -155,8 +155,7 @@ class FlexibleArmPlant:
         if self._expm is None:
             self._expm = BalancedExpm(block)
         e = self._expm(block)
-        self._phi, self._gamma = e[:n, :n].copy(), e[:n, n:].copy()
-        transition = np.hstack([self._phi, self._gamma])
+        transition = e[:n, :]  # [Phi, Gamma]
         ts_rows = self.stack.ts_x @ transition
         ts_rows[:, n:] += self.stack.ts_u
         self._step_matrix = np.vstack([transition, ts_rows])

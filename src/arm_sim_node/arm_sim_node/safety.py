@@ -10,6 +10,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from rrc_description.k1607_reference import JOINT_NAMES
+from torque_loop_node.drive_tf import disturbance_scale
 
 
 @dataclass(frozen=True)
@@ -50,8 +51,7 @@ class SafetyLimits:
     def __init__(self, drives):
         self.q_min, self.q_max = drives.vector("q_min"), drives.vector("q_max")
         self.v_max, self.tau_max = drives.vector("v_max"), drives.vector("tau_max")
-        n_kc = drives.vector("N") * drives.vector("Kc")
-        self.tc_max = self.tau_max * (1.0 + n_kc) / n_kc
+        self.tc_max = self.tau_max * np.array([disturbance_scale(d) for d in drives.joints])
 
     def bound(self, kind: str) -> np.ndarray:
         return {"velocity": self.v_max, "torque_demand": self.tau_max, "torque": self.tc_max}[kind]

@@ -19,6 +19,8 @@ from rrc_description.drive_params import DriveSet
 from rrc_description.payload import Payload
 from rrc_description.robot_model import build_model, inertia_matrix
 
+from torque_loop_node.drive_tf import disturbance_scale
+
 from .backward_difference import BackwardDifference
 
 LAWS = ("pd", "ct", "ect")
@@ -66,8 +68,7 @@ class MotionController:
         self.diff = BackwardDifference(gains.hc_s)
         v = drives.vector
         self._bl = v("Bl")
-        n_kc = v("N") * v("Kc")
-        self._scale = (1.0 + n_kc) / n_kc           # S of Eq. 3.57 ((1 + N Kc)/(N Kc), Eqs. 3.55-3.56)
+        self._scale = np.array([disturbance_scale(d) for d in drives.joints])  # S of Eq. 3.57 (Eqs. 3.55-3.56)
         self._motor_inertia = v("N") * v("Jm") / v("Kc")  # N Jm / Kc of Eq. 3.48
         self._motor_damping = v("N") * v("Bm") / v("Kc")  # N Bm / Kc of Eq. 3.49
         self.last_inertia_diag: np.ndarray | None = None

@@ -108,11 +108,6 @@ def bandwidth_rad_s(num: np.ndarray, den: np.ndarray, w_ref: float = 10.0, w_max
     return float(np.exp(np.log(w[k - 1]) + f * (np.log(w[k]) - np.log(w[k - 1]))))
 
 
-def passband_gain(num: np.ndarray, den: np.ndarray, w_ref: float = 10.0) -> float:
-    """|num/den (j w_ref)|: the fraction of the commanded torque the loop delivers in its passband."""
-    return float(abs(frequency_response(num, den, np.array([w_ref]))[0]))
-
-
 def single_joint_state_space(d, jl: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One joint with its RRC loop and a rigid link of inertia Jl (Eqs. 3.2, 3.5, 3.9, 3.13).
 

@@ -21,6 +21,7 @@ from rrc_description.payload import load_payload
 from rrc_description.robot_model import build_model, inertia_matrix
 
 from .discrete_loop import DiscreteModelFollowingLoop
+from .drive_tf import disturbance_scale
 
 NS = 1_000_000_000
 
@@ -37,8 +38,8 @@ class TorqueLoopNode(Node):
         self.model = build_model(beam)
         self.data = self.model.createData()
         self.loop = DiscreteModelFollowingLoop(drives)
-        n_kc = drives.vector("N") * drives.vector("Kc")
-        self.hold_scale = (1.0 + n_kc) / n_kc   # the RRC loop holds a still link with Tc = S Ts (Eq. 3.55)
+        # the RRC loop holds a still link with Tc = S Ts (Eq. 3.55)
+        self.hold_scale = np.array([disturbance_scale(d) for d in drives.joints])
         self.pub = self.create_publisher(JointState, "/torque_command", STATE_QOS)
         self.create_subscription(JointState, "/torque_demand", self._on_demand, STATE_QOS)
         self.create_subscription(JointState, "/joint_states", self._on_state, STATE_QOS)
