@@ -37,3 +37,18 @@ def ros_env() -> dict:
     _NEXT_DOMAIN[0] = (_NEXT_DOMAIN[0] + 1) % 100
     return dict(os.environ, ROS_DOMAIN_ID=str(_NEXT_DOMAIN[0] + 1), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                 AMENT_PREFIX_PATH=sys.prefix, OPENBLAS_NUM_THREADS="1")
+
+
+@pytest.fixture(scope="session")
+def recorded(tmp_path_factory):
+    """A recorded lockstep graph run (ECT, baseline, 1 repetition): (bring-up record, bag path)."""
+    import json
+    import subprocess
+    import sys
+
+    tmp = tmp_path_factory.mktemp("recorded")
+    run = subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "bringup", "--controller", "ect", "--repetitions", "1",
+                          "--record", str(tmp / "bag"), "--logs", str(tmp / "logs"), "--json", "-"],
+                         env=ros_env(), capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-3000:]
+    return json.loads(run.stdout), tmp / "bag"

@@ -26,16 +26,19 @@ from std_msgs.msg import String
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from dataclasses import replace
 
 from rrc_description.drive_params import DriveSet, load_drives
 from rrc_description.ros_qos import STATE_QOS, CLOCK_QOS, LATCHED_QOS
-from rrc_description.ros_main import run_node
+from rrc_description.ros_main import graph_subscribers, run_node
 from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns, to_time
 from rrc_description.payload import load_payload
 
+from .controller_wiring import COMMAND_FIELD, COMMAND_TOPIC, wiring
 from .plant import FlexibleArmPlant, PlantConfig
+from .ros_controller_switch import ControllerSwitch, SwapError
 
 PLANT_MODE = {("torque", "rrc"): "torque", ("torque", "cmf"): "cmf", ("velocity", "rrc"): "velocity"}
 
@@ -54,8 +57,12 @@ class ArmSimNode(Node):
         self.watchdog_s = p("watchdog_timeout_s", 2.0, "lockstep: longest wait for a due command; realtime: oldest command kept, s").value
         self.startup_s = p("startup_timeout_s", 30.0, "longest wait for /run_info at start, s").value
         self.duration_s = p("duration_s", 0.0, "simulated time to run, s (0: until stopped)").value
+        self.hc_s = p("hc_s", 0.025, "the motion controllers' period, s: poses are published and swaps happen at its multiples").value
+        controller = p("controller", "", "the scheme active at start (pd, ect, ctcmf, ctdmf), for runtime swaps (empty: no swaps)").value
         payload = p("payload", "none", "none or beam (the thesis's 12.2 kg beam at tool0)").value
         self.require_pose_subscriber = p("require_pose_subscriber", False, "start only once /tool_pose has a subscriber (a metrics node)").value
+        self.recorder_lag_s = p("recorder_lag_s", 0.0, "lockstep with a recorder: at each command instant wait until the recorder "
+                                "has written /joint_states up to this many s ago (0: no recorder)").value
         key = (self.command_kind, self.torque_loop)
         if key not in PLANT_MODE:
             raise ValueError(f"arm_sim_node: unsupported command={self.command_kind} with torque_loop={self.torque_loop}")
@@ -74,13 +81,27 @@ class ArmSimNode(Node):
         config = PlantConfig(mode=PLANT_MODE[key], dt_s=self.tick_s, friction_scale=friction, resolver_lsb_rad=resolver,
                              dac_lsb=tuple(dac))
         self.plant = FlexibleArmPlant(drives, config, beam)
-        self.field = "effort" if self.command_kind == "torque" else "velocity"
-        self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
-        self.pub_state = self.create_publisher(JointState, "/joint_states", STATE_QOS)
+        # the 1 kHz topics take a deeper history when recorded (qos_overrides.<topic>.publisher.depth)
+        deep = QoSOverridingOptions.with_default_policies()
+        self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS, qos_overriding_options=deep)
+        self.pub_state = self.create_publisher(JointState, "/joint_states", STATE_QOS, qos_overriding_options=deep)
         self.pub_pose = self.create_publisher(PoseStamped, "/tool_pose", STATE_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS)
-        topic = "/torque_command" if self.command_kind == "torque" else "/velocity_command"
-        self.create_subscription(JointState, topic, self._on_command, STATE_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS, qos_overriding_options=deep)
+        self.sent = {"/clock": 0, "/joint_states": 0, "/tool_pose": 0, "/diagnostics": 0}
+        self.recorder_ns = -1
+        if self.recorder_lag_s > 0:
+            self.create_subscription(Clock, "/recorder/written", self._on_recorder, CLOCK_QOS)
+        # both command topics: the one the present loop takes is used, the other refused
+        for topic in ("/torque_command", "/velocity_command"):
+            self.create_subscription(JointState, topic, lambda m, t=topic: self._on_command(m, t), STATE_QOS)
+        self.switch = None
+        if controller:
+            if wiring(controller).plant_mode != PLANT_MODE[key]:
+                raise ValueError(f"arm_sim_node: controller={controller} needs the {wiring(controller).plant_mode} loop, "
+                                 f"not command={self.command_kind} with torque_loop={self.torque_loop}")
+            self.switch = ControllerSwitch(self, controller)
+        self.swaps: list[dict] = []
+        self.swap_req = None  # the request whose lifecycle calls are running
         self.create_subscription(String, "/run_info", self._on_run_info, LATCHED_QOS)
         self.q_start = None
         self.pending: dict[int, np.ndarray] = {}
@@ -89,14 +110,28 @@ class ArmSimNode(Node):
         self.rejected = 0
         self.rejections: list[str] = []
 
+    def _on_recorder(self, msg: Clock) -> None:
+        self.recorder_ns = max(self.recorder_ns, to_ns(msg.clock))
+
     def _on_run_info(self, msg: String) -> None:
         info = yaml.safe_load(msg.data) or {}
         if self.q_start is None and "q_start" in info:
             self.q_start = np.array(info["q_start"], dtype=float)
 
-    def _on_command(self, msg: JointState) -> None:
-        """Validate at the boundary: names, length, finiteness, and the stamp (only the command
-        due now is taken; one stamped before it or after the plant's present is refused)."""
+    @property
+    def field(self) -> str:
+        return COMMAND_FIELD[self.plant.command_kind]
+
+    def _on_command(self, msg: JointState, topic: str) -> None:
+        """Validate at the boundary: the topic of the present loop, names, length, finiteness,
+        and the stamp (only the command due now is taken; one stamped before it or after the
+        plant's present is refused)."""
+        if self.swap_req is not None:
+            self._reject(f"command refused: a controller swap is in progress (stamp {to_ns(msg.header.stamp) / 1e9:.6f} s)")
+            return
+        if topic != COMMAND_TOPIC[self.plant.command_kind]:
+            self._reject(f"command refused: {topic} while the drives take {COMMAND_TOPIC[self.plant.command_kind]} ({self.plant.mode} loop)")
+            return
         try:
             cmd = joint_vector(msg, self.field)
         except MessageError as exc:
@@ -133,13 +168,14 @@ class ArmSimNode(Node):
     def run_realtime(self) -> int:
         """Paced by the wall clock at 1/tick_s; a missing command is held (ZOH) and counted; no
         command for watchdog_timeout_s disables the arm. Reports jitter, misses and latency."""
-        ready = lambda: self.q_start is not None and (not self.require_pose_subscriber or self.pub_pose.get_subscription_count() > 0)  # noqa: E731
+        ready = self._ready_to_start
         if not self._wait(ready, "/run_info with q_start", self.startup_s):
             self.get_logger().error(self._fault_message + "; arm not started")
             return 1
         self.rt_command = self.plant.reset(self.q_start)
         self.rt_sent_wall, self.rt_latency = {}, []
         every = int(round(self.command_period_s / self.tick_s))
+        hc_every = int(round(self.hc_s / self.tick_s))
         n_ticks = int(round(self.duration_s / self.tick_s)) if self.duration_s > 0 else None
         jitter, held, misses = [], 0, 0
         start = time.perf_counter()
@@ -156,16 +192,27 @@ class ArmSimNode(Node):
             jitter.append(late)
             misses += late > self.tick_s
             rclpy.spin_once(self, timeout_sec=0.0)
+            if self.swap_req is not None:
+                # swap in progress (real time keeps going): the DAC holds the last command for
+                # one period, then the command that holds the arm where it is
+                if k % every == 0 and self.plant.t - self.swap_t0 >= self.command_period_s - 1e-9:
+                    self.rt_command = self.plant.holding_command()
+                if k % hc_every == 0 and not self.switch.running:
+                    held_cmd = self._swap_finish()
+                    if held_cmd is not None:
+                        self.rt_command = held_cmd
+                        every = int(round(self.command_period_s / self.tick_s))
+            if k % hc_every == 0 and self.swap_req is None and self._swap_due():
+                self._swap_start()
             if k % every == 0:
                 if k > 0 and answered_at < self.last_used_ns:
                     answered_at = self.last_used_ns
                 elif k > 0:
                     held += 1  # no new command for the last instant: the DAC holds the old one
                 self.rt_sent_wall[to_ns(to_time(self.plant.t))] = time.perf_counter()
-                self._publish_state()
+            self._publish_state()
+            if k % hc_every == 0:
                 self._publish_pose()
-            else:
-                self._publish_state()
             if time.perf_counter() - self.rt_last_command_wall > self.watchdog_s:
                 fault = self.plant.disable(f"watchdog: no valid command for {self.watchdog_s:g} s")
                 self.get_logger().error(fault.message)
@@ -191,7 +238,7 @@ class ArmSimNode(Node):
                    "latency_p99_ms": round(float(np.percentile(lat, 99)), 3), "latency_max_ms": round(float(lat.max()), 3),
                    "rejected": self.rejected}
         self.get_logger().info("realtime summary: " + json.dumps(summary))
-        self._diagnose(DiagnosticStatus.OK if code == 0 else DiagnosticStatus.ERROR, "done" if code == 0 else "disabled", summary)
+        self._finish(DiagnosticStatus.OK if code == 0 else DiagnosticStatus.ERROR, "done" if code == 0 else "disabled", summary)
         return code
 
     def _reject(self, why: str) -> None:
@@ -207,11 +254,14 @@ class ArmSimNode(Node):
         status.values = [KeyValue(key=k, value=str(v)) for k, v in (values or {}).items()]
         arr.status = [status]
         self.pub_diag.publish(arr)
+        self.sent["/diagnostics"] += 1
 
     def _publish_state(self) -> None:
         m = self.plant.measurement()
         self.pub_clock.publish(Clock(clock=to_time(m.t_s)))
         self.pub_state.publish(joint_state(m.t_s, m.q, m.qd, m.ts))
+        self.sent["/clock"] += 1
+        self.sent["/joint_states"] += 1
 
     def _publish_pose(self) -> None:
         pose = self.plant.tool_pose()
@@ -222,6 +272,7 @@ class ArmSimNode(Node):
         qx, qy, qz, qw = _quaternion(pose.rotation)
         msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z, msg.pose.orientation.w = qx, qy, qz, qw
         self.pub_pose.publish(msg)
+        self.sent["/tool_pose"] += 1
 
     def _wait(self, predicate, what: str, timeout_s: float | None = None, republish=None) -> bool:
         """Spin until predicate() or timeout; `republish` re-sends the due state every 0.25 s
@@ -241,41 +292,151 @@ class ArmSimNode(Node):
         return True
 
     def run_lockstep(self) -> int:
-        ready = lambda: self.q_start is not None and (not self.require_pose_subscriber or self.pub_pose.get_subscription_count() > 0)  # noqa: E731
+        ready = self._ready_to_start
         if not self._wait(ready, "/run_info with q_start" + (" and a /tool_pose subscriber" if self.require_pose_subscriber else ""), self.startup_s):
             self.get_logger().error(self._fault_message + "; arm not started")
             self._diagnose(DiagnosticStatus.ERROR, self._fault_message + "; arm not started")
             return 1
         cmd = self.plant.reset(self.q_start)
         every = int(round(self.command_period_s / self.tick_s))
+        hc_every = int(round(self.hc_s / self.tick_s))
         n_ticks = int(round(self.duration_s / self.tick_s)) if self.duration_s > 0 else None
         k = 0
         while rclpy.ok() and (n_ticks is None or k < n_ticks):
+            if k % hc_every == 0 and self._swap_due():
+                if self._swap_lockstep() is not None:
+                    every = int(round(self.command_period_s / self.tick_s))
             self._publish_state()
-            if k % every == 0:
+            if k % hc_every == 0:
                 self._publish_pose()
+            if k % every == 0:
                 due = self.due_ns = to_ns(to_time(self.plant.t))
                 if not self._wait(lambda: due in self.pending, f"the {self.field} command stamped t={self.plant.t:.3f} s",
                                   republish=self._publish_state):
                     fault = self.plant.disable(self._fault_message)
                     self.get_logger().error(fault.message)
-                    self._diagnose(DiagnosticStatus.ERROR, fault.message, fault.to_dict())
+                    self._finish(DiagnosticStatus.ERROR, fault.message, fault.to_dict())
                     return 1
                 cmd = self.pending.pop(due)
                 self.due_ns, self.last_used_ns = None, due
                 self.pending.clear()
+                if self.recorder_lag_s > 0 and not self._wait_for_recorder(due):
+                    return 1
             fault = self.plant.step(cmd)
             if fault is not None:
                 self.get_logger().error(fault.message)
-                self._diagnose(DiagnosticStatus.ERROR, fault.message, fault.to_dict())
                 self._publish_state()
+                self._finish(DiagnosticStatus.ERROR, fault.message, fault.to_dict())
                 return 1
             k += 1
             if k % 1000 == 0:  # 1 Hz on the plant's clock
                 self._diagnose(DiagnosticStatus.OK, "running", {"t_s": round(self.plant.t, 3), "rejected": self.rejected})
         self._publish_state()
-        self._diagnose(DiagnosticStatus.OK, "done", {"ticks": k, "rejected": self.rejected})
+        self._finish(DiagnosticStatus.OK, "done", {"ticks": k, "rejected": self.rejected})
         return 0
+
+    def finish_requests(self) -> None:
+        """Answer swap requests the run did not reach."""
+        if self.switch is None or not (self.switch.queue or self.swap_req):
+            return
+        if self.swap_req is not None:
+            while self.switch.running:
+                time.sleep(0.01)
+            self._swap_finish()
+        for req in self.switch.due(2**62):
+            req.done.set_result((False, f"the run ended at t={self.plant.t:.3f} s before the swap to {req.target}"))
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            rclpy.spin_once(self, timeout_sec=0.05)
+
+    def _ready_to_start(self) -> bool:
+        """/run_info is in, the metrics node listens (if required), and a recorder (if any) is
+        matched on every topic the plant publishes, so not even the first tick goes unrecorded."""
+        if self.q_start is None or (self.require_pose_subscriber and graph_subscribers(self, "/tool_pose") == 0):
+            return False
+        if self.recorder_lag_s > 0:
+            for pub in (self.pub_clock, self.pub_state, self.pub_pose, self.pub_diag):
+                infos = self.get_subscriptions_info_by_topic(pub.topic_name)
+                if "recorder" not in {i.node_name for i in infos} or pub.get_subscription_count() < len(infos):
+                    return False
+        return True
+
+    def _swap_due(self) -> bool:
+        return self.switch is not None and bool(self.switch.queue) and self.switch.queue[0].at_ns <= to_ns(to_time(self.plant.t))
+
+    def _swap_start(self) -> bool:
+        """At a control instant: begin the first due swap (its lifecycle calls run in the switch's
+        worker). Returns True if one is now in progress; a request for the active scheme is
+        answered at once."""
+        while self._swap_due():
+            req = self.switch.due(to_ns(to_time(self.plant.t)))[0]
+            self.switch.queue = sorted(self.switch.queue + self.switch.due(2**62))  # the rest waits
+            if req.target == self.switch.active:
+                self._swap_answer(req, False, f"{req.target} is already active", self.plant.t, 0.0)
+                continue
+            self.swap_req, self.swap_t0, self.swap_wall0, self.swap_from = req, self.plant.t, time.perf_counter(), self.switch.active
+            self.switch.start(req.target)
+            return True
+        return False
+
+    def _swap_finish(self) -> np.ndarray | None:
+        """At a control instant, once the worker is done: switch the plant's loop (if the swap
+        succeeded) before this instant's state goes out. Returns the command the DAC holds in
+        the new loop's unit (None: the loop did not change)."""
+        ok, why = self.switch.result()
+        req, old = self.swap_req, self.swap_from
+        held = None
+        if ok:
+            w = wiring(req.target)
+            held = self.plant.switch_mode(w.plant_mode)
+            self.command_period_s = self.tick_s if w.command_every_tick else self.hc_s
+            self.pending.clear()
+            self.last_used_ns = to_ns(to_time(self.plant.t)) - 1  # only the new law's answers from now on
+            reason = f"swap {old} -> {req.target} at t={self.plant.t:.3f} s done"
+        else:
+            reason = f"swap {old} -> {req.target} at t={self.plant.t:.3f} s refused: {why}; {old} stays active"
+        self._swap_answer(req, ok, reason, self.plant.t, time.perf_counter() - self.swap_wall0, old)
+        self.swap_req = None
+        return held
+
+    def _swap_answer(self, req, ok: bool, reason: str, t: float, wall_s: float, old: str | None = None) -> None:
+        old = old or self.switch.active
+        (self.get_logger().info if ok else self.get_logger().warning)(reason)
+        record = {"t_s": round(t, 6), "from": old, "to": req.target, "result": "ok" if ok else "refused", "reason": reason,
+                  "wall_ms": round(wall_s * 1e3, 1)}
+        self.swaps.append(record)
+        self._diagnose(DiagnosticStatus.OK if ok else DiagnosticStatus.WARN, "controller swap" if ok else "controller swap refused", record)
+        req.done.set_result((ok, reason))
+
+    def _swap_lockstep(self) -> np.ndarray | None:
+        """Lockstep: the whole swap happens at this instant; the plant waits for it."""
+        held = None
+        while self._swap_start():
+            while self.switch.running:
+                rclpy.spin_once(self, timeout_sec=0.005)
+            out = self._swap_finish()
+            held = out if out is not None else held
+        return held
+
+    def _wait_for_recorder(self, due_ns: int) -> bool:
+        """Lockstep with a recorder: hold until it has written up to recorder_lag_s ago, so the
+        publishers' history (deepened by bring-up) can never overflow for it."""
+        # at t = 0 the recorder must have the first state itself: it may have been matched late
+        need = max(due_ns - int(self.recorder_lag_s * 1e9), 0)
+        if self._wait(lambda: self.recorder_ns >= need, f"the recorder (it has written up to {self.recorder_ns / 1e9:.3f} s)",
+                      republish=self._publish_state if due_ns == 0 else None):
+            return True
+        fault = self.plant.disable(self._fault_message)
+        self.get_logger().error(fault.message)
+        self._finish(DiagnosticStatus.ERROR, fault.message, fault.to_dict())
+        return False
+
+    def _finish(self, level, message: str, values: dict) -> None:
+        """The last diagnostic, with what was sent on each topic (a recorder's count must match)."""
+        self.sent["/diagnostics"] += 1  # this message itself
+        self._diagnose(level, message, dict(values, **{"sent" + t.replace("/", "_"): n for t, n in self.sent.items()}))
+        self.sent["/diagnostics"] -= 1
+        self.get_logger().info("sent: " + json.dumps(self.sent))
 
 
 def _quaternion(r: np.ndarray) -> tuple[float, float, float, float]:
@@ -287,6 +448,14 @@ def _quaternion(r: np.ndarray) -> tuple[float, float, float, float]:
 
 def _simulate(node: ArmSimNode) -> int:
     code = node.run_lockstep() if node.mode == "lockstep" else node.run_realtime()
+    node.finish_requests()
+    if node.switch is not None:
+        node.switch.destroy()
+    # the last ticks must reach every reliable reader (a recorder) before the process goes
+    from rclpy.duration import Duration
+
+    for pub in (node.pub_clock, node.pub_state, node.pub_pose, node.pub_diag):
+        pub.wait_for_all_acked(Duration(seconds=5.0))
     node.destroy_node()
     return code
 

@@ -73,19 +73,10 @@ class FlexibleArmPlant:
         self.drives, self.config, self.payload = drives, config, payload
         self.model = build_model(payload)
         self.data = self.model.createData()
-        designs = None
-        if config.mode == "cmf":
-            jl = config.cmf_design_inertia
-            if jl is None:
-                from rrc_description.inertia_range import inertia_envelope
-
-                jl = tuple(inertia_envelope().minimum)
-            designs = [continuous_design(d, j, config.cmf_spec) for d, j in zip(drives.joints, jl)]
-        self.cmf_designs = designs
-        self.stack = AnalogStack(drives, config.mode, designs)
-        self.layout = self.stack.layout
+        self._cmf_designs = None
+        self._stacks: dict[str, tuple[AnalogStack, BalancedExpm | None]] = {}
         self.limits = SafetyLimits(drives)
-        self._kind = COMMAND_KIND[config.mode]
+        self._use_stack(config.mode)
         self._coulomb = config.friction_scale * drives.vector("coulomb")
         self.link_disturbance = np.zeros(7)  # N m on the links, an input for disturbance tests
         self.x = np.zeros(self.layout.size)
@@ -96,20 +87,107 @@ class FlexibleArmPlant:
         self.fault: Fault | None = None
         self._h_prev = np.zeros(7)
         self._step_matrix = None
-        self._expm: BalancedExpm | None = None
-        n = self.layout.size
-        self._z = np.zeros(n + N_INPUTS)   # [x; u] of the current tick
         self._ts = np.zeros(7)
         self._dt = config.dt_s
         self._dac_lsb = np.broadcast_to(np.asarray(config.dac_lsb, dtype=float), (7,)).copy() if np.any(np.asarray(config.dac_lsb) > 0) else None
         self._friction_on = bool(config.friction_scale)
-        self._cmd_bound = self.limits.bound(self._kind)
-        # [q, qd] are out[:14], Ts is out[n:]: one centred comparison checks them all (NaN fails)
-        self._check_index = np.concatenate([np.arange(14), n + np.arange(7)])
         self._state_mid = np.concatenate([(self.limits.q_min + self.limits.q_max) / 2, np.zeros(14)])
         self._state_half = np.concatenate([(self.limits.q_max - self.limits.q_min) / 2, self.limits.v_max, self.limits.tau_max])
 
     # ----------------------------------------------------------------- set-up
+    @property
+    def cmf_designs(self):
+        """The analog model-following designs (one per joint, at each joint's minimum Jl by default)."""
+        if self._cmf_designs is None:
+            jl = self.config.cmf_design_inertia
+            if jl is None:
+                from rrc_description.inertia_range import inertia_envelope
+
+                jl = tuple(inertia_envelope().minimum)
+            self._cmf_designs = [continuous_design(d, j, self.config.cmf_spec) for d, j in zip(self.drives.joints, jl)]
+        return self._cmf_designs
+
+    def _use_stack(self, mode: str) -> None:
+        if mode not in self._stacks:
+            self._stacks[mode] = (AnalogStack(self.drives, mode, self.cmf_designs if mode == "cmf" else None), None)
+        self.mode = mode
+        self.stack, self._expm = self._stacks[mode]
+        self.layout = self.stack.layout
+        self._kind = COMMAND_KIND[mode]
+        self._cmd_bound = self.limits.bound(self._kind)
+        n = self.layout.size
+        self._z = np.zeros(n + N_INPUTS)   # [x; u] of the current tick
+        # [q, qd] are out[:14], Ts is out[n:]: one centred comparison checks them all (NaN fails)
+        self._check_index = np.concatenate([np.arange(14), n + np.arange(7)])
+
+    @property
+    def command_kind(self) -> str:
+        """What the plant takes now: torque (Tc), torque_demand (Td) or velocity (w_c)."""
+        return self._kind
+
+    def switch_mode(self, mode: str) -> np.ndarray:
+        """Hand the drives to another analog loop between two ticks (a runtime controller swap).
+
+        The link, gear and RRC-lead states carry over. The new loop's own states start where its
+        torque command equals the one of the last tick, Tc_prev (bumpless): velocity loop
+        z = Tc_prev / Ki with w_c = q' held; model following at the steady state of
+        R Tc = T Td - S Ts for Tc_prev and the present Ts. Returns that held command in the new
+        loop's unit (w_c rad/s, Tc or Td N m), which keeps Tc until the new controller's first."""
+        if mode == self.mode:
+            return self.stack.torque_command(self.x, self._u) if self._kind == "torque" else self._u[CMD].copy()
+        if self.config.mode == "rigid" or mode == "rigid":
+            raise ValueError("the rigid plant has no drives to hand over")
+        tc_prev = self.stack.torque_command(self.x, self._u)
+        ts = self._ts.copy()
+        old_x = self.x
+        self._expm_store()
+        self._use_stack(mode)
+        lay = self.layout
+        x = np.zeros(lay.size)
+        x[:5 * 7] = old_x[:5 * 7]
+        v = self.drives.vector
+        if mode == "torque":
+            cmd = tc_prev
+        elif mode == "velocity":
+            x[lay.extra(0)] = tc_prev / v("Ki")
+            cmd = x[lay.qd].copy()
+        else:  # cmf: Tc = (T Td - S Ts) / R at steady state, solved for Td, then the filter's rest state
+            cmd = np.zeros(7)
+            for j, d in enumerate(self.cmf_designs):
+                g_t, g_s, g_r = np.polyval(d.T, 0.0), np.polyval(d.S, 0.0), np.polyval(d.R, 0.0)
+                cmd[j] = (g_r * tc_prev[j] + g_s * ts[j]) / g_t
+            x[lay.extra(0)[0]:] = self._cmf_rest(cmd, ts)
+        self.x = x
+        self._u[CMD] = cmd
+        self._discretise()
+        return cmd
+
+    def holding_command(self) -> np.ndarray:
+        """The command, in the present loop's unit, that holds the arm where it is (rad/s or N m):
+        w_c = 0 into the velocity loops; Tc = S g(q) into the RRC loops (Eq. 3.55 at rest);
+        Td = g(q) into the model-following loops. Used while no controller is active."""
+        if self._kind == "velocity":
+            return np.zeros(7)
+        gravity = pin.computeGeneralizedGravity(self.model, self.data, self.x[:7])
+        if self._kind == "torque_demand":
+            return gravity
+        from torque_loop_node.drive_tf import disturbance_scale
+
+        return np.array([disturbance_scale(d) for d in self.drives.joints]) * gravity
+
+    def _expm_store(self) -> None:
+        self._stacks[self.mode] = (self.stack, self._expm)
+
+    def _cmf_rest(self, td: np.ndarray, ts: np.ndarray) -> np.ndarray:
+        """Filter states of the analog model-following loops at rest for constant Td, Ts (N m)."""
+        from .analog_model import _miso_realisation
+
+        rest = []
+        for j, d in enumerate(self.cmf_designs):
+            a, b, _, _ = _miso_realisation(d.R, d.S, d.T)
+            rest.append(-np.linalg.solve(a, b @ np.array([td[j], ts[j]])))
+        return np.concatenate(rest)
+
     def reset(self, q0: np.ndarray, t0: float = 0.0) -> np.ndarray:
         """Put the arm at rest at q0 (rad), holding gravity; return the command that holds it there."""
         q0 = np.asarray(q0, dtype=float)

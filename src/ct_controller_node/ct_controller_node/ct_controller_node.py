@@ -4,15 +4,24 @@
 Lockstep: at each control instant t_k (a multiple of hc on the plant's clock) it waits for the
 /joint_states and the /desired_joint_states stamped t_k and publishes the command stamped t_k:
 /velocity_command (pd), /torque_command (ect; ct with the analog loop) or /torque_demand (ct with
-the 1 kHz loop). On its first tick after activation it seeds its backward differences at q_d.
+the 1 kHz loop).
+Hand-over (CONVENTIONS.md): configured but inactive, it keeps listening to the desired path
+and answers nothing; on its first tick after activation it seeds its backward differences from
+the last two desired samples it heard (so q_d' and q_d'' are the path's own from the first
+tick, as if it had run all along), or at rest at q_d at the start of a run. The feedback terms
+use the measurement of that tick. autostart: true (configure + activate), configure (standby
+for a runtime swap) or false.
 """
 from __future__ import annotations
 
 import sys
+from collections import deque
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import JointState
 
 import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 
 from rrc_description.drive_params import load_drives
@@ -38,7 +47,8 @@ class CtControllerNode(LifecycleNode):
         p("use_velocity", True)
         p("torque_loop", "rrc")   # for law ct: cmf (analog) -> /torque_command, dmf (1 kHz) -> /torque_demand
         p("payload_estimate", "none")  # none | beam | beam_x0.75 | beam_x1.25
-        p("autostart", False)
+        p("autostart", "false", ParameterDescriptor(dynamic_typing=True,
+                                                    description="true (configure + activate), configure (standby) or false"))
         self.controller: MotionController | None = None
         self.active = False
         self.seeded = False
@@ -47,6 +57,13 @@ class CtControllerNode(LifecycleNode):
         self.pub = None
         self.last_answered = -1  # stamp (ns) of the last command sent: a re-sent state is not answered twice
         self.last_msg = None
+        self.recent_desired: deque = deque(maxlen=2)  # (stamp ns, q_d rad) heard while inactive
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS)
+
+    def _report(self, level, message: str) -> None:
+        arr = DiagnosticArray()
+        arr.status = [DiagnosticStatus(level=level, name=self.get_name(), message=message)]
+        self.pub_diag.publish(arr)
 
     def on_configure(self, state: State) -> TransitionCallbackReturn:
         g = lambda name: self.get_parameter(name).value  # noqa: E731
@@ -62,32 +79,44 @@ class CtControllerNode(LifecycleNode):
             self.controller = MotionController(law, gains, load_drives(), estimate)
         except (GainError, ValueError) as exc:
             self.get_logger().error(f"configure refused: {exc}")
+            self._report(DiagnosticStatus.ERROR, f"configure refused: {exc}")
             return TransitionCallbackReturn.FAILURE
         topic = {"pd": "/velocity_command", "ect": "/torque_command"}.get(law)
         if law == "ct":
             topic = "/torque_demand" if g("torque_loop") == "dmf" else "/torque_command"
         self.pub = self.create_publisher(JointState, topic, STATE_QOS)
-        self.create_subscription(JointState, "/joint_states", self._on_state, STATE_QOS)
         self.create_subscription(JointState, "/desired_joint_states", self._on_desired, STATE_QOS)
         self.period_ns = int(round(gains.hc_s * NS))
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: State) -> TransitionCallbackReturn:
         self.active, self.seeded = True, False
+        self.states.clear()
+        self.desired.clear()
+        # the 1 kHz state only while active: a standby controller costs the host nothing
+        self.state_sub = self.create_subscription(JointState, "/joint_states", self._on_state, STATE_QOS)
         return super().on_activate(state)
 
     def on_deactivate(self, state: State) -> TransitionCallbackReturn:
         self.active = False
+        self.destroy_subscription(self.state_sub)
+        self.get_logger().info(f"inactive after t={self.last_answered / NS:.3f} s")
         return super().on_deactivate(state)
 
     def _on_state(self, msg: JointState) -> None:
         stamp = to_ns(msg.header.stamp)
-        if stamp % self.period_ns == 0:
+        if self.active and stamp % self.period_ns == 0:
             self.states[stamp] = msg
             self._try(stamp)
 
     def _on_desired(self, msg: JointState) -> None:
         stamp = to_ns(msg.header.stamp)
+        if not self.active:
+            try:
+                self.recent_desired.append((stamp, joint_vector(msg, "position")))
+            except MessageError as exc:
+                self.get_logger().warning(f"message refused: {exc}")
+            return
         self.desired[stamp] = msg
         self._try(stamp)
 
@@ -110,8 +139,7 @@ class CtControllerNode(LifecycleNode):
             self.get_logger().warning(f"message refused: {exc}")
             return
         if not self.seeded:
-            self.controller.activate(q_d)
-            self.seeded = True
+            self._seed(stamp, q_d)
         out = self.controller.update(q_d, q, qd)
         t_s = stamp / NS
         msg = joint_state(t_s, velocity=out) if self.controller.law == "pd" else joint_state(t_s, effort=out)
@@ -121,11 +149,32 @@ class CtControllerNode(LifecycleNode):
             self.states.pop(old)
 
 
+    def _seed(self, stamp: int, q_d) -> None:
+        """Seed the backward differences from the two desired samples just before `stamp`, when
+        they are the path's last two instants, else at rest at q_d."""
+        hist = [(t, q) for t, q in self.recent_desired if t < stamp]
+        if len(hist) == 2 and hist[1][0] == stamp - self.period_ns and hist[0][0] == stamp - 2 * self.period_ns:
+            (_, q2), (_, q1) = hist
+            self.controller.diff.seed(q1, (q1 - q2) / self.controller.period_s)
+            how = "from the desired path"
+        else:
+            self.controller.activate(q_d)
+            how = "at rest"
+        self.seeded = True
+        self.recent_desired.clear()
+        self.get_logger().info(f"active at t={stamp / NS:.3f} s, backward differences seeded {how}")
+
+
 def _serve(node: CtControllerNode) -> int:
-    if node.get_parameter("autostart").value:
-        if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
-            return 1
-        node.trigger_activate()
+    autostart = str(node.get_parameter("autostart").value).lower()
+    if autostart not in ("true", "false", "configure"):
+        node.get_logger().error(f"autostart must be true, false or configure, got {autostart!r}")
+        return 2
+    if autostart != "false":
+        if node.trigger_configure() != TransitionCallbackReturn.SUCCESS and autostart == "true":
+            return 1  # a standby (configure) that failed stays up unconfigured: a swap to it is refused with the reason
+        if autostart == "true":
+            node.trigger_activate()
     rclpy.spin(node)
     return 0
 

@@ -57,9 +57,10 @@ class MetricsNode(Node):
 
     def _on_pose(self, store: dict, msg: PoseStamped) -> None:
         stamp = to_ns(msg.header.stamp)
+        new = stamp not in store  # a pose re-sent while the plant waited counts once
         store[stamp] = msg
         other = self.act if store is self.cmd else self.cmd
-        if stamp in other:
+        if new and stamp in other:
             self.pairs += 1  # both poses of this instant are in: O(1) per message
         if self.info is not None and self.result is None and self.pairs >= self.need:
             self._maybe_score()

@@ -43,16 +43,51 @@ class BagError(ValueError):
     """A bag that cannot be read or scored; the message names the problem."""
 
 
+def header_stamp_ns(raw: bytes) -> int:
+    """Sim-time stamp (ns) of a serialized message that starts with a builtin_interfaces/Time:
+    every std_msgs/Header (JointState, PoseStamped, DiagnosticArray) and rosgraph_msgs/Clock.
+    CDR: a 4-byte encapsulation header, then int32 sec and uint32 nanosec."""
+    if len(raw) < 12:
+        raise BagError(f"message of {len(raw)} bytes is too short to carry a stamp")
+    order = "little" if raw[1] & 1 else "big"
+    return int.from_bytes(raw[4:8], order, signed=True) * 1_000_000_000 + int.from_bytes(raw[8:12], order)
+
+
 def _open(bag: Path | str) -> AnyReader:
     path = Path(bag)
     if not path.exists():
         raise BagError(f"{path}: no such bag")
+    if path.is_dir() and not (path / "metadata.yaml").exists():
+        data = sorted(path.glob("*.mcap"))
+        if data:
+            size = sum(f.stat().st_size for f in data)
+            raise BagError(f"{path}: recording was cut short (no metadata.yaml: the recorder was killed before it closed the bag; "
+                           f"{size} bytes of MCAP data in {', '.join(f.name for f in data)})")
+        raise BagError(f"{path}: not a bag (no metadata.yaml)")
     try:
         reader = AnyReader([path], default_typestore=TYPESTORE)
         reader.open()
     except Exception as exc:  # rosbags raises several types for damaged bags
         raise BagError(f"{path}: cannot read bag ({type(exc).__name__}: {exc})") from exc
     return reader
+
+
+def bag_messages(bag: Path | str, topics: list[str] | None = None) -> tuple[list[tuple[str, int, bytes]], dict, dict]:
+    """Every message of `topics` (default all) as (topic, timestamp ns, serialized bytes) in
+    time order, /run_info first; with each topic's type and its publishers' offered QoS."""
+    reader = _open(bag)
+    try:
+        conns = [c for c in reader.connections if topics is None or c.topic in topics]
+        missing = sorted(set(topics or ()) - {c.topic for c in conns})
+        if missing:
+            raise BagError(f"{bag}: no topic {', '.join(missing)} in the bag")
+        types = {c.topic: c.msgtype for c in conns}
+        offered = {c.topic: list(getattr(c.ext, "offered_qos_profiles", []) or []) for c in conns}
+        out = [(conn.topic, ts, bytes(raw)) for conn, ts, raw in (reader.messages(connections=conns) if conns else ())]
+    finally:
+        reader.close()
+    out.sort(key=lambda m: (m[0] != "/run_info", m[1]))
+    return out, types, offered
 
 
 def info(bag: Path | str) -> dict:
@@ -82,40 +117,102 @@ def _run_info(reader: AnyReader, required: bool = True) -> dict | None:
     return None
 
 
+def _path_samples(reader: AnyReader) -> tuple[dict, list[int], dict]:
+    """The run description, the control instants (ns) of the path, and the commanded and actual
+    poses at each: {topic: {stamp: (p m, R)}}. Raises BagError for a bag that cannot be scored."""
+    run = _run_info(reader)
+    for key in ("hc_s", "segments", "circle_points", "repetitions"):
+        if key not in run:
+            raise BagError(f"/run_info lacks {key!r}: not a run of this robot's ISO test")
+    states = [c for c in reader.connections if c.topic == "/joint_states"]
+    for conn, _, raw in (reader.messages(connections=states) if states else ()):
+        names = list(reader.deserialize(raw, conn.msgtype).name)
+        if names != list(JOINT_NAMES):
+            raise BagError(f"/joint_states names {names}: a bag of another robot")
+        break
+    period = int(round(run["hc_s"] * 1e9))
+    need = run["segments"]["circle"][0] + run["circle_points"] * run["repetitions"]
+    poses = {"/desired_pose": {}, "/tool_pose": {}}
+    conns = [c for c in reader.connections if c.topic in poses]
+    for conn, _, raw in (reader.messages(connections=conns) if conns else ()):
+        msg = reader.deserialize(raw, conn.msgtype)
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        p, o = msg.pose.position, msg.pose.orientation
+        poses[conn.topic][stamp] = (np.array([p.x, p.y, p.z]), quaternion_matrix(o.x, o.y, o.z, o.w))
+    stamps = [k * period for k in range(need)]
+    missing = [t for t in ("/desired_pose", "/tool_pose") if any(s not in poses[t] for s in stamps)]
+    if missing:
+        got = min(len(poses[t]) for t in missing)
+        raise BagError(f"bag is incomplete: {', '.join(missing)} has {got} of the {need} path samples (cut short or a run that tripped)")
+    return run, stamps, poses
+
+
+def swaps(bag_or_reader) -> list[dict]:
+    """The controller swaps the plant reported on /diagnostics: t_s, from, to, result, reason."""
+    reader = _open(bag_or_reader) if not isinstance(bag_or_reader, AnyReader) else bag_or_reader
+    try:
+        out = []
+        conns = [c for c in reader.connections if c.topic == "/diagnostics"]
+        for conn, _, raw in (reader.messages(connections=conns) if conns else ()):
+            for st in reader.deserialize(raw, conn.msgtype).status:
+                if st.name == "arm_sim_node" and st.message.startswith("controller swap"):
+                    v = {kv.key: kv.value for kv in st.values}
+                    out.append({"t_s": float(v["t_s"]), "from": v["from"], "to": v["to"], "result": v["result"], "reason": v["reason"]})
+        return out
+    finally:
+        if reader is not bag_or_reader:
+            reader.close()
+
+
+def path_errors(bag: Path | str) -> dict:
+    """Per control instant of the path: t_s (s), translation error (mm) and orientation error
+    (10^-3 rad) between /desired_pose and /tool_pose."""
+    from metrics_node.iso_metrics import orientation_error
+
+    reader = _open(bag)
+    try:
+        run, stamps, poses = _path_samples(reader)
+    finally:
+        reader.close()
+    cmd = [poses["/desired_pose"][s] for s in stamps]
+    act = [poses["/tool_pose"][s] for s in stamps]
+    err_t = np.linalg.norm(np.array([c[0] for c in cmd]) - np.array([a[0] for a in act]), axis=1) * 1e3
+    err_o = orientation_error(np.array([c[1] for c in cmd]), np.array([a[1] for a in act])) * 1e3
+    return {"t_s": np.array(stamps) / 1e9, "T_mm": err_t, "O_mrad": err_o, "run_info": run}
+
+
+def segment_scores(bag: Path | str) -> list[dict]:
+    """Tracking per controller segment of a run with swaps: RMS and max of the translation (mm)
+    and orientation (10^-3 rad) errors over the segment's control instants (segments do not
+    align with the ISO circles, so these are not the ISO L2/Linf)."""
+    errors = path_errors(bag)
+    done = [s for s in swaps(bag) if s["result"] == "ok"]
+    t = errors["t_s"]
+    bounds = [(errors["run_info"].get("controller", "?"), -np.inf)] + [(s["to"], s["t_s"]) for s in done]
+    out = []
+    for k, (name, start) in enumerate(bounds):
+        end = bounds[k + 1][1] if k + 1 < len(bounds) else np.inf
+        sel = (t >= start) & (t < end)
+        if not sel.any():
+            continue
+        et, eo = errors["T_mm"][sel], errors["O_mrad"][sel]
+        out.append({"controller": name, "from_s": float(t[sel][0]), "to_s": float(t[sel][-1]), "samples": int(sel.sum()),
+                    "rms_T_mm": float(np.sqrt(np.mean(et**2))), "max_T_mm": float(et.max()),
+                    "rms_O_mrad": float(np.sqrt(np.mean(eo**2))), "max_O_mrad": float(eo.max())})
+    return out
+
+
 def score(bag: Path | str) -> dict:
     """The five ISO measures from the bag's /run_info, /desired_pose and /tool_pose alone."""
     reader = _open(bag)
     try:
-        run = _run_info(reader)
-        for key in ("hc_s", "segments", "circle_points", "repetitions"):
-            if key not in run:
-                raise BagError(f"/run_info lacks {key!r}: not a run of this robot's ISO test")
-        states = [c for c in reader.connections if c.topic == "/joint_states"]
-        for conn, _, raw in (reader.messages(connections=states) if states else ()):
-            names = list(reader.deserialize(raw, conn.msgtype).name)
-            if names != list(JOINT_NAMES):
-                raise BagError(f"/joint_states names {names}: a bag of another robot")
-            break
-        period = int(round(run["hc_s"] * 1e9))
-        need = run["segments"]["circle"][0] + run["circle_points"] * run["repetitions"]
-        poses = {"/desired_pose": {}, "/tool_pose": {}}
-        conns = [c for c in reader.connections if c.topic in poses]
-        for conn, _, raw in (reader.messages(connections=conns) if conns else ()):
-            msg = reader.deserialize(raw, conn.msgtype)
-            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-            p, o = msg.pose.position, msg.pose.orientation
-            poses[conn.topic][stamp] = (np.array([p.x, p.y, p.z]), quaternion_matrix(o.x, o.y, o.z, o.w))
-        stamps = [k * period for k in range(need)]
-        missing = [t for t in ("/desired_pose", "/tool_pose") if any(s not in poses[t] for s in stamps)]
-        if missing:
-            got = min(len(poses[t]) for t in missing)
-            raise BagError(f"bag is incomplete: {', '.join(missing)} has {got} of the {need} path samples (cut short or a run that tripped)")
-        cmd = [poses["/desired_pose"][s] for s in stamps]
-        act = [poses["/tool_pose"][s] for s in stamps]
-        return score_path(np.array([c[0] for c in cmd]), np.array([a[0] for a in act]), np.array([c[1] for c in cmd]),
-                          np.array([a[1] for a in act]), run["segments"], run["circle_points"], run["repetitions"])
+        run, stamps, poses = _path_samples(reader)
     finally:
         reader.close()
+    cmd = [poses["/desired_pose"][s] for s in stamps]
+    act = [poses["/tool_pose"][s] for s in stamps]
+    return score_path(np.array([c[0] for c in cmd]), np.array([a[0] for a in act]), np.array([c[1] for c in cmd]),
+                      np.array([a[1] for a in act]), run["segments"], run["circle_points"], run["repetitions"])
 
 
 def write_run_bag(path: Path | str, run) -> Path:

@@ -33,28 +33,47 @@ def _estimate_name(payload) -> str:
     return "beam" if " x" not in payload.name else "beam_x" + payload.name.split(" x")[-1]
 
 
-def graph_nodes(controller: str, case: str, repetitions: int, metrics_json: str) -> tuple[list[tuple[str, list[str]]], float]:
-    """[(module, ros params)] for every node but the plant, the plant's, and the run's duration (s)."""
+def _controller_params(controller: str, case: str, autostart: str) -> list[str]:
+    scheme = SCHEMES[controller]
+    g = build_case(case, controller, load_drives()).gains
+    estimate = _estimate_name(build_case(case, controller, load_drives()).setup.payload_estimate)
+    return [f"law:={scheme.law}", f"kp:={g.kp}", f"kd:={g.kd}", f"hc_s:={g.hc_s}", f"autostart:={autostart}",
+            f"use_acceleration:={str(g.use_acceleration).lower()}", f"use_velocity:={str(g.use_velocity).lower()}",
+            f"payload_estimate:={estimate}", f"torque_loop:={'dmf' if scheme.discrete_loop else 'cmf' if scheme.analog_loop else 'rrc'}"]
+
+
+def graph_nodes(controller: str, case: str, repetitions: int, metrics_json: str,
+                standby: tuple[str, ...] = ()) -> tuple[list[tuple[str, list[str]]], float]:
+    """[(module, ros params)] for every node but the plant, the plant's, and the run's duration (s).
+    With standby controllers (runtime swaps), every controller is named <scheme>_controller
+    (controller_wiring.WIRING), the standby ones configured but inactive."""
     if case not in GRAPH_CASES:
         raise ValueError(f"unknown case {case!r}; choose one of {', '.join(GRAPH_CASES)}")
+    unknown = [c for c in standby if c not in SCHEMES]
+    if unknown:
+        raise ValueError(f"unknown standby controller(s) {', '.join(unknown)}; choose from {', '.join(SCHEMES)}")
+    standby = tuple(c for c in dict.fromkeys(standby) if c != controller)
     scheme = SCHEMES[controller]
     spec_case = build_case(case, controller, load_drives())
     g = spec_case.gains
     path = plan(PathSpec(hc_s=g.hc_s, repetitions=repetitions), load_drives())
     estimate = _estimate_name(spec_case.setup.payload_estimate)
-    law_params = [f"law:={scheme.law}", f"kp:={g.kp}", f"kd:={g.kd}", f"hc_s:={g.hc_s}", "autostart:=true",
-                  f"use_acceleration:={str(g.use_acceleration).lower()}", f"use_velocity:={str(g.use_velocity).lower()}",
-                  f"payload_estimate:={estimate}", f"torque_loop:={'dmf' if scheme.discrete_loop else 'cmf' if scheme.analog_loop else 'rrc'}"]
     nodes = [("trajectory_node.trajectory_node", [f"hc_s:={g.hc_s}", f"repetitions:={repetitions}", f"controller:={controller}",
                                                    "require_pose_subscriber:=true"]),
-             ("metrics_node.metrics_node", [f"json_path:={metrics_json}"]),
-             ("ct_controller_node.ct_controller_node", law_params)]
-    if scheme.discrete_loop:
-        nodes.append(("torque_loop_node.torque_loop_node", [f"hc_s:={g.hc_s}", f"payload_estimate:={estimate}"]))
+             ("metrics_node.metrics_node", [f"json_path:={metrics_json}"])]
+    for name, autostart in [(controller, "true")] + [(c, "configure") for c in standby]:
+        rename = [f"__node:={name}_controller"] if standby else []
+        nodes.append(("ct_controller_node.ct_controller_node", _controller_params(name, case, autostart) + rename))
+    loop_users = [c for c in (controller, *standby) if SCHEMES[c].discrete_loop]
+    if loop_users:
+        nodes.append(("torque_loop_node.torque_loop_node", [f"hc_s:={g.hc_s}", f"payload_estimate:={estimate}",
+                                                             f"autostart:={'true' if scheme.discrete_loop else 'configure'}"]))
     command = "velocity" if scheme.plant_mode == "velocity" else "torque"
     plant = [f"command:={command}", f"torque_loop:={'cmf' if scheme.analog_loop else 'rrc'}",
              f"command_period_s:={0.001 if scheme.discrete_loop else g.hc_s}", f"duration_s:={path.duration_s}",
-             f"payload:={'beam' if spec_case.setup.payload else 'none'}", "require_pose_subscriber:=true"]
+             f"payload:={'beam' if spec_case.setup.payload else 'none'}", "require_pose_subscriber:=true", f"hc_s:={g.hc_s}"]
+    if standby:
+        plant.append(f"controller:={controller}")
     cfg = spec_case.setup.plant_config
     if spec_case.setup.model_drives is not None:  # the hardware-like arm differs from the model
         real, model = spec_case.setup.drives, spec_case.setup.model_drives
@@ -111,7 +130,8 @@ def apply_params_file(nodes: list[tuple[str, list[str]]], params_file: str) -> l
         raise ValueError(f"{params_file}: cannot read parameter file: {exc}") from exc
     out = []
     for module, params in nodes:
-        name = module.split(".")[0]
+        renamed = [p.split(":=", 1)[1] for p in params if p.startswith("__node:=")]
+        name = renamed[0] if renamed else module.split(".")[0]
         keys = set((raw.get(name) or {}).get("ros__parameters", {})) | set((raw.get("/**") or {}).get("ros__parameters", {}))
         clash = sorted(keys & set(GRAPH_WIDE))
         if clash:
@@ -133,9 +153,12 @@ class Graph:
         for p in params:
             if p.startswith("__params_file:="):
                 args += ["--params-file", p.split(":=", 1)[1]]
+            elif p.startswith("__node:="):
+                args += ["-r", p]
             else:
                 args += ["-p", p]
-        log = open(log_dir / f"{module.split('.')[0]}.log", "w")
+        renamed = [p.split(":=", 1)[1] for p in params if p.startswith("__node:=")]
+        log = open(log_dir / f"{renamed[0] if renamed else module.split('.')[-1]}.log", "w")
         proc = subprocess.Popen(args, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
         self.procs.append((module, proc))
         return proc
@@ -153,17 +176,44 @@ class Graph:
                 p.wait()
 
 
+# Recording: the 1 kHz publishers keep 1 s of history and, in lockstep, the plant never runs more
+# than RECORDER_LAG_S ahead of what the recorder has written (see ros_recorder).
+RECORD_DEPTH = 1000
+RECORDER_LAG_S = 0.1
+
+
+def recording_params(module: str) -> list[str]:
+    """What a node needs when the graph is recorded: deeper publisher history on its 1 kHz topics."""
+    topics = {"arm_sim_node": ("/clock", "/joint_states", "/diagnostics"), "torque_loop_node": ("/torque_command",)}
+    extra = [f"qos_overrides.{t}.publisher.depth:={RECORD_DEPTH}" for t in topics.get(module.split(".")[0], ())]
+    if module.startswith("arm_sim_node"):
+        extra.append(f"recorder_lag_s:={RECORDER_LAG_S}")
+    return extra
+
+
+def _log_json(path: Path, marker: str) -> dict | None:
+    lines = [ln for ln in path.read_text().splitlines() if marker in ln] if path.exists() else []
+    return json.loads(lines[-1].split(marker, 1)[1]) if lines else None
+
+
 def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mode: str = "lockstep",
-              say=lambda s: None, log_dir: str | None = None, timeout_s: float = 3600.0, params_file: str | None = None) -> dict:
+              say=lambda s: None, log_dir: str | None = None, timeout_s: float = 3600.0, params_file: str | None = None,
+              record_dir: str | None = None, standby: tuple[str, ...] = (), swaps: tuple[tuple[float, str], ...] = ()) -> dict:
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
     logs = Path(log_dir or tempfile.mkdtemp(prefix="rrcsim-graph-"))
     logs.mkdir(parents=True, exist_ok=True)
     metrics_json = logs / "metrics.json"
-    nodes, duration = graph_nodes(controller, case, repetitions, str(metrics_json))
+    if swaps and not standby:
+        standby = tuple(dict.fromkeys(to for _, to in swaps))
+    nodes, duration = graph_nodes(controller, case, repetitions, str(metrics_json), standby)
     nodes[-1][1].append(f"mode:={mode}")
     if params_file:
         nodes = apply_params_file(nodes, params_file)
+    if record_dir:
+        if Path(record_dir).exists():
+            raise ValueError(f"{record_dir} exists; a bag is never overwritten")
+        nodes = [(m, p + recording_params(m)) for m, p in nodes]
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
@@ -179,15 +229,26 @@ def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mod
         signal.signal(s, on_signal)
     wall0 = time.perf_counter()
     try:
+        recorder = None
+        if record_dir:
+            recorder = graph.start("rrc_bringup.ros_recorder", [f"out:={Path(record_dir).resolve()}", "until_done:=true"], logs)
+            say(f"recording to {record_dir}")
         for module, params in nodes[:-1]:
             graph.start(module, params, logs)
             say(f"started {module.split('.')[0]}")
         plant = graph.start(*nodes[-1], logs)
         say("started arm_sim_node: running")
+        swapper = None
+        if swaps:
+            swapper = subprocess.Popen([sys.executable, "-m", "rrc_bringup.ros_swap", "--plan", *(f"{t}:{c}" for t, c in swaps)],
+                                       env=env, stdout=open(logs / "swap.log", "w"), stderr=subprocess.STDOUT, start_new_session=True)
+            graph.procs.append(("rrc_bringup.ros_swap", swapper))
         metrics_proc = next(p for m, p in graph.procs if m.startswith("metrics_node"))
         last_report = time.monotonic()
         while plant.poll() is None:
-            dead = [m for m, p in graph.procs if p is not plant and p is not metrics_proc and p.poll() is not None]
+            dead = [m for m, p in graph.procs if p not in (plant, metrics_proc, swapper, recorder) and p.poll() is not None]
+            if recorder is not None and recorder.poll() not in (None, 0):  # 0: it closed its bag after the plant's end
+                dead = ["rrc_bringup.ros_recorder"]
             if dead:
                 raise RuntimeError(f"node {dead[0].split('.')[0]} exited (code {dict(graph.procs)[dead[0]].returncode}); see {logs}")
             if time.perf_counter() - wall0 > timeout_s:
@@ -211,11 +272,27 @@ def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mod
                 fault = {"message": f"metrics_node gave no result: {exc}"}
         record = {"controller": controller, "case": case, "mode": mode, "metrics": metrics, "faults": [fault] if fault else [],
                   "sim_time_s": duration, "wall_time_s": wall, "logs": str(logs)}
+        if swapper is not None:
+            try:
+                swapper.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                pass
+            text = (logs / "swap.log").read_text()
+            record["swaps"] = [json.loads(ln) for ln in text.splitlines() if ln.startswith("{")]
+            if len(record["swaps"]) < len(swaps):
+                record["swaps"].append({"error": text.strip().splitlines()[-1] if text.strip() else "the swap client gave no answer"})
+        if recorder is not None:
+            try:
+                recorder.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                os.killpg(recorder.pid, signal.SIGTERM)
+                recorder.wait(timeout=30)
+            record["bag"] = {"path": str(record_dir), "sent": _log_json(logs / "arm_sim_node.log", "sent: "),
+                             "written": (_log_json(logs / "ros_recorder.log", "recorder summary: ") or {}).get("written")}
         if mode == "lockstep":
             record["lockstep_speed"] = duration / wall if fault is None else None
         else:
-            lines = [ln for ln in (logs / "arm_sim_node.log").read_text().splitlines() if "realtime summary: " in ln]
-            record["realtime"] = json.loads(lines[-1].split("realtime summary: ", 1)[1]) if lines else None
+            record["realtime"] = _log_json(logs / "arm_sim_node.log", "realtime summary: ")
         return record
     finally:
         graph.teardown()

@@ -129,7 +129,14 @@ def cmd_demo(args) -> int:
 def cmd_bringup(args) -> int:
     from .bringup import run_graph
 
-    record = run_graph(args.controller, args.case, args.repetitions, args.mode, say=_say(False), log_dir=args.logs, params_file=args.params)
+    swaps = ()
+    if args.swap:
+        from .ros_swap import parse_plan
+
+        swaps = tuple(parse_plan(args.swap))
+    standby = tuple(c for c in (args.standby or "").split(",") if c)
+    record = run_graph(args.controller, args.case, args.repetitions, args.mode, say=_say(False), log_dir=args.logs,
+                       params_file=args.params, record_dir=args.record, standby=standby, swaps=swaps)
     if args.json != "-":
         if record["metrics"]:
             for k, v in record["metrics"].items():
@@ -140,18 +147,41 @@ def cmd_bringup(args) -> int:
                 print(f"  real time: {record['realtime']}")
         else:
             print(f"  no metrics: {record['faults'][0]['message']}")
+        for sw in record.get("swaps", []):
+            print(f"  {sw.get('reason', sw.get('error'))}")
+        if "bag" in record:
+            print(f"  bag {record['bag']['path']}: written {record['bag']['written']}")
     _emit_json(record, args.json)
     return 0 if record["metrics"] else 1
 
 
+def cmd_record(args) -> int:
+    from .ros_recorder import main as record_main
+
+    params = [f"out:={args.out}", f"until_done:={str(args.until_done).lower()}"]
+    if args.topics:
+        params.append(f"topics:=[{','.join(args.topics)}]")
+    ros_args = [a for p in params for a in ("-p", p)]
+    return record_main(["rrcsim-record", "--ros-args", *ros_args])
+
+
 def cmd_score(args) -> int:
-    from .bag_tools import score
+    from .bag_tools import score, segment_scores, swaps
 
     metrics = score(args.bag)
+    out = dict(metrics)
+    if swaps(args.bag):
+        out["segments"] = segment_scores(args.bag)
     if args.json != "-":
         for k, v in metrics.items():
             print(f"  {k:<12} {v:10.3f}")
-    _emit_json(metrics, args.json)
+        if "segments" in out:
+            print("  per controller segment (RMS and max of the path error):")
+            print(f"    {'controller':<10} {'from s':>7} {'to s':>7} {'rms T mm':>9} {'max T mm':>9} {'rms O mrad':>10} {'max O mrad':>10}")
+            for seg in out["segments"]:
+                print(f"    {seg['controller']:<10} {seg['from_s']:7.3f} {seg['to_s']:7.3f} {seg['rms_T_mm']:9.3f} {seg['max_T_mm']:9.3f} "
+                      f"{seg['rms_O_mrad']:10.3f} {seg['max_O_mrad']:10.3f}")
+    _emit_json(out, args.json)
     return 0
 
 
@@ -210,6 +240,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--logs", metavar="DIR", help="where each node's output goes (default: a temporary directory)")
     p.add_argument("--params", metavar="FILE", help="ros__parameters YAML (see src/rrc_bringup/config/); its keys win over the case's")
     p.set_defaults(func=cmd_bringup)
+    p.add_argument("--record", metavar="DIR", help="record every topic of the graph into the bag DIR (MCAP, rosbag2 v9)")
+    p.add_argument("--standby", metavar="C1,C2", help="more controllers, configured and inactive, for runtime swaps (e.g. ect,ctdmf)")
+    p.add_argument("--swap", nargs="+", metavar="T:CONTROLLER", help="swap the controller at sim time T s (e.g. 7.5:ect 12:pd); implies --standby")
+    p = sub.add_parser("swap", help="swap the running graph's controller (rrcsim swap --to ect [--at T]); see rrcsim swap -h",
+                       add_help=False)
+    p.add_argument("args", nargs=argparse.REMAINDER)
+    p = sub.add_parser("replay", help="publish a bag again (rrcsim replay BAG [--topics] [--rate X] [--clock] [--follow-clock]); "
+                       "see rrcsim replay -h", add_help=False)
+    p.add_argument("args", nargs=argparse.REMAINDER)
+    p = sub.add_parser("record", help="record the running graph's topics into a bag (Ctrl-C or SIGTERM closes it)")
+    p.add_argument("--out", required=True, metavar="DIR", help="the bag directory (must not exist)")
+    p.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics (default: every topic of the graph)")
+    p.add_argument("--until-done", action="store_true", help="stop by itself once the plant reports done or a fault")
+    p.set_defaults(func=cmd_record)
     p = sub.add_parser("score", help="the five ISO measures from a bag alone")
     p.add_argument("bag")
     p.add_argument("--json", metavar="FILE|-")
@@ -229,6 +273,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["swap"]:  # its own options (argparse cannot hand them through a subparser)
+        from .ros_swap import main as swap_main
+
+        return swap_main(argv[1:])
+    if argv[:1] == ["replay"]:
+        from .ros_replay import main as replay_main
+
+        return replay_main(argv[1:])
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

@@ -28,3 +28,9 @@ def run_node(make_node: Callable, body: Callable | None = None, argv=None) -> in
         return 130
     finally:
         rclpy.try_shutdown()
+
+
+def graph_subscribers(node, topic: str, ignore: tuple[str, ...] = ("recorder",)) -> int:
+    """Subscriptions to `topic` from nodes of the graph, not counting a recorder: a node that
+    waits for its consumers must not take the recorder for one."""
+    return sum(1 for info in node.get_subscriptions_info_by_topic(topic) if info.node_name not in ignore)

@@ -3,6 +3,9 @@
 /torque_command (Tc) out every tick, stamped with the state it answers. R, S, T are rescheduled
 from M_ii(q) of the controllers' model whenever a new Td arrives (the computed-torque rate).
 Lockstep: at a control instant it waits for the Td of that instant before answering.
+A lifecycle node like the motion controllers (CTDMF is the pair): inactive it answers nothing;
+on activation it hands over at its first control instant from the measured Ts (Tc = S Ts, the
+command that holds the link, with the filter histories at rest). autostart: true, configure or false.
 """
 from __future__ import annotations
 
@@ -11,7 +14,10 @@ import sys
 import numpy as np
 from sensor_msgs.msg import JointState
 
-from rclpy.node import Node
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
+from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from rrc_description.drive_params import load_drives
 from rrc_description.ros_qos import STATE_QOS
@@ -26,9 +32,12 @@ from .drive_tf import disturbance_scale
 NS = 1_000_000_000
 
 
-class TorqueLoopNode(Node):
+class TorqueLoopNode(LifecycleNode):
     def __init__(self):
         super().__init__("torque_loop_node")
+        self.declare_parameter("autostart", "true", ParameterDescriptor(dynamic_typing=True,
+                               description="true (configure + activate), configure (standby) or false"))
+        self.active = False
         self.hc_ns = int(round(self.declare_parameter("hc_s", 0.025).value * NS))
         estimate = self.declare_parameter("payload_estimate", "none").value
         beam = None
@@ -40,7 +49,9 @@ class TorqueLoopNode(Node):
         self.loop = DiscreteModelFollowingLoop(drives)
         # the RRC loop holds a still link with Tc = S Ts (Eq. 3.55)
         self.hold_scale = np.array([disturbance_scale(d) for d in drives.joints])
-        self.pub = self.create_publisher(JointState, "/torque_command", STATE_QOS)
+        # 1 kHz: a deeper history when recorded (qos_overrides./torque_command.publisher.depth)
+        self.pub = self.create_publisher(JointState, "/torque_command", STATE_QOS,
+                                         qos_overriding_options=QoSOverridingOptions.with_default_policies())
         self.create_subscription(JointState, "/torque_demand", self._on_demand, STATE_QOS)
         self.create_subscription(JointState, "/joint_states", self._on_state, STATE_QOS)
         self.demands: dict[int, np.ndarray] = {}
@@ -50,7 +61,20 @@ class TorqueLoopNode(Node):
         self.last_answered = -1
         self.last_msg = None
 
+    def on_activate(self, state: State) -> TransitionCallbackReturn:
+        self.active, self.started, self.td = True, False, None
+        self.states.clear()
+        self.demands.clear()
+        self.get_logger().info("active: hands over at its next control instant")
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: State) -> TransitionCallbackReturn:
+        self.active = False
+        return super().on_deactivate(state)
+
     def _on_demand(self, msg: JointState) -> None:
+        if not self.active:
+            return
         try:
             self.demands[to_ns(msg.header.stamp)] = joint_vector(msg, "effort")
         except MessageError as exc:
@@ -59,6 +83,8 @@ class TorqueLoopNode(Node):
         self._drain()
 
     def _on_state(self, msg: JointState) -> None:
+        if not self.active:
+            return
         stamp = to_ns(msg.header.stamp)
         if stamp <= self.last_answered:
             if stamp == self.last_answered and self.last_msg is not None:
@@ -88,8 +114,21 @@ class TorqueLoopNode(Node):
             self.last_answered, self.last_msg = stamp, out
 
 
+def _serve(node: TorqueLoopNode) -> int:
+    autostart = str(node.get_parameter("autostart").value).lower()
+    if autostart not in ("true", "false", "configure"):
+        node.get_logger().error(f"autostart must be true, false or configure, got {autostart!r}")
+        return 2
+    if autostart != "false":
+        node.trigger_configure()
+        if autostart == "true":
+            node.trigger_activate()
+    rclpy.spin(node)
+    return 0
+
+
 def main(argv=None) -> int:
-    return run_node(TorqueLoopNode, argv=argv)
+    return run_node(TorqueLoopNode, _serve, argv)
 
 if __name__ == "__main__":
     sys.exit(main())

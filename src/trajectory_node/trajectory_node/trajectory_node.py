@@ -18,7 +18,7 @@ from rclpy.node import Node
 
 from rrc_description.drive_params import load_drives
 from rrc_description.ros_qos import STATE_QOS, CLOCK_QOS, LATCHED_QOS
-from rrc_description.ros_main import run_node
+from rrc_description.ros_main import graph_subscribers, run_node
 from rrc_description.messages import joint_state, to_ns, to_time
 
 from .iso_path import PathSpec
@@ -44,6 +44,7 @@ class TrajectoryNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS)
         self.done_sent = False
         self.next_k = 0
+        self.last_clock_ns = -1
         self.pub_info = self.create_publisher(String, "/run_info", LATCHED_QOS)
         self.info_text = yaml.safe_dump({
             "path": "ISO 9283 corner + circle (trajectory_node.iso_path)", "hc_s": hc, "repetitions": reps, "speed_m_s": speed,
@@ -57,7 +58,7 @@ class TrajectoryNode(Node):
     def _publish_info_when_ready(self) -> None:
         if self.info_sent:
             return
-        if self.require_pose_subscriber and (self.pub_p.get_subscription_count() < 1 or self.pub_q.get_subscription_count() < 1):
+        if self.require_pose_subscriber and (graph_subscribers(self, "/desired_pose") < 1 or graph_subscribers(self, "/desired_joint_states") < 1):
             return
         self.pub_info.publish(String(data=self.info_text))
         self.info_sent = True
@@ -67,6 +68,11 @@ class TrajectoryNode(Node):
         """Publish every control instant up to the clock's time (a dropped /clock message, at
         depth 1 in real time, must not lose a point of the path)."""
         stamp = to_ns(msg.clock)
+        if stamp == self.last_clock_ns and self.next_k > 0 and stamp == (self.next_k - 1) * self.period_ns:
+            # the plant re-sends a control instant's clock while it waits (lockstep): a controller
+            # matched late may have missed this point, so it goes out again (consumers key by stamp)
+            self._publish_point(self.next_k - 1)
+        self.last_clock_ns = stamp
         while self.next_k * self.period_ns <= stamp:
             self._publish_point(self.next_k)
             self.next_k += 1

@@ -1,0 +1,184 @@
+"""The plant's controller switch (the role of ros2_control's controller manager, which also runs
+beside the hardware): the service `/arm_sim_node/switch_controller` and the lifecycle calls of a
+swap, done by the plant between two control ticks.
+
+Service type rcl_interfaces/srv/SetParameters (the standard interfaces have no "switch to X"
+service; this one carries named values and answers successful + reason): request parameters
+`controller` (string: pd, ect, ctcmf, ctdmf) and optionally `at_s` (double: swap at the first
+control instant at or after this sim time, s; default the next one). The answer comes when the
+swap is done or refused. Strict (CONVENTIONS.md): the new scheme's nodes are configured if
+needed and activated only after the old ones are deactivated; if any step fails the old nodes
+are re-activated, the plant keeps its loop, and the reason is returned.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.msg import State as LcState, Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.srv import SetParameters
+
+import threading
+
+import rclpy
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.task import Future
+
+from rrc_description.ros_qos import STATE_QOS
+
+from .controller_wiring import WIRING, swap_steps, wiring
+
+CALL_TIMEOUT_S = 5.0
+
+
+class SwapError(RuntimeError):
+    """A swap step that failed; the message says which node and why."""
+
+
+@dataclass(order=True)
+class SwapRequest:
+    at_ns: int
+    seq: int
+    target: str = field(compare=False)
+    done: Future = field(compare=False)
+
+
+class ControllerSwitch:
+    """Owned by the plant node; `due(t_ns)` pops the requests to execute at a control instant;
+    `start(target)` runs the lifecycle calls in a worker thread on a node of its own (the plant
+    keeps ticking in real time), `result()` is None until they are done."""
+
+    def __init__(self, node, active: str):
+        self.plant_node = node
+        self.node = rclpy.create_node(f"{node.get_name()}_switch", context=node.context)
+        self.executor = SingleThreadedExecutor(context=node.context)
+        self.executor.add_node(self.node)
+        self._worker: threading.Thread | None = None
+        self._outcome: tuple[bool, str] | None = None
+        self.active = active
+        self.queue: list[SwapRequest] = []
+        self._seq = 0
+        self._clients: dict[str, tuple] = {}
+        self.last_error: dict[str, str] = {}
+        # its own reentrant group: the service's answer waits (a coroutine) for the swap, and must
+        # not block the node's default, mutually exclusive group (state, commands, /run_info)
+        self._group = ReentrantCallbackGroup()
+        node.create_service(SetParameters, "~/switch_controller", self._on_request, callback_group=self._group)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, STATE_QOS)
+        for name in {n for w in WIRING.values() for n in w.nodes}:
+            self._client(name)  # discovered now, so a swap makes no first-call discovery wait
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for s in msg.status:
+            if s.name in {n for w in WIRING.values() for n in w.nodes} and s.level[0] >= 2:
+                self.last_error[s.name] = s.message
+
+    async def _on_request(self, request, response):
+        values = {p.name: p.value for p in request.parameters}
+        target = values.get("controller").string_value if "controller" in values else ""
+        at_s = values["at_s"].double_value if "at_s" in values else -1.0
+        if target not in WIRING:
+            response.results = [SetParametersResult(successful=False, reason=f"unknown controller {target!r}; choose one of {', '.join(WIRING)}")]
+            return response
+        done = Future()
+        self._seq += 1
+        self.queue.append(SwapRequest(int(round(at_s * 1e9)), self._seq, target, done))
+        self.queue.sort()
+        ok, reason = await done
+        response.results = [SetParametersResult(successful=ok, reason=reason)]
+        return response
+
+    def due(self, t_ns: int) -> list[SwapRequest]:
+        out = [r for r in self.queue if r.at_ns <= t_ns]
+        self.queue = [r for r in self.queue if r.at_ns > t_ns]
+        return out
+
+    # ------------------------------------------------------------- lifecycle calls
+    def _client(self, name: str):
+        if name not in self._clients:
+            self._clients[name] = (self.node.create_client(GetState, f"/{name}/get_state"),
+                                   self.node.create_client(ChangeState, f"/{name}/change_state"))
+        return self._clients[name]
+
+    def _call(self, client, request):
+        if not client.wait_for_service(timeout_sec=CALL_TIMEOUT_S):
+            raise SwapError(f"no service {client.srv_name}: is that node up?")
+        fut = client.call_async(request)
+        self.executor.spin_until_future_complete(fut, timeout_sec=CALL_TIMEOUT_S)
+        if not fut.done():
+            raise SwapError(f"{client.srv_name} did not answer in {CALL_TIMEOUT_S:g} s")
+        return fut.result()
+
+    def state(self, name: str) -> int:
+        return self._call(self._client(name)[0], GetState.Request()).current_state.id
+
+    def transition(self, name: str, transition: int, label: str) -> None:
+        self.last_error.pop(name, None)
+        ok = self._call(self._client(name)[1], ChangeState.Request(transition=Transition(id=transition))).success
+        if not ok:
+            self.executor.spin_once(timeout_sec=0.2)  # its diagnostic with the reason
+            why = self.last_error.get(name, "see its log")
+            raise SwapError(f"{name} refused to {label}: {why}")
+
+    def start(self, target: str) -> None:
+        """Begin the swap to `target` in the worker thread."""
+        self._outcome = None
+
+        def work():
+            try:
+                self.execute(target)
+                self._outcome = (True, "")
+            except SwapError as exc:
+                self._outcome = (False, str(exc))
+            except Exception as exc:  # a broken call must not leave the plant waiting forever
+                self._outcome = (False, f"{type(exc).__name__}: {exc}")
+
+        self._worker = threading.Thread(target=work, name="controller-switch", daemon=True)
+        self._worker.start()
+
+    def result(self) -> tuple[bool, str] | None:
+        """(ok, why) once the worker is done, else None."""
+        if self._worker is not None and not self._worker.is_alive():
+            self._worker = None
+            return self._outcome
+        return None
+
+    @property
+    def running(self) -> bool:
+        return self._worker is not None and self._worker.is_alive()
+
+    def destroy(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+    def execute(self, target: str) -> None:
+        """Configure (if needed) and activate the target's nodes, deactivating the active ones
+        first; on any failure restore the old set and raise SwapError."""
+        wiring(target)
+        off, on = swap_steps(self.active, target)
+        for name in on:  # configure first: a controller with bad gains is refused before anything changes
+            st = self.state(name)
+            if st == LcState.PRIMARY_STATE_UNCONFIGURED:
+                self.transition(name, Transition.TRANSITION_CONFIGURE, "configure")
+            elif st not in (LcState.PRIMARY_STATE_INACTIVE, LcState.PRIMARY_STATE_ACTIVE):
+                raise SwapError(f"{name} is in lifecycle state {st}, cannot be activated")
+        deactivated, activated = [], []
+        try:
+            for name in off:
+                if self.state(name) == LcState.PRIMARY_STATE_ACTIVE:
+                    self.transition(name, Transition.TRANSITION_DEACTIVATE, "deactivate")
+                    deactivated.append(name)
+            for name in on:
+                if self.state(name) != LcState.PRIMARY_STATE_ACTIVE:
+                    self.transition(name, Transition.TRANSITION_ACTIVATE, "activate")
+                    activated.append(name)
+        except SwapError:
+            for name in activated:
+                self.transition(name, Transition.TRANSITION_DEACTIVATE, "deactivate")
+            for name in deactivated:
+                self.transition(name, Transition.TRANSITION_ACTIVATE, "re-activate")
+            raise
+        self.active = target

@@ -1,0 +1,166 @@
+"""ROS 2 node: the bag recorder (`rrcsim record`, `rrcsim bringup --record`), like
+`ros2 bag record` for the graph's topics: raw (serialized) subscriptions written unchanged into
+a rosbag2 bag as Jazzy writes it (MCAP, metadata v9, each topic's offered QoS as its publishers
+report it).
+
+Timestamps: a message's own stamp (header or /clock, sim time), so a lockstep bag is the same
+on every run; /run_info (no header) takes the newest /clock seen. A re-sent state (the plant
+re-sends the due state while it waits in lockstep) is recorded as often as it was sent.
+
+Never losing a message: publishers of 1 kHz topics are started with a deep history (bring-up
+sets `qos_overrides.<topic>.publisher.depth`), and in lockstep the plant waits at each command
+instant until the recorder reports (`/recorder/written`, rosgraph_msgs/Clock: every
+/joint_states up to that sim time is written) that it is at most `recorder_lag_s` behind.
+Closes the bag on SIGINT/SIGTERM, and by itself (until_done) once the plant reported "done" or
+a fault and the graph has been quiet for quiet_s.
+"""
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rosgraph_msgs.msg import Clock
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+from rrc_description.ros_main import run_node
+from rrc_description.ros_qos import CLOCK_QOS
+
+from .bag_tools import GRAPH_TOPICS, TYPESTORE, header_stamp_ns
+
+PROGRESS_TOPIC = "/recorder/written"
+PROGRESS_EVERY_NS = 5_000_000  # report progress every 5 ms of sim time written
+
+
+def _ros_type(msgtype: str):
+    pkg, _, name = msgtype.split("/")
+    module = __import__(f"{pkg}.msg", fromlist=[name])
+    return getattr(module, name)
+
+
+def _bag_qos(profile: QoSProfile) -> Qos:
+    def t(d):
+        ns = d.nanoseconds
+        return QosTime(sec=ns // 1_000_000_000, nsec=ns % 1_000_000_000)
+
+    return Qos(QosHistory(int(profile.history)), int(profile.depth), QosReliability(int(profile.reliability)),
+               QosDurability(int(profile.durability)), t(profile.deadline), t(profile.lifespan),
+               QosLiveliness(int(profile.liveliness)), t(profile.liveliness_lease_duration),
+               bool(profile.avoid_ros_namespace_conventions))
+
+
+class Recorder(Node):
+    def __init__(self):
+        super().__init__("recorder")
+        out = self.declare_parameter("out", "").value
+        topics = list(self.declare_parameter("topics", [""]).value)
+        self.until_done = self.declare_parameter("until_done", False).value
+        self.quiet_s = self.declare_parameter("quiet_s", 1.0).value
+        topics = [t for t in topics if t] or list(GRAPH_TOPICS)
+        unknown = [t for t in topics if t not in GRAPH_TOPICS]
+        if not out:
+            raise ValueError("recorder: parameter out (the bag directory) is required")
+        if unknown:
+            raise ValueError(f"recorder: unknown topic(s) {', '.join(unknown)}; the graph's topics are {', '.join(GRAPH_TOPICS)}")
+        if Path(out).exists():
+            raise ValueError(f"recorder: {out} exists; a bag is never overwritten")
+        self.writer = Writer(Path(out), version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.out = out
+        self.connections: dict[str, object] = {}
+        self.counts = {t: 0 for t in topics}
+        self.clock_ns = 0
+        self.written_ns = -1
+        self.reported_ns = -PROGRESS_EVERY_NS
+        self.last_message = time.monotonic()
+        self.plant_finished = False
+        for topic in topics:
+            msgtype = GRAPH_TOPICS[topic][0]
+            latched = GRAPH_TOPICS[topic][1].durability == QosDurability.TRANSIENT_LOCAL
+            # KEEP_ALL, reliable: the reader never drops what the writer delivered
+            qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            self.create_subscription(_ros_type(msgtype), topic, lambda raw, t=topic: self._on_message(t, raw), qos, raw=True)
+        self.pub_progress = self.create_publisher(Clock, PROGRESS_TOPIC, CLOCK_QOS)
+        self.closed = False
+
+    def _connection(self, topic: str):
+        conn = self.connections.get(topic)
+        if conn is None:
+            offered = [_bag_qos(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)]
+            conn = self.writer.add_connection(topic, GRAPH_TOPICS[topic][0], typestore=TYPESTORE,
+                                              offered_qos_profiles=offered or [GRAPH_TOPICS[topic][1]])
+            self.connections[topic] = conn
+        return conn
+
+    def _on_message(self, topic: str, raw: bytes) -> None:
+        if self.closed:
+            return
+        stamp = header_stamp_ns(raw) if topic != "/run_info" else None
+        if topic == "/clock":
+            self.clock_ns = max(self.clock_ns, stamp)
+        self.writer.write(self._connection(topic), self.clock_ns if stamp is None else stamp, raw)
+        self.counts[topic] += 1
+        self.last_message = time.monotonic()
+        if topic == "/joint_states" and stamp > self.written_ns:
+            self.written_ns = stamp
+            if stamp - self.reported_ns >= PROGRESS_EVERY_NS:
+                self.reported_ns = stamp
+                self.pub_progress.publish(Clock(clock=_time(stamp)))
+        elif topic == "/diagnostics" and not self.plant_finished:
+            msg = deserialize_message(raw, DiagnosticArray)
+            self.plant_finished = any(s.name == "arm_sim_node" and (s.message in ("done", "disabled") or _level(s) >= DiagnosticStatus.ERROR[0])
+                                      for s in msg.status)
+
+    def close(self) -> dict:
+        if not self.closed:
+            self.closed = True
+            self.writer.close()
+        return {"bag": self.out, "written": dict(self.counts)}
+
+
+def _level(status) -> int:
+    return status.level[0] if isinstance(status.level, bytes) else int(status.level)
+
+
+def _time(ns: int):
+    from builtin_interfaces.msg import Time
+
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def _record(node: Recorder) -> int:
+    stop = []
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, lambda *_: stop.append(True))
+    try:
+        while rclpy.ok() and not stop:
+            rclpy.spin_once(node, timeout_sec=0.05)
+            if node.until_done and node.plant_finished and time.monotonic() - node.last_message > node.quiet_s:
+                break
+        # take what DDS already delivered before closing (a clean stop loses nothing in flight)
+        deadline = time.monotonic() + 0.5
+        while rclpy.ok() and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.02)
+    finally:
+        summary = node.close()
+        print("recorder summary: " + json.dumps(summary), flush=True)
+    return 0
+
+
+def main(argv=None) -> int:
+    return run_node(Recorder, _record, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,153 @@
+"""The live recorder (issue 5): a recorded lockstep graph loses no message (sent == written ==
+what an independent MCAP reader finds), its bag scores like the live run, and the recorder
+closes its bag on SIGTERM and SIGINT; a bag cut short by SIGKILL is reported by name."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from rrc_bringup.bag_tools import BagError, info, score
+from rrc_bringup.iso_run import run_iso
+
+from conftest import ros_env
+
+
+def _mcap_counts(bag: Path) -> dict:
+    from mcap.reader import make_reader
+
+    counts = {}
+    with open(next(bag.glob("*.mcap")), "rb") as f:
+        for _, channel, _ in make_reader(f).iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    return counts
+
+
+def _mcap_stamps(bag: Path, topic: str) -> set:
+    from mcap.reader import make_reader
+
+    with open(next(bag.glob("*.mcap")), "rb") as f:
+        return {m.log_time for _, c, m in make_reader(f).iter_messages(topics=[topic])}
+
+
+def test_recorded_graph_loses_no_message(recorded):
+    record, bag = recorded
+    sent, written = record["bag"]["sent"], record["bag"]["written"]
+    # 21.6 s at 1 kHz, t = 0 included; a state re-sent while the plant waited counts twice
+    assert sent["/joint_states"] >= 21601
+    for topic in ("/clock", "/joint_states", "/tool_pose"):
+        assert written[topic] == sent[topic], topic
+    # the plant's final "done" is its last diagnostic; the trajectory adds its own "done"
+    assert written["/diagnostics"] >= sent["/diagnostics"]
+    found = _mcap_counts(bag)
+    assert found == {t: n for t, n in written.items() if n}
+    assert len(_mcap_stamps(bag, "/joint_states")) == 21601
+    # every control instant, 0 .. 21.6 s every 25 ms (a point re-sent while the plant waited counts once)
+    for topic in ("/desired_joint_states", "/desired_pose", "/torque_command"):
+        assert len(_mcap_stamps(bag, topic)) == 865, topic
+    assert len(_mcap_stamps(bag, "/tool_pose")) == 864  # the plant stops at 21.6 s, before that instant's pose
+
+
+def test_recorded_bag_is_jazzy_mcap_with_offered_qos(recorded):
+    _, bag = recorded
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
+    topics = {t["topic_metadata"]["name"]: t["topic_metadata"] for t in meta["topics_with_message_count"]}
+    # what the publishers offered, as DDS discovery reports it (like rosbag2: reliability and
+    # durability; history and depth are not part of discovery)
+    offered = {t: m["offered_qos_profiles"] for t, m in topics.items()}
+    assert [(p["reliability"], p["durability"]) for p in offered["/joint_states"]] == [("reliable", "volatile")]
+    assert [(p["reliability"], p["durability"]) for p in offered["/run_info"]] == [("reliable", "transient_local")]
+    assert topics["/joint_states"]["type_description_hash"].startswith("RIHS01_")
+
+
+def test_recorded_bag_scores_like_the_live_run_and_the_headless_run(recorded):
+    record, bag = recorded
+    ref = run_iso("ect", "baseline", repetitions=1).record()["metrics"]
+    from_bag = score(bag)
+    for key, value in ref.items():
+        assert record["metrics"][key] == pytest.approx(value, rel=1e-9), key
+        assert from_bag[key] == pytest.approx(value, rel=1e-9), key
+    described = info(bag)
+    assert described["run_info"]["controller"] == "ect" and described["topics"]["/clock"]["rate_hz"] == pytest.approx(1000.0, rel=1e-3)
+
+
+def _publish_burst(env: dict, n: int) -> dict:
+    """Publish n JointStates and Clocks as fast as rclpy can (far above 1 kHz), with the deep
+    history bring-up gives the 1 kHz publishers; returns what was sent."""
+    code = f"""
+import time, rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from rrc_description.messages import joint_state, to_time
+rclpy.init()
+node = rclpy.create_node("burst")
+qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+pc, ps = node.create_publisher(Clock, "/clock", qos), node.create_publisher(JointState, "/joint_states", qos)
+t0 = time.monotonic()
+while (ps.get_subscription_count() < 1 or pc.get_subscription_count() < 1) and time.monotonic() - t0 < 20:
+    rclpy.spin_once(node, timeout_sec=0.05)
+time.sleep(0.5)
+for k in range({n}):
+    pc.publish(Clock(clock=to_time(k * 1e-3)))
+    ps.publish(joint_state(k * 1e-3, [0.0] * 7, [0.0] * 7, [0.0] * 7))
+    if k % 500 == 499:
+        time.sleep(0.25)   # 1 kHz on average, in bursts of 500
+ps.wait_for_all_acked(); pc.wait_for_all_acked()
+print("published", {n})
+"""
+    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_rrcsim_record_closes_the_bag_on_signal(tmp_path, sig):
+    env = ros_env()
+    bag = tmp_path / "bag"
+    rec = subprocess.Popen([sys.executable, "-m", "rrc_bringup.cli", "record", "--out", str(bag), "--topics", "/clock", "/joint_states"],
+                           env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        burst = _publish_burst(env, 3000)
+        assert burst.returncode == 0 and "published 3000" in burst.stdout, burst.stderr[-2000:]
+        time.sleep(1.0)
+        rec.send_signal(sig)
+        out, _ = rec.communicate(timeout=30)
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+    assert rec.returncode == 0, out
+    summary = json.loads(out.split("recorder summary: ", 1)[1].splitlines()[0])
+    assert summary["written"] == {"/clock": 3000, "/joint_states": 3000}
+    assert _mcap_counts(bag) == {"/clock": 3000, "/joint_states": 3000}
+    assert info(bag)["messages"] == 6000
+
+
+def test_a_bag_cut_short_by_sigkill_is_reported_by_name(tmp_path):
+    env = ros_env()
+    bag = tmp_path / "bag"
+    rec = subprocess.Popen([sys.executable, "-m", "rrc_bringup.cli", "record", "--out", str(bag)], env=env,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        assert _publish_burst(env, 1000).returncode == 0
+    finally:
+        os.killpg(rec.pid, signal.SIGKILL)
+        rec.wait()
+    with pytest.raises(BagError, match="cut short"):
+        info(bag)
+    cli = subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "score", str(bag)], env=env, capture_output=True, text=True)
+    assert cli.returncode == 2 and "cut short" in cli.stderr and "Traceback" not in cli.stderr
+
+
+def test_recorder_refuses_unknown_topics_and_an_existing_bag(tmp_path):
+    env = ros_env()
+    run = lambda *a: subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "record", *a], env=env, capture_output=True, text=True, timeout=60)  # noqa: E731
+    bad = run("--out", str(tmp_path / "b"), "--topics", "/joint_state")
+    assert bad.returncode == 2 and "unknown topic(s) /joint_state" in bad.stderr
+    (tmp_path / "exists").mkdir()
+    again = run("--out", str(tmp_path / "exists"))
+    assert again.returncode == 2 and "exists; a bag is never overwritten" in again.stderr

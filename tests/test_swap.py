@@ -1,0 +1,156 @@
+"""Swapping the controller while the arm runs (issue 5): lifecycle hand-over between two control
+ticks, no jump beyond what the new law asks for, tracking back to the unswapped controller's
+within 1 s, strict refusal, one swap in real time, swaps recorded and scored per segment."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from arm_sim_node.safety import SafetyLimits
+from ct_controller_node.control_laws import CT_BASELINE, PD_BASELINE, MotionController
+from rrc_bringup.bag_tools import TYPESTORE, path_errors, segment_scores, swaps, write_run_bag
+from rrc_bringup.iso_run import run_iso
+from rrc_description.drive_params import load_drives
+from rrc_description.robot_model import build_model, inertia_matrix
+from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
+from torque_loop_node.drive_tf import disturbance_scale
+
+from conftest import ros_env
+
+HC_NS = 25_000_000
+
+
+def _bringup(tmp, *args, timeout=400):
+    run = subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "bringup", "--repetitions", "1", "--logs", str(tmp / "logs"),
+                          "--json", "-", *args], env=ros_env(), capture_output=True, text=True, timeout=timeout)
+    return run, (json.loads(run.stdout) if run.stdout.strip().startswith("{") else None)
+
+
+def _messages(bag, topic):
+    """{stamp ns: message} of one topic (the last copy of a re-sent one)."""
+    from rosbags.highlevel import AnyReader
+
+    out = {}
+    with AnyReader([bag], default_typestore=TYPESTORE) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        for conn, _, raw in (reader.messages(connections=conns) if conns else ()):
+            msg = reader.deserialize(raw, conn.msgtype)
+            out[msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec] = msg
+    return out
+
+
+@pytest.fixture(scope="module")
+def reference_errors(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("unswapped")
+    return {c: path_errors(write_run_bag(tmp / c, run_iso(c, "baseline", repetitions=1))) for c in ("pd", "ect")}
+
+
+@pytest.fixture(scope="module")
+def swapped(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("swapped")
+    run, record = _bringup(tmp, "--controller", "pd", "--swap", "7:ect", "12:pd", "15:ect", "--record", str(tmp / "bag"))
+    assert run.returncode == 0, run.stderr[-3000:]
+    return record, tmp / "bag"
+
+
+def test_swaps_happen_at_the_requested_instants_and_are_recorded(swapped):
+    record, bag = swapped
+    assert record["faults"] == [] and record["metrics"] is not None
+    assert [(s["controller"], s["successful"]) for s in record["swaps"]] == [("ect", True), ("pd", True), ("ect", True)]
+    in_bag = swaps(bag)
+    assert [(s["t_s"], s["from"], s["to"], s["result"]) for s in in_bag] == [
+        (7.0, "pd", "ect", "ok"), (12.0, "ect", "pd", "ok"), (15.0, "pd", "ect", "ok")]
+    segments = segment_scores(bag)
+    assert [(s["controller"], s["from_s"]) for s in segments] == [("pd", 0.0), ("ect", 7.0), ("pd", 12.0), ("ect", 15.0)]
+
+
+def test_tracking_returns_to_the_unswapped_controllers_within_1_s(swapped, reference_errors):
+    _, bag = swapped
+    got = path_errors(bag)
+    t = got["t_s"]
+    before = t < 7.0
+    np.testing.assert_allclose(got["T_mm"][before], reference_errors["pd"]["T_mm"][before], rtol=1e-9)  # lockstep: identical until the swap
+    for at, to in ((7.0, "ect"), (12.0, "pd"), (15.0, "ect")):
+        window = (t >= at + 1.0) & (t < at + 1.5)
+        mine, own = got["T_mm"][window].mean(), reference_errors[to]["T_mm"][window].mean()
+        assert abs(mine - own) <= 0.2 * own, (at, to, mine, own)
+
+
+def test_commands_stay_within_limits_and_the_first_one_is_the_new_laws_own(swapped):
+    """No leftover, zero or stale command: at each swap instant the command on the wire is what
+    the new law computes from that instant's measurement and the desired path it was seeded with."""
+    _, bag = swapped
+    limits = SafetyLimits(load_drives())
+    torque, velocity = _messages(bag, "/torque_command"), _messages(bag, "/velocity_command")
+    assert max(np.max(np.abs(m.effort) / limits.bound("torque")) for m in torque.values()) < 1.0
+    assert max(np.max(np.abs(m.velocity) / limits.bound("velocity")) for m in velocity.values()) < 1.0
+    states, desired = _messages(bag, "/joint_states"), _messages(bag, "/desired_joint_states")
+    for at, law, gains, sent in ((7.0, "ect", CT_BASELINE, torque), (12.0, "pd", PD_BASELINE, velocity), (15.0, "ect", CT_BASELINE, torque)):
+        k = int(round(at * 1e9))
+        law_now = MotionController(law, gains, load_drives())
+        q1, q2 = np.array(desired[k - HC_NS].position), np.array(desired[k - 2 * HC_NS].position)
+        law_now.diff.seed(q1, (q1 - q2) / gains.hc_s)
+        expected = law_now.update(np.array(desired[k].position), np.array(states[k].position), np.array(states[k].velocity))
+        wire = np.array(sent[k].effort if law != "pd" else sent[k].velocity)
+        np.testing.assert_allclose(wire, expected, rtol=1e-9, atol=1e-9)
+        assert k - HC_NS not in sent  # the old law's topic had the previous instant; this one has only the new
+
+
+def test_swap_to_ctdmf_hands_over_at_s_ts_then_trips_like_its_unswapped_run(tmp_path):
+    """CTDMF's 1 kHz loop takes over from ECT with its histories at rest at Tc = S Ts (its
+    documented hand-over; the first Tc is that plus what the new Td asks, within limits); then the scheme runs away at the wrist exactly as it does from rest (README: the
+    model-following schemes trip on this arm), 42 ms after taking over."""
+    run, record = _bringup(tmp_path, "--controller", "ect", "--swap", "2:ctdmf", "--record", str(tmp_path / "bag"))
+    assert record["swaps"][0]["successful"], record
+    own = run_iso("ctdmf", "baseline", repetitions=1).record()["faults"][0]["message"]
+    assert own.startswith("t=0.0420 s: joint_6: joint rate")
+    assert record["faults"][0]["message"] == own.replace("t=0.0420 s", "t=2.0420 s")
+    bag = tmp_path / "bag"
+    states, torque, demand = _messages(bag, "/joint_states"), _messages(bag, "/torque_command"), _messages(bag, "/torque_demand")
+    k = 2_000_000_000
+    drives = load_drives()
+    loop = DiscreteModelFollowingLoop(drives)
+    model = build_model()
+    q, ts = np.array(states[k].position), np.array(states[k].effort)
+    loop.schedule(np.diag(inertia_matrix(model, model.createData(), q)))
+    loop.activate(np.array([disturbance_scale(d) for d in drives.joints]) * ts, ts)  # at rest, holding Tc = S Ts
+    np.testing.assert_allclose(np.array(torque[k].effort), loop.update(np.array(demand[k].effort), ts), rtol=1e-9, atol=1e-9)
+    assert np.all(np.abs(torque[k].effort) < SafetyLimits(drives).bound("torque"))
+    assert all(s in torque for s in range(k, k + 40_000_000, 1_000_000))  # then a command every 1 ms tick
+
+
+def test_a_swap_to_a_controller_with_invalid_gains_is_refused_and_the_old_one_keeps_going(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("ect_controller:\n  ros__parameters:\n    kp: -5.0\n")
+    run, record = _bringup(tmp_path, "--controller", "pd", "--swap", "5:ect", "--params", str(bad))
+    assert run.returncode == 0, run.stderr[-2000:]
+    answer = record["swaps"][0]
+    assert not answer["successful"]
+    assert "ect_controller refused to configure" in answer["reason"] and "kp must be positive" in answer["reason"]
+    assert answer["reason"].endswith("pd stays active")
+    ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
+    for key, value in ref.items():  # the refused swap changed nothing
+        assert record["metrics"][key] == pytest.approx(value, rel=1e-9), key
+
+
+def test_one_swap_in_real_time(tmp_path):
+    run, record = _bringup(tmp_path, "--controller", "ect", "--mode", "realtime", "--swap", "3:pd")
+    assert run.returncode == 0, run.stderr[-2000:]
+    answer = record["swaps"][0]
+    assert answer["successful"] and "swap ect -> pd at t=3." in answer["reason"]
+    ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
+    assert record["metrics"]["L2_T_mm"] == pytest.approx(ref["L2_T_mm"], rel=0.2)
+    assert record["realtime"]["ticks"] == 21600
+
+
+def test_rrcsim_swap_errors_are_clear():
+    env = ros_env()
+    cli = lambda *a: subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "swap", *a], env=env, capture_output=True, text=True, timeout=60)  # noqa: E731
+    none = cli("--to", "ect", "--wait", "1")
+    assert none.returncode == 2 and "no /arm_sim_node/switch_controller service" in none.stderr and "Traceback" not in none.stderr
+    bad = cli("--plan", "7ect")
+    assert bad.returncode == 2 and "expected TIME_S:CONTROLLER" in bad.stderr
+    unknown = cli("--to", "lqr")
+    assert unknown.returncode == 2 and "unknown controller 'lqr'" in unknown.stderr
