@@ -102,7 +102,8 @@ def info(bag: Path | str) -> dict:
         for t in topics.values():
             t["rate_hz"] = t["count"] / duration if duration > 0 else None
         run_info = _run_info(reader, required=False)
-        return {"path": str(bag), "duration_s": duration, "messages": reader.message_count, "topics": topics, "run_info": run_info}
+        return {"path": str(bag), "duration_s": duration, "messages": reader.message_count, "topics": topics, "run_info": run_info,
+                "swaps": swaps(reader)}
     finally:
         reader.close()
 

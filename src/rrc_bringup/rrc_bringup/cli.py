@@ -195,6 +195,8 @@ def cmd_info(args) -> int:
         print(f"  {topic:<24} {t['type']:<36} {t['count']:8d} {rate}")
     if out["run_info"]:
         print("run: " + ", ".join(f"{k}={out['run_info'][k]}" for k in ("controller", "hc_s", "repetitions") if k in out["run_info"]))
+    for sw in out["swaps"]:
+        print(f"swap at {sw['t_s']:.3f} s: {sw['from']} -> {sw['to']} {sw['result']}")
     return 0
 
 
