@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from rrc_bringup.bag_tools import BagError, info, score
+from rrc_bringup.bag_tools import BagError, info, recover, score
 from rrc_bringup.iso_run import run_iso
 
 from conftest import ros_env
@@ -133,7 +133,8 @@ def test_a_bag_cut_short_by_sigkill_is_reported_by_name(tmp_path):
     rec = subprocess.Popen([sys.executable, "-m", "rrc_bringup.cli", "record", "--out", str(bag)], env=env,
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
-        assert _publish_burst(env, 1000).returncode == 0
+        assert _publish_burst(env, 8000).returncode == 0  # ~2.3 MB: two complete 1 MiB chunks, then the cut
+        time.sleep(1.0)
     finally:
         os.killpg(rec.pid, signal.SIGKILL)
         rec.wait()
@@ -141,6 +142,13 @@ def test_a_bag_cut_short_by_sigkill_is_reported_by_name(tmp_path):
         info(bag)
     cli = subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "score", str(bag)], env=env, capture_output=True, text=True)
     assert cli.returncode == 2 and "cut short" in cli.stderr and "Traceback" not in cli.stderr
+    # its complete chunks survive: a new bag of them, readable by rosbags and by the mcap reader
+    out = recover(bag, tmp_path / "recovered")
+    counts = out["messages"]
+    assert set(counts) == {"/clock", "/joint_states"} and 4000 <= counts["/joint_states"] < 8000, out
+    assert info(tmp_path / "recovered")["messages"] == sum(counts.values())
+    stamps = sorted(_mcap_stamps(tmp_path / "recovered", "/joint_states"))
+    assert stamps == [k * 1_000_000 for k in range(len(stamps))]  # a prefix of what was sent, nothing out of order
 
 
 def test_recorder_refuses_unknown_topics_and_an_existing_bag(tmp_path):

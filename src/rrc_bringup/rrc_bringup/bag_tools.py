@@ -62,7 +62,8 @@ def _open(bag: Path | str) -> AnyReader:
         if data:
             size = sum(f.stat().st_size for f in data)
             raise BagError(f"{path}: recording was cut short (no metadata.yaml: the recorder was killed before it closed the bag; "
-                           f"{size} bytes of MCAP data in {', '.join(f.name for f in data)})")
+                           f"{size} bytes of MCAP data in {', '.join(f.name for f in data)}); "
+                           f"`rrcsim recover {path} --out NEW` keeps its complete chunks")
         raise BagError(f"{path}: not a bag (no metadata.yaml)")
     try:
         reader = AnyReader([path], default_typestore=TYPESTORE)
@@ -259,3 +260,41 @@ def write_run_bag(path: Path | str, run) -> Path:
                             effort=np.asarray(tq, float))
             writer.write(conns["/joint_states"], ns, ts.serialize_cdr(js, "sensor_msgs/msg/JointState"))
     return out
+
+
+def recover(bag: Path | str, out: Path | str) -> dict:
+    """A new, complete bag from one cut short (no metadata.yaml): every message of its complete
+    MCAP chunks, read sequentially with the `mcap` reader up to the damage. Returns counts per
+    topic and where the data ended."""
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    src = Path(bag)
+    files = sorted(src.glob("*.mcap")) if src.is_dir() else []
+    if not files:
+        raise BagError(f"{src}: no MCAP file to recover")
+    if Path(out).exists():
+        raise BagError(f"{out} exists; a bag is never overwritten")
+    schemas, channels, messages, stopped = {}, {}, [], "end of data"
+    with open(files[0], "rb") as f:
+        try:
+            for record in StreamReader(f).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record.name
+                elif isinstance(record, Channel):
+                    channels[record.id] = (record.topic, schemas.get(record.schema_id, ""))
+                elif isinstance(record, Message) and record.channel_id in channels:
+                    messages.append((record.channel_id, record.log_time, record.data))
+        except Exception as exc:  # the cut: a partial record or chunk
+            stopped = f"{type(exc).__name__} at the cut"
+    counts: dict[str, int] = {}
+    with Writer(Path(out), version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conns = {}
+        for cid, (topic, msgtype) in channels.items():
+            offered = [GRAPH_TOPICS[topic][1]] if topic in GRAPH_TOPICS else []
+            conns[cid] = writer.add_connection(topic, msgtype, typestore=TYPESTORE, offered_qos_profiles=offered)
+        for cid, stamp, data in messages:
+            writer.write(conns[cid], stamp, data)
+            counts[channels[cid][0]] = counts.get(channels[cid][0], 0) + 1
+    return {"bag": str(out), "messages": counts, "stopped": stopped}

@@ -200,6 +200,14 @@ def cmd_info(args) -> int:
     return 0
 
 
+def cmd_recover(args) -> int:
+    from .bag_tools import recover
+
+    out = recover(args.bag, args.out)
+    print(f"recovered {sum(out['messages'].values())} messages into {out['bag']} ({out['stopped']}): {out['messages']}")
+    return 0
+
+
 def cmd_reproduce(args) -> int:
     from .reproduce import run_matrix, write_report
 
@@ -263,6 +271,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("info", help="topics, counts, rates, duration and run description of a bag")
     p.add_argument("bag")
     p.set_defaults(func=cmd_info)
+    p = sub.add_parser("recover", help="a complete bag from one cut short (the recorder killed): its complete chunks")
+    p.add_argument("bag")
+    p.add_argument("--out", required=True, metavar="DIR", help="the new bag (must not exist)")
+    p.set_defaults(func=cmd_recover)
     p = sub.add_parser("demo", help="PD and ECT on the baseline ISO test, side by side")
     p.add_argument("--repetitions", type=int, default=5)
     p.set_defaults(func=cmd_demo)
