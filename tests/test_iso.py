@@ -12,7 +12,7 @@ from rrc_bringup.iso_run import run_iso
 from rrc_description.drive_params import DriveSet
 from rrc_description.robot_model import build_model, tool_pose
 from trajectory_node.inverse_kinematics import PathError
-from trajectory_node.iso_path import CENTRE_M, RADIUS_M, PathSpec, U, V, cartesian_points
+from trajectory_node.iso_path import CENTRE_M, RADIUS_M, PathSpec, U, V
 from trajectory_node.joint_path import StreamingPath, plan
 
 

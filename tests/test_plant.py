@@ -8,8 +8,7 @@ import pytest
 
 from arm_sim_node.analog_model import BIAS_GEAR, BIAS_LINK, CMD, N_INPUTS
 from arm_sim_node.plant import FlexibleArmPlant, PlantConfig
-from arm_sim_node.plant_reference import continuous_rhs, rk4_run
-from rrc_description import k1607_reference as ref
+from arm_sim_node.plant_reference import rk4_run
 from rrc_description.drive_params import DriveSet
 from rrc_description.robot_model import inertia_matrix
 

@@ -15,8 +15,7 @@ cost in accuracy (see PlantConfig).
 """
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -27,7 +26,7 @@ from rrc_description.robot_model import build_model, inertia_matrix, tool_pose
 from torque_loop_node.model_following import CTCMF_BASELINE, ModelFollowingSpec, continuous_design
 
 from .balanced_expm import BalancedExpm
-from .analog_model import BIAS_GEAR, BIAS_LINK, CMD, N_INPUTS, AnalogStack
+from .analog_model import BIAS_LINK, CMD, N_INPUTS, AnalogStack
 from .safety import Fault, SafetyLimits
 
 COMMAND_KIND = {"torque": "torque", "rigid": "torque_demand", "cmf": "torque_demand", "velocity": "velocity"}

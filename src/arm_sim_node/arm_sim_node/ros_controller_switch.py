@@ -21,12 +21,17 @@ from rcl_interfaces.msg import SetParametersResult
 from rcl_interfaces.srv import SetParameters
 
 import threading
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
 
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.task import Future
 
+from rrc_description.messages import to_ns, to_time
 from rrc_description.ros_qos import STATE_QOS
 
 from .controller_wiring import WIRING, swap_steps, wiring
@@ -182,3 +187,79 @@ class ControllerSwitch:
                 self.transition(name, Transition.TRANSITION_ACTIVATE, "re-activate")
             raise
         self.active = target
+
+
+class SwapHandling:
+    """The plant node's side of a swap (mixed into ArmSimNode, which provides plant, switch,
+    pending, command_period_s, tick_s, hc_s, last_used_ns, swaps, _diagnose)."""
+
+    def finish_requests(self) -> None:
+        """Answer swap requests the run did not reach."""
+        if self.switch is None or not (self.switch.queue or self.swap_req):
+            return
+        if self.swap_req is not None:
+            while self.switch.running:
+                time.sleep(0.01)
+            self._swap_finish()
+        for req in self.switch.due(2**62):
+            req.done.set_result((False, f"the run ended at t={self.plant.t:.3f} s before the swap to {req.target}"))
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            rclpy.spin_once(self, timeout_sec=0.05)
+
+    def _swap_due(self) -> bool:
+        return self.switch is not None and bool(self.switch.queue) and self.switch.queue[0].at_ns <= to_ns(to_time(self.plant.t))
+
+    def _swap_start(self) -> bool:
+        """At a control instant: begin the first due swap (its lifecycle calls run in the switch's
+        worker). Returns True if one is now in progress; a request for the active scheme is
+        answered at once."""
+        while self._swap_due():
+            req = self.switch.queue.pop(0)  # the earliest due first
+            if req.target == self.switch.active:
+                self._swap_answer(req, False, f"{req.target} is already active", self.plant.t, 0.0)
+                continue
+            self.swap_req, self.swap_t0, self.swap_wall0, self.swap_from = req, self.plant.t, time.perf_counter(), self.switch.active
+            self.switch.start(req.target)
+            return True
+        return False
+
+    def _swap_finish(self) -> np.ndarray | None:
+        """At a control instant, once the worker is done: switch the plant's loop (if the swap
+        succeeded) before this instant's state goes out. Returns the command the DAC holds in
+        the new loop's unit (None: the loop did not change)."""
+        ok, why = self.switch.result()
+        req, old = self.swap_req, self.swap_from
+        held = None
+        if ok:
+            w = wiring(req.target)
+            held = self.plant.switch_mode(w.plant_mode)
+            self.command_period_s = self.tick_s if w.command_every_tick else self.hc_s
+            self.pending.clear()
+            self.last_used_ns = to_ns(to_time(self.plant.t)) - 1  # only the new law's answers from now on
+            reason = f"swap {old} -> {req.target} at t={self.plant.t:.3f} s done"
+        else:
+            reason = f"swap {old} -> {req.target} at t={self.plant.t:.3f} s refused: {why}; {old} stays active"
+        self._swap_answer(req, ok, reason, self.plant.t, time.perf_counter() - self.swap_wall0, old)
+        self.swap_req = None
+        return held
+
+    def _swap_answer(self, req, ok: bool, reason: str, t: float, wall_s: float, old: str | None = None) -> None:
+        old = old or self.switch.active
+        (self.get_logger().info if ok else self.get_logger().warning)(reason)
+        record = {"t_s": round(t, 6), "from": old, "to": req.target, "result": "ok" if ok else "refused", "reason": reason,
+                  "wall_ms": round(wall_s * 1e3, 1)}
+        self.swaps.append(record)
+        self._diagnose(DiagnosticStatus.OK if ok else DiagnosticStatus.WARN, "controller swap" if ok else "controller swap refused", record)
+        req.done.set_result((ok, reason))
+
+    def _swap_lockstep(self) -> np.ndarray | None:
+        """Lockstep: the whole swap happens at this instant; the plant waits for it."""
+        held = None
+        while self._swap_start():
+            while self.switch.running:
+                rclpy.spin_once(self, timeout_sec=0.005)
+            out = self._swap_finish()
+            held = out if out is not None else held
+        return held
+

@@ -49,7 +49,7 @@ def _rrc_tf(d, jl: float) -> control.TransferFunction:
 
 def figures(drives: DriveSet) -> dict[str, tuple[str, Callable]]:
     env = inertia_envelope()
-    d1, d7 = drives[0], drives[6]
+    d1 = drives[0]
 
     def root_locus(ax):
         jls = np.geomspace(env.minimum[0] / 10, env.maximum[0] * 100, 400)

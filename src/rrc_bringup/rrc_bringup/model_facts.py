@@ -8,7 +8,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from rrc_description import k1607_reference as ref
 from rrc_description.drive_params import DriveSet, load_drives
