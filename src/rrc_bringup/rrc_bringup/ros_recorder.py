@@ -26,6 +26,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rosgraph_msgs.msg import Clock
 
 import rclpy
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -143,17 +144,23 @@ def _record(node: Recorder) -> int:
     stop = []
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, lambda *_: stop.append(True))
+    # rclpy's EventsExecutor (C++): ~25 000 messages/s here, against ~600/s for the default
+    # SingleThreadedExecutor with the recorder's ten subscriptions (it rebuilds its wait set for
+    # every message); at 2 kHz of state and clock only the former keeps up.
+    executor = EventsExecutor(context=node.context)
+    executor.add_node(node)
     try:
         while rclpy.ok() and not stop:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
             if node.until_done and node.plant_finished and time.monotonic() - node.last_message > node.quiet_s:
                 break
         # take what DDS already delivered before closing (a clean stop loses nothing in flight)
         deadline = time.monotonic() + 0.5
         while rclpy.ok() and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.02)
+            executor.spin_once(timeout_sec=0.02)
     finally:
         summary = node.close()
+        executor.shutdown()
         print("recorder summary: " + json.dumps(summary), flush=True)
     return 0
 
