@@ -4,6 +4,7 @@ within 1 s, strict refusal, one swap in real time, swaps recorded and scored per
 import json
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -58,7 +59,7 @@ def swapped(tmp_path_factory):
 def test_swaps_happen_at_the_requested_instants_and_are_recorded(swapped):
     record, bag = swapped
     assert record["faults"] == [] and record["metrics"] is not None
-    assert [(s["controller"], s["successful"]) for s in record["swaps"]] == [("ect", True), ("pd", True), ("ect", True)]
+    assert [(s["to"], s["result"]) for s in record["swaps"]] == [("ect", "ok"), ("pd", "ok"), ("ect", "ok")]
     in_bag = swaps(bag)
     assert [(s["t_s"], s["from"], s["to"], s["result"]) for s in in_bag] == [
         (7.0, "pd", "ect", "ok"), (12.0, "ect", "pd", "ok"), (15.0, "pd", "ect", "ok")]
@@ -103,7 +104,7 @@ def test_swap_to_ctdmf_hands_over_at_s_ts_then_trips_like_its_unswapped_run(tmp_
     documented hand-over; the first Tc is that plus what the new Td asks, within limits); then the scheme runs away at the wrist exactly as it does from rest (README: the
     model-following schemes trip on this arm), 42 ms after taking over."""
     run, record = _bringup(tmp_path, "--controller", "ect", "--swap", "2:ctdmf", "--record", str(tmp_path / "bag"))
-    assert record["swaps"][0]["successful"], record
+    assert record["swaps"][0]["result"] == "ok", record
     own = run_iso("ctdmf", "baseline", repetitions=1).record()["faults"][0]["message"]
     assert own.startswith("t=0.0420 s: joint_6: joint rate")
     assert record["faults"][0]["message"] == own.replace("t=0.0420 s", "t=2.0420 s")
@@ -122,24 +123,40 @@ def test_swap_to_ctdmf_hands_over_at_s_ts_then_trips_like_its_unswapped_run(tmp_
 
 
 def test_a_swap_to_a_controller_with_invalid_gains_is_refused_and_the_old_one_keeps_going(tmp_path):
+    """Through the service, as another tool would call it: `rrcsim swap` waits for the graph, asks
+    for ECT at 5 s, and gets the refusal with the reason; PD keeps the arm on the path."""
+    env = ros_env()
     bad = tmp_path / "bad.yaml"
     bad.write_text("ect_controller:\n  ros__parameters:\n    kp: -5.0\n")
-    run, record = _bringup(tmp_path, "--controller", "pd", "--swap", "5:ect", "--params", str(bad))
+    client = subprocess.Popen([sys.executable, "-m", "rrc_bringup.cli", "swap", "--to", "ect", "--at", "5.0", "--wait", "120"],
+                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        run = subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "bringup", "--repetitions", "1", "--logs", str(tmp_path / "logs"),
+                              "--json", "-", "--controller", "pd", "--standby", "ect", "--params", str(bad)],
+                             env=env, capture_output=True, text=True, timeout=400)
+        client_out, client_err = client.communicate(timeout=60)
+    finally:
+        if client.poll() is None:
+            client.kill()
     assert run.returncode == 0, run.stderr[-2000:]
-    answer = record["swaps"][0]
+    assert client.returncode == 1, client_err  # refused
+    answer = json.loads(client_out.splitlines()[-1])
     assert not answer["successful"]
     assert "ect_controller refused to configure" in answer["reason"] and "kp must be positive" in answer["reason"]
-    assert answer["reason"].endswith("pd stays active")
+    assert answer["reason"].startswith("swap pd -> ect at t=5.000 s refused") and answer["reason"].endswith("pd stays active")
+    record = json.loads(run.stdout)
     ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
     for key, value in ref.items():  # the refused swap changed nothing
         assert record["metrics"][key] == pytest.approx(value, rel=1e-9), key
 
 
 def test_one_swap_in_real_time(tmp_path):
+    """ECT -> PD in real time at 3 s (queued at start: a request waiting in the plant's service
+    costs its 1 kHz loop on this 2-core host, README)."""
     run, record = _bringup(tmp_path, "--controller", "ect", "--mode", "realtime", "--swap", "3:pd")
     assert run.returncode == 0, run.stderr[-2000:]
     answer = record["swaps"][0]
-    assert answer["successful"] and "swap ect -> pd at t=3." in answer["reason"]
+    assert answer["result"] == "ok" and "swap ect -> pd at t=3." in answer["reason"]
     ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
     assert record["metrics"]["L2_T_mm"] == pytest.approx(ref["L2_T_mm"], rel=0.2)
     assert record["realtime"]["ticks"] == 21600

@@ -59,6 +59,8 @@ class ArmSimNode(SwapHandling, Node):
         self.duration_s = p("duration_s", 0.0, "simulated time to run, s (0: until stopped)").value
         self.hc_s = p("hc_s", 0.025, "the motion controllers' period, s: poses are published and swaps happen at its multiples").value
         controller = p("controller", "", "the scheme active at start (pd, ect, ctcmf, ctdmf), for runtime swaps (empty: no swaps)").value
+        swap_plan = [x for x in p("swap_plan", [""], "swaps queued at start, each 'T_S:SCHEME' (deterministic in lockstep; "
+                                  "the service takes more while running)").value if x]
         payload = p("payload", "none", "none or beam (the thesis's 12.2 kg beam at tool0)").value
         self.require_pose_subscriber = p("require_pose_subscriber", False, "start only once /tool_pose has a subscriber (a metrics node)").value
         self.recorder_lag_s = p("recorder_lag_s", 0.0, "lockstep with a recorder: at each command instant wait until the recorder "
@@ -100,6 +102,14 @@ class ArmSimNode(SwapHandling, Node):
                 raise ValueError(f"arm_sim_node: controller={controller} needs the {wiring(controller).plant_mode} loop, "
                                  f"not command={self.command_kind} with torque_loop={self.torque_loop}")
             self.switch = ControllerSwitch(self, controller)
+            for item in swap_plan:
+                at, _, to = item.partition(":")
+                try:
+                    self.switch.request(to, float(at))
+                except ValueError as exc:
+                    raise ValueError(f"arm_sim_node: swap_plan item {item!r}: expected T_S:SCHEME ({exc})") from None
+        elif swap_plan:
+            raise ValueError("arm_sim_node: swap_plan needs the parameter controller (the scheme active at start)")
         self.swaps: list[dict] = []
         self.swap_req = None  # the request whose lifecycle calls are running
         self.create_subscription(String, "/run_info", self._on_run_info, LATCHED_QOS)

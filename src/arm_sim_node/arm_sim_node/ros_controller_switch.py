@@ -20,6 +20,7 @@ from lifecycle_msgs.srv import ChangeState, GetState
 from rcl_interfaces.msg import SetParametersResult
 from rcl_interfaces.srv import SetParameters
 
+import json
 import threading
 import time
 
@@ -88,13 +89,19 @@ class ControllerSwitch:
         if target not in WIRING:
             response.results = [SetParametersResult(successful=False, reason=f"unknown controller {target!r}; choose one of {', '.join(WIRING)}")]
             return response
+        ok, reason = await self.request(target, at_s)
+        response.results = [SetParametersResult(successful=ok, reason=reason)]
+        return response
+
+    def request(self, target: str, at_s: float) -> Future:
+        """Queue a swap to `target` at the first control instant at or after at_s (s); the
+        future gets (ok, reason) when it is done or refused."""
+        wiring(target)
         done = Future()
         self._seq += 1
         self.queue.append(SwapRequest(int(round(at_s * 1e9)), self._seq, target, done))
         self.queue.sort()
-        ok, reason = await done
-        response.results = [SetParametersResult(successful=ok, reason=reason)]
-        return response
+        return done
 
     def due(self, t_ns: int) -> list[SwapRequest]:
         out = [r for r in self.queue if r.at_ns <= t_ns]
@@ -250,6 +257,7 @@ class SwapHandling:
         record = {"t_s": round(t, 6), "from": old, "to": req.target, "result": "ok" if ok else "refused", "reason": reason,
                   "wall_ms": round(wall_s * 1e3, 1)}
         self.swaps.append(record)
+        self.get_logger().info("swap record: " + json.dumps(record))
         self._diagnose(DiagnosticStatus.OK if ok else DiagnosticStatus.WARN, "controller swap" if ok else "controller swap refused", record)
         req.done.set_result((ok, reason))
 

@@ -43,7 +43,7 @@ def _controller_params(controller: str, case: str, autostart: str) -> list[str]:
 
 
 def graph_nodes(controller: str, case: str, repetitions: int, metrics_json: str,
-                standby: tuple[str, ...] = ()) -> tuple[list[tuple[str, list[str]]], float]:
+                standby: tuple[str, ...] = (), swaps: tuple[tuple[float, str], ...] = ()) -> tuple[list[tuple[str, list[str]]], float]:
     """[(module, ros params)] for every node but the plant, the plant's, and the run's duration (s).
     With standby controllers (runtime swaps), every controller is named <scheme>_controller
     (controller_wiring.WIRING), the standby ones configured but inactive."""
@@ -74,6 +74,8 @@ def graph_nodes(controller: str, case: str, repetitions: int, metrics_json: str,
              f"payload:={'beam' if spec_case.setup.payload else 'none'}", "require_pose_subscriber:=true", f"hc_s:={g.hc_s}"]
     if standby:
         plant.append(f"controller:={controller}")
+    if swaps:  # queued in the plant at start: in lockstep each happens exactly at its instant
+        plant.append("swap_plan:=[" + ",".join(f"'{float(t)}:{c}'" for t, c in swaps) + "]")
     cfg = spec_case.setup.plant_config
     if spec_case.setup.model_drives is not None:  # the hardware-like arm differs from the model
         real, model = spec_case.setup.drives, spec_case.setup.model_drives
@@ -206,7 +208,7 @@ def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mod
     metrics_json = logs / "metrics.json"
     if swaps and not standby:
         standby = tuple(dict.fromkeys(to for _, to in swaps))
-    nodes, duration = graph_nodes(controller, case, repetitions, str(metrics_json), standby)
+    nodes, duration = graph_nodes(controller, case, repetitions, str(metrics_json), standby, swaps)
     nodes[-1][1].append(f"mode:={mode}")
     if params_file:
         nodes = apply_params_file(nodes, params_file)
@@ -238,15 +240,11 @@ def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mod
             say(f"started {module.split('.')[0]}")
         plant = graph.start(*nodes[-1], logs)
         say("started arm_sim_node: running")
-        swapper = None
-        if swaps:
-            swapper = subprocess.Popen([sys.executable, "-m", "rrc_bringup.ros_swap", "--plan", *(f"{t}:{c}" for t, c in swaps)],
-                                       env=env, stdout=open(logs / "swap.log", "w"), stderr=subprocess.STDOUT, start_new_session=True)
-            graph.procs.append(("rrc_bringup.ros_swap", swapper))
+
         metrics_proc = next(p for m, p in graph.procs if m.startswith("metrics_node"))
         last_report = time.monotonic()
         while plant.poll() is None:
-            dead = [m for m, p in graph.procs if p not in (plant, metrics_proc, swapper, recorder) and p.poll() is not None]
+            dead = [m for m, p in graph.procs if p not in (plant, metrics_proc, recorder) and p.poll() is not None]
             if recorder is not None and recorder.poll() not in (None, 0):  # 0: it closed its bag after the plant's end
                 dead = ["rrc_bringup.ros_recorder"]
             if dead:
@@ -272,15 +270,10 @@ def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mod
                 fault = {"message": f"metrics_node gave no result: {exc}"}
         record = {"controller": controller, "case": case, "mode": mode, "metrics": metrics, "faults": [fault] if fault else [],
                   "sim_time_s": duration, "wall_time_s": wall, "logs": str(logs)}
-        if swapper is not None:
-            try:
-                swapper.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                pass
-            text = (logs / "swap.log").read_text()
-            record["swaps"] = [json.loads(ln) for ln in text.splitlines() if ln.startswith("{")]
-            if len(record["swaps"]) < len(swaps):
-                record["swaps"].append({"error": text.strip().splitlines()[-1] if text.strip() else "the swap client gave no answer"})
+        if swaps:
+            marker = "swap record: "
+            lines = [ln for ln in (logs / "arm_sim_node.log").read_text().splitlines() if marker in ln]
+            record["swaps"] = [json.loads(ln.split(marker, 1)[1]) for ln in lines]
         if recorder is not None:
             try:
                 recorder.wait(timeout=60)

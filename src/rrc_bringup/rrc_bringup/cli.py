@@ -148,7 +148,7 @@ def cmd_bringup(args) -> int:
         else:
             print(f"  no metrics: {record['faults'][0]['message']}")
         for sw in record.get("swaps", []):
-            print(f"  {sw.get('reason', sw.get('error'))}")
+            print(f"  {sw['reason']}")
         if "bag" in record:
             print(f"  bag {record['bag']['path']}: written {record['bag']['written']}")
     _emit_json(record, args.json)
