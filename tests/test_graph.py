@@ -67,6 +67,10 @@ def _record_run(env, plant_params, others, duration_s):
         node.create_subscription(JointState, "/joint_states", on_state, QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE))
         # the plant starts only once this probe listens to /tool_pose: discovery is done, nothing is missed
         node.create_subscription(PoseStamped, "/tool_pose", lambda m: None, QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE))
+        # and once the path's publisher is known to it (a late match would lose the first points)
+        deadline = time.monotonic() + 30
+        while node.count_publishers("/desired_joint_states") < 1 and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
         time.sleep(1.0)
         plant = _start(env, "arm_sim_node.arm_sim_node", f"duration_s:={duration_s}", "require_pose_subscriber:=true", *plant_params)
         procs.append(plant)
@@ -159,8 +163,8 @@ def test_realtime_watchdog_disables_the_arm_without_a_controller():
     assert code == 1
     assert "watchdog: no valid command for 1 s; arm disabled" in log
     fault_t = float(log.split("watchdog:")[0].rsplit("t=", 1)[1].split(" s")[0])
-    assert 0.9 <= fault_t <= 1.6  # within its timeout, on the plant's clock
-    assert time.monotonic() - t0 < 30
+    assert fault_t == 0.0  # never enabled: the arm starts only once a controller answers its first state
+    assert 1.0 <= time.monotonic() - t0 < 30  # after the watchdog's 1 s of waiting
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])

@@ -4,7 +4,6 @@ within 1 s, strict refusal, one swap in real time, swaps recorded and scored per
 import json
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest

@@ -162,9 +162,11 @@ class ArmSimNode(SwapHandling, Node):
     def _accept_realtime(self, stamp: int, now: int, cmd: np.ndarray) -> None:
         """Real time: the newest command wins; a stamp ahead of the plant, older than the one held,
         or older than the watchdog is refused."""
+        if stamp == self.last_used_ns:
+            return  # the held command re-sent (its state was): nothing new
         if stamp > now:
             self._reject(f"command refused: stamp {stamp / 1e9:.6f} s is in the future (plant at {now / 1e9:.6f} s)")
-        elif stamp <= self.last_used_ns:
+        elif stamp < self.last_used_ns:
             self._reject(f"command refused: stamp {stamp / 1e9:.6f} s is older than the command held")
         elif now - stamp > self.watchdog_s * 1e9:
             self._reject(f"command refused: stamp {stamp / 1e9:.6f} s is older than the watchdog ({self.watchdog_s:g} s)")
@@ -188,9 +190,19 @@ class ArmSimNode(SwapHandling, Node):
         hc_every = int(round(self.hc_s / self.tick_s))
         n_ticks = int(round(self.duration_s / self.tick_s)) if self.duration_s > 0 else None
         jitter, held, misses = [], 0, 0
+        # the arm is enabled once a controller answers its first state (as the real one was):
+        # t = 0 goes out, again every 0.25 s, until a command for it arrives or the watchdog ends it
+        self.rt_sent_wall[0] = time.perf_counter()
+        self._publish_state()
+        self._publish_pose()
+        if not self._wait(lambda: self.last_used_ns >= 0, "the first command", self.watchdog_s, republish=self._publish_state):
+            fault = self.plant.disable(f"watchdog: no valid command for {self.watchdog_s:g} s")
+            self.get_logger().error(fault.message)
+            self._finish(DiagnosticStatus.ERROR, fault.message, fault.to_dict())
+            return 1
         start = time.perf_counter()
         self.rt_last_command_wall = start
-        k, code, answered_at = 0, 0, -1
+        k, code, answered_at = 0, 0, 0
         while rclpy.ok() and (n_ticks is None or k < n_ticks):
             ideal = start + k * self.tick_s
             while True:  # wait for the tick, taking commands meanwhile
@@ -220,9 +232,10 @@ class ArmSimNode(SwapHandling, Node):
                 elif k > 0:
                     held += 1  # no new command for the last instant: the DAC holds the old one
                 self.rt_sent_wall[to_ns(to_time(self.plant.t))] = time.perf_counter()
-            self._publish_state()
-            if k % hc_every == 0:
-                self._publish_pose()
+            if k > 0:  # t = 0 is out already
+                self._publish_state()
+                if k % hc_every == 0:
+                    self._publish_pose()
             if time.perf_counter() - self.rt_last_command_wall > self.watchdog_s:
                 fault = self.plant.disable(f"watchdog: no valid command for {self.watchdog_s:g} s")
                 self.get_logger().error(fault.message)
