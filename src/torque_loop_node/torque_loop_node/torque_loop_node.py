@@ -96,6 +96,11 @@ class TorqueLoopNode(LifecycleNode):
     def _drain(self) -> None:
         for stamp in sorted(self.states):
             is_control = stamp % self.hc_ns == 0
+            if self.td is None and not is_control:
+                # before the first Td there is nothing to answer with: states that were still
+                # queued when the node was activated (a swap) are dropped, all of them, now
+                self.states.pop(stamp)
+                continue
             if is_control and stamp not in self.demands:
                 return  # wait for this instant's Td
             msg = self.states.pop(stamp)
@@ -106,8 +111,6 @@ class TorqueLoopNode(LifecycleNode):
                 if not self.started:
                     self.loop.activate(self.hold_scale * ts, ts)
                     self.started = True
-            if self.td is None:
-                return
             tc = self.loop.update(self.td, ts)
             out = joint_state(stamp / NS, effort=tc)
             self.pub.publish(out)

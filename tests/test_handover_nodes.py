@@ -1,0 +1,50 @@
+"""The 1 kHz loop node's hand-over after a swap, driven through its callbacks (no DDS): inactive
+it answers nothing; activated, states from before its first control instant are dropped and it
+answers that instant as soon as both its state and its Td are in, then every tick."""
+import os
+
+import numpy as np
+
+from rrc_description.messages import joint_state, to_ns
+from trajectory_node.joint_path import START_POSTURE
+
+from conftest import ros_env
+
+
+def test_torque_loop_answers_its_first_instant_at_once_after_stale_states():
+    import rclpy
+
+    env = ros_env()
+    old = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
+    os.environ.update({k: env[k] for k in old})
+    rclpy.init()
+    try:
+        from torque_loop_node.torque_loop_node import TorqueLoopNode
+
+        node = TorqueLoopNode()
+        node.trigger_configure()
+        node.trigger_activate()
+        sent = []
+        node.pub.publish = sent.append
+        q, ts = np.array(START_POSTURE), np.full(7, 5.0)
+        node.trigger_deactivate()
+        node._on_state(joint_state(1.975, q, np.zeros(7), ts))
+        node._on_demand(joint_state(1.975, effort=np.full(7, 5.0)))
+        assert sent == []  # inactive: silent
+        node.trigger_activate()
+        for k in range(1990, 2000):  # delivered after activation, from before the swap instant
+            node._on_state(joint_state(k * 1e-3, q, np.zeros(7), ts))
+        assert sent == [] and node.states == {}
+        node._on_state(joint_state(2.0, q, np.zeros(7), ts))
+        node._on_demand(joint_state(2.0, effort=np.full(7, 5.0)))
+        assert [to_ns(m.header.stamp) for m in sent] == [2_000_000_000]  # answered at once
+        node._on_state(joint_state(2.001, q, np.zeros(7), ts))
+        assert len(sent) == 2 and np.all(np.isfinite(sent[-1].effort))  # and every tick after
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
