@@ -32,9 +32,9 @@ def test_torque_loop_answers_its_first_instant_at_once_after_stale_states():
         node._on_demand(joint_state(1.975, effort=np.full(7, 5.0)))
         assert sent == []  # inactive: silent
         node.trigger_activate()
-        for k in range(1990, 2000):  # delivered after activation, from before the swap instant
+        for k in range(1775, 2000):  # delivered after activation, from before the swap instant (seen in a swap run)
             node._on_state(joint_state(k * 1e-3, q, np.zeros(7), ts))
-        assert sent == [] and node.states == {}
+        assert sent == []
         node._on_state(joint_state(2.0, q, np.zeros(7), ts))
         node._on_demand(joint_state(2.0, effort=np.full(7, 5.0)))
         assert [to_ns(m.header.stamp) for m in sent] == [2_000_000_000]  # answered at once

@@ -75,6 +75,9 @@ class TorqueLoopNode(LifecycleNode):
     def _on_demand(self, msg: JointState) -> None:
         if not self.active:
             return
+        if not self.started and not self.demands:
+            self.get_logger().info(f"first Td after activation: t={to_ns(msg.header.stamp) / NS:.3f} s, "
+                                   f"states waiting: {sorted(self.states)[:3]}")
         try:
             self.demands[to_ns(msg.header.stamp)] = joint_vector(msg, "effort")
         except MessageError as exc:
@@ -94,13 +97,17 @@ class TorqueLoopNode(LifecycleNode):
         self._drain()
 
     def _drain(self) -> None:
+        if not self.started:
+            # Activated by a swap, the node may still be handed states that were queued before
+            # (seen: 1.775-2.0 s for a swap at 2.0 s); its first instant is its first Td's, and
+            # every state before that is dropped, so none can block it waiting for a Td that never comes.
+            if not self.demands:
+                return
+            first = min(self.demands)
+            for stale in [t for t in self.states if t < first]:
+                self.states.pop(stale)
         for stamp in sorted(self.states):
             is_control = stamp % self.hc_ns == 0
-            if self.td is None and not is_control:
-                # before the first Td there is nothing to answer with: states that were still
-                # queued when the node was activated (a swap) are dropped, all of them, now
-                self.states.pop(stamp)
-                continue
             if is_control and stamp not in self.demands:
                 return  # wait for this instant's Td
             msg = self.states.pop(stamp)
@@ -111,6 +118,7 @@ class TorqueLoopNode(LifecycleNode):
                 if not self.started:
                     self.loop.activate(self.hold_scale * ts, ts)
                     self.started = True
+                    self.get_logger().info(f"handed over at t={stamp / NS:.3f} s (Tc = S Ts, histories at rest)")
             tc = self.loop.update(self.td, ts)
             out = joint_state(stamp / NS, effort=tc)
             self.pub.publish(out)
