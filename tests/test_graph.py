@@ -159,12 +159,10 @@ def test_realtime_run_is_paced_by_the_wall_clock_and_reports_jitter():
 def test_realtime_watchdog_disables_the_arm_without_a_controller():
     t0 = time.monotonic()
     code, log = _run_plant_realtime(_env(), [("trajectory_node.trajectory_node", "repetitions:=1")],
-                                    ["command:=torque", "duration_s:=20.0", "watchdog_timeout_s:=1.0"])
+                                    ["command:=torque", "duration_s:=20.0", "watchdog_timeout_s:=1.0", "startup_timeout_s:=6.0"])
     assert code == 1
-    assert "watchdog: no valid command for 1 s; arm disabled" in log
-    fault_t = float(log.split("watchdog:")[0].rsplit("t=", 1)[1].split(" s")[0])
-    assert fault_t == 0.0  # never enabled: the arm starts only once a controller answers its first state
-    assert 1.0 <= time.monotonic() - t0 < 30  # after the watchdog's 1 s of waiting
+    assert "t=0.0000 s: all: no controller answered the first state within 6 s; arm not enabled" in log
+    assert 6.0 <= time.monotonic() - t0 < 40  # never enabled: the arm starts only once a controller answers
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])

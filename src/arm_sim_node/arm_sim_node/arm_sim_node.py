@@ -191,12 +191,13 @@ class ArmSimNode(SwapHandling, Node):
         n_ticks = int(round(self.duration_s / self.tick_s)) if self.duration_s > 0 else None
         jitter, held, misses = [], 0, 0
         # the arm is enabled once a controller answers its first state (as the real one was):
-        # t = 0 goes out, again every 0.25 s, until a command for it arrives or the watchdog ends it
+        # t = 0 goes out, again every 0.25 s, until a command for it arrives (a controller may
+        # still be loading its model) or startup_timeout_s ends it
         self.rt_sent_wall[0] = time.perf_counter()
         self._publish_state()
         self._publish_pose()
-        if not self._wait(lambda: self.last_used_ns >= 0, "the first command", self.watchdog_s, republish=self._publish_state):
-            fault = self.plant.disable(f"watchdog: no valid command for {self.watchdog_s:g} s")
+        if not self._wait(lambda: self.last_used_ns >= 0, "the first command", self.startup_s, republish=self._publish_state):
+            fault = self.plant.disable(f"no controller answered the first state within {self.startup_s:g} s; arm not enabled")
             self.get_logger().error(fault.message)
             self._finish(DiagnosticStatus.ERROR, fault.message, fault.to_dict())
             return 1
