@@ -40,6 +40,7 @@ from .controller_wiring import COMMAND_FIELD, COMMAND_TOPIC, wiring
 from .plant import FlexibleArmPlant, PlantConfig
 from .ros_controller_switch import ControllerSwitch, SwapHandling
 
+OVERRUN_S = 0.05  # real time: lateness (s) beyond which the plant re-anchors its wall clock
 PLANT_MODE = {("torque", "rrc"): "torque", ("torque", "cmf"): "cmf", ("velocity", "rrc"): "velocity"}
 
 
@@ -189,7 +190,7 @@ class ArmSimNode(SwapHandling, Node):
         every = int(round(self.command_period_s / self.tick_s))
         hc_every = int(round(self.hc_s / self.tick_s))
         n_ticks = int(round(self.duration_s / self.tick_s)) if self.duration_s > 0 else None
-        jitter, held, misses = [], 0, 0
+        jitter, held, misses, overruns = [], 0, 0, 0
         # the arm is enabled once a controller answers its first state (as the real one was):
         # t = 0 goes out, again every 0.25 s, until a command for it arrives (a controller may
         # still be loading its model) or startup_timeout_s ends it
@@ -214,6 +215,11 @@ class ArmSimNode(SwapHandling, Node):
             late = time.perf_counter() - ideal
             jitter.append(late)
             misses += late > self.tick_s
+            if late > OVERRUN_S:
+                # more than 50 ms behind (a stall of the host): re-anchor the clock instead of
+                # running late for the rest of the run; counted, like a real-time factor dip
+                start += late
+                overruns += 1
             rclpy.spin_once(self, timeout_sec=0.0)
             if self.swap_req is not None:
                 # swap in progress (real time keeps going): the DAC holds the last command for
@@ -258,7 +264,7 @@ class ArmSimNode(SwapHandling, Node):
         lat = np.array(self.rt_latency) * 1e3 if self.rt_latency else np.zeros(1)
         summary = {"ticks": k, "wall_s": round(time.perf_counter() - start, 3), "jitter_p50_us": round(float(np.percentile(us, 50)), 1),
                    "jitter_p99_us": round(float(np.percentile(us, 99)), 1), "jitter_max_us": round(float(us.max()), 1),
-                   "deadline_misses": int(misses), "held_commands": held, "latency_p50_ms": round(float(np.percentile(lat, 50)), 3),
+                   "deadline_misses": int(misses), "overruns": overruns, "held_commands": held, "latency_p50_ms": round(float(np.percentile(lat, 50)), 3),
                    "latency_p99_ms": round(float(np.percentile(lat, 99)), 3), "latency_max_ms": round(float(lat.max()), 3),
                    "rejected": self.rejected}
         self.get_logger().info("realtime summary: " + json.dumps(summary))
