@@ -149,6 +149,20 @@ def _path_samples(reader: AnyReader) -> tuple[dict, list[int], dict]:
     return run, stamps, poses
 
 
+def _path_arrays(bag: Path | str) -> tuple[dict, list[int], tuple[np.ndarray, ...]]:
+    """The run description, the path's control instants (ns) and, at each, the commanded and
+    actual positions (m) and rotations: (p_cmd, p_act, r_cmd, r_act)."""
+    reader = _open(bag)
+    try:
+        run, stamps, poses = _path_samples(reader)
+    finally:
+        reader.close()
+    cmd = [poses["/desired_pose"][s] for s in stamps]
+    act = [poses["/tool_pose"][s] for s in stamps]
+    return run, stamps, (np.array([c[0] for c in cmd]), np.array([a[0] for a in act]),
+                         np.array([c[1] for c in cmd]), np.array([a[1] for a in act]))
+
+
 def swaps(bag_or_reader) -> list[dict]:
     """The controller swaps the plant reported on /diagnostics: t_s, from, to, result, reason."""
     reader = _open(bag_or_reader) if not isinstance(bag_or_reader, AnyReader) else bag_or_reader
@@ -171,15 +185,9 @@ def path_errors(bag: Path | str) -> dict:
     (10^-3 rad) between /desired_pose and /tool_pose."""
     from metrics_node.iso_metrics import orientation_error
 
-    reader = _open(bag)
-    try:
-        run, stamps, poses = _path_samples(reader)
-    finally:
-        reader.close()
-    cmd = [poses["/desired_pose"][s] for s in stamps]
-    act = [poses["/tool_pose"][s] for s in stamps]
-    err_t = np.linalg.norm(np.array([c[0] for c in cmd]) - np.array([a[0] for a in act]), axis=1) * 1e3
-    err_o = orientation_error(np.array([c[1] for c in cmd]), np.array([a[1] for a in act])) * 1e3
+    run, stamps, (p_cmd, p_act, r_cmd, r_act) = _path_arrays(bag)
+    err_t = np.linalg.norm(p_cmd - p_act, axis=1) * 1e3
+    err_o = orientation_error(r_cmd, r_act) * 1e3
     return {"t_s": np.array(stamps) / 1e9, "T_mm": err_t, "O_mrad": err_o, "run_info": run}
 
 
@@ -206,15 +214,8 @@ def segment_scores(bag: Path | str) -> list[dict]:
 
 def score(bag: Path | str) -> dict:
     """The five ISO measures from the bag's /run_info, /desired_pose and /tool_pose alone."""
-    reader = _open(bag)
-    try:
-        run, stamps, poses = _path_samples(reader)
-    finally:
-        reader.close()
-    cmd = [poses["/desired_pose"][s] for s in stamps]
-    act = [poses["/tool_pose"][s] for s in stamps]
-    return score_path(np.array([c[0] for c in cmd]), np.array([a[0] for a in act]), np.array([c[1] for c in cmd]),
-                      np.array([a[1] for a in act]), run["segments"], run["circle_points"], run["repetitions"])
+    run, _, samples = _path_arrays(bag)
+    return score_path(*samples, run["segments"], run["circle_points"], run["repetitions"])
 
 
 def write_run_bag(path: Path | str, run) -> Path:
