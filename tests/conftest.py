@@ -26,16 +26,39 @@ def rng():
     return np.random.default_rng(1)
 
 
-_NEXT_DOMAIN = [os.getpid() % 50]
+_HELD_DOMAINS: list = []  # open lock files: a domain stays ours until this pytest process exits
+
+
+def _claim_domain() -> int:
+    """A DDS domain (1..100) no other test of this or any concurrent pytest session holds.
+
+    Each domain is claimed with an exclusive flock on a file in the temp directory, kept until
+    the process ends, so two suites on one host (CI beside a developer) never share a domain and
+    a domain is never reused within a session (a straggler of one test cannot talk to the next).
+    """
+    import fcntl
+    import tempfile
+
+    start = os.getpid() % 100
+    for k in range(100):
+        domain = (start + k) % 100 + 1
+        handle = open(os.path.join(tempfile.gettempdir(), f"rrcsim-ros-domain-{domain}.lock"), "w")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        _HELD_DOMAINS.append(handle)
+        return domain
+    raise RuntimeError("all 100 ROS domains are held by running pytest sessions (files rrcsim-ros-domain-*.lock in the temp dir)")
 
 
 def ros_env() -> dict:
-    """Environment for one ROS 2 test: its own DDS domain (0..100: safe ports on Linux, never
-    reused within the session), discovery on localhost only, the venv as ament prefix."""
+    """Environment for one ROS 2 test: its own DDS domain (see `_claim_domain`), discovery on
+    localhost only, the venv as ament prefix."""
     import sys
 
-    _NEXT_DOMAIN[0] = (_NEXT_DOMAIN[0] + 1) % 100
-    return dict(os.environ, ROS_DOMAIN_ID=str(_NEXT_DOMAIN[0] + 1), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+    return dict(os.environ, ROS_DOMAIN_ID=str(_claim_domain()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                 AMENT_PREFIX_PATH=sys.prefix, OPENBLAS_NUM_THREADS="1")
 
 
