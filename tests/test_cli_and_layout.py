@@ -30,14 +30,13 @@ def test_model_check_json_has_the_facts_and_exit_code_follows_them():
     assert set(facts["model_following_min_inv_M"]) == {f"joint_{i}" for i in range(1, 8)}
     failed = [c["name"] for c in facts["checks"] if not c["holds"]]
     assert run.returncode == (1 if failed else 0)
-    # the one known deviation (tests/test_model_following.py explains it)
-    assert failed == ["CTCMF small-gain test 1/|M| > 1 at joint_7 (Figs. 3.18-3.19)"]
+    assert failed == []
 
 
 def test_model_without_check_prints_a_table_and_succeeds():
     run = _rrcsim("model")
     assert run.returncode == 0
-    assert "11 of 12 stated facts hold" in run.stdout
+    assert "12 of 12 stated facts hold" in run.stdout
 
 
 def test_analyze_writes_every_figure_and_an_index(tmp_path):

@@ -27,6 +27,10 @@ def test_frames_and_joints_are_named_as_conventions(model):
 def test_inertia_diagonal_matches_reference(model, pose, expected):
     m = inertia_matrix(model, model.createData(), np.array(pose, float))
     np.testing.assert_allclose(np.diag(m), expected, atol=ref.CHECK_INERTIA_TOL_KG_M2)
+    wrist = list(ref.CHECK_WRIST_JOINTS)
+    np.testing.assert_allclose(np.diag(m)[wrist], np.array(expected)[wrist], rtol=ref.CHECK_WRIST_REL_TOL)
+    # the corrected unit (1 lb in s^2 = 0.1129848 kg m^2): SAL's g-divided constant gives 9.8x less
+    assert np.diag(m)[6] == pytest.approx(0.014 * 0.1129848, rel=1e-6)
 
 
 def test_inertia_off_diagonal_samples(model):

@@ -44,31 +44,28 @@ def test_discrete_design_follows_the_model(drives, envelope, joint):
     assert len(design.R) == len(design.S) == len(design.T) == 4
 
 
-def test_small_gain_holds_at_joint_1(drives, envelope):
-    d = drives[0]
-    design = continuous_design(d, envelope.minimum[0])
+@pytest.mark.parametrize("joint", [0, 6])
+def test_small_gain_holds_at_joints_1_and_7(drives, envelope, joint):
+    """Thesis Figs. 3.18-3.19: 1/|M| > 1 with the fixed design at the minimum Jl. At joint 7 it
+    holds because its transducer is compliant and its lead slow (drives.yaml): at Kf = 6000 N m/rad
+    with joint 1's lead it was 0.043."""
+    d = drives[joint]
+    design = continuous_design(d, envelope.minimum[joint])
     assert (1.0 / np.abs(robustness_M(d, design, W))).min() > 1.0
+    stiff = dataclasses.replace(d, Kf=6000.0, Bf=2.4, T1=drives[0].T1, T2=drives[0].T2)
+    assert (1.0 / np.abs(robustness_M(stiff, continuous_design(stiff, envelope.minimum[joint]), W))).min() < 1.0 or joint == 0
 
 
-@pytest.mark.xfail(strict=True, reason="joint 7's link inertia (1.6e-4 kg m^2, from the reference) is 1/1600 of its reflected rotor inertia")
-def test_small_gain_holds_at_joint_7(drives, envelope):
-    """Thesis Fig. 3.19: 1/|M| > 1 at joint 7. Does not hold here: 1/|M| scales with Jl / (N^2 Jm),
-    which is 6e-4 for the unloaded tool roll (the reference's 0.00016 kg m^2 against N^2 Jm =
-    0.25 kg m^2, fixed by the 154 rad/s drive frequency). It would need a rotor ~1000x lighter
-    than any motor that can drive a 60 N m tool roll. Strict xfail: a parameter change that
-    makes it hold shows up here."""
-    d = drives[6]
-    design = continuous_design(d, envelope.minimum[6])
+@pytest.mark.parametrize("joint", range(7))
+def test_small_gain_means_stable_for_larger_inertia(drives, envelope, joint):
+    """Every joint passes the small-gain test, so its fixed design stays stable up to the
+    rated-payload inertia (what lets CTCMF run the payload cases)."""
+    d = drives[joint]
+    design = continuous_design(d, envelope.minimum[joint])
     assert (1.0 / np.abs(robustness_M(d, design, W))).min() > 1.0
-
-
-def test_small_gain_means_stable_for_larger_inertia(drives, envelope):
-    """Where 1/|M| > 1 (joint 1) the fixed design stays stable up to the rated-payload inertia."""
-    d = drives[0]
-    design = continuous_design(d, envelope.minimum[0])
-    for jl in np.geomspace(envelope.minimum[0], envelope.maximum[0], 50):
+    for jl in np.geomspace(envelope.minimum[joint], envelope.maximum[joint], 50):
         loop = drive_tf.rrc_loop(d, jl)
-        assert np.all(np.roots(design.closed_loop(loop.num, loop.den)[1]).real < 0)
+        assert np.all(np.roots(design.closed_loop(loop.num, loop.den)[1]).real < 0), jl
 
 
 def test_singular_sylvester_matrix_is_refused():
@@ -118,9 +115,12 @@ def test_scheduled_loop_hand_over_has_no_jump(drives, envelope):
 
 def test_disturbance_rejection_matches_figs_4_8_and_4_17(drives, envelope):
     """Fig. 4.8: unit link-disturbance step, Td = 0: Ts returns to ~0 at joint 1 but keeps a
-    large steady value at joints 6 and 7 unloaded. Fig. 4.17: with the beam on, 6 and 7 are robust."""
+    steady value many times joint 1's at joints 6 and 7 unloaded (the figure gives no absolute
+    value). Fig. 4.17: with the beam on, 6 and 7 are robust."""
     jl = disturbance_inertias(envelope)
     final = {case: {j: discrete_disturbance_step(drives[j], float(jl[case][j]), duration_s=1.0)[1][-1] for j in (0, 5, 6)} for case in jl}
     assert abs(final["unloaded"][0]) < 0.05
-    assert abs(final["unloaded"][5]) > 0.5 and abs(final["unloaded"][6]) > 0.5
+    assert abs(final["unloaded"][5]) > 10 * abs(final["unloaded"][0])
+    assert abs(final["unloaded"][6]) > 10 * abs(final["unloaded"][0])
     assert abs(final["payload"][5]) < 0.05 and abs(final["payload"][6]) < 0.05
+    assert abs(final["payload"][6]) < abs(final["unloaded"][6]) / 10

@@ -22,6 +22,7 @@ THESIS_POLE = complex(-12.0, 154.0)   # Eq. 3.12, joint 1
 THESIS_DAMPING_RATIO = (0.06, 0.6)   # -Bl/Jl of joint 1, thesis Ch. 3.2
 BANDWIDTH_RANGE = (300.0, 500.0)     # rad/s, Figs. 3.15-3.16
 ROBUSTNESS_W = np.geomspace(0.1, 1e5, 4000)
+DISTURBANCE_RATIO = 10.0  # "many times" joint 1's steady Ts (Fig. 4.8 gives no absolute value)
 NOMINAL_POSE = np.array(ref.CHECK_POSE_NOMINAL)  # the payload-robustness pose of Fig. 4.17
 
 
@@ -51,7 +52,12 @@ def facts(drives: DriveSet | None = None) -> tuple[dict, list[Check]]:
     diag = {"nominal": np.diag(inertia_matrix(model, data, NOMINAL_POSE)), "zero": np.diag(inertia_matrix(model, data, np.zeros(7)))}
     out["inertia_diag"] = {k: v.tolist() for k, v in diag.items()}
     worst_m = max(np.abs(diag["nominal"] - ref.CHECK_INERTIA_DIAG_NOMINAL).max(), np.abs(diag["zero"] - ref.CHECK_INERTIA_DIAG_ZERO).max())
-    checks.append(Check("inertia diagonals match the reference", worst_m <= ref.CHECK_INERTIA_TOL_KG_M2, f"worst |dM_ii| = {worst_m:.4f} kg m^2 (tol {ref.CHECK_INERTIA_TOL_KG_M2})"))
+    wrist = list(ref.CHECK_WRIST_JOINTS)
+    worst_rel = max(np.abs(diag["nominal"][wrist] / np.array(ref.CHECK_INERTIA_DIAG_NOMINAL)[wrist] - 1.0).max(),
+                    np.abs(diag["zero"][wrist] / np.array(ref.CHECK_INERTIA_DIAG_ZERO)[wrist] - 1.0).max())
+    checks.append(Check("inertia diagonals match the reference", worst_m <= ref.CHECK_INERTIA_TOL_KG_M2 and worst_rel <= ref.CHECK_WRIST_REL_TOL,
+                        f"worst |dM_ii| = {worst_m:.4f} kg m^2 (tol {ref.CHECK_INERTIA_TOL_KG_M2}); wrist joints 5-7 within "
+                        f"{100 * worst_rel:.1f}% (tol {100 * ref.CHECK_WRIST_REL_TOL:.0f}%)"))
     gravity = {k: (-holding_torque(model, data, np.array(q, float))) for k, (q, _) in ref.CHECK_GRAVITY.items()}
     out["gravity"] = {k: v.tolist() for k, v in gravity.items()}
     worst_g = max(np.abs(gravity[k] - np.array(g)).max() for k, (_, g) in ref.CHECK_GRAVITY.items())
@@ -99,20 +105,18 @@ def facts(drives: DriveSet | None = None) -> tuple[dict, list[Check]]:
     out["model_following_min_inv_M"] = _joint_dict(inv_m)
     for j in (0, 6):
         checks.append(Check(f"CTCMF small-gain test 1/|M| > 1 at {ref.JOINT_NAMES[j]} (Figs. 3.18-3.19)", inv_m[j] > 1.0,
-                            f"min 1/|M| = {inv_m[j]:.4g} (designed at Jl = {env.minimum[j]:.4g} kg m^2, N^2 Jm = {d_n2jm(drives[j]):.4g})"))
+                            f"min 1/|M| = {inv_m[j]:.4g} (designed at Jl = {env.minimum[j]:.4g} kg m^2, Kf = {drives[j].Kf:g} N m/rad)"))
 
     steady = _disturbance_facts(drives, env)
     out["discrete_loop_disturbance_steady_Ts"] = steady
     checks.append(Check("CTDMF: unit disturbance, Ts returns to ~0 at joint 1 (Fig. 4.8)", abs(steady["unloaded"]["joint_1"]) < 0.05, f"Ts = {steady['unloaded']['joint_1']:.4f} N m"))
-    big = min(abs(steady["unloaded"]["joint_6"]), abs(steady["unloaded"]["joint_7"]))
-    checks.append(Check("CTDMF: large steady Ts at joints 6 and 7 unloaded (Fig. 4.8)", big > 0.3, f"Ts = {steady['unloaded']['joint_6']:.3f}, {steady['unloaded']['joint_7']:.3f} N m"))
+    j1 = abs(steady["unloaded"]["joint_1"])
+    ratio = min(abs(steady["unloaded"]["joint_6"]), abs(steady["unloaded"]["joint_7"])) / max(j1, 1e-12)
+    checks.append(Check("CTDMF: steady Ts at joints 6 and 7 unloaded many times joint 1's (Fig. 4.8)", ratio > DISTURBANCE_RATIO,
+                        f"Ts = {steady['unloaded']['joint_6']:.3f}, {steady['unloaded']['joint_7']:.3f} N m: {ratio:.0f}x joint 1's"))
     small = max(abs(steady["payload"]["joint_6"]), abs(steady["payload"]["joint_7"]))
     checks.append(Check("CTDMF: joints 6 and 7 robust with the payload (Fig. 4.17)", small < 0.05, f"Ts = {steady['payload']['joint_6']:.4f}, {steady['payload']['joint_7']:.4f} N m"))
     return out, checks
-
-
-def d_n2jm(d) -> float:
-    return d.N**2 * d.Jm
 
 
 def disturbance_inertias(env) -> dict[str, np.ndarray]:

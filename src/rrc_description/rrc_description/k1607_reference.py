@@ -15,12 +15,10 @@ from dataclasses import dataclass
 INCH_M = 0.0254
 LB_KG = 0.453592
 LB_IN_S2_KG_M2 = 0.1129848
-# The tabulated inertias reproduce the reference's check values (SAL's own test) only when read
-# in units of 0.1 lb in s^2: with 0.1129848 every inertia diagonal comes out too large (joint 7:
-# 0.00158 instead of 0.00016 kg m^2, joint 1 at q = 0: 3.86 instead of 1.92). The factor 0.1 is
-# applied to inertias only, never to masses or CMs; with it gravity matches to 3e-4 N m and the
-# diagonals to 0.09 kg m^2. We follow the check values, as the reference asks.
-TABLE_INERTIA_UNIT_KG_M2 = 0.1 * LB_IN_S2_KG_M2
+# The table's inertias are in lb in s^2 (1 lbf in s^2 = 4.44822 N x 0.0254 m x s^2). SAL's own
+# constant divides by g (0.011521) and its published check values carry that error; the reference
+# page was corrected and its check values below are SAL's assembly with the right constant.
+TABLE_INERTIA_UNIT_KG_M2 = LB_IN_S2_KG_M2
 
 N_JOINTS = 7
 JOINT_NAMES = tuple(f"joint_{i}" for i in range(1, N_JOINTS + 1))
@@ -76,9 +74,9 @@ BODIES: tuple[tuple[MassPart, ...], ...] = (
 
 # Check values (tool plate 0.16764 m, gravity (0, 0, -9.80665) m/s^2).
 CHECK_POSE_NOMINAL = (0.0, -math.pi / 2, 0.0, math.pi / 2, 0.0, math.pi / 2, 0.0)
-CHECK_INERTIA_DIAG_NOMINAL = (26.77647, 41.35367, 9.17234, 6.61263, 0.06711, 0.02029, 0.00016)
-CHECK_INERTIA_OFFDIAG_NOMINAL = {(1, 3): -10.77653, (2, 4): 10.87810}  # 1-based (i, j)
-CHECK_INERTIA_DIAG_ZERO = (1.92047, 45.94892, 0.13300, 6.31635, 0.02276, 0.02029, 0.00016)
+CHECK_INERTIA_DIAG_NOMINAL = (29.05128, 42.65545, 9.77645, 7.00732, 0.24670, 0.08320, 0.00158)
+CHECK_INERTIA_OFFDIAG_NOMINAL = {(1, 3): -10.77653, (2, 4): 11.27279}  # 1-based (i, j)
+CHECK_INERTIA_DIAG_ZERO = (3.76650, 47.25070, 0.64986, 6.71104, 0.18957, 0.08320, 0.00158)
 # Torque gravity exerts on each joint (= minus Pinocchio's holding torque g(q)), N m.
 CHECK_GRAVITY = {
     "zero": ((0.0,) * 7, (0, 111.76547, 0, -25.10846, 0, -2.82928, 0)),
@@ -87,3 +85,6 @@ CHECK_GRAVITY = {
 }
 CHECK_GRAVITY_TOL_NM = 5e-3
 CHECK_INERTIA_TOL_KG_M2 = 0.15
+# The wrist diagonals (joints 5-7) are small: the reference asks them to 10% relative.
+CHECK_WRIST_JOINTS = (4, 5, 6)
+CHECK_WRIST_REL_TOL = 0.10

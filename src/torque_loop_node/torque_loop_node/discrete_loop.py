@@ -87,6 +87,12 @@ class DiscreteModelFollowingLoop:
         r0 = self.R[:, :1]
         self._coef = np.hstack([self.T, -self.S, np.zeros((NJ, 1)), -self.R[:, 1:]]) / r0
 
+    @property
+    def coefficients(self) -> np.ndarray:
+        """(7, 12): Tc[k] = coefficients @ [Td k..k-3, Ts k..k-3, Tc k..k-3] per joint (the
+        Tc[k] column is 0), i.e. R, S, T divided by R's leading coefficient."""
+        return self._coef
+
     def activate(self, tc: np.ndarray, ts: np.ndarray) -> None:
         """Hand-over from the current Tc and Ts (N m): histories at rest, with the Td that keeps
         R Tc = T Td - S Ts in equilibrium, so the first output equals `tc` (no jump)."""

@@ -53,13 +53,14 @@ def rrc_loop(d, jl: float) -> TorqueLoopTF:
 
 
 def rrc_disturbance_numerator(d, jl: float) -> np.ndarray:
-    """Numerator of Ts/Tdist for the RRC loop with Tc = 0, over the same A(s).
+    """Numerator of Ts/Tdist for the RRC loop with Tc = 0, over the same A(s) (Eq. 3.54).
 
-    The net link torque is Tapp = Ts + Tdist and Tapp/Tdist = (T2 s + 1) N^2 (Jm s + Bm)(Bf s + Kf) / A
-    (Eq. 3.54: B7..B4 are the coefficients of that product), hence Ts/Tdist = (that - A)/A.
+    -(T2 s + 1) N^2 (Jm s + Bm)(Bf s + Kf): the drive's motor side and lead loaded through the
+    spring (B7..B4 of Eq. 3.54 are this product's coefficients). The net link torque
+    Tapp = Ts + Tdist then has Tapp/Tdist = (A + that)/A. At DC a held-free link settles where
+    Ts = -N^2 Bm Kf / A(0) per unit disturbance. The link inertia enters through A only.
     """
-    tapp = d.N**2 * _mul([d.T2, 1.0], [d.Jm, d.Bm], [d.Bf, d.Kf])
-    return np.polysub(tapp, rrc_loop(d, jl).den)
+    return -d.N**2 * _mul([d.T2, 1.0], [d.Jm, d.Bm], [d.Bf, d.Kf])
 
 
 def equivalent_inertia(d, jl: float) -> float:

@@ -15,7 +15,7 @@
     <inertial>
       <origin xyz="0 -0.0254 0.04826" rpy="0 0 0"/>
       <mass value="24.040376"/>
-      <inertia ixx="0.064401336" ixy="0" ixz="0" iyy="0.040674528" iyz="-4.15099421e-18" izz="0.108465408"/>
+      <inertia ixx="0.64401336" ixy="0" ixz="0" iyy="0.40674528" iyz="-4.15099421e-17" izz="1.08465408"/>
     </inertial>
   </link>
   <joint name="joint_2" type="revolute">
@@ -29,7 +29,7 @@
     <inertial>
       <origin xyz="-0.0786627376 0.169011407 0.0156456274" rpy="0 0 0"/>
       <mass value="59.647348"/>
-      <inertia ixx="1.69844975" ixy="0.608415369" ixz="-0.0568169994" iyy="0.286574851" iyz="0.148243339" izz="1.91101336"/>
+      <inertia ixx="2.5729521" ixy="0.608415369" ixz="-0.0568169994" iyy="0.642476971" iyz="0.148243339" izz="2.72450392"/>
     </inertial>
   </link>
   <joint name="joint_3" type="revolute">
@@ -43,7 +43,7 @@
     <inertial>
       <origin xyz="0.0381 -0.0127 0.02286" rpy="0 0 0"/>
       <mass value="8.618248"/>
-      <inertia ixx="0.012428328" ixy="0" ixz="0" iyy="0.0106205712" iyz="-8.02525547e-19" izz="0.023726808"/>
+      <inertia ixx="0.12428328" ixy="0" ixz="0" iyy="0.106205712" iyz="-8.02525547e-18" izz="0.23726808"/>
     </inertial>
   </link>
   <joint name="joint_4" type="revolute">
@@ -57,7 +57,7 @@
     <inertial>
       <origin xyz="0.0702272277 0.150576733 0.00943069307" rpy="0 0 0"/>
       <mass value="22.906396"/>
-      <inertia ixx="0.46367652" ixy="-0.119138286" ixz="0.00831197348" iyy="0.0505788353" iyz="0.0297845716" izz="0.493942542"/>
+      <inertia ixx="0.775853523" ixy="-0.119138286" ixz="0.00831197348" iyy="0.187855367" iyz="0.0297845716" izz="0.797984639"/>
     </inertial>
   </link>
   <joint name="joint_5" type="revolute">
@@ -71,7 +71,7 @@
     <inertial>
       <origin xyz="0.02794 -0.01016 0.01778" rpy="0 0 0"/>
       <mass value="3.40194"/>
-      <inertia ixx="0.0037284984" ixy="0" ixz="0" iyy="0.0031635744" iyz="-6.29567455e-19" izz="0.0134451912"/>
+      <inertia ixx="0.037284984" ixy="0" ixz="0" iyy="0.031635744" iyz="-6.29567455e-18" izz="0.134451912"/>
     </inertial>
   </link>
   <joint name="joint_6" type="revolute">
@@ -85,7 +85,7 @@
     <inertial>
       <origin xyz="0.0381 0.00889 0.00508" rpy="0 0 0"/>
       <mass value="6.530676"/>
-      <inertia ixx="0.0065531184" ixy="0" ixz="0" iyy="0.0049713312" iyz="0" izz="0.0070050576"/>
+      <inertia ixx="0.065531184" ixy="0" ixz="0" iyy="0.049713312" iyz="0" izz="0.070050576"/>
     </inertial>
   </link>
   <joint name="joint_7" type="revolute">
@@ -99,7 +99,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.5"/>
-      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0.00015817872"/>
+      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0.0015817872"/>
     </inertial>
   </link>
   <joint name="link_7-flange" type="fixed">
