@@ -25,10 +25,7 @@ def test_lockstep_graph_matches_headless_run(controller, case, tmp_path):
     run = _bringup(_env(), "--controller", controller, "--case", case, "--repetitions", "1", "--json", "-", "--logs", str(tmp_path))
     graph = json.loads(run.stdout)
     ref = run_iso(controller, case, repetitions=1).record()
-    if ref["metrics"] is None:   # the model-following schemes trip at the wrist (README): the same fault
-        assert run.returncode == 1 and graph["metrics"] is None
-        assert graph["faults"][0]["message"] == ref["faults"][0]["message"]
-        return
+    assert ref["faults"] == [] and graph["faults"] == [], (ref["faults"], graph["faults"])
     assert run.returncode == 0, run.stderr
     for key, value in ref["metrics"].items():
         assert graph["metrics"][key] == pytest.approx(value, rel=1e-9, abs=1e-12), key

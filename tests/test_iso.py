@@ -78,7 +78,7 @@ def test_joint_limit_crossing_is_refused_naming_the_joint(drives):
 @pytest.fixture(scope="module")
 def short_runs():
     runs = {}
-    for controller, case in (("pd", "baseline"), ("ect", "baseline"), ("pd", "payload"), ("ect", "no_acc"), ("ect", "no_acc_vel"), ("ctdmf", "baseline")):
+    for controller, case in (("pd", "baseline"), ("ect", "baseline"), ("pd", "payload"), ("ect", "no_acc"), ("ect", "no_acc_vel")):
         runs[(controller, case)] = run_iso(controller, case, repetitions=1)
     return runs
 
@@ -102,13 +102,17 @@ def test_dropping_desired_velocity_degrades_translation(short_runs):
     assert no_both["CO_mm"] > no_acc["CO_mm"]
 
 
-def test_a_run_that_trips_reports_the_fault_and_no_metrics(short_runs):
-    """CTDMF on the baseline trips at the wrist (see README: the model-following deviation)."""
-    run = short_runs[("ctdmf", "baseline")]
+def test_a_run_that_trips_reports_the_fault_and_no_metrics(drives):
+    """An arm whose shoulder torque limit (100 N m) is far below what ECT asks when the ISO motion
+    starts at 5 s: the fault names the joint, the limit and the time; the run has no metrics."""
+    weak = type(drives)(tuple(dataclasses.replace(d, tau_max=100.0) if d.name == "joint_2" else d for d in drives.joints))
+    run = run_iso("ect", "baseline", repetitions=1, drives=weak)
     assert run.metrics is None
     record = run.record()
-    assert record["metrics"] is None and record["faults"][0]["joint"].startswith("joint_")
-    assert "arm disabled" in record["faults"][0]["message"]
+    assert record["metrics"] is None and record["faults"][0]["joint"] == "joint_2"
+    message = record["faults"][0]["message"]
+    assert message.startswith("t=5.0250 s: joint_2: commanded torque") and message.endswith("arm disabled")
+    assert run.sim_time_s == pytest.approx(5.025, abs=1e-3)
 
 
 def test_findings_logic_on_a_made_up_table():

@@ -19,6 +19,7 @@ from torque_loop_node.disturbance import discrete_disturbance_step, simulate_dis
 from torque_loop_node.model_following import continuous_design, robustness_M  # noqa: E402
 
 from .model_facts import disturbance_inertias  # noqa: E402
+from .single_joint import StabilityMap, stability_map  # noqa: E402
 
 
 def _cases(env, j: int) -> list[tuple[str, float]]:
@@ -47,9 +48,32 @@ def _rrc_tf(d, jl: float) -> control.TransferFunction:
     return control.tf(loop.num, loop.den)
 
 
-def figures(drives: DriveSet) -> dict[str, tuple[str, Callable]]:
+def figures(drives: DriveSet, smap: StabilityMap | None = None) -> dict[str, tuple[str, Callable]]:
     env = inertia_envelope()
     d1 = drives[0]
+    smap = smap or stability_map(drives, env.minimum, env.maximum)
+
+    def stability(scheme):
+        def draw(ax):
+            for j in range(7):
+                ax.semilogx(smap.jl[:, j], smap.radius[scheme][:, j], ".-", label=drives[j].name)
+            ax.axhline(1.0, color="r", lw=1, label="unstable above")
+            ax.set_xlabel("link inertia Jl (kg m$^2$), unloaded min to rated-payload max per joint")
+            ax.set_ylabel("spectral radius per control period")
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=7, ncol=2)
+        return draw
+
+    def dmf_models(ax):
+        d = smap.disturbance
+        for j in range(7):
+            line, = ax.loglog(smap.disturbance_jl[:, j], np.abs(d.sampled[:, j]), "o-", ms=3, label=f"{drives[j].name} sampled plant")
+            ax.loglog(smap.disturbance_jl[:, j], np.abs(d.design[:, j]), "x--", color=line.get_color(), ms=4)
+        ax.plot([], [], "kx--", label="design model (Tustin), same colour")
+        ax.set_xlabel("link inertia Jl (kg m$^2$)")
+        ax.set_ylabel(f"|Ts| {d.horizon_s:g} s after a unit disturbance (N m)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7, ncol=2)
 
     def root_locus(ax):
         jls = np.geomspace(env.minimum[0] / 10, env.maximum[0] * 100, 400)
@@ -139,7 +163,10 @@ def figures(drives: DriveSet) -> dict[str, tuple[str, Callable]]:
             ax.legend(fontsize=8)
         return draw
 
-    return {
+    maps = {f"stability_map_{s}.png": (f"Stability map, {s.upper()}: each joint alone, sampled closed loop over its Jl range", stability(s))
+            for s in smap.radius}
+    maps["stability_map_dmf_disturbance.png"] = ("1 kHz loop: Fig. 4.8 disturbance gain, design model against sampled plant", dmf_models)
+    return maps | {
         "fig_3_06_root_locus.png": ("Fig. 3.6: drive poles of joint 1 as Jl varies", root_locus),
         "fig_3_07_open_loop_step.png": ("Fig. 3.7: open-loop drive step response, joint 1", open_loop_step),
         "fig_3_09_rrc_step_joint1.png": ("Fig. 3.9: RRC torque loop step response, joint 1", rrc_step(0, single=True)),
@@ -158,14 +185,28 @@ def figures(drives: DriveSet) -> dict[str, tuple[str, Callable]]:
     }
 
 
+def stability_table(drives: DriveSet, smap: StabilityMap) -> list[str]:
+    """Markdown: the worst spectral radius per scheme and joint (bold where >= 1: diverges)."""
+    worst = smap.worst()
+    head = "| scheme | " + " | ".join(d.name for d in drives.joints) + " |"
+    rows = [head, "|" + "---|" * 8]
+    for scheme, values in worst.items():
+        rows.append(f"| {scheme} | " + " | ".join(f"**{v:.3g}**" if v >= 1.0 else f"{v:.3f}" for v in values) + " |")
+    return ["## Stability map: worst spectral radius per control period over each joint's Jl range", "",
+            "Each joint alone, linearised at rest (rrc_bringup.single_joint); >= 1 (bold) means the scheme diverges there.", "", *rows]
+
+
 def write_analysis(out_dir: Path | str, drives: DriveSet | None = None, progress: Callable[[str], None] | None = None) -> list[Path]:
     """Write every figure and index.md into out_dir; return the paths written."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     drives = drives or load_drives()
     written = []
-    lines = ["# rrcsim: Chapter 3 analysis", "", "Each figure reproduces the thesis figure in its title, from the packaged drive parameters.", ""]
-    figs = figures(drives)
+    env = inertia_envelope()
+    smap = stability_map(drives, env.minimum, env.maximum)
+    lines = ["# rrcsim: Chapter 3 analysis", "", "Each figure reproduces the thesis figure in its title, from the packaged drive parameters.", "",
+             *stability_table(drives, smap), ""]
+    figs = figures(drives, smap)
     for k, (name, (title, draw)) in enumerate(figs.items(), 1):
         fig, ax = plt.subplots(figsize=(7, 4.5))
         draw(ax)

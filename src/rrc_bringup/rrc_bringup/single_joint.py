@@ -190,3 +190,35 @@ def discrete_disturbance_gain(drives: DriveSet, jl: np.ndarray, horizon_s: float
         design[j] = lfilter(r_prime * nz, np.polymul(a0, am), np.ones(n + 1))[-1]
         sampled[j] = simulate_discrete_loop(d, float(jl[j]), 0.0, 1.0, spec, duration_s=horizon_s + spec.h_s)[1][-1]
     return DisturbanceGain(design, sampled, horizon_s)
+
+
+@dataclass(frozen=True)
+class StabilityMap:
+    """Over each joint's Jl range (`jl`: (n, 7), kg m^2, unloaded minimum to rated-payload maximum,
+    log-spaced): `radius[scheme]` (n, 7), the spectral radius per control period (>= 1: diverges);
+    `disturbance`: the 1 kHz loop's Fig. 4.8 measure along the same range."""
+
+    jl: np.ndarray
+    radius: dict[str, np.ndarray]
+    disturbance: DisturbanceGain
+    disturbance_jl: np.ndarray
+
+    def worst(self) -> dict[str, list[float]]:
+        """Largest spectral radius per scheme and joint over the range."""
+        return {s: r.max(axis=0).tolist() for s, r in self.radius.items()}
+
+
+def stability_map(drives: DriveSet, jl_min: np.ndarray, jl_max: np.ndarray, points: int = 15,
+                  disturbance_points: int = 6) -> StabilityMap:
+    """Every scheme on every joint along Jl = jl_min .. jl_max (CTCMF designed at jl_min, as the
+    plant does), and the 1 kHz loop's disturbance gain on its design model and sampled plant."""
+    def grid(n):
+        x = np.linspace(0.0, 1.0, n)[:, None]
+        return np.exp((1.0 - x) * np.log(jl_min) + x * np.log(jl_max))
+
+    jl = grid(points)
+    radius = {s: np.array([period_map(s, drives, row, cmf_design_jl=jl_min).radius for row in jl]) for s in SCHEMES}
+    djl = grid(disturbance_points)
+    gains = [discrete_disturbance_gain(drives, row) for row in djl]
+    dist = DisturbanceGain(np.array([g.design for g in gains]), np.array([g.sampled for g in gains]), gains[0].horizon_s)
+    return StabilityMap(jl, radius, dist, djl)
