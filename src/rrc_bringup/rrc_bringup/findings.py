@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numpy as np
+
 DIRECTION = "direction"  # the change has the thesis's sign, its size is outside the stated range
 KEYS_T = ("L2_T_mm", "Linf_T_mm")
 KEYS_O = ("L2_O_mrad", "Linf_O_mrad")
@@ -181,26 +183,93 @@ FINDINGS: list[tuple[str, Callable]] = [
 ]
 
 
-MF_REASON = ("the model-following runs trip at the wrist: joints 6 and 7 have link inertias (0.020, 1.6e-4 kg m^2, "
-             "from the reference) far below their reflected rotor inertias (0.5, 0.25 kg m^2); the loops' disturbance "
-             "response there (Fig. 4.8: Ts = -1.04 and -66 N m per N m) makes computed torque's gravity term count twice, "
-             "and the fixed CTCMF gains are unstable from 1.5x joint 7's design inertia")
-# The likely reason when a finding does not hold (or holds only in direction) with our arm.
-REASONS = {
+def _pct(r, better: str, worse: str, key: str) -> str:
+    return f"{100 * _gain(r, better, worse, (key,))[key]:+.0f}%"
+
+
+def _r_rate_ctdmf(r):
+    return (f"measured: CO improves {_pct(r, 'ctdmf/rate100', 'ctdmf/baseline', 'CO_mm')} as ECT's "
+            f"({_pct(r, 'ect/rate100', 'ect/baseline', 'CO_mm')}) and CTCMF's ({_pct(r, 'ctcmf/rate100', 'ctcmf/baseline', 'CO_mm')}) do: "
+            "the corner is a velocity step, which a faster outer loop follows better whatever the torque loop; L2(T) "
+            f"({_pct(r, 'ctdmf/rate100', 'ctdmf/baseline', 'L2_T_mm')}) and L2(O) ({_pct(r, 'ctdmf/rate100', 'ctdmf/baseline', 'L2_O_mrad')}), "
+            "which the 1 kHz loops' wrist weakness sets, are unchanged, as the thesis says")
+
+
+def _r_ect_payload(r):
+    jl = _wrist_inertias()
+    return (f"measured: translation is unchanged (L2(T) {_pct(r, 'ect/payload', 'ect/baseline', 'L2_T_mm')}); orientation improves "
+            f"({_pct(r, 'ect/payload', 'ect/baseline', 'L2_O_mrad')}) because the beam raises joint 7's inertia from "
+            f"{jl['unloaded'][6]:.2g} to {jl['payload'][6]:.3g} kg m^2 (computed at the start posture), so coupling torques turn the tool roll far less")
+
+
+def _r_ctcmf_payload(r):
+    from .model_facts import min_inverse_M
+
+    inv_m = min_inverse_M()
+    return (f"measured: CTCMF improves with the beam (L2(O) {_pct(r, 'ctcmf/payload', 'ctcmf/baseline', 'L2_O_mrad')}) as CTDMF does "
+            f"({_pct(r, 'ctdmf/payload', 'ctdmf/baseline', 'L2_O_mrad')}): its fixed gains pass the small-gain test at every joint "
+            f"(computed min 1/|M| {min(inv_m):.2f}, joint 7 {inv_m[6]:.2f}; the thesis checked joints 1 and 7 only), so the beam's "
+            "inertia cannot detune them, and the larger wrist inertia makes the loops less sensitive to coupling torques")
+
+
+def _r_no_acc(r):
+    share = _motor_share()
+    return (f"computed: the motor share N Jm/Kc of ECT's equivalent inertia (Eq. 3.48) is {min(share[4:]):.1f}-{max(share[4:]):.0f} "
+            "times the link share at joints 5-7 (start posture); without q_d'' that feed-forward is lost, so ECT degrades "
+            f"(L2(T) {_pct(r, 'ect/no_acc', 'ect/baseline', 'L2_T_mm')}) while CTDMF, whose Td has no motor share, barely does "
+            f"({_pct(r, 'ctdmf/no_acc', 'ctdmf/baseline', 'L2_T_mm')}). The real arm's motor share is unknown (proprietary)")
+
+
+def _r_hardware(case: str, ideal: str):
+    """`case` against the same arm without the hardware effects (`ideal`)."""
+    def reason(r):
+        return (f"measured: PD is barely affected by our hardware effects (L2(T) {_pct(r, f'pd/{case}', f'pd/{ideal}', 'L2_T_mm')}: "
+                f"its velocity-loop integrators absorb the friction) while ECT degrades ({_pct(r, f'ect/{case}', f'ect/{ideal}', 'L2_T_mm')}) "
+                "but stays further ahead than on the thesis's arm: our model error (Kc +/-15%, the drive file's friction) is "
+                "likely milder than the real one's")
+    return reason
+
+
+def _r_hardware_orientation(r):
+    return (f"measured: ECT's orientation degrades (L2(O) {_pct(r, 'ect/hardware', 'ect/baseline', 'L2_O_mrad')}) "
+            f"and PD's too ({_pct(r, 'pd/hardware', 'pd/baseline', 'L2_O_mrad')})")
+
+
+def _wrist_inertias() -> dict:
+    from rrc_description.payload import load_payload
+    from rrc_description.robot_model import build_model, inertia_matrix
+    from trajectory_node.joint_path import START_POSTURE
+
+    q0 = START_POSTURE
+    out = {}
+    for name, payload in (("unloaded", None), ("payload", load_payload())):
+        model = build_model(payload)
+        out[name] = np.diag(inertia_matrix(model, model.createData(), q0))
+    return out
+
+
+def _motor_share() -> np.ndarray:
+    from rrc_description.drive_params import load_drives
+    from torque_loop_node.drive_tf import disturbance_scale
+
+    drives = load_drives()
+    jl = _wrist_inertias()["unloaded"]
+    return np.array([d.N * d.Jm / d.Kc / (j * disturbance_scale(d)) for d, j in zip(drives.joints, jl)])
+
+
+# The reason when a finding does not hold (or holds only in direction) with our arm: each
+# quotes the runs and model quantities it rests on, computed when the report is written.
+REASONS: dict[str, Callable] = {
     "100 Hz: ECT improves by 60-90% on every measure":
-        "CO improves less: at 100 Hz the backward-difference q_d'' at the corner is 2.5x larger (dv/hc), offsetting the faster loop",
-    "Payload: ECT about unchanged":
-        "translation is unchanged; orientation improves because the beam raises joint 7's inertia from 1.6e-4 to 1.5 kg m^2, "
-        "so coupling torques move the tool roll far less",
-    "Dropping q_d'' changes little (within +/-50%)":
-        "ECT's equivalent inertia includes the motor share N Jm/Kc (Eq. 3.48), several times the link's at the wrist; "
-        "without q_d'' that feed-forward is lost. The real arm's motor share is unknown (proprietary)",
-    "Hardware: ECT beats PD by 40-80% in translation and cornering":
-        "our hardware arm (Kc +/-15%, catalog-sized friction) stays closer to ECT's model than the real one did; PD is barely affected",
-    "Hardware: PD better than ECT in orientation":
-        "our wrist friction (2 and 1 N m) and Kc errors are small against ECT's wrist torques; the thesis's were likely larger",
-    "Hardware with payload: ECT beats PD by 15-85% on every measure":
-        "as for the hardware case without payload: our model error is milder than the real arm's",
+        lambda r: (f"measured: CO improves less ({_pct(r, 'ect/rate100', 'ect/baseline', 'CO_mm')}); likely: at 100 Hz the "
+                   "backward-difference q_d'' at the corner is 2.5x larger (dv/hc), offsetting the faster loop"),
+    "100 Hz: CTDMF about unchanged": _r_rate_ctdmf,
+    "Payload: ECT about unchanged": _r_ect_payload,
+    "Payload: CTCMF degrades strongly, most in orientation": _r_ctcmf_payload,
+    "Dropping q_d'' changes little (within +/-50%)": _r_no_acc,
+    "Hardware: ECT beats PD by 40-80% in translation and cornering": _r_hardware("hardware", "baseline"),
+    "Hardware: PD better than ECT in orientation": _r_hardware_orientation,
+    "Hardware with payload: ECT beats PD by 15-85% on every measure": _r_hardware("hardware_payload", "payload"),
 }
 
 
@@ -215,8 +284,11 @@ def evaluate(results: dict) -> list[dict]:
             status, numbers = "not evaluable", str(exc)
         reason = ""
         if status == "not evaluable":
-            reason = MF_REASON if any(c in numbers for c in ("ctcmf", "ctdmf")) else "a run it needs is missing"
-        elif status != "holds":
-            reason = REASONS.get(statement, "")
+            reason = "a run it needs tripped or is missing: " + numbers
+        elif status != "holds" and statement in REASONS:
+            try:
+                reason = REASONS[statement](results)
+            except _Missing as exc:
+                reason = f"not measured: {exc}"
         rows.append({"finding": statement, "status": status, "ours": numbers, "reason": reason})
     return rows

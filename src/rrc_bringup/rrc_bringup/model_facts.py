@@ -98,10 +98,7 @@ def facts(drives: DriveSet | None = None) -> tuple[dict, list[Check]]:
         ok = BANDWIDTH_RANGE[0] <= bandwidth[j] <= BANDWIDTH_RANGE[1]
         checks.append(Check(f"RRC loop bandwidth 300-500 rad/s at {ref.JOINT_NAMES[j]}", ok, f"{bandwidth[j]:.0f} rad/s at median Jl = {env.median[j]:.4g} kg m^2"))
 
-    inv_m = []
-    for j, d in enumerate(drives.joints):
-        design = continuous_design(d, env.minimum[j])
-        inv_m.append(float((1.0 / np.abs(robustness_M(d, design, ROBUSTNESS_W))).min()))
+    inv_m = min_inverse_M(drives)
     out["model_following_min_inv_M"] = _joint_dict(inv_m)
     for j in (0, 6):
         checks.append(Check(f"CTCMF small-gain test 1/|M| > 1 at {ref.JOINT_NAMES[j]} (Figs. 3.18-3.19)", inv_m[j] > 1.0,
@@ -117,6 +114,15 @@ def facts(drives: DriveSet | None = None) -> tuple[dict, list[Check]]:
     small = max(abs(steady["payload"]["joint_6"]), abs(steady["payload"]["joint_7"]))
     checks.append(Check("CTDMF: joints 6 and 7 robust with the payload (Fig. 4.17)", small < 0.05, f"Ts = {steady['payload']['joint_6']:.4f}, {steady['payload']['joint_7']:.4f} N m"))
     return out, checks
+
+
+def min_inverse_M(drives: DriveSet | None = None) -> list[float]:
+    """Per joint, min over frequency of 1/|M(jw)| for CTCMF's fixed design at the joint's minimum
+    Jl (the small-gain test, Eqs. 3.31-3.36); > 1: stable for every larger inertia."""
+    drives = drives or load_drives()
+    env = inertia_envelope()
+    return [float((1.0 / np.abs(robustness_M(d, continuous_design(d, env.minimum[j]), ROBUSTNESS_W))).min())
+            for j, d in enumerate(drives.joints)]
 
 
 def disturbance_inertias(env) -> dict[str, np.ndarray]:
