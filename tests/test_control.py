@@ -67,7 +67,9 @@ def test_computed_torque_on_a_stiff_drive_gives_eq_2_3(drives):
 def test_pd_stack_is_stable_with_and_without_payload(drives, payload):
     """kp = 6 with the analog PI velocity loops: after a 0.05 rad step every joint's error
     envelope decays. With the beam the slowest mode is lightly damped (a ~4 s oscillation still
-    visible after 15 s): kp = 6 is near the margin, as the thesis found raising it oscillates."""
+    visible after 15 s): kp = 6 is near the margin, as the thesis found raising it oscillates.
+    Joint 7's velocity loop has its PI zero at 0.5 rad/s (drives.yaml: at 2 rad/s it is unstable
+    with the rated payload), so its last 2 mrad take a 2 s time constant to go."""
     beam = load_payload() if payload else None
     setup = ArmSetup(drives, payload=beam, payload_estimate=beam)
     result = simulate("pd", setup, lambda t: POSE if t < 0.5 else POSE + 0.05, 18.0)
@@ -76,7 +78,7 @@ def test_pd_stack_is_stable_with_and_without_payload(drives, payload):
     early = e[20:160].max(axis=0)   # 0.5-4 s
     late = e[560:].max(axis=0)      # 14-18 s
     assert np.all(late < 0.1 * early)
-    assert late.max() < (1e-4 if payload is None else 2e-3)
+    assert late.max() < (1e-4 if payload is None else 3e-3)
 
 
 def _short_run_metrics(drives, dt_s, refresh_s):

@@ -128,9 +128,9 @@ def test_command_limits_wrong_length_and_velocity_limit(drives):
     assert "wrong length" in f.limit
     torque = FlexibleArmPlant(drives, PlantConfig(mode="torque"))
     torque.reset(POSE)
-    # Tc into the RRC loop may reach tau_max (1 + N Kc)/(N Kc) (N Kc = 1.96) at joint 7
-    tau = drives[6].tau_max
-    tc_max = tau * 2.96 / 1.96
+    # Tc into the RRC loop may reach tau_max (1 + N Kc)/(N Kc) at joint 7 (Eqs. 3.55-3.56)
+    tau, nkc = drives[6].tau_max, drives[6].N * drives[6].Kc
+    tc_max = tau * (1.0 + nkc) / nkc
     assert torque.step(np.array([0, 0, 0, 0, 0, 0, tau + 1.0])) is None
     torque.reset(POSE)
     f = torque.step(np.array([0, 0, 0, 0, 0, 0, tc_max + 1.0]))
