@@ -270,7 +270,7 @@ def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mod
                 fault = {"message": f"metrics_node gave no result: {exc}"}
         record = {"controller": controller, "case": case, "mode": mode, "metrics": metrics, "faults": [fault] if fault else [],
                   "sim_time_s": duration, "wall_time_s": wall, "logs": str(logs)}
-        if swaps:
+        if standby:  # planned or asked live with `rrcsim swap`: every swap the plant logged
             marker = "swap record: "
             lines = [ln for ln in (logs / "arm_sim_node.log").read_text().splitlines() if marker in ln]
             record["swaps"] = [json.loads(ln.split(marker, 1)[1]) for ln in lines]
