@@ -24,7 +24,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
@@ -33,10 +32,11 @@ from dataclasses import replace
 from rrc_description.drive_params import DriveSet, load_drives
 from rrc_description.ros_qos import STATE_QOS, CLOCK_QOS, LATCHED_QOS
 from rrc_description.ros_main import graph_subscribers, run_node
+from rrc_description.ros_parameters import Param, NodeParameters
 from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns, to_time
 from rrc_description.payload import load_payload
 
-from .controller_wiring import COMMAND_FIELD, COMMAND_TOPIC, wiring
+from .controller_wiring import COMMAND_FIELD, COMMAND_TOPIC, WIRING, wiring
 from .plant import FlexibleArmPlant, PlantConfig
 from .ros_controller_switch import ControllerSwitch, SwapHandling
 
@@ -44,41 +44,72 @@ OVERRUN_S = 0.05  # real time: lateness (s) beyond which the plant re-anchors it
 PLANT_MODE = {("torque", "rrc"): "torque", ("torque", "cmf"): "cmf", ("velocity", "rrc"): "velocity"}
 
 
+def _multiple_of_tick(value: float, values: dict) -> None:
+    ticks = value / values["tick_s"]
+    if abs(ticks - round(ticks)) > 1e-9 * max(1.0, ticks):
+        raise ValueError(f"must be a whole number of plant ticks (tick_s = {values['tick_s']:g} s)")
+
+
+def _swap_items(value, values: dict) -> None:
+    for item in (x for x in value if x):
+        at, sep, to = item.partition(":")
+        try:
+            if not sep or not (float(at) >= 0 and float(at) < float("inf")):
+                raise ValueError("expected T_S:SCHEME with T_S >= 0")
+            wiring(to)
+        except ValueError as exc:
+            raise ValueError(f"item {item!r}: expected T_S:SCHEME ({exc})") from None
+
+
+# Every parameter of the plant (rrc_description.ros_parameters), read once at start (read-only);
+# no upper bounds but the plant's own: none of these has a physical maximum.
+PARAMETERS = (
+    Param("mode", "lockstep", "lockstep (wait for every due command) or realtime (wall-clock paced)", choices=("lockstep", "realtime")),
+    Param("command", "torque", "torque: /torque_command into the torque loops; velocity: /velocity_command into the velocity loops",
+          choices=("torque", "velocity")),
+    Param("torque_loop", "rrc", "rrc (the RRC lead loop) or cmf (plus the analog model-following loop)", choices=("rrc", "cmf")),
+    Param("tick_s", 0.001, "plant tick (1 kHz)", "s", low=0.0, low_open=True),
+    Param("command_period_s", 0.025, "period at which commands are due (1/hc, or 0.001 with the 1 kHz loop)", "s",
+          low=0.0, low_open=True, check=_multiple_of_tick, constraint="a multiple of tick_s"),
+    Param("watchdog_timeout_s", 2.0, "lockstep: longest wait for a due command; realtime: oldest command kept", "s",
+          low=0.0, low_open=True),
+    Param("startup_timeout_s", 30.0, "longest wait for /run_info (and, in real time, the first command) at start", "s",
+          low=0.0, low_open=True),
+    Param("duration_s", 0.0, "simulated time to run (0: until stopped)", "s", low=0.0),
+    Param("hc_s", 0.025, "the motion controllers' period: poses are published and swaps happen at its multiples", "s",
+          low=0.0, low_open=True, check=_multiple_of_tick, constraint="a multiple of tick_s"),
+    Param("controller", "", "the scheme active at start, for runtime swaps (empty: no swaps)", choices=("", *WIRING)),
+    Param("swap_plan", [""], "swaps queued at start, each 'T_S:SCHEME' (deterministic in lockstep; the service takes more while running)",
+          check=_swap_items, constraint="items T_S:SCHEME, T_S >= 0 s, SCHEME one of " + ", ".join(WIRING)),
+    Param("payload", "none", "none or beam (the thesis's 12.2 kg beam at tool0)", choices=("none", "beam")),
+    Param("require_pose_subscriber", False, "start only once /tool_pose has a subscriber (a metrics node)"),
+    Param("recorder_lag_s", 0.0, "lockstep with a recorder: at each command instant wait until the recorder has written "
+          "/joint_states up to this long ago (0: no recorder)", "s", low=0.0),
+    Param("limits_file", "", "drive and limit parameter file (empty: the packaged drives.yaml)",
+          check=lambda value, _: load_drives(value) if value else None, constraint="a drive file load_drives accepts"),
+    Param("kc_scale", [1.0] * 7, "per-joint factor on each torque loop's Kc (hardware case)", low=0.0, low_open=True, length=7),
+    Param("friction_scale", 0.0, "0: no Coulomb friction (Ch. 4); 1: the drive file's (Ch. 5)", low=0.0),
+    Param("resolver_lsb_rad", 0.0, "resolver quantum (0: ideal)", "rad", low=0.0),
+    Param("dac_lsb", [0.0] * 7, "DAC quantum per joint in the command's unit, N m or rad/s (0: ideal)", low=0.0, length=7),
+)
+
+
+
 class ArmSimNode(SwapHandling, Node):
     def __init__(self):
         super().__init__("arm_sim_node")
-        def p(name, default, description):
-            return self.declare_parameter(name, default, ParameterDescriptor(description=description, read_only=True))
-
-        self.mode = p("mode", "lockstep", "lockstep (wait for every due command) or realtime (wall-clock paced)").value
-        self.command_kind = p("command", "torque", "torque: /torque_command into the torque loops; velocity: /velocity_command into the velocity loops").value
-        self.torque_loop = p("torque_loop", "rrc", "rrc (the RRC lead loop) or cmf (plus the analog model-following loop)").value
-        self.tick_s = p("tick_s", 0.001, "plant tick, s (1 kHz)").value
-        self.command_period_s = p("command_period_s", 0.025, "period at which commands are due, s (1/hc, or 0.001 with the 1 kHz loop)").value
-        self.watchdog_s = p("watchdog_timeout_s", 2.0, "lockstep: longest wait for a due command; realtime: oldest command kept, s").value
-        self.startup_s = p("startup_timeout_s", 30.0, "longest wait for /run_info at start, s").value
-        self.duration_s = p("duration_s", 0.0, "simulated time to run, s (0: until stopped)").value
-        self.hc_s = p("hc_s", 0.025, "the motion controllers' period, s: poses are published and swaps happen at its multiples").value
-        controller = p("controller", "", "the scheme active at start (pd, ect, ctcmf, ctdmf), for runtime swaps (empty: no swaps)").value
-        swap_plan = [x for x in p("swap_plan", [""], "swaps queued at start, each 'T_S:SCHEME' (deterministic in lockstep; "
-                                  "the service takes more while running)").value if x]
-        payload = p("payload", "none", "none or beam (the thesis's 12.2 kg beam at tool0)").value
-        self.require_pose_subscriber = p("require_pose_subscriber", False, "start only once /tool_pose has a subscriber (a metrics node)").value
-        self.recorder_lag_s = p("recorder_lag_s", 0.0, "lockstep with a recorder: at each command instant wait until the recorder "
-                                "has written /joint_states up to this many s ago (0: no recorder)").value
+        v = NodeParameters(self, PARAMETERS)
+        self.mode, self.command_kind, self.torque_loop = v["mode"], v["command"], v["torque_loop"]
+        self.tick_s, self.command_period_s, self.hc_s = v["tick_s"], v["command_period_s"], v["hc_s"]
+        self.watchdog_s, self.startup_s, self.duration_s = v["watchdog_timeout_s"], v["startup_timeout_s"], v["duration_s"]
+        controller, swap_plan, payload = v["controller"], [x for x in v["swap_plan"] if x], v["payload"]
+        self.require_pose_subscriber, self.recorder_lag_s = v["require_pose_subscriber"], v["recorder_lag_s"]
         key = (self.command_kind, self.torque_loop)
         if key not in PLANT_MODE:
             raise ValueError(f"arm_sim_node: unsupported command={self.command_kind} with torque_loop={self.torque_loop}")
-        if self.mode not in ("lockstep", "realtime"):
-            raise ValueError(f"arm_sim_node: mode must be lockstep or realtime, got {self.mode!r}")
-        drives = load_drives(p("limits_file", "", "drive and limit parameter file (default: the packaged drives.yaml)").value or load_drives.__defaults__[0])
+        drives = load_drives(v["limits_file"] or load_drives.__defaults__[0])
         # the Chapter 5 hardware-like arm: the controllers keep the nominal model, the plant differs
-        kc_scale = list(p("kc_scale", [1.0] * 7, "per-joint factor on each torque loop's Kc (hardware case)").value)
-        friction = p("friction_scale", 0.0, "0: no Coulomb friction (Ch. 4); 1: the drive file's (Ch. 5)").value
-        resolver = p("resolver_lsb_rad", 0.0, "resolver quantum, rad (0: ideal)").value
-        dac = list(p("dac_lsb", [0.0] * 7, "DAC quantum per joint in the command's unit (0: ideal)").value)
-        if len(kc_scale) != 7 or len(dac) != 7 or min(kc_scale) <= 0:
-            raise ValueError("arm_sim_node: kc_scale needs 7 positive factors and dac_lsb 7 values")
+        kc_scale, friction, resolver, dac = list(v["kc_scale"]), v["friction_scale"], v["resolver_lsb_rad"], list(v["dac_lsb"])
         drives = DriveSet(tuple(replace(j, Kc=j.Kc * f) for j, f in zip(drives.joints, kc_scale)))
         beam = load_payload() if payload == "beam" else None
         config = PlantConfig(mode=PLANT_MODE[key], dt_s=self.tick_s, friction_scale=friction, resolver_lsb_rad=resolver,

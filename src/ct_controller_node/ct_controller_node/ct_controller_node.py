@@ -14,6 +14,7 @@ for a runtime swap) or false.
 """
 from __future__ import annotations
 
+import re
 import sys
 from collections import deque
 
@@ -21,34 +22,62 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import JointState
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 
 from rrc_description.drive_params import load_drives
 from rrc_description.ros_qos import STATE_QOS
 from rrc_description.ros_main import run_node
 from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns
-from rrc_description.payload import load_payload
+from rrc_description.payload import payload_estimate
+from rrc_description.ros_parameters import NodeParameters, Param
 
-from .control_laws import ControllerGains, GainError, MotionController
+from .control_laws import LAWS, ControllerGains, GainError, MotionController
 
 NS = 1_000_000_000
+
+
+def _gains(values: dict) -> ControllerGains:
+    return ControllerGains(kp=values["kp"], kd=values["kd"], hc_s=values["hc_s"],
+                           use_acceleration=values["use_acceleration"], use_velocity=values["use_velocity"])
+
+
+def _gains_check(name: str):
+    """The law's own validation (ControllerGains.validate), reported against `name` when its
+    message is about it (use_acceleration: the feed-forward rule)."""
+    def check(value, values: dict) -> None:
+        try:
+            _gains(values).validate(values["law"])
+        except GainError as exc:
+            if re.search(rf"\b{name}\b", str(exc)) or (name == "use_acceleration" and "q_d'" in str(exc)):
+                raise
+    return check
+
+
+# Read at configure, so settable while unconfigured or inactive (and checked then); takes effect
+# at the next configure.
+PARAMETERS = (
+    Param("law", "ect", "control law: pd (Eq. 3.1), ct (Eq. 2.2) or ect (Eq. 3.57)", choices=LAWS, read_only=False),
+    Param("kp", 200.0, "proportional gain (PD: s^-1; CT, ECT: s^-2)", "1/s or 1/s^2", low=0.0, low_open=True,
+          read_only=False, check=_gains_check("kp")),
+    Param("kd", 20.0, "derivative gain (CT, ECT; unused by PD)", "1/s", low=0.0, read_only=False, check=_gains_check("kd"),
+          constraint="> 0 for ct and ect"),
+    Param("hc_s", 0.025, "control period 1/hc", "s", low=0.0, low_open=True, read_only=False, check=_gains_check("hc_s")),
+    Param("use_acceleration", True, "feed q_d'' forward (Ch. 4.3.4)", read_only=False, check=_gains_check("use_acceleration"),
+          constraint="false when use_velocity is false"),
+    Param("use_velocity", True, "feed q_d' forward (Ch. 4.3.4)", read_only=False),
+    Param("torque_loop", "rrc", "law ct: cmf (analog) -> /torque_command, dmf (1 kHz) -> /torque_demand", choices=("rrc", "cmf", "dmf"),
+          read_only=False),
+    Param("payload_estimate", "none", "the controller's model of the payload", read_only=False,
+          check=lambda value, _: payload_estimate(value), constraint="none, beam or beam_x<factor>"),
+    Param("autostart", "false", "true (configure + activate), configure (standby) or false", dynamic_typing=True,
+          choices=("true", "false", "configure")),
+)
 
 
 class CtControllerNode(LifecycleNode):
     def __init__(self):
         super().__init__("ct_controller_node")
-        p = self.declare_parameter
-        p("law", "ect")
-        p("kp", 200.0)
-        p("kd", 20.0)
-        p("hc_s", 0.025)
-        p("use_acceleration", True)
-        p("use_velocity", True)
-        p("torque_loop", "rrc")   # for law ct: cmf (analog) -> /torque_command, dmf (1 kHz) -> /torque_demand
-        p("payload_estimate", "none")  # none | beam | beam_x0.75 | beam_x1.25
-        p("autostart", "false", ParameterDescriptor(dynamic_typing=True,
-                                                    description="true (configure + activate), configure (standby) or false"))
+        self.params = NodeParameters(self, PARAMETERS)
         self.controller: MotionController | None = None
         self.active = False
         self.seeded = False
@@ -71,11 +100,7 @@ class CtControllerNode(LifecycleNode):
         try:
             gains = ControllerGains(kp=float(g("kp")), kd=float(g("kd")), hc_s=float(g("hc_s")),
                                     use_acceleration=bool(g("use_acceleration")), use_velocity=bool(g("use_velocity")))
-            estimate = None
-            name = g("payload_estimate")
-            if name != "none":
-                beam = load_payload()
-                estimate = beam if name == "beam" else beam.scaled(float(name.split("x")[-1]))
+            estimate = payload_estimate(g("payload_estimate"))
             self.controller = MotionController(law, gains, load_drives(), estimate)
         except (GainError, ValueError) as exc:
             self.get_logger().error(f"configure refused: {exc}")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 import yaml
@@ -22,12 +23,24 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from rrc_description.ros_qos import LATCHED_QOS
 from rrc_description.ros_main import run_node
+from rrc_description.ros_parameters import NodeParameters, Param
 from rrc_description.messages import to_ns
 
 from .iso_metrics import MetricsError, quaternion_matrix, score_path
 
 POSE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)  # a deep queue: nothing is dropped while scoring
 NS = 1_000_000_000
+
+
+def _writable(value: str, _) -> None:
+    if value and not Path(value).parent.is_dir():
+        raise ValueError(f"no directory {Path(value).parent} to write {Path(value).name} in")
+
+
+PARAMETERS = (
+    Param("json_path", "", "file the five measures are written to (empty: none)", check=_writable,
+          constraint="empty or a file in an existing directory"),
+)
 
 
 def pose_arrays(msg: PoseStamped) -> tuple[np.ndarray, np.ndarray]:
@@ -38,7 +51,7 @@ def pose_arrays(msg: PoseStamped) -> tuple[np.ndarray, np.ndarray]:
 class MetricsNode(Node):
     def __init__(self):
         super().__init__("metrics_node")
-        self.json_path = self.declare_parameter("json_path", "").value
+        self.json_path = NodeParameters(self, PARAMETERS)["json_path"]
         self.info = None
         self.cmd: dict[int, PoseStamped] = {}
         self.act: dict[int, PoseStamped] = {}

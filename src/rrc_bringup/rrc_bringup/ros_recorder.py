@@ -35,6 +35,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from rrc_description.ros_main import run_node
+from rrc_description.ros_parameters import NodeParameters, Param
 from rrc_description.ros_qos import CLOCK_QOS
 
 from .bag_tools import GRAPH_TOPICS, TYPESTORE, header_stamp_ns
@@ -60,21 +61,34 @@ def _bag_qos(profile: QoSProfile) -> Qos:
                bool(profile.avoid_ros_namespace_conventions))
 
 
+def _out_check(value: str, _) -> None:
+    if not value:
+        raise ValueError("the bag directory is required")
+    if Path(value).exists():
+        raise ValueError(f"{value} exists; a bag is never overwritten")
+
+
+def _topics_check(value, _) -> None:
+    unknown = [t for t in value if t and t not in GRAPH_TOPICS]
+    if unknown:
+        raise ValueError(f"unknown topic(s) {', '.join(unknown)}; the graph's topics are {', '.join(GRAPH_TOPICS)}")
+
+
+PARAMETERS = (  # read once at start
+    Param("out", "", "the bag directory to create", check=_out_check, constraint="a directory that does not exist yet"),
+    Param("topics", [""], "topics to record (empty: all of the graph's)", check=_topics_check,
+          constraint="topics of " + ", ".join(GRAPH_TOPICS)),
+    Param("until_done", False, "close the bag once the plant reported done or a fault and the graph has been quiet quiet_s"),
+    Param("quiet_s", 1.0, "how long the graph must be quiet before an until_done recorder closes", "s", low=0.0, low_open=True),
+)
+
+
 class Recorder(Node):
     def __init__(self):
         super().__init__("recorder")
-        out = self.declare_parameter("out", "").value
-        topics = list(self.declare_parameter("topics", [""]).value)
-        self.until_done = self.declare_parameter("until_done", False).value
-        self.quiet_s = self.declare_parameter("quiet_s", 1.0).value
-        topics = [t for t in topics if t] or list(GRAPH_TOPICS)
-        unknown = [t for t in topics if t not in GRAPH_TOPICS]
-        if not out:
-            raise ValueError("recorder: parameter out (the bag directory) is required")
-        if unknown:
-            raise ValueError(f"recorder: unknown topic(s) {', '.join(unknown)}; the graph's topics are {', '.join(GRAPH_TOPICS)}")
-        if Path(out).exists():
-            raise ValueError(f"recorder: {out} exists; a bag is never overwritten")
+        v = NodeParameters(self, PARAMETERS)
+        out, self.until_done, self.quiet_s = v["out"], v["until_done"], v["quiet_s"]
+        topics = [t for t in v["topics"] if t] or list(GRAPH_TOPICS)
         self.writer = Writer(Path(out), version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self.out = out

@@ -15,7 +15,6 @@ import numpy as np
 from sensor_msgs.msg import JointState
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
@@ -23,7 +22,8 @@ from rrc_description.drive_params import load_drives
 from rrc_description.ros_qos import STATE_QOS
 from rrc_description.ros_main import run_node
 from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns
-from rrc_description.payload import load_payload
+from rrc_description.payload import payload_estimate
+from rrc_description.ros_parameters import NodeParameters, Param
 from rrc_description.robot_model import build_model, inertia_matrix
 
 from .discrete_loop import DiscreteModelFollowingLoop
@@ -31,18 +31,22 @@ from .drive_tf import disturbance_scale
 
 NS = 1_000_000_000
 
+PARAMETERS = (  # read once at start
+    Param("autostart", "true", "true (configure + activate), configure (standby) or false", dynamic_typing=True,
+          choices=("true", "false", "configure")),
+    Param("hc_s", 0.025, "the motion controller's period: Td arrives at its multiples", "s", low=0.0, low_open=True),
+    Param("payload_estimate", "none", "the controllers' model of the payload (M_ii(q) for R, S, T)",
+          check=lambda value, _: payload_estimate(value), constraint="none, beam or beam_x<factor>"),
+)
+
 
 class TorqueLoopNode(LifecycleNode):
     def __init__(self):
         super().__init__("torque_loop_node")
-        self.declare_parameter("autostart", "true", ParameterDescriptor(dynamic_typing=True,
-                               description="true (configure + activate), configure (standby) or false"))
+        params = NodeParameters(self, PARAMETERS)
         self.active = False
-        self.hc_ns = int(round(self.declare_parameter("hc_s", 0.025).value * NS))
-        estimate = self.declare_parameter("payload_estimate", "none").value
-        beam = None
-        if estimate != "none":
-            beam = load_payload() if estimate == "beam" else load_payload().scaled(float(estimate.split("x")[-1]))
+        self.hc_ns = int(round(params["hc_s"] * NS))
+        beam = payload_estimate(params["payload_estimate"])
         drives = load_drives()
         self.model = build_model(beam)
         self.data = self.model.createData()

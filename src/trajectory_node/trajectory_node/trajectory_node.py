@@ -19,6 +19,7 @@ from rclpy.node import Node
 from rrc_description.drive_params import load_drives
 from rrc_description.ros_qos import STATE_QOS, CLOCK_QOS, LATCHED_QOS
 from rrc_description.ros_main import graph_subscribers, run_node
+from rrc_description.ros_parameters import NodeParameters, Param
 from rrc_description.messages import joint_state, to_ns, to_time
 
 from .iso_path import PathSpec
@@ -27,17 +28,32 @@ from .joint_path import plan
 NS = 1_000_000_000
 
 
+def _path_check(value, values: dict) -> None:
+    """The path's own validation (PathSpec.validate)."""
+    PathSpec(hc_s=values["hc_s"], repetitions=values["repetitions"], speed_m_s=values["speed_m_s"]).validate()
+
+
+PARAMETERS = (  # read once at start
+    Param("hc_s", 0.025, "the control period: a path point every hc_s", "s", low=0.0, low_open=True),
+    Param("repetitions", 5, "turns of the ISO circle", low=1),
+    Param("speed_m_s", 0.25, "tool speed on the circle", "m/s", low=0.0, low_open=True, check=_path_check),
+    Param("controller", "", "the controller's name, for /run_info (a label)"),
+    Param("require_pose_subscriber", False, "hold /run_info (which starts the plant) until a metrics node listens"),
+)
+
+
 class TrajectoryNode(Node):
     def __init__(self):
         super().__init__("trajectory_node")
-        hc = self.declare_parameter("hc_s", 0.025).value
-        reps = self.declare_parameter("repetitions", 5).value
-        speed = self.declare_parameter("speed_m_s", 0.25).value
-        controller = self.declare_parameter("controller", "").value
+        v = NodeParameters(self, PARAMETERS)
+        hc, reps, speed, controller = v["hc_s"], v["repetitions"], v["speed_m_s"], v["controller"]
         # with a metrics node in the graph: hold /run_info (which starts the plant) until the
         # metrics node listens, so no commanded pose is published into the void
-        self.require_pose_subscriber = self.declare_parameter("require_pose_subscriber", False).value
-        self.path = plan(PathSpec(hc_s=hc, repetitions=reps, speed_m_s=speed), load_drives())
+        self.require_pose_subscriber = v["require_pose_subscriber"]
+        try:
+            self.path = plan(PathSpec(hc_s=hc, repetitions=reps, speed_m_s=speed), load_drives())
+        except ValueError as exc:  # e.g. a speed whose path leaves the joint limits
+            raise ValueError(f"trajectory_node: no path for hc_s = {hc!r}, repetitions = {reps!r}, speed_m_s = {speed!r}: {exc}") from None
         self.period_ns = int(round(hc * NS))
         self.pub_q = self.create_publisher(JointState, "/desired_joint_states", STATE_QOS)
         self.pub_p = self.create_publisher(PoseStamped, "/desired_pose", STATE_QOS)
