@@ -130,6 +130,13 @@ def apply_params_file(nodes: list[tuple[str, list[str]]], params_file: str) -> l
         raw = yaml.safe_load(Path(params_file).read_text()) or {}
     except (OSError, yaml.YAMLError) as exc:
         raise ValueError(f"{params_file}: cannot read parameter file: {exc}") from exc
+    if not isinstance(raw, dict):
+        raise ValueError(f"{params_file}: a parameter file maps node names to ros__parameters")
+    known = {"/**", "recorder", *(m.split(".")[0] for m, _ in nodes), *(f"{c}_controller" for c in SCHEMES),
+             "ct_controller_node", "torque_loop_node"}
+    strangers = sorted(str(k) for k in raw if k not in known)
+    if strangers:  # every node would ignore them
+        raise ValueError(f"{params_file}: no node {', '.join(strangers)} in the graph; its nodes are {', '.join(sorted(known - {'/**'}))}")
     out = []
     for module, params in nodes:
         renamed = [p.split(":=", 1)[1] for p in params if p.startswith("__node:=")]
@@ -160,8 +167,10 @@ class Graph:
             else:
                 args += ["-p", p]
         renamed = [p.split(":=", 1)[1] for p in params if p.startswith("__node:=")]
-        log = open(log_dir / f"{renamed[0] if renamed else module.split('.')[-1]}.log", "w")
+        path = log_dir / f"{renamed[0] if renamed else module.split('.')[-1]}.log"
+        log = open(path, "w")
         proc = subprocess.Popen(args, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        proc.log_path, proc.node_name = path, renamed[0] if renamed else module.split(".")[0]
         self.procs.append((module, proc))
         return proc
 
@@ -191,6 +200,23 @@ def recording_params(module: str) -> list[str]:
     if module.startswith("arm_sim_node"):
         extra.append(f"recorder_lag_s:={RECORDER_LAG_S}")
     return extra
+
+
+def error_lines(log: Path) -> list[str]:
+    """A node's own error lines from its log: its [ERROR] log messages and the one-line start-up
+    refusals of ros_main.run_node ("error: ..."); a traceback's last line if that is all there is."""
+    text = log.read_text(errors="replace").splitlines() if log.exists() else []
+    out = [ln.split("]: ", 1)[-1] for ln in text if "[ERROR]" in ln] + [ln[len("error: "):] for ln in text if ln.startswith("error: ")]
+    if not out and any(ln.startswith("Traceback") for ln in text):
+        out = [text[-1]]
+    return out
+
+
+def _died(proc: subprocess.Popen) -> str:
+    """What bring-up says when a node exits: its own error lines, then where its log is."""
+    errors = error_lines(proc.log_path)
+    said = ": " + " | ".join(errors[-3:]) if errors else ""
+    return f"node {proc.node_name} exited (code {proc.returncode}){said} (log: {proc.log_path})"
 
 
 def _log_json(path: Path, marker: str) -> dict | None:
@@ -244,11 +270,13 @@ def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mod
         metrics_proc = next(p for m, p in graph.procs if m.startswith("metrics_node"))
         last_report = time.monotonic()
         while plant.poll() is None:
-            dead = [m for m, p in graph.procs if p not in (plant, metrics_proc, recorder) and p.poll() is not None]
+            dead = [p for m, p in graph.procs if p not in (plant, metrics_proc, recorder) and p.poll() is not None]
             if recorder is not None and recorder.poll() not in (None, 0):  # 0: it closed its bag after the plant's end
-                dead = ["rrc_bringup.ros_recorder"]
+                dead = [recorder]
+            if metrics_proc.poll() not in (None, 0):  # refused at start (0: it scored, as it should at the end)
+                dead = [metrics_proc]
             if dead:
-                raise RuntimeError(f"node {dead[0].split('.')[0]} exited (code {dict(graph.procs)[dead[0]].returncode}); see {logs}")
+                raise RuntimeError(_died(dead[0]))
             if time.perf_counter() - wall0 > timeout_s:
                 raise RuntimeError(f"graph run exceeded {timeout_s:g} s")
             if time.monotonic() - last_report > 5.0:
@@ -258,9 +286,10 @@ def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mod
         wall = time.perf_counter() - wall0
         fault = None
         if plant.returncode != 0:
-            text = (logs / "arm_sim_node.log").read_text()
-            errors = [ln for ln in text.splitlines() if "[ERROR]" in ln]
-            fault = {"message": errors[-1].split("]: ", 1)[-1] if errors else f"arm_sim_node exited {plant.returncode}"}
+            errors = error_lines(logs / "arm_sim_node.log")
+            if plant.returncode == 2 and errors:  # refused at start (its parameters): not a fault of a run
+                raise RuntimeError(_died(plant))
+            fault = {"message": errors[-1] if errors else f"arm_sim_node exited {plant.returncode}"}
         metrics = None
         if fault is None:
             try:
