@@ -33,6 +33,7 @@ from rrc_description.drive_params import DriveSet, load_drives
 from rrc_description.ros_qos import STATE_QOS, CLOCK_QOS, LATCHED_QOS
 from rrc_description.ros_main import graph_subscribers, run_node
 from rrc_description.ros_parameters import Param, NodeParameters
+from rrc_description.k1607_reference import JOINT_NAMES
 from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns, to_time
 from rrc_description.payload import load_payload
 
@@ -145,6 +146,12 @@ class ArmSimNode(SwapHandling, Node):
         self.swaps: list[dict] = []
         self.swap_req = None  # the request whose lifecycle calls are running
         self.create_subscription(String, "/run_info", self._on_run_info, LATCHED_QOS)
+        # the desired joint angles, checked against the position limits at each control instant
+        # before that instant's command is used (plant.check_targets, as in closed_loop.simulate)
+        self.create_subscription(JointState, "/desired_joint_states", self._on_desired, STATE_QOS)
+        self.targets: dict[int, np.ndarray] = {}
+        self.last_target_ns = -1
+        self.target_fault = None
         self.q_start = None
         self.pending: dict[int, np.ndarray] = {}
         self.due_ns: int | None = None      # stamp of the command the plant is waiting for
@@ -159,6 +166,41 @@ class ArmSimNode(SwapHandling, Node):
         info = yaml.safe_load(msg.data) or {}
         if self.q_start is None and "q_start" in info:
             self.q_start = np.array(info["q_start"], dtype=float)
+
+    def _on_desired(self, msg: JointState) -> None:
+        """Names and count checked here (refused and counted like a bad command); the values,
+        NaN/Inf included, go to plant.check_targets: lockstep at the instant they are due,
+        real time as they arrive."""
+        q_d = np.array(msg.position, dtype=float)
+        if list(msg.name) != list(JOINT_NAMES) or q_d.shape != (7,):
+            try:
+                joint_vector(msg, "position")
+            except MessageError as exc:
+                self._reject(f"desired joint angles refused: {exc}")
+                return
+        if self.mode == "realtime":
+            if self.target_fault is None and self.plant.fault is None:
+                self.target_fault = self.plant.check_targets(q_d)
+            return
+        stamp = to_ns(msg.header.stamp)
+        if stamp > self.last_target_ns:
+            self.targets[stamp] = q_d
+
+    def _check_target(self, due: int) -> bool:
+        """Lockstep, at a control instant: wait for its desired joint angles and check them
+        before the command is taken; False (the run is over) on a fault or a timeout."""
+        if self._wait(lambda: due in self.targets, f"the desired joint angles stamped t={self.plant.t:.3f} s",
+                      republish=self._publish_state):
+            fault = self.plant.check_targets(self.targets[due])
+            self.last_target_ns = due
+            self.targets = {s: q for s, q in self.targets.items() if s > due}
+            if fault is None:
+                return True
+        else:
+            fault = self.plant.disable(self._fault_message)
+        self.get_logger().error(fault.message)
+        self._finish(DiagnosticStatus.ERROR, fault.message, fault.to_dict())
+        return False
 
     @property
     def field(self) -> str:
@@ -280,7 +322,7 @@ class ArmSimNode(SwapHandling, Node):
                 self._diagnose(DiagnosticStatus.ERROR, fault.message, fault.to_dict())
                 code = 1
                 break
-            fault = self.plant.step(self.rt_command)
+            fault = self.target_fault or self.plant.step(self.rt_command)
             if fault is not None:
                 self.get_logger().error(fault.message)
                 self._diagnose(DiagnosticStatus.ERROR, fault.message, fault.to_dict())
@@ -372,6 +414,8 @@ class ArmSimNode(SwapHandling, Node):
                 self._publish_pose()
             if k % every == 0:
                 due = self.due_ns = to_ns(to_time(self.plant.t))
+                if k % hc_every == 0 and not self._check_target(due):
+                    return 1
                 if not self._wait(lambda: due in self.pending, f"the {self.field} command stamped t={self.plant.t:.3f} s",
                                   republish=self._publish_state):
                     fault = self.plant.disable(self._fault_message)

@@ -272,6 +272,13 @@ class FlexibleArmPlant:
             return self._trip(self.limits.check_state(self.t, self.x[:7], self.x[7:14], self._ts))
         return None
 
+    def check_targets(self, q_target: np.ndarray) -> Fault | None:
+        """Desired joint angles a controller is about to track (rad), checked before its command
+        is used (the safety layer checks commanded values before a command is issued, Ch. 5.1);
+        a violation latches like any fault. The headless loop and the graph's plant both call this."""
+        fault = self.limits.check_position_targets(self.t, np.asarray(q_target, dtype=float))
+        return None if fault is None else self._trip(fault)
+
     def disable(self, limit: str, value: float = float("nan"), bound: float = float("nan")) -> Fault:
         """Disable the arm for a reason outside the plant (a watchdog, a lost controller)."""
         return self._trip(Fault(self.t, "all", limit, value, bound))

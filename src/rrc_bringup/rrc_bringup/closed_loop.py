@@ -107,9 +107,7 @@ def simulate(
         if k % ticks_per_control == 0:
             meas = plant.measurement()
             q_d = np.asarray(desired(meas.t_s), dtype=float)
-            fault = plant.limits.check_position_targets(meas.t_s, q_d)
-            if fault is not None:
-                plant._trip(fault)
+            plant.check_targets(q_d)  # latches a fault for a target beyond the joint limits
             out = controller.update(q_d, meas.q, meas.qd)
             if loop is not None:
                 demand = out
