@@ -92,8 +92,12 @@ def test_bad_bags_are_refused_by_name(bag, tmp_path):
     shutil.copytree(bag, truncated)
     mcap = next(truncated.glob("*.mcap"))
     mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
-    with pytest.raises(BagError, match="cannot read bag|bag is incomplete"):
+    with pytest.raises(BagError, match=r"recording was cut short .*without the MCAP end magic.*`rrcsim recover .* --out NEW`"):
         score(truncated)
+    from rrc_bringup.bag_tools import recover
+
+    fixed = recover(truncated, tmp_path / "recovered")  # what the message points to runs on it (this bag is one
+    assert fixed["stopped"].endswith("at the cut") and (tmp_path / "recovered" / "metadata.yaml").exists()  # chunk: none complete)
 
 
 def test_other_robot_is_refused(run, tmp_path, monkeypatch):

@@ -2,6 +2,7 @@
 ISO score of a bag alone (`rrcsim score`, `rrcsim info`). Uses rosbags only, never rclpy."""
 from __future__ import annotations
 
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -65,6 +66,8 @@ def _open(bag: Path | str) -> AnyReader:
                            f"{size} bytes of MCAP data in {', '.join(f.name for f in data)}); "
                            f"`rrcsim recover {path} --out NEW` keeps its complete chunks")
         raise BagError(f"{path}: not a bag (no metadata.yaml)")
+    for data in sorted(path.glob("*.mcap")) if path.is_dir() else ():
+        _check_mcap_ends(path, data)
     try:
         reader = AnyReader([path], default_typestore=TYPESTORE)
         reader.open()
@@ -73,11 +76,44 @@ def _open(bag: Path | str) -> AnyReader:
     return reader
 
 
+MCAP_MAGIC = b"\x89MCAP0\r\n"  # an MCAP file starts and ends with it (MCAP spec, "Magic")
+
+
+def _check_mcap_ends(bag: Path, data: Path) -> None:
+    """An MCAP file without its end magic was cut short (the recorder or the disk stopped before
+    it closed the file); one without the start magic is not MCAP."""
+    size = data.stat().st_size
+    with open(data, "rb") as f:
+        head = f.read(len(MCAP_MAGIC))
+        f.seek(max(size - len(MCAP_MAGIC), 0))
+        tail = f.read(len(MCAP_MAGIC))
+    if head != MCAP_MAGIC:
+        raise BagError(f"{bag}: {data.name} is not an MCAP file (it does not start with the MCAP magic)")
+    if size < 2 * len(MCAP_MAGIC) or tail != MCAP_MAGIC:
+        raise BagError(f"{bag}: recording was cut short ({data.name} ends after {size} bytes without the MCAP end magic); "
+                       f"`rrcsim recover {bag} --out NEW` keeps its complete chunks")
+
+
+@contextmanager
+def _reading(bag):
+    """An open reader of `bag` (or the reader given); any failure while reading a damaged bag
+    becomes a BagError that names the bag."""
+    reader = bag if isinstance(bag, AnyReader) else _open(bag)
+    try:
+        yield reader
+    except BagError:
+        raise
+    except Exception as exc:  # a chunk or message damaged inside an otherwise whole file
+        raise BagError(f"{bag}: damaged bag, cannot read its messages ({type(exc).__name__}: {exc})") from exc
+    finally:
+        if reader is not bag:
+            reader.close()
+
+
 def bag_messages(bag: Path | str, topics: list[str] | None = None) -> tuple[list[tuple[str, int, bytes]], dict, dict]:
     """Every message of `topics` (default all) as (topic, timestamp ns, serialized bytes) in
     time order, /run_info first; with each topic's type and its publishers' offered QoS."""
-    reader = _open(bag)
-    try:
+    with _reading(bag) as reader:
         conns = [c for c in reader.connections if topics is None or c.topic in topics]
         missing = sorted(set(topics or ()) - {c.topic for c in conns})
         if missing:
@@ -85,16 +121,13 @@ def bag_messages(bag: Path | str, topics: list[str] | None = None) -> tuple[list
         types = {c.topic: c.msgtype for c in conns}
         offered = {c.topic: list(getattr(c.ext, "offered_qos_profiles", []) or []) for c in conns}
         out = [(conn.topic, ts, bytes(raw)) for conn, ts, raw in (reader.messages(connections=conns) if conns else ())]
-    finally:
-        reader.close()
     out.sort(key=lambda m: (m[0] != "/run_info", m[1]))
     return out, types, offered
 
 
 def info(bag: Path | str) -> dict:
     """Topics with types and counts, duration, rates, and the run description."""
-    reader = _open(bag)
-    try:
+    with _reading(bag) as reader:
         duration = (reader.end_time - reader.start_time) / 1e9 if reader.message_count else 0.0
         topics = {}
         for c in reader.connections:
@@ -105,8 +138,6 @@ def info(bag: Path | str) -> dict:
         run_info = _run_info(reader, required=False)
         return {"path": str(bag), "duration_s": duration, "messages": reader.message_count, "topics": topics, "run_info": run_info,
                 "swaps": swaps(reader)}
-    finally:
-        reader.close()
 
 
 def _run_info(reader: AnyReader, required: bool = True) -> dict | None:
@@ -152,11 +183,8 @@ def _path_samples(reader: AnyReader) -> tuple[dict, list[int], dict]:
 def _path_arrays(bag: Path | str) -> tuple[dict, list[int], tuple[np.ndarray, ...]]:
     """The run description, the path's control instants (ns) and, at each, the commanded and
     actual positions (m) and rotations: (p_cmd, p_act, r_cmd, r_act)."""
-    reader = _open(bag)
-    try:
+    with _reading(bag) as reader:
         run, stamps, poses = _path_samples(reader)
-    finally:
-        reader.close()
     cmd = [poses["/desired_pose"][s] for s in stamps]
     act = [poses["/tool_pose"][s] for s in stamps]
     return run, stamps, (np.array([c[0] for c in cmd]), np.array([a[0] for a in act]),
@@ -165,8 +193,7 @@ def _path_arrays(bag: Path | str) -> tuple[dict, list[int], tuple[np.ndarray, ..
 
 def swaps(bag_or_reader) -> list[dict]:
     """The controller swaps the plant reported on /diagnostics: t_s, from, to, result, reason."""
-    reader = _open(bag_or_reader) if not isinstance(bag_or_reader, AnyReader) else bag_or_reader
-    try:
+    with _reading(bag_or_reader) as reader:
         out = []
         conns = [c for c in reader.connections if c.topic == "/diagnostics"]
         for conn, _, raw in (reader.messages(connections=conns) if conns else ()):
@@ -175,9 +202,6 @@ def swaps(bag_or_reader) -> list[dict]:
                     v = {kv.key: kv.value for kv in st.values}
                     out.append({"t_s": float(v["t_s"]), "from": v["from"], "to": v["to"], "result": v["result"], "reason": v["reason"]})
         return out
-    finally:
-        if reader is not bag_or_reader:
-            reader.close()
 
 
 def path_errors(bag: Path | str) -> dict:
