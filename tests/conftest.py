@@ -9,6 +9,12 @@ import pytest  # noqa: E402
 
 from rrc_description.drive_params import load_drives  # noqa: E402
 from rrc_description.inertia_range import inertia_envelope  # noqa: E402
+from hypothesis import settings  # noqa: E402
+
+# Property tests are deterministic: the same examples on every run and host (no example database,
+# derandomized), no deadline (a loaded 2-core host must not fail them); sizes are set per test.
+settings.register_profile("ci", derandomize=True, database=None, deadline=None, print_blob=True)
+settings.load_profile("ci")
 
 
 @pytest.fixture(scope="session")

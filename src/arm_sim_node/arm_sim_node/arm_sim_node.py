@@ -51,6 +51,13 @@ def _multiple_of_tick(value: float, values: dict) -> None:
         raise ValueError(f"must be a whole number of plant ticks (tick_s = {values['tick_s']:g} s)")
 
 
+def _divides_periods(value: float, values: dict) -> None:
+    for name in ("command_period_s", "hc_s"):
+        ticks = values[name] / value
+        if abs(ticks - round(ticks)) > 1e-9 * max(1.0, ticks) or round(ticks) < 1:
+            raise ValueError(f"{name} = {values[name]:g} s must be a whole number of ticks")
+
+
 def _swap_items(value, values: dict) -> None:
     for item in (x for x in value if x):
         at, sep, to = item.partition(":")
@@ -69,7 +76,8 @@ PARAMETERS = (
     Param("command", "torque", "torque: /torque_command into the torque loops; velocity: /velocity_command into the velocity loops",
           choices=("torque", "velocity")),
     Param("torque_loop", "rrc", "rrc (the RRC lead loop) or cmf (plus the analog model-following loop)", choices=("rrc", "cmf")),
-    Param("tick_s", 0.001, "plant tick (1 kHz)", "s", low=0.0, low_open=True),
+    Param("tick_s", 0.001, "plant tick (1 kHz)", "s", low=0.0, low_open=True, check=_divides_periods,
+          constraint="divides command_period_s and hc_s"),
     Param("command_period_s", 0.025, "period at which commands are due (1/hc, or 0.001 with the 1 kHz loop)", "s",
           low=0.0, low_open=True, check=_multiple_of_tick, constraint="a multiple of tick_s"),
     Param("watchdog_timeout_s", 2.0, "lockstep: longest wait for a due command; realtime: oldest command kept", "s",
@@ -150,7 +158,7 @@ class ArmSimNode(SwapHandling, Node):
         # before that instant's command is used (plant.check_targets, as in closed_loop.simulate)
         self.create_subscription(JointState, "/desired_joint_states", self._on_desired, STATE_QOS)
         self.targets: dict[int, np.ndarray] = {}
-        self.last_target_ns = -1
+        self.last_target_ns = -1  # stamp (ns) of the last desired joint angles checked
         self.target_fault = None
         self.q_start = None
         self.pending: dict[int, np.ndarray] = {}
@@ -178,12 +186,18 @@ class ArmSimNode(SwapHandling, Node):
             except MessageError as exc:
                 self._reject(f"desired joint angles refused: {exc}")
                 return
-        if self.mode == "realtime":
+        stamp, now = to_ns(msg.header.stamp), to_ns(to_time(self.plant.t))
+        if stamp > now:
+            self._reject(f"desired joint angles refused: stamp {stamp / 1e9:.6f} s is in the future (plant at {now / 1e9:.6f} s)")
+        elif stamp < self.last_target_ns:
+            self._reject(f"desired joint angles refused: stamp {stamp / 1e9:.6f} s is in the past (checked up to {self.last_target_ns / 1e9:.6f} s)")
+        elif stamp == self.last_target_ns:
+            return  # the point of the instant just checked, re-sent while the plant waited
+        elif self.mode == "realtime":
+            self.last_target_ns = stamp
             if self.target_fault is None and self.plant.fault is None:
                 self.target_fault = self.plant.check_targets(q_d)
-            return
-        stamp = to_ns(msg.header.stamp)
-        if stamp > self.last_target_ns:
+        else:
             self.targets[stamp] = q_d
 
     def _check_target(self, due: int) -> bool:

@@ -154,9 +154,20 @@ def _path_samples(reader: AnyReader) -> tuple[dict, list[int], dict]:
     """The run description, the control instants (ns) of the path, and the commanded and actual
     poses at each: {topic: {stamp: (p m, R)}}. Raises BagError for a bag that cannot be scored."""
     run = _run_info(reader)
+    if not isinstance(run, dict):
+        raise BagError(f"/run_info is not a mapping ({type(run).__name__}): not a run of this robot's ISO test")
     for key in ("hc_s", "segments", "circle_points", "repetitions"):
         if key not in run:
             raise BagError(f"/run_info lacks {key!r}: not a run of this robot's ISO test")
+    seg = run["segments"]
+    if not (isinstance(seg, dict) and all(isinstance(seg.get(k), list) and len(seg[k]) == 2 and all(isinstance(i, int) for i in seg[k])
+                                          for k in ("edge1", "corner", "circle"))):
+        raise BagError(f"/run_info segments {seg!r}: expected edge1, corner and circle as [start, stop) sample ranges")
+    for key in ("circle_points", "repetitions"):
+        if isinstance(run[key], bool) or not isinstance(run[key], int) or run[key] < 1:
+            raise BagError(f"/run_info {key} = {run[key]!r}: expected an integer >= 1")
+    if isinstance(run["hc_s"], bool) or not isinstance(run["hc_s"], (int, float)) or not run["hc_s"] > 0 or not np.isfinite(run["hc_s"]):
+        raise BagError(f"/run_info hc_s = {run['hc_s']!r}: expected a positive period in s")
     states = [c for c in reader.connections if c.topic == "/joint_states"]
     for conn, _, raw in (reader.messages(connections=states) if states else ()):
         names = list(reader.deserialize(raw, conn.msgtype).name)
@@ -238,8 +249,13 @@ def segment_scores(bag: Path | str) -> list[dict]:
 
 def score(bag: Path | str) -> dict:
     """The five ISO measures from the bag's /run_info, /desired_pose and /tool_pose alone."""
+    from metrics_node.iso_metrics import MetricsError
+
     run, _, samples = _path_arrays(bag)
-    return score_path(*samples, run["segments"], run["circle_points"], run["repetitions"])
+    try:
+        return score_path(*samples, run["segments"], run["circle_points"], run["repetitions"])
+    except MetricsError as exc:
+        raise BagError(f"{bag}: cannot be scored: {exc}") from exc
 
 
 def write_run_bag(path: Path | str, run) -> Path:

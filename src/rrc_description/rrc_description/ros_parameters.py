@@ -154,7 +154,9 @@ class NodeParameters:
         self.table = {p.name: p for p in table}
         overrides = getattr(node, "_parameter_overrides", {})  # rclpy: -p and --params-file values for this node
         values = {p.name: (overrides[p.name].value if p.name in overrides else p.default) for p in table}
-        for p in table:  # checked before anything is declared: one line naming the first bad parameter
+        # checked before anything is declared, the given ones first: one line naming the first bad
+        # parameter, the one the user set when a value is wrong only together with another
+        for p in sorted(table, key=lambda p: p.name not in overrides):
             message = self._message(p, values[p.name], values)
             if message is not None:
                 raise ParameterError(message)

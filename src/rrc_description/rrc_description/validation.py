@@ -16,7 +16,7 @@ def read_yaml_mapping(path: Path | str, what: str, shape: str = "a mapping") -> 
     """Parse a YAML file that must hold a mapping; `what` names the file kind in errors."""
     try:
         raw = yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as exc:
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:  # not UTF-8 text (found by a property test)
         raise ParameterError(f"{path}: cannot read {what}: {exc}") from exc
     if not isinstance(raw, dict):
         raise ParameterError(f"{path}: {what} must be {shape}")
