@@ -11,6 +11,25 @@ from rrc_description.drive_params import load_drives  # noqa: E402
 from rrc_description.inertia_range import inertia_envelope  # noqa: E402
 
 
+def pytest_collection_modifyitems(items):
+    """hang_guard(seconds, awaits) marker -> pytest-timeout's timeout for that test."""
+    for item in items:
+        guard = item.get_closest_marker("hang_guard")
+        if guard is not None:
+            item.add_marker(pytest.mark.timeout(guard.args[0]))
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """A test stopped by its hang guard says what it was waiting for (the marker's `awaits`)."""
+    outcome = yield
+    report = outcome.get_result()
+    guard = item.get_closest_marker("hang_guard")
+    if report.failed and guard is not None and "Timeout" in str(report.longrepr) and "pytest-timeout" in str(report.longrepr):
+        report.sections.append(("hang guard", f"{item.nodeid}: no result within its hang guard of {guard.args[0]:g} s of wall "
+                                              f"time; it was waiting for {guard.args[1]}"))
+
+
 @pytest.fixture(scope="session")
 def drives():
     return load_drives()

@@ -12,6 +12,8 @@ from rrc_bringup.iso_run import run_iso
 
 from conftest import ros_env as _env  # noqa: E402  every test its own DDS domain
 
+pytestmark = pytest.mark.hang_guard(600, "rrcsim bringup's processes to end (a full graph run, or the teardown after a signal)")
+
 
 def _bringup(env, *args, timeout=240):
     return subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "bringup", *args], env=env, capture_output=True, text=True, timeout=timeout)

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.hang_guard(600, "colcon build of ros_ws and the installed executables to start")
+
 ROOT = Path(__file__).resolve().parents[1]
 EXECUTABLES = {"arm_sim_node": "arm_sim_node", "torque_loop_node": "torque_loop_node", "ct_controller_node": "ct_controller_node",
                "trajectory_node": "trajectory_node", "metrics_node": "metrics_node"}

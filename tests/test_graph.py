@@ -1,6 +1,8 @@
 """The first slice of the ROS 2 node graph (issue 4): plant, controller and trajectory as
-separate processes in lockstep reproduce the headless run exactly; a missing controller is
-waited for at most the watchdog timeout, then the arm is disabled with a message."""
+separate processes in lockstep reproduce the headless run exactly; in lockstep a controller that
+never comes (startup_timeout_s) or dies (its liveliness lease runs out) disables the arm with a
+message naming the command, and a slow one is only waited for (issue 10: no outcome depends on
+the host's speed; wall-clock waits are hang guards that name what they waited for)."""
 import os
 import subprocess
 import sys
@@ -15,6 +17,8 @@ from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 
 from conftest import ros_env as _env  # noqa: E402  every test its own DDS domain
+
+pytestmark = pytest.mark.hang_guard(300, "the node processes of a lockstep or real-time graph run to end (each plant run is bounded by its own named hang guard)")
 
 
 def _start(env, module, *params):
@@ -74,9 +78,10 @@ def _record_run(env, plant_params, others, duration_s):
         time.sleep(1.0)
         plant = _start(env, "arm_sim_node.arm_sim_node", f"duration_s:={duration_s}", "require_pose_subscriber:=true", *plant_params)
         procs.append(plant)
-        deadline = time.monotonic() + 120
+        deadline = time.monotonic() + 240  # hang guard
         while plant.poll() is None and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.01)
+        assert plant.poll() is not None, f"hang guard: the plant did not end its {duration_s} s run within 240 s of wall time"
         for _ in range(20):
             rclpy.spin_once(node, timeout_sec=0.02)
         output = plant.stdout.read() if plant.poll() is not None else ""
@@ -117,14 +122,15 @@ def test_lockstep_graph_equals_headless_run(law, command):
     assert worst <= 1e-9 * max(1.0, moved)
 
 
-def test_lockstep_waits_at_most_the_watchdog_then_disables_the_arm():
+def test_lockstep_without_a_controller_never_enables_the_arm():
+    """No controller at all: the plant waits startup_timeout_s for a publisher of the command
+    topic (a controller may still be loading its model), then says which command never came."""
     env = _env()
-    t0 = time.monotonic()
-    code, output, _ = _record_run(env, ["watchdog_timeout_s:=1.5"], [("trajectory_node.trajectory_node", "repetitions:=1")], 2.0)
-    waited = time.monotonic() - t0
-    assert code == 1
-    assert "t=0.0000 s: all: lockstep: waited 1.5 s for the effort command stamped t=0.000 s; arm disabled" in output
-    assert waited < 30
+    code, output, _ = _record_run(env, ["startup_timeout_s:=10.0", "watchdog_timeout_s:=0.1"],
+                                  [("trajectory_node.trajectory_node", "repetitions:=1")], 2.0)
+    assert code == 1, output
+    assert ("t=0.0000 s: all: lockstep: the effort command stamped t=0.000 s will not come: no controller published "
+            "/torque_command within 10 s (startup_timeout_s); arm disabled") in output, output
 
 
 def _run_plant_realtime(env, others, params, timeout=120):
@@ -166,30 +172,54 @@ def test_realtime_watchdog_disables_the_arm_without_a_controller():
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
-def test_controller_killed_mid_run_disables_the_arm_within_the_watchdog(mode):
-    """SIGKILL the controller 3 s into the run: lockstep waits at most its timeout and names the
-    command it waited for; real time trips the watchdog."""
+def test_controller_killed_mid_run_disables_the_arm(mode):
+    """SIGKILL the controller once the run is under way: lockstep sees its liveliness lease run out
+    and names the command it waited for (a slow controller is waited for, hang_guard_s); real time
+    trips the watchdog. The plant's log tells when the run is under way, not a sleep."""
     env = _env()
     procs = [_start(env, "trajectory_node.trajectory_node", "repetitions:=1"),
              _start(env, "ct_controller_node.ct_controller_node", "law:=pd", "kp:=6.0", "autostart:=true")]
     try:
-        time.sleep(1.5)
         args = [sys.executable, "-m", "arm_sim_node.arm_sim_node", "--ros-args", "-p", f"mode:={mode}", "-p", "command:=velocity",
-                "-p", "duration_s:=30.0", "-p", "watchdog_timeout_s:=1.0"]
+                "-p", "duration_s:=600.0", "-p", "watchdog_timeout_s:=2.0", "-p", "hang_guard_s:=120.0"]
         plant = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         procs.append(plant)
-        time.sleep(4.0)
-        assert plant.poll() is None
+        # the plant reports "running" on /diagnostics each simulated second: wait for the first
+        # (hang guard 120 s); by then the controller has answered 40 commands
+        assert _wait_for_sim_time(env, 1.0, 120.0), "hang guard: the plant's /clock did not reach 1 s within 120 s of wall time"
+        assert plant.poll() is None, plant.stdout.read()
         procs[1].kill()  # SIGKILL: no goodbye
-        killed_at = time.monotonic()
-        plant.wait(timeout=30)
-        stopped_after = time.monotonic() - killed_at
+        try:
+            plant.wait(timeout=120)
+        except subprocess.TimeoutExpired:
+            pytest.fail("hang guard: the plant did not disable the arm within 120 s of wall time after its controller was killed")
         log = plant.stdout.read()
     finally:
         _stop(procs)
-    assert plant.returncode == 1
-    assert stopped_after < 10
+    assert plant.returncode == 1, log
     if mode == "lockstep":
-        assert "lockstep: waited 1 s for the velocity command stamped t=" in log and "arm disabled" in log
+        assert ("lockstep: the velocity command stamped t=" in log and " will not come: no live publisher on /velocity_command "
+                "(its controller is gone: liveliness lost); arm disabled" in log), log
     else:
-        assert "watchdog: no valid command for 1 s; arm disabled" in log
+        assert "watchdog: no valid command for 2 s; arm disabled" in log, log
+
+
+def _wait_for_sim_time(env, t_s: float, hang_guard_s: float) -> bool:
+    """Listen to /clock (in this test's domain) until it reaches t_s; False after hang_guard_s of wall time."""
+    code = f"""
+import time, rclpy
+from rosgraph_msgs.msg import Clock
+from rrc_description.ros_qos import CLOCK_QOS
+rclpy.init()
+node = rclpy.create_node("sim_time_probe")
+seen = []
+node.create_subscription(Clock, "/clock", lambda m: seen.append(m.clock.sec + m.clock.nanosec * 1e-9), CLOCK_QOS)
+end = time.monotonic() + {hang_guard_s}
+while not (seen and max(seen) >= {t_s}) and time.monotonic() < end:
+    rclpy.spin_once(node, timeout_sec=0.05)
+raise SystemExit(0 if seen and max(seen) >= {t_s} else 1)
+"""
+    try:
+        return subprocess.run([sys.executable, "-c", code], env=env, timeout=hang_guard_s + 30).returncode == 0
+    except subprocess.TimeoutExpired:
+        return False

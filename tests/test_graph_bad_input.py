@@ -11,8 +11,12 @@ from ct_controller_node.control_laws import CT_BASELINE, MotionController
 from rrc_bringup.closed_loop import ArmSetup, simulate
 from rrc_description.drive_params import load_drives
 from rrc_description.messages import joint_state, joint_vector, to_ns
+from rrc_description.ros_qos import COMMAND_QOS
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
+import pytest
+
+pytestmark = pytest.mark.hang_guard(300, "the plant and trajectory processes while the test publishes bad commands, and the plant's 'done'")
 
 
 def test_bad_commands_are_refused_counted_and_harmless():
@@ -37,7 +41,8 @@ def test_bad_commands_are_refused_counted_and_harmless():
     seen = {"states": {}, "desired": {}, "done": None, "answered": set(), "q": {}}
     try:
         node = Node("bad_input_tester")
-        pub = node.create_publisher(JointState, "/torque_command", qos)
+        pub = node.create_publisher(JointState, "/torque_command", QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, liveliness=COMMAND_QOS.liveliness,
+                                                                         liveliness_lease_duration=COMMAND_QOS.liveliness_lease_duration))  # the plant requests a lease
 
         def answer(stamp):
             if stamp in seen["answered"] or stamp not in seen["states"] or stamp not in seen["desired"]:

@@ -9,6 +9,9 @@ from rrc_description.messages import joint_state, to_ns
 from trajectory_node.joint_path import START_POSTURE
 
 from conftest import ros_env
+import pytest
+
+pytestmark = pytest.mark.hang_guard(120, "the torque_loop_node process to answer the states and demands this test sends")
 
 
 def test_torque_loop_answers_its_first_instant_at_once_after_stale_states():

@@ -17,6 +17,8 @@ from rrc_bringup.iso_run import run_iso
 
 from conftest import ros_env
 
+pytestmark = pytest.mark.hang_guard(600, "a recorded graph run (session fixture) or the recorder process to close its bag after a signal")
+
 
 def _mcap_counts(bag: Path) -> dict:
     from mcap.reader import make_reader

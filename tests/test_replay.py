@@ -13,6 +13,8 @@ from rrc_bringup.bringup import Graph, graph_nodes
 
 from conftest import ros_env
 
+pytestmark = pytest.mark.hang_guard(600, "rrcsim replay of a recorded bag into live nodes (the recorded-run fixture runs a graph first)")
+
 
 def _replay(env, bag, *args):
     return subprocess.Popen([sys.executable, "-m", "rrc_bringup.cli", "replay", str(bag), *args], env=env,

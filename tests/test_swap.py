@@ -19,6 +19,8 @@ from torque_loop_node.drive_tf import disturbance_scale
 
 from conftest import ros_env
 
+pytestmark = pytest.mark.hang_guard(600, "rrcsim bringup of a graph with standby controllers, its swaps and their answers (the module's fixtures run two graphs)")
+
 HC_NS = 25_000_000
 
 
@@ -122,31 +124,67 @@ def test_swap_to_ctdmf_hands_over_at_s_ts_then_trips_like_its_unswapped_run(tmp_
 
 
 def test_a_swap_to_a_controller_with_invalid_gains_is_refused_and_the_old_one_keeps_going(tmp_path):
-    """Through the service, as another tool would call it: `rrcsim swap` waits for the graph, asks
-    for ECT at 5 s, and gets the refusal with the reason; PD keeps the arm on the path."""
+    """Through the service, as another tool would call it: ask for ECT at the next control
+    instant and get the refusal with the reason; then ask for t = 0, which has passed by then,
+    and get that rule's refusal (controller_wiring.PAST_SWAP_RULE); PD keeps the arm on the path.
+    Neither answer depends on when the request arrived (the first is the same at any instant)."""
+    import os
+    import re
+
+    import rclpy
+
+    from arm_sim_node.controller_wiring import PAST_SWAP_RULE
+    from rrc_bringup.ros_swap import swap
+
     env = ros_env()
     bad = tmp_path / "bad.yaml"
     bad.write_text("ect_controller:\n  ros__parameters:\n    kp: -5.0\n")
-    client = subprocess.Popen([sys.executable, "-m", "rrc_bringup.cli", "swap", "--to", "ect", "--at", "5.0", "--wait", "120"],
-                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        run = subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "bringup", "--repetitions", "1", "--logs", str(tmp_path / "logs"),
+    graph = subprocess.Popen([sys.executable, "-m", "rrc_bringup.cli", "bringup", "--repetitions", "1", "--logs", str(tmp_path / "logs"),
                               "--json", "-", "--controller", "pd", "--standby", "ect", "--params", str(bad)],
-                             env=env, capture_output=True, text=True, timeout=400)
-        client_out, client_err = client.communicate(timeout=60)
+                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    old = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
+    os.environ.update({k: env[k] for k in old})
+    rclpy.init()
+    try:
+        first = swap([(None, "ect")], wait_service_s=240.0, timeout_s=300.0)[0]
+        late = swap([(0.0, "ect")], wait_service_s=240.0, timeout_s=300.0)[0]
+        out, err = graph.communicate(timeout=400)
+    except subprocess.TimeoutExpired:
+        pytest.fail("hang guard: the PD graph did not end within 400 s of wall time")
     finally:
-        if client.poll() is None:
-            client.kill()
-    assert run.returncode == 0, run.stderr[-2000:]
-    assert client.returncode == 1, client_err  # refused
-    answer = json.loads(client_out.splitlines()[-1])
-    assert not answer["successful"]
-    assert "ect_controller refused to configure" in answer["reason"] and "kp must be positive" in answer["reason"]
-    assert answer["reason"].startswith("swap pd -> ect at t=5.000 s refused") and answer["reason"].endswith("pd stays active")
-    record = json.loads(run.stdout)
+        rclpy.try_shutdown()
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        if graph.poll() is None:
+            graph.kill()
+    assert graph.returncode == 0, err[-2000:]
+    assert not first["successful"]
+    assert "ect_controller refused to configure" in first["reason"] and "kp must be positive" in first["reason"], first
+    at = re.match(r"swap pd -> ect at t=(\d+\.\d{3}) s refused", first["reason"])
+    assert at and round(float(at.group(1)) / 0.025, 6).is_integer() and first["reason"].endswith("pd stays active"), first
+    assert not late["successful"] and late["reason"].startswith("swap pd -> ect at t=0.000 s refused: that instant has passed"), late
+    assert PAST_SWAP_RULE in late["reason"] and late["reason"].endswith("pd stays active"), late
+    record = json.loads(out)
     ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
-    for key, value in ref.items():  # the refused swap changed nothing
+    for key, value in ref.items():  # the refused swaps changed nothing
         assert record["metrics"][key] == pytest.approx(value, rel=1e-9), key
+
+
+def test_the_past_swap_rule():
+    """A swap's instant is the first control instant at or after at_s; it has passed once the plant
+    has looked for swaps at that instant (it is then refused, never moved)."""
+    from arm_sim_node.controller_wiring import swap_has_passed, swap_instant
+
+    hc = HC_NS
+    assert swap_instant(5_000_000_000, hc) == 5_000_000_000 and swap_instant(5_010_000_000, hc) == 5_025_000_000
+    assert not swap_has_passed(0, -1, hc)                       # before the run: nothing has passed
+    assert swap_has_passed(0, 0, hc)                            # t = 0 looked at
+    assert swap_has_passed(5_000_000_000, 5_000_000_000, hc)    # asked for the instant the plant is at: too late
+    assert not swap_has_passed(5_010_000_000, 5_000_000_000, hc)  # its instant 5.025 s is still to come
+    assert swap_has_passed(5_010_000_000, 5_025_000_000, hc)
 
 
 def test_one_swap_in_real_time(tmp_path):

@@ -5,8 +5,11 @@ takes /torque_command (effort = Tc or Td) or /velocity_command (velocity = w_c).
 Real time (mode realtime): paced by the wall clock, the newest valid command held (ZOH), a
 watchdog, and a jitter/latency summary on /diagnostics at the end.
 Lockstep (default): at every tick where a command is due (every command_period_s) the plant
-waits, at most watchdog_timeout_s, for the command stamped with that tick's measurement, then
-steps; between them the DAC holds the last command. The arm's start posture comes from the
+waits for the command stamped with that tick's measurement, then steps; between them the DAC
+holds the last command. No outcome depends on wall time: a slow controller is waited for; a dead
+one (no live publisher on the command topic: its DDS liveliness lease, ros_qos, ran out or it
+unmatched) disables the arm naming the command; none at all within startup_timeout_s neither
+enables it. hang_guard_s bounds every lockstep wait (a hang guard, named in the failure). The arm's start posture comes from the
 latched /run_info (YAML, key q_start).
 """
 from __future__ import annotations
@@ -25,13 +28,14 @@ from std_msgs.msg import String
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from dataclasses import replace
 
 from rrc_description.drive_params import DriveSet, load_drives
-from rrc_description.ros_qos import STATE_QOS, CLOCK_QOS, LATCHED_QOS
+from rrc_description.ros_qos import COMMAND_QOS, PROGRESS_QOS, STATE_QOS, CLOCK_QOS, LATCHED_QOS
 from rrc_description.ros_main import graph_subscribers, run_node
 from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns, to_time
 from rrc_description.payload import load_payload
@@ -55,8 +59,11 @@ class ArmSimNode(SwapHandling, Node):
         self.torque_loop = p("torque_loop", "rrc", "rrc (the RRC lead loop) or cmf (plus the analog model-following loop)").value
         self.tick_s = p("tick_s", 0.001, "plant tick, s (1 kHz)").value
         self.command_period_s = p("command_period_s", 0.025, "period at which commands are due, s (1/hc, or 0.001 with the 1 kHz loop)").value
-        self.watchdog_s = p("watchdog_timeout_s", 2.0, "lockstep: longest wait for a due command; realtime: oldest command kept, s").value
-        self.startup_s = p("startup_timeout_s", 30.0, "longest wait for /run_info at start, s").value
+        self.watchdog_s = p("watchdog_timeout_s", 2.0, "realtime: oldest command kept, s (lockstep waits for a live controller)").value
+        self.startup_s = p("startup_timeout_s", 30.0, "longest wait for /run_info at start and for a first publisher of the "
+                           "command topic (a controller still loading), s").value
+        self.hang_guard_s = p("hang_guard_s", 300.0, "lockstep: longest wall-time wait for a command of a live controller, the "
+                              "recorder or a swap, s: a hang guard, never a deadline (a slow host is waited for)").value
         self.duration_s = p("duration_s", 0.0, "simulated time to run, s (0: until stopped)").value
         self.hc_s = p("hc_s", 0.025, "the motion controllers' period, s: poses are published and swaps happen at its multiples").value
         controller = p("controller", "", "the scheme active at start (pd, ect, ctcmf, ctdmf), for runtime swaps (empty: no swaps)").value
@@ -93,16 +100,22 @@ class ArmSimNode(SwapHandling, Node):
         self.sent = {"/clock": 0, "/joint_states": 0, "/tool_pose": 0, "/diagnostics": 0}
         self.recorder_ns = -1
         if self.recorder_lag_s > 0:
-            self.create_subscription(Clock, "/recorder/written", self._on_recorder, CLOCK_QOS)
+            self.create_subscription(Clock, "/recorder/written", self._on_recorder, PROGRESS_QOS,
+                                     event_callbacks=SubscriptionEventCallbacks(liveliness=lambda i: self._on_liveliness("/recorder/written", i)))
         # both command topics: the one the present loop takes is used, the other refused
+        # alive: publishers of each topic whose liveliness lease holds (ros_qos.COMMAND_QOS)
+        self.alive = {"/torque_command": 0, "/velocity_command": 0, "/recorder/written": 0}
         for topic in ("/torque_command", "/velocity_command"):
-            self.create_subscription(JointState, topic, lambda m, t=topic: self._on_command(m, t), STATE_QOS)
+            self.create_subscription(JointState, topic, lambda m, t=topic: self._on_command(m, t), COMMAND_QOS,
+                                     event_callbacks=SubscriptionEventCallbacks(liveliness=lambda i, t=topic: self._on_liveliness(t, i)))
         self.switch = None
         if controller:
             if wiring(controller).plant_mode != PLANT_MODE[key]:
                 raise ValueError(f"arm_sim_node: controller={controller} needs the {wiring(controller).plant_mode} loop, "
                                  f"not command={self.command_kind} with torque_loop={self.torque_loop}")
             self.switch = ControllerSwitch(self, controller)
+            if self.mode == "lockstep":  # the plant waits for the swap: its lifecycle calls are hang-guarded only
+                self.switch.call_timeout_s = self.hang_guard_s
             for item in swap_plan:
                 at, _, to = item.partition(":")
                 try:
@@ -120,6 +133,10 @@ class ArmSimNode(SwapHandling, Node):
         self.last_used_ns = -1
         self.rejected = 0
         self.rejections: list[str] = []
+        self.seen_alive: set[str] = set()
+
+    def _on_liveliness(self, topic: str, info) -> None:
+        self.alive[topic] = int(info.alive_count)
 
     def _on_recorder(self, msg: Clock) -> None:
         self.recorder_ns = max(self.recorder_ns, to_ns(msg.clock))
@@ -304,16 +321,21 @@ class ArmSimNode(SwapHandling, Node):
         self.pub_pose.publish(msg)
         self.sent["/tool_pose"] += 1
 
-    def _wait(self, predicate, what: str, timeout_s: float | None = None, republish=None) -> bool:
-        """Spin until predicate() or timeout; `republish` re-sends the due state every 0.25 s
+    def _wait(self, predicate, what: str, timeout_s: float | None = None, republish=None, gone=None) -> bool:
+        """Spin until predicate(), or `gone()` names why it will never hold, or the hang guard
+        (timeout_s, default hang_guard_s) ends it; `republish` re-sends the due state every 0.25 s
         (a late subscriber then still gets it; the controller ignores stamps it has answered)."""
-        timeout_s = self.watchdog_s if timeout_s is None else timeout_s
+        timeout_s = self.hang_guard_s if timeout_s is None else timeout_s
         start = time.monotonic()
         last = start
         while not predicate():
             now = time.monotonic()
+            why = gone(now - start) if gone is not None else None
+            if why:
+                self._fault_message = f"lockstep: {what} will not come: {why}"
+                return False
             if now - start > timeout_s:
-                self._fault_message = f"lockstep: waited {timeout_s:g} s for {what}"
+                self._fault_message = f"lockstep: waited {timeout_s:g} s for {what} (hang guard)"
                 return False
             if republish is not None and now - last > 0.25:
                 republish()
@@ -342,7 +364,7 @@ class ArmSimNode(SwapHandling, Node):
             if k % every == 0:
                 due = self.due_ns = to_ns(to_time(self.plant.t))
                 if not self._wait(lambda: due in self.pending, f"the {self.field} command stamped t={self.plant.t:.3f} s",
-                                  republish=self._publish_state):
+                                  republish=self._publish_state, gone=self._controller_gone):
                     fault = self.plant.disable(self._fault_message)
                     self.get_logger().error(fault.message)
                     self._finish(DiagnosticStatus.ERROR, fault.message, fault.to_dict())
@@ -365,6 +387,21 @@ class ArmSimNode(SwapHandling, Node):
         self._finish(DiagnosticStatus.OK, "done", {"ticks": k, "rejected": self.rejected})
         return 0
 
+    def _controller_gone(self, waited_s: float) -> str | None:
+        """Lockstep: why the due command will never come (None: a live controller may still send
+        it). A slow controller is no fault; none alive on the command topic is, once one was (or
+        none has appeared within startup_timeout_s: a controller still loading its model is
+        waited for that long)."""
+        topic = COMMAND_TOPIC[self.plant.command_kind]
+        if self.alive[topic] > 0:
+            self.seen_alive.add(topic)
+            return None
+        if topic in self.seen_alive:
+            return f"no live publisher on {topic} (its controller is gone: liveliness lost)"
+        if waited_s > self.startup_s:
+            return f"no controller published {topic} within {self.startup_s:g} s (startup_timeout_s)"
+        return None
+
     def _ready_to_start(self) -> bool:
         """/run_info is in, the metrics node listens (if required), and a recorder (if any) is
         matched on every topic the plant publishes, so not even the first tick goes unrecorded."""
@@ -382,8 +419,15 @@ class ArmSimNode(SwapHandling, Node):
         publishers' history (deepened by bring-up) can never overflow for it."""
         # at t = 0 the recorder must have the first state itself: it may have been matched late
         need = max(due_ns - int(self.recorder_lag_s * 1e9), 0)
-        if self._wait(lambda: self.recorder_ns >= need, f"the recorder (it has written up to {self.recorder_ns / 1e9:.3f} s)",
-                      republish=self._publish_state if due_ns == 0 else None):
+        def gone(waited_s):
+            if self.alive["/recorder/written"] > 0:
+                self.seen_alive.add("/recorder/written")
+            elif "/recorder/written" in self.seen_alive or waited_s > self.startup_s:
+                return f"the recorder is gone (no live publisher on /recorder/written; it has written up to {self.recorder_ns / 1e9:.3f} s)"
+            return None
+
+        if self._wait(lambda: self.recorder_ns >= need, f"the recorder's progress to {need / 1e9:.3f} s",
+                      republish=self._publish_state if due_ns == 0 else None, gone=gone):
             return True
         fault = self.plant.disable(self._fault_message)
         self.get_logger().error(fault.message)

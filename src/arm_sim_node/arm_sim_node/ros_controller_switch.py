@@ -6,7 +6,8 @@ Service type rcl_interfaces/srv/SetParameters (the standard interfaces have no "
 service; this one carries named values and answers successful + reason): request parameters
 `controller` (string: pd, ect, ctcmf, ctdmf) and optionally `at_s` (double: swap at the first
 control instant at or after this sim time, s; default the next one). The answer comes when the
-swap is done or refused. Strict (CONVENTIONS.md): the new scheme's nodes are configured if
+swap is done or refused. A request whose at_s has passed when it arrives is refused at once
+(controller_wiring.PAST_SWAP_RULE). Strict (CONVENTIONS.md): the new scheme's nodes are configured if
 needed and activated only after the old ones are deactivated; if any step fails the old nodes
 are re-activated, the plant keeps its loop, and the reason is returned.
 """
@@ -35,9 +36,10 @@ from rclpy.task import Future
 from rrc_description.messages import to_ns, to_time
 from rrc_description.ros_qos import STATE_QOS
 
-from .controller_wiring import WIRING, swap_steps, wiring
+from .controller_wiring import PAST_SWAP_RULE, WIRING, swap_has_passed, swap_steps, wiring
 
-CALL_TIMEOUT_S = 5.0
+CALL_TIMEOUT_S = 5.0  # real time: longest wait for a lifecycle service (lockstep: the plant's hang guard)
+REASON_WAIT_S = 10.0  # longest wait for the diagnostic that says why a node refused a transition
 
 
 class SwapError(RuntimeError):
@@ -69,6 +71,9 @@ class ControllerSwitch:
         self._seq = 0
         self._clients: dict[str, tuple] = {}
         self.last_error: dict[str, str] = {}
+        self.call_timeout_s = CALL_TIMEOUT_S
+        self.checked_ns = -1  # the last control instant at which the plant looked for due swaps
+        self.hc_ns = int(round(node.hc_s * 1e9))
         # its own reentrant group: the service's answer waits (a coroutine) for the swap, and must
         # not block the node's default, mutually exclusive group (state, commands, /run_info)
         self._group = ReentrantCallbackGroup()
@@ -89,7 +94,10 @@ class ControllerSwitch:
         if target not in WIRING:
             response.results = [SetParametersResult(successful=False, reason=f"unknown controller {target!r}; choose one of {', '.join(WIRING)}")]
             return response
-        ok, reason = await self.request(target, at_s)
+        if at_s >= 0 and swap_has_passed(int(round(at_s * 1e9)), self.checked_ns, self.hc_ns):
+            ok, reason = self.plant_node._swap_refuse_past(target, at_s)
+        else:
+            ok, reason = await self.request(target, at_s)
         response.results = [SetParametersResult(successful=ok, reason=reason)]
         return response
 
@@ -116,12 +124,12 @@ class ControllerSwitch:
         return self._clients[name]
 
     def _call(self, client, request):
-        if not client.wait_for_service(timeout_sec=CALL_TIMEOUT_S):
-            raise SwapError(f"no service {client.srv_name}: is that node up?")
+        if not client.wait_for_service(timeout_sec=self.call_timeout_s):
+            raise SwapError(f"no service {client.srv_name} after {self.call_timeout_s:g} s: is that node up?")
         fut = client.call_async(request)
-        self.executor.spin_until_future_complete(fut, timeout_sec=CALL_TIMEOUT_S)
+        self.executor.spin_until_future_complete(fut, timeout_sec=self.call_timeout_s)
         if not fut.done():
-            raise SwapError(f"{client.srv_name} did not answer in {CALL_TIMEOUT_S:g} s")
+            raise SwapError(f"{client.srv_name} did not answer in {self.call_timeout_s:g} s")
         return fut.result()
 
     def state(self, name: str) -> int:
@@ -131,8 +139,11 @@ class ControllerSwitch:
         self.last_error.pop(name, None)
         ok = self._call(self._client(name)[1], ChangeState.Request(transition=Transition(id=transition))).success
         if not ok:
-            self.executor.spin_once(timeout_sec=0.2)  # its diagnostic with the reason
-            why = self.last_error.get(name, "see its log")
+            # its diagnostic with the reason (sent before its answer, but on another topic)
+            end = time.monotonic() + REASON_WAIT_S
+            while name not in self.last_error and time.monotonic() < end:
+                self.executor.spin_once(timeout_sec=0.05)
+            why = self.last_error.get(name, f"it gave no reason within {REASON_WAIT_S:g} s; see its log")
             raise SwapError(f"{name} refused to {label}: {why}")
 
     def start(self, target: str) -> None:
@@ -214,7 +225,19 @@ class SwapHandling:
         while time.monotonic() < end:
             rclpy.spin_once(self, timeout_sec=0.05)
 
+    def _swap_refuse_past(self, target: str, at_s: float) -> tuple[bool, str]:
+        """PAST_SWAP_RULE: answer a request for an instant already passed, at once."""
+        old = self.switch.active
+        reason = (f"swap {old} -> {target} at t={at_s:.3f} s refused: that instant has passed (plant at t={self.plant.t:.3f} s "
+                  f"when the request arrived; {PAST_SWAP_RULE}); {old} stays active")
+        req = SwapRequest(int(round(at_s * 1e9)), 0, target, Future())
+        self._swap_answer(req, False, reason, self.plant.t, 0.0, old)
+        return False, reason
+
     def _swap_due(self) -> bool:
+        """At a control instant: is a queued swap due now? (Marks the instant as looked at.)"""
+        if self.switch is not None:
+            self.switch.checked_ns = max(self.switch.checked_ns, to_ns(to_time(self.plant.t)))
         return self.switch is not None and bool(self.switch.queue) and self.switch.queue[0].at_ns <= to_ns(to_time(self.plant.t))
 
     def _swap_start(self) -> bool:

@@ -25,7 +25,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 
 from rrc_description.drive_params import load_drives
-from rrc_description.ros_qos import STATE_QOS
+from rrc_description.ros_qos import COMMAND_QOS, STATE_QOS
 from rrc_description.ros_main import run_node
 from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns
 from rrc_description.payload import load_payload
@@ -84,7 +84,7 @@ class CtControllerNode(LifecycleNode):
         topic = {"pd": "/velocity_command", "ect": "/torque_command"}.get(law)
         if law == "ct":
             topic = "/torque_demand" if g("torque_loop") == "dmf" else "/torque_command"
-        self.pub = self.create_publisher(JointState, topic, STATE_QOS)
+        self.pub = self.create_publisher(JointState, topic, COMMAND_QOS)  # liveliness: the plant tells dead from slow
         self.create_subscription(JointState, "/desired_joint_states", self._on_desired, STATE_QOS)
         self.period_ns = int(round(gains.hc_s * NS))
         return TransitionCallbackReturn.SUCCESS

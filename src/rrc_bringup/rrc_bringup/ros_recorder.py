@@ -35,7 +35,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from rrc_description.ros_main import run_node
-from rrc_description.ros_qos import CLOCK_QOS
+from rrc_description.ros_qos import PROGRESS_QOS
 
 from .bag_tools import GRAPH_TOPICS, TYPESTORE, header_stamp_ns
 
@@ -92,7 +92,7 @@ class Recorder(Node):
             qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
             self.create_subscription(_ros_type(msgtype), topic, lambda raw, t=topic: self._on_message(t, raw), qos, raw=True)
-        self.pub_progress = self.create_publisher(Clock, PROGRESS_TOPIC, CLOCK_QOS)
+        self.pub_progress = self.create_publisher(Clock, PROGRESS_TOPIC, PROGRESS_QOS)  # its liveliness lease: the plant tells a dead recorder from a slow one
         self.closed = False
 
     def _connection(self, topic: str):

@@ -23,7 +23,7 @@ from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from rrc_description.messages import to_ns, to_time
-from rrc_description.ros_qos import CLOCK_QOS
+from rrc_description.ros_qos import CLOCK_QOS, COMMAND_QOS, COMMAND_TOPICS
 
 from .bag_tools import BagError, GRAPH_TOPICS, bag_messages
 from .ros_recorder import _ros_type
@@ -31,9 +31,12 @@ from .ros_recorder import _ros_type
 DEPTH = 1000  # a whole second at 1 kHz: a slow subscriber is never overrun at --rate 1
 
 
-def _qos(offered) -> QoSProfile:
+def _qos(offered, command: bool = False) -> QoSProfile:
     latched = bool(offered) and all(q.durability.value == int(DurabilityPolicy.TRANSIENT_LOCAL) for q in offered)
     best_effort = bool(offered) and all(q.reliability.value == int(ReliabilityPolicy.BEST_EFFORT) for q in offered)
+    if command:
+        return QoSProfile(depth=DEPTH, reliability=ReliabilityPolicy.RELIABLE, liveliness=COMMAND_QOS.liveliness,
+                          liveliness_lease_duration=COMMAND_QOS.liveliness_lease_duration)
     return QoSProfile(depth=DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
@@ -44,7 +47,8 @@ class Replayer:
         self.messages, types, offered = bag_messages(bag, topics)
         if not self.messages:
             raise BagError(f"{bag}: no messages on {', '.join(topics) if topics else 'any topic'}")
-        self.pubs = {t: node.create_publisher(_ros_type(types[t]), t, _qos(offered[t])) for t in types}
+        # a command topic offers the liveliness lease the plant requests (ros_qos), or no plant would match it
+        self.pubs = {t: node.create_publisher(_ros_type(types[t]), t, _qos(offered[t], t in COMMAND_TOPICS)) for t in types}
         self.t0 = min(m[1] for m in self.messages if m[0] != "/run_info")
         self.pub_clock = node.create_publisher(Clock, "/clock", CLOCK_QOS) if clock_hz else None
         self.clock_hz = clock_hz

@@ -5,6 +5,11 @@ arm_sim_node.ros_controller_switch), and wait for the answer.
     rrcsim swap --to ect --at 7.5      at the first control instant at or after t = 7.5 s (sim time)
     rrcsim swap --plan 7.5:ect 12:pd   several, all sent at once
 
+A time that has passed: a request whose --at names a control instant the plant has already
+passed when the request arrives is refused, and nothing changes (the reason says "that instant
+has passed"); it is never moved to a later instant, so a late request cannot make a run's swap
+instant depend on the host's speed. Without --at there is nothing to miss.
+
 Prints one JSON line per request (controller, at_s, successful, reason); exit 0 if every swap
 was done, 1 if one was refused, 2 if there is no graph to ask.
 """
@@ -69,9 +74,11 @@ def swap(plan: list[tuple[float | None, str]], wait_service_s: float = 30.0, tim
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="rrcsim swap", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="rrcsim swap", description=__doc__.split("\n\n")[0],
+                                     epilog=__doc__.split("\n\n")[2], formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--to", help="the controller to activate: pd, ect, ctcmf, ctdmf")
-    parser.add_argument("--at", type=float, help="sim time (s) of the swap; default the next control instant")
+    parser.add_argument("--at", type=float, help="sim time (s) of the swap: the first control instant at or after it; "
+                        "refused if that instant has passed when the request arrives; default the next control instant")
     parser.add_argument("--plan", nargs="+", metavar="T:CONTROLLER", help="several swaps, e.g. 7.5:ect 12:pd")
     parser.add_argument("--wait", type=float, default=30.0, help="how long to wait for the graph's service, s")
     args = parser.parse_args(argv)

@@ -1,7 +1,24 @@
 """QoS profiles of CONVENTIONS.md, shared by every node: state, commands and clock RELIABLE,
-KEEP_LAST (depth 10; clock depth 1), VOLATILE; /run_info RELIABLE + TRANSIENT_LOCAL."""
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+KEEP_LAST (depth 10; clock depth 1), VOLATILE; /run_info RELIABLE + TRANSIENT_LOCAL.
+
+We go further for the command topics (and the recorder's progress): AUTOMATIC liveliness with a
+lease of LIVELINESS_LEASE_S, offered by every publisher and requested by the plant. DDS asserts it
+from its own threads, so a slow controller stays alive and only a process that is gone (or
+frozen whole) loses it: in lockstep that is how the plant tells a dead controller, which is a
+fault, from a slow one, which it waits for (a reader requesting a lease matches only writers
+offering one at most as long)."""
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+
+# long against any scheduling stall of DDS's own threads on a loaded host, short enough that a
+# killed controller is noticed within seconds
+LIVELINESS_LEASE_S = 3.0
 
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, liveliness=LivelinessPolicy.AUTOMATIC,
+                         liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))
+PROGRESS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, liveliness=LivelinessPolicy.AUTOMATIC,
+                          liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))
+COMMAND_TOPICS = ("/velocity_command", "/torque_command", "/torque_demand")

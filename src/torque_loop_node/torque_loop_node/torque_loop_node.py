@@ -20,7 +20,7 @@ from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from rrc_description.drive_params import load_drives
-from rrc_description.ros_qos import STATE_QOS
+from rrc_description.ros_qos import COMMAND_QOS, STATE_QOS
 from rrc_description.ros_main import run_node
 from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns
 from rrc_description.payload import load_payload
@@ -50,7 +50,7 @@ class TorqueLoopNode(LifecycleNode):
         # the RRC loop holds a still link with Tc = S Ts (Eq. 3.55)
         self.hold_scale = np.array([disturbance_scale(d) for d in drives.joints])
         # 1 kHz: a deeper history when recorded (qos_overrides./torque_command.publisher.depth)
-        self.pub = self.create_publisher(JointState, "/torque_command", STATE_QOS,
+        self.pub = self.create_publisher(JointState, "/torque_command", COMMAND_QOS,
                                          qos_overriding_options=QoSOverridingOptions.with_default_policies())
         self.create_subscription(JointState, "/torque_demand", self._on_demand, STATE_QOS)
         self.create_subscription(JointState, "/joint_states", self._on_state, STATE_QOS)
