@@ -187,7 +187,7 @@ def _read_all(bag):
 
 
 def test_small_bag_reads(small_bag, tmp_path):
-    from rrc_bringup.bag_tools import BagError, info, score
+    from rrc_bringup.bag_tools import info, score
 
     assert info(small_bag)["messages"] == 13
     assert score(small_bag)["L2_T_mm"] == pytest.approx(1.0)  # the tool 1 mm off the path throughout

@@ -20,7 +20,7 @@ def _swap(env, to):
     return json.loads(run.stdout.strip().splitlines()[-1])
 
 
-@pytest.mark.timeout(GRAPH_HANG_GUARD_S + 60, method="thread")
+@pytest.mark.hang_guard(GRAPH_HANG_GUARD_S + 60, "a PD graph with ECT and CTDMF standing by, three rrcsim swap answers and the end of the run")
 def test_pd_ect_ctdmf_pd_through_rrcsim_swap_completes(tmp_path):
     """PD -> ECT -> CTDMF -> PD, each asked with `rrcsim swap` while the lockstep graph runs. When
     each swap lands depends on when its request arrives, so only the outcome is asserted: three
