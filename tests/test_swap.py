@@ -100,15 +100,18 @@ def test_commands_stay_within_limits_and_the_first_one_is_the_new_laws_own(swapp
         assert k - HC_NS not in sent  # the old law's topic had the previous instant; this one has only the new
 
 
-def test_swap_to_ctdmf_hands_over_at_s_ts_then_trips_like_its_unswapped_run(tmp_path):
-    """CTDMF's 1 kHz loop takes over from ECT with its histories at rest at Tc = S Ts (its
-    documented hand-over; the first Tc is that plus what the new Td asks, within limits); then the scheme runs away at the wrist exactly as it does from rest (README: the
-    model-following schemes trip on this arm), 42 ms after taking over."""
+def test_swap_to_ctdmf_hands_over_at_s_ts_then_runs_the_path_like_its_unswapped_run(tmp_path):
+    """CTDMF's 1 kHz loop takes over from ECT at 2 s (the arm at rest before the path) with its
+    histories at rest at Tc = S Ts (its documented hand-over; the first Tc is that plus what the
+    new Td asks, within limits), then runs the ISO path with no fault, its metrics those of
+    CTDMF from the start (the 3 s left of the settle let the hand-over die out)."""
     run, record = _bringup(tmp_path, "--controller", "ect", "--swap", "2:ctdmf", "--record", str(tmp_path / "bag"))
+    assert run.returncode == 0, run.stderr[-3000:]
     assert record["swaps"][0]["result"] == "ok", record
-    own = run_iso("ctdmf", "baseline", repetitions=1).record()["faults"][0]["message"]
-    assert own.startswith("t=0.0420 s: joint_6: joint rate")
-    assert record["faults"][0]["message"] == own.replace("t=0.0420 s", "t=2.0420 s")
+    assert record["faults"] == []
+    own = run_iso("ctdmf", "baseline", repetitions=1).record()["metrics"]
+    for key, value in own.items():
+        assert record["metrics"][key] == pytest.approx(value, rel=0.02), key
     bag = tmp_path / "bag"
     states, torque, demand = _messages(bag, "/joint_states"), _messages(bag, "/torque_command"), _messages(bag, "/torque_demand")
     k = 2_000_000_000
