@@ -94,13 +94,12 @@ def test_params_file_wins_and_graph_timing_is_refused(tmp_path):
 
 
 def test_params_file_reaches_the_nodes(tmp_path):
-    """Gains from the file win over the case's: kp = -5 makes the controller refuse it at start,
-    and bring-up stops the whole graph with the node's own line."""
+    """Gains from the file win over the case's: kp = -5 makes the controller refuse to configure,
+    and bring-up stops the whole graph with the node named."""
     f = tmp_path / "p.yaml"
     f.write_text("ct_controller_node:\n  ros__parameters:\n    kp: -5.0\n")
     logs = tmp_path / "logs"
     run = _bringup(_env(), "--controller", "ect", "--repetitions", "1", "--params", str(f), "--logs", str(logs), timeout=120)
     assert run.returncode == 2
-    said = "ct_controller_node: parameter kp = -5.0 refused: must be > 0"
-    assert f"node ct_controller_node exited (code 2): {said}" in run.stderr
-    assert said in (logs / "ct_controller_node.log").read_text()
+    assert "node ct_controller_node exited" in run.stderr
+    assert "configure refused: ect: kp must be positive and finite, got -5.0" in (logs / "ct_controller_node.log").read_text()

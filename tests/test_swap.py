@@ -121,17 +121,17 @@ def test_swap_to_ctdmf_hands_over_at_s_ts_then_trips_like_its_unswapped_run(tmp_
     assert all(s in torque for s in range(k, k + 40_000_000, 1_000_000))  # then a command every 1 ms tick
 
 
-def test_a_swap_that_cannot_be_carried_out_is_refused_and_the_old_one_keeps_going(tmp_path):
+def test_a_swap_to_a_controller_with_invalid_gains_is_refused_and_the_old_one_keeps_going(tmp_path):
     """Through the service, as another tool would call it: `rrcsim swap` waits for the graph, asks
-    for ECT at 5 s while no ect_controller runs (the standby is CTCMF), and gets the refusal with
-    the reason; PD keeps the arm on the path. (Bad gains no longer get this far: a controller
-    refuses them at start, below.)"""
+    for ECT at 5 s, and gets the refusal with the reason; PD keeps the arm on the path."""
     env = ros_env()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("ect_controller:\n  ros__parameters:\n    kp: -5.0\n")
     client = subprocess.Popen([sys.executable, "-m", "rrc_bringup.cli", "swap", "--to", "ect", "--at", "5.0", "--wait", "120"],
                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         run = subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "bringup", "--repetitions", "1", "--logs", str(tmp_path / "logs"),
-                              "--json", "-", "--controller", "pd", "--standby", "ctcmf"],
+                              "--json", "-", "--controller", "pd", "--standby", "ect", "--params", str(bad)],
                              env=env, capture_output=True, text=True, timeout=400)
         client_out, client_err = client.communicate(timeout=60)
     finally:
@@ -141,24 +141,12 @@ def test_a_swap_that_cannot_be_carried_out_is_refused_and_the_old_one_keeps_goin
     assert client.returncode == 1, client_err  # refused
     answer = json.loads(client_out.splitlines()[-1])
     assert not answer["successful"]
-    assert "no service /ect_controller/get_state" in answer["reason"]
+    assert "ect_controller refused to configure" in answer["reason"] and "kp must be positive" in answer["reason"]
     assert answer["reason"].startswith("swap pd -> ect at t=5.000 s refused") and answer["reason"].endswith("pd stays active")
     record = json.loads(run.stdout)
     ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
     for key, value in ref.items():  # the refused swap changed nothing
         assert record["metrics"][key] == pytest.approx(value, rel=1e-9), key
-
-
-def test_a_standby_controller_with_invalid_gains_is_refused_at_start(tmp_path):
-    """kp = -5 for the standby ECT: ect_controller refuses it as it starts (issue 10), and bring-up
-    stops the graph with that node's own line, before any swap could reach it."""
-    bad = tmp_path / "bad.yaml"
-    bad.write_text("ect_controller:\n  ros__parameters:\n    kp: -5.0\n")
-    run = subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "bringup", "--repetitions", "1", "--logs", str(tmp_path / "logs"),
-                          "--controller", "pd", "--standby", "ect", "--params", str(bad)], env=ros_env(), capture_output=True, text=True,
-                         timeout=120)
-    assert run.returncode == 2 and "Traceback" not in run.stderr
-    assert "node ect_controller exited (code 2): ect_controller: parameter kp = -5.0 refused: must be > 0" in run.stderr, run.stderr
 
 
 def test_one_swap_in_real_time(tmp_path):
