@@ -25,8 +25,8 @@ def _start(module, *args, timeout=60):
     ("arm_sim_node.arm_sim_node", ["-p", "watchdog_timeout_s:=3"], r"watchdog_timeout_s = 3 refused: must be a floating-point number \(write 3\.0\)"),
     ("arm_sim_node.arm_sim_node", ["-p", "command_period_s:=0.0015"], r"command_period_s = 0\.0015 refused: must be a whole number of plant ticks"),
     ("arm_sim_node.arm_sim_node", ["-p", "limits_file:=/nonexistent/drives.yaml"], r"limits_file = '/nonexistent/drives.yaml' refused: .*cannot read"),
-    ("ct_controller_node.ct_controller_node", ["-p", "kp:=.nan"], r"ct_controller_node: parameter kp = nan refused: must be finite"),
-    ("ct_controller_node.ct_controller_node", ["-p", "law:=ct", "-p", "kd:=0.0"], r"parameter kd = 0\.0 refused: ct: kd must be positive"),
+    ("ct_controller_node.ct_controller_node", ["-p", "kp:=3"], r"ct_controller_node: parameter kp = 3 refused: must be a floating-point"),
+    ("ct_controller_node.ct_controller_node", ["-p", "kpp:=1.0"], r"ct_controller_node: unknown parameter kpp \(did you mean kp\?\)"),
     ("torque_loop_node.torque_loop_node", ["-p", "payload_estimate:=beam_x-1"], r"torque_loop_node: parameter payload_estimate = 'beam_x-1' refused: "),
     ("trajectory_node.trajectory_node", ["-p", "repetitions:=0"], r"trajectory_node: parameter repetitions = 0 refused: must be >= 1"),
     ("metrics_node.metrics_node", ["-p", "json_pth:=x.json"], r"metrics_node: unknown parameter json_pth \(did you mean json_path\?\)"),
@@ -39,6 +39,19 @@ def test_a_node_refuses_bad_parameters_at_start_in_one_line(module, args, line):
     assert run.returncode == 2, run.stderr
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and re.search(line, lines[0]), run.stderr
+
+
+@pytest.mark.parametrize("args, line", [
+    (["-p", "kp:=.nan"], "configure refused: ect: kp must be positive and finite, got nan"),
+    (["-p", "law:=ct", "-p", "kd:=0.0"], "configure refused: ct: kd must be positive and finite, got 0.0"),
+    (["-p", "torque_loop:=xyz"], "configure refused: ct_controller_node: parameter torque_loop = 'xyz' refused: not one of the choices"),
+])
+def test_a_controller_refuses_bad_gains_at_configure(args, line):
+    """A lifecycle controller checks its values when it configures (CONVENTIONS: "configured: gains
+    validated"), with the law's own message first: autostart true exits 1 with that line (a
+    standby stays up unconfigured and a swap to it is refused with it, tests/test_swap.py)."""
+    run = _start("ct_controller_node.ct_controller_node", "-p", "autostart:=true", *args)
+    assert run.returncode == 1 and f"[ct_controller_node]: {line}" in run.stderr, run.stderr
 
 
 def test_a_parameter_file_is_checked_as_the_command_line_is(tmp_path):
@@ -59,7 +72,7 @@ def _bringup(*args):
 @pytest.mark.parametrize("node, params, said", [
     ("arm_sim_node", "no_such_param: 1.0", "node arm_sim_node exited (code 2): arm_sim_node: unknown parameter no_such_param;"),
     ("arm_sim_node", "watchdog_timeout_s: -3.0", "node arm_sim_node exited (code 2): arm_sim_node: parameter watchdog_timeout_s = -3.0 refused"),
-    ("ct_controller_node", "kp: .nan", "node ct_controller_node exited (code 2): ct_controller_node: parameter kp = nan refused: must be finite"),
+    ("ct_controller_node", "kp: .nan", "node ct_controller_node exited (code 1): configure refused: ect: kp must be positive and finite, got nan"),
     ("arm_sim_nod", "payload: beam", "no node arm_sim_nod in the graph"),
 ])
 def test_bringup_prints_the_refusing_nodes_own_line(tmp_path, node, params, said):
@@ -67,6 +80,7 @@ def test_bringup_prints_the_refusing_nodes_own_line(tmp_path, node, params, said
     path.write_text(f"{node}:\n  ros__parameters:\n    {params}\n")
     run = _bringup("--params", str(path), "--logs", str(tmp_path / "logs"))
     assert run.returncode == 2 and said in run.stderr and "Traceback" not in run.stderr, run.stderr
+    assert "see /tmp" not in run.stderr  # the node's own line, not only where its log is
 
 
 @pytest.fixture(scope="module")

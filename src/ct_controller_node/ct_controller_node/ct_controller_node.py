@@ -70,14 +70,16 @@ PARAMETERS = (
     Param("payload_estimate", "none", "the controller's model of the payload", read_only=False,
           check=lambda value, _: payload_estimate(value), constraint="none, beam or beam_x<factor>"),
     Param("autostart", "false", "true (configure + activate), configure (standby) or false", dynamic_typing=True,
-          choices=("true", "false", "configure")),
+          choices=("true", "false", "configure"), deferrable=False),
 )
 
 
 class CtControllerNode(LifecycleNode):
     def __init__(self):
         super().__init__("ct_controller_node")
-        self.params = NodeParameters(self, PARAMETERS)
+        # values checked at configure (a standby with bad gains stays up and refuses to configure);
+        # unknown names and wrong types refused at start
+        self.params = NodeParameters(self, PARAMETERS, defer_values=True)
         self.controller: MotionController | None = None
         self.active = False
         self.seeded = False
@@ -100,7 +102,11 @@ class CtControllerNode(LifecycleNode):
         try:
             gains = ControllerGains(kp=float(g("kp")), kd=float(g("kd")), hc_s=float(g("hc_s")),
                                     use_acceleration=bool(g("use_acceleration")), use_velocity=bool(g("use_velocity")))
+            gains.validate(law)  # the law's own checks first, then the rest of the table
             estimate = payload_estimate(g("payload_estimate"))
+            refused = self.params.refusals()
+            if refused:
+                raise ValueError(refused[0])
             self.controller = MotionController(law, gains, load_drives(), estimate)
         except (GainError, ValueError) as exc:
             self.get_logger().error(f"configure refused: {exc}")

@@ -44,6 +44,7 @@ class Param:
     check: Callable[[object, dict], None] | None = None
     constraint: str = ""  # what `check` demands, in words
     dynamic_typing: bool = False  # e.g. autostart: true/false/configure
+    deferrable: bool = True  # with NodeParameters(defer_values=True): False refuses it at start all the same
 
     @property
     def kind(self) -> type:
@@ -89,18 +90,21 @@ class Param:
             d.integer_range = [IntegerRange(from_value=int(max(lo, -INT64_MAX)), to_value=int(min(hi, INT64_MAX)), step=1)]
         return d
 
-    def _scalar_refusal(self, v, kind: type) -> str | None:
-        if kind is bool:
-            return None if isinstance(v, bool) else "must be true or false"
+    @staticmethod
+    def _scalar_type_refusal(v, kind: type) -> str | None:
+        if kind is bool and not isinstance(v, bool):
+            return "must be true or false"
         if kind is int and (isinstance(v, bool) or not isinstance(v, int)):
             return "must be an integer"
-        if kind is float:
-            if isinstance(v, bool) or not isinstance(v, float):
-                return f"must be a floating-point number (write {v}.0)" if isinstance(v, int) and not isinstance(v, bool) \
-                    else "must be a floating-point number"
-        if kind is str:
-            return None if isinstance(v, str) else "must be a string"
-        if kind in (int, float):
+        if kind is float and (isinstance(v, bool) or not isinstance(v, float)):
+            return f"must be a floating-point number (write {v}.0)" if isinstance(v, int) and not isinstance(v, bool) \
+                else "must be a floating-point number"
+        if kind is str and not isinstance(v, str):
+            return "must be a string"
+        return None
+
+    def _scalar_range_refusal(self, v) -> str | None:
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
             if not math.isfinite(v):
                 return "must be finite"
             if self.low is not None and (v < self.low or (self.low_open and v == self.low)):
@@ -109,23 +113,39 @@ class Param:
                 return f"must be <= {self.high:g}"
         return None
 
+    def type_refusal(self, value) -> str | None:
+        """Why `value` has the wrong type for this parameter (rclpy could not even declare it)."""
+        if self.dynamic_typing:
+            return None
+        if self.kind is list:
+            if not isinstance(value, (list, tuple, array.array)):
+                return "must be a list"
+            for i, v in enumerate(value):
+                why = self._scalar_type_refusal(v, self.element or type(v))
+                if why is not None:
+                    return f"item {i} ({v!r}) {why}"
+            return None
+        return self._scalar_type_refusal(value, self.kind)
+
     def refusal(self, value, values: dict) -> str | None:
-        """Why `value` is refused (None: taken). `values`: every parameter of the node, this one
-        included, for checks that involve several (the gains of a law)."""
+        """Why `value` is refused (None: taken): type, then finiteness and range, choices, length,
+        then `check`. `values`: every parameter of the node, this one included, for checks that
+        involve several (the gains of a law)."""
+        why = self.type_refusal(value)
+        if why is not None:
+            return why
         if self.dynamic_typing:
             if self.choices is not None and str(value).lower() not in self.choices:
                 return "not one of the choices"
         elif self.kind is list:
-            if not isinstance(value, (list, tuple, array.array)):
-                return "must be a list"
             if self.length is not None and len(value) != self.length:
                 return f"must have {self.length} values, got {len(value)}"
             for i, v in enumerate(value):
-                why = self._scalar_refusal(v, self.element or type(v))
+                why = self._scalar_range_refusal(v)
                 if why is not None:
                     return f"item {i} ({v!r}) {why}"
         else:
-            why = self._scalar_refusal(value, self.kind)
+            why = self._scalar_range_refusal(value)
             if why is not None:
                 return why
             if self.choices is not None and value not in self.choices:
@@ -147,24 +167,40 @@ def _show(value) -> str:
 class NodeParameters:
     """Declares `table` on `node` (values from its overrides: -p, --params-file), refusing a bad
     value at start with ParameterError and while running through the on-set callback. Read the
-    values as `params["name"]`."""
+    values as `params["name"]`.
 
-    def __init__(self, node, table: tuple[Param, ...] | list[Param]):
+    defer_values (lifecycle controllers, CONVENTIONS: "configured: gains validated"): a value of
+    the right type that is refused does not stop the node; it is declared (without its range, or
+    rclpy would refuse to declare it) and `refusals()` reports it, so on_configure fails with the
+    reason and a standby controller stays up unconfigured (a swap to it is then refused). A wrong
+    type or an unknown name is refused at start either way."""
+
+    def __init__(self, node, table: tuple[Param, ...] | list[Param], defer_values: bool = False):
         self.node_name = node.get_name()
         self.table = {p.name: p for p in table}
         overrides = getattr(node, "_parameter_overrides", {})  # rclpy: -p and --params-file values for this node
         values = {p.name: (overrides[p.name].value if p.name in overrides else p.default) for p in table}
         # checked before anything is declared, the given ones first: one line naming the first bad
         # parameter, the one the user set when a value is wrong only together with another
+        deferred = set()
         for p in sorted(table, key=lambda p: p.name not in overrides):
             message = self._message(p, values[p.name], values)
             if message is not None:
-                raise ParameterError(message)
-        self.values = values
-        node.add_on_set_parameters_callback(self._on_set)
+                if not (defer_values and p.deferrable) or p.type_refusal(values[p.name]) is not None:
+                    raise ParameterError(message)
+                deferred.add(p.name)
         for p in table:
-            node.declare_parameter(p.name, p.default, p.descriptor())
+            d = p.descriptor()
+            if p.name in deferred:
+                d.floating_point_range, d.integer_range = [], []
+            node.declare_parameter(p.name, p.default, d)
         self.values = {p.name: node.get_parameter(p.name).value for p in table}
+        # the same check for every later set (start values were checked above)
+        node.add_on_set_parameters_callback(self._on_set)
+
+    def refusals(self) -> list[str]:
+        """The refusal of every present value that is refused (only with defer_values)."""
+        return [m for p in self.table.values() if (m := self._message(p, self.values[p.name], self.values)) is not None]
 
     def __getitem__(self, name: str):
         return self.values[name]
@@ -184,7 +220,9 @@ class NodeParameters:
                 return SetParametersResult(successful=False, reason=message)
         changed = {x.name for x in mine}
         for p in self.table.values():  # a change may make another value wrong (kd = 0 once law is ct)
-            if p.name not in changed and (why := p.refusal(candidate[p.name], candidate)) is not None:
+            if p.name in changed or p.refusal(self.values[p.name], self.values) is not None:
+                continue  # (one already refused, deferred to configure, does not block other sets)
+            if (why := p.refusal(candidate[p.name], candidate)) is not None:
                 names = ", ".join(f"{x.name} = {_show(x.value)}" for x in mine)
                 return SetParametersResult(successful=False, reason=f"{self.node_name}: parameter {names} refused: with it, "
                                            f"{p.name} = {_show(candidate[p.name])} is refused: {why}")
