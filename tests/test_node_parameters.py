@@ -12,8 +12,16 @@ import pytest
 from conftest import ros_env
 
 
+_ENV: dict = {}
+
+
 def _start(module, *args, timeout=60):
-    return subprocess.run([sys.executable, "-m", module, "--ros-args", *args], env=ros_env(), capture_output=True, text=True,
+    """One node alone, refused at start or at configure: these runs share one DDS domain (a
+    domain is never reused within a pytest session, conftest.ros_env, and there are 100)."""
+    if "env" not in _ENV:
+        _ENV["env"] = ros_env()
+    env = _ENV["env"]
+    return subprocess.run([sys.executable, "-m", module, "--ros-args", *args], env=env, capture_output=True, text=True,
                           timeout=timeout)
 
 
