@@ -14,6 +14,7 @@ latched /run_info (YAML, key q_start).
 """
 from __future__ import annotations
 
+import array
 import json
 import sys
 import time
@@ -35,7 +36,8 @@ from dataclasses import replace
 
 from rrc_description.drive_params import DriveSet, load_drives
 from rrc_description.ros_qos import COMMAND_QOS, PROGRESS_QOS, STATE_QOS, CLOCK_QOS, LATCHED_QOS
-from rrc_description.ros_main import graph_subscribers, run_node
+from rrc_description import realtime
+from rrc_description.ros_main import QuietCollector, executor_kind, graph_subscribers, make_executor, run_node
 from rrc_description.ros_parameters import Param, NodeParameters
 from rrc_description.k1607_reference import JOINT_NAMES
 from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns, to_time
@@ -45,6 +47,7 @@ from .controller_wiring import COMMAND_FIELD, COMMAND_TOPIC, WIRING, wiring
 from .plant import FlexibleArmPlant, PlantConfig
 from .ros_controller_switch import ControllerSwitch, SwapHandling
 
+NS = 1_000_000_000
 OVERRUN_S = 0.05  # real time: lateness (s) beyond which the plant re-anchors its wall clock
 PLANT_MODE = {("torque", "rrc"): "torque", ("torque", "cmf"): "cmf", ("velocity", "rrc"): "velocity"}
 
@@ -111,8 +114,8 @@ PARAMETERS = (
 
 
 class ArmSimNode(SwapHandling, Node):
-    def __init__(self):
-        super().__init__("arm_sim_node")
+    def __init__(self, **node_kwargs):  # node_kwargs: e.g. cli_args of a composed process (rrc_bringup.ros_compose)
+        super().__init__("arm_sim_node", **node_kwargs)
         v = NodeParameters(self, PARAMETERS)
         self.mode, self.command_kind, self.torque_loop = v["mode"], v["command"], v["torque_loop"]
         self.tick_s, self.command_period_s, self.hc_s = v["tick_s"], v["command_period_s"], v["hc_s"]
@@ -180,6 +183,19 @@ class ArmSimNode(SwapHandling, Node):
         self.rejected = 0
         self.rejections: list[str] = []
         self.seen_alive: set[str] = set()
+        # every spin of the plant goes through its own executor (ros_main.make_executor)
+        self.spinner = make_executor(self.context)
+        self.spinner.add_node(self)
+        # the single-threaded executor's spin_once rebuilds its wait set (slow): it waits for a
+        # tick in slices of at most 0.5 ms; the events executor wakes on the event itself
+        self.wait_slice_s = 1.0 if executor_kind() == "events" else 0.0005
+        # the 1 kHz messages, allocated once: each tick writes its values into them in place
+        self._clock_msg = Clock()
+        self._state_msg = joint_state(0.0, np.zeros(7), np.zeros(7), np.zeros(7))
+        for name in ("position", "velocity", "effort"):
+            setattr(self._state_msg, name, array.array("d", bytes(8 * 7)))
+        self._state_views = tuple(np.frombuffer(getattr(self._state_msg, f), dtype=np.float64)
+                                  for f in ("position", "velocity", "effort"))
 
     def _on_liveliness(self, topic: str, info) -> None:
         self.alive[topic] = int(info.alive_count)
@@ -306,6 +322,7 @@ class ArmSimNode(SwapHandling, Node):
             self.get_logger().error(fault.message)
             self._finish(DiagnosticStatus.ERROR, fault.message, fault.to_dict())
             return 1
+        collector = QuietCollector()  # start-up is over: no automatic collection inside the loop
         start = time.perf_counter()
         self.rt_last_command_wall = start
         k, code, answered_at = 0, 0, 0
@@ -315,7 +332,7 @@ class ArmSimNode(SwapHandling, Node):
                 remaining = ideal - time.perf_counter()
                 if remaining <= 0:
                     break
-                rclpy.spin_once(self, timeout_sec=min(remaining, 0.0005))
+                self.spinner.spin_once(timeout_sec=min(remaining, self.wait_slice_s))
             late = time.perf_counter() - ideal
             jitter.append(late)
             misses += late > self.tick_s
@@ -324,7 +341,7 @@ class ArmSimNode(SwapHandling, Node):
                 # running late for the rest of the run; counted, like a real-time factor dip
                 start += late
                 overruns += 1
-            rclpy.spin_once(self, timeout_sec=0.0)
+            self.spinner.spin_once(timeout_sec=0.0)
             if self.swap_req is not None:
                 # swap in progress (real time keeps going): the DAC holds the last command for
                 # one period, then the command that holds the arm where it is
@@ -360,17 +377,21 @@ class ArmSimNode(SwapHandling, Node):
                 code = 1
                 break
             k += 1
+            if k % 1000 == 500:  # at most once per second, just after a step: the young generation
+                collector.maybe_collect()
             if k % 1000 == 0:  # 1 Hz
                 recent = np.array(jitter[-1000:]) * 1e6
                 self._diagnose(DiagnosticStatus.OK, "running", {"t_s": round(self.plant.t, 3), "jitter_p99_us": round(float(np.percentile(recent, 99)), 1),
                                                                 "deadline_misses": int(misses), "held_commands": held, "rejected": self.rejected})
+        collector.restore()
         us = np.array(jitter) * 1e6
         lat = np.array(self.rt_latency) * 1e3 if self.rt_latency else np.zeros(1)
         summary = {"ticks": k, "wall_s": round(time.perf_counter() - start, 3), "jitter_p50_us": round(float(np.percentile(us, 50)), 1),
                    "jitter_p99_us": round(float(np.percentile(us, 99)), 1), "jitter_max_us": round(float(us.max()), 1),
                    "deadline_misses": int(misses), "overruns": overruns, "held_commands": held, "latency_p50_ms": round(float(np.percentile(lat, 50)), 3),
                    "latency_p99_ms": round(float(np.percentile(lat, 99)), 3), "latency_max_ms": round(float(lat.max()), 3),
-                   "rejected": self.rejected}
+                   "rejected": self.rejected, "executor": executor_kind(), "gc": "quiet" if collector.enabled else "auto",
+                   **realtime.status()}
         self.get_logger().info("realtime summary: " + json.dumps(summary))
         self._finish(DiagnosticStatus.OK if code == 0 else DiagnosticStatus.ERROR, "done" if code == 0 else "disabled", summary)
         return code
@@ -391,9 +412,17 @@ class ArmSimNode(SwapHandling, Node):
         self.sent["/diagnostics"] += 1
 
     def _publish_state(self) -> None:
+        """/clock and /joint_states, written into the preallocated messages (the same values and
+        stamps as messages.joint_state and to_time would build)."""
         m = self.plant.measurement()
-        self.pub_clock.publish(Clock(clock=to_time(m.t_s)))
-        self.pub_state.publish(joint_state(m.t_s, m.q, m.qd, m.ts))
+        ns = int(round(m.t_s * NS))
+        sec, nanosec = ns // NS, ns % NS
+        clock, state = self._clock_msg.clock, self._state_msg.header.stamp
+        clock.sec, clock.nanosec, state.sec, state.nanosec = sec, nanosec, sec, nanosec
+        q, qd, ts = self._state_views
+        q[:], qd[:], ts[:] = m.q, m.qd, m.ts
+        self.pub_clock.publish(self._clock_msg)
+        self.pub_state.publish(self._state_msg)
         self.sent["/clock"] += 1
         self.sent["/joint_states"] += 1
 
@@ -427,7 +456,7 @@ class ArmSimNode(SwapHandling, Node):
             if republish is not None and now - last > 0.25:
                 republish()
                 last = now
-            rclpy.spin_once(self, timeout_sec=0.01)
+            self.spinner.spin_once(timeout_sec=0.01)
         return True
 
     def run_lockstep(self) -> int:

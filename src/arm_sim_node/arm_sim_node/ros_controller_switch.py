@@ -2,6 +2,11 @@
 beside the hardware): the service `/arm_sim_node/switch_controller` and the lifecycle calls of a
 swap, done by the plant between two control ticks.
 
+The service is a plain callback on a node of its own (`<plant>_switch_service`), spun by a
+thread of its own: the plant's executor (the EventsExecutor, which runs no coroutine) never sees
+it. The callback queues the request and blocks its worker thread of that executor until the
+plant has done or refused the swap; the lifecycle calls run in the switch's worker thread.
+
 Service type rcl_interfaces/srv/SetParameters (the standard interfaces have no "switch to X"
 service; this one carries named values and answers successful + reason): request parameters
 `controller` (string: pd, ect, ctcmf, ctdmf) and optionally `at_s` (double: swap at the first
@@ -30,7 +35,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 
 import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.task import Future
 
 from rrc_description.messages import to_ns, to_time
@@ -74,10 +79,20 @@ class ControllerSwitch:
         self.call_timeout_s = CALL_TIMEOUT_S
         self.checked_ns = -1  # the last control instant at which the plant looked for due swaps
         self.hc_ns = int(round(node.hc_s * 1e9))
-        # its own reentrant group: the service's answer waits (a coroutine) for the swap, and must
-        # not block the node's default, mutually exclusive group (state, commands, /run_info)
-        self._group = ReentrantCallbackGroup()
-        node.create_service(SetParameters, "~/switch_controller", self._on_request, callback_group=self._group)
+        # the queue and checked_ns are shared by the plant's thread and the service's threads
+        self._lock = threading.Lock()
+        # the service on its own node and thread: each waiting request holds one of the
+        # executor's threads (reentrant group), so several can wait at once, as `rrcsim swap
+        # --plan` asks; the plant's own executor never runs it
+        self.service_node = rclpy.create_node(f"{node.get_name()}_switch_service", context=node.context,
+                                              start_parameter_services=False)
+        self.service_executor = MultiThreadedExecutor(num_threads=4, context=node.context)
+        self.service_executor.add_node(self.service_node)
+        self.service_node.create_service(SetParameters, node.get_fully_qualified_name().rstrip("/") + "/switch_controller",
+                                         self._on_request, callback_group=ReentrantCallbackGroup())
+        self._serving = True
+        self._service_thread = threading.Thread(target=self._serve, name="switch-service", daemon=True)
+        self._service_thread.start()
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, STATE_QOS)
         for name in {n for w in WIRING.values() for n in w.nodes}:
             self._client(name)  # discovered now, so a swap makes no first-call discovery wait
@@ -87,17 +102,29 @@ class ControllerSwitch:
             if s.name in {n for w in WIRING.values() for n in w.nodes} and s.level[0] >= 2:
                 self.last_error[s.name] = s.message
 
-    async def _on_request(self, request, response):
+    def _serve(self) -> None:
+        while self._serving and self.service_node.context.ok():
+            self.service_executor.spin_once(timeout_sec=0.1)
+
+    def _on_request(self, request, response):
         values = {p.name: p.value for p in request.parameters}
         target = values.get("controller").string_value if "controller" in values else ""
         at_s = values["at_s"].double_value if "at_s" in values else -1.0
         if target not in WIRING:
             response.results = [SetParametersResult(successful=False, reason=f"unknown controller {target!r}; choose one of {', '.join(WIRING)}")]
             return response
-        if at_s >= 0 and swap_has_passed(int(round(at_s * 1e9)), self.checked_ns, self.hc_ns):
+        with self._lock:  # the check and the queueing at once: the plant cannot pass at_s in between
+            passed = at_s >= 0 and swap_has_passed(int(round(at_s * 1e9)), self.checked_ns, self.hc_ns)
+            done = None if passed else self._enqueue(target, at_s)
+        if done is None:
             ok, reason = self.plant_node._swap_refuse_past(target, at_s)
         else:
-            ok, reason = await self.request(target, at_s)
+            answered = threading.Event()
+            done.add_done_callback(lambda _f: answered.set())
+            while not answered.wait(0.5):
+                if not self.service_node.context.ok():
+                    break
+            ok, reason = done.result() if done.done() else (False, "the plant shut down before the swap")
         response.results = [SetParametersResult(successful=ok, reason=reason)]
         return response
 
@@ -105,6 +132,10 @@ class ControllerSwitch:
         """Queue a swap to `target` at the first control instant at or after at_s (s); the
         future gets (ok, reason) when it is done or refused."""
         wiring(target)
+        with self._lock:
+            return self._enqueue(target, at_s)
+
+    def _enqueue(self, target: str, at_s: float) -> Future:
         done = Future()
         self._seq += 1
         self.queue.append(SwapRequest(int(round(at_s * 1e9)), self._seq, target, done))
@@ -112,9 +143,20 @@ class ControllerSwitch:
         return done
 
     def due(self, t_ns: int) -> list[SwapRequest]:
-        out = [r for r in self.queue if r.at_ns <= t_ns]
-        self.queue = [r for r in self.queue if r.at_ns > t_ns]
+        with self._lock:
+            out = [r for r in self.queue if r.at_ns <= t_ns]
+            self.queue = [r for r in self.queue if r.at_ns > t_ns]
         return out
+
+    def look(self, t_ns: int) -> bool:
+        """At a control instant: mark it looked at; is a queued swap due?"""
+        with self._lock:
+            self.checked_ns = max(self.checked_ns, t_ns)
+            return bool(self.queue) and self.queue[0].at_ns <= t_ns
+
+    def pop_due(self, t_ns: int) -> SwapRequest | None:
+        with self._lock:
+            return self.queue.pop(0) if self.queue and self.queue[0].at_ns <= t_ns else None
 
     # ------------------------------------------------------------- lifecycle calls
     def _client(self, name: str):
@@ -174,6 +216,10 @@ class ControllerSwitch:
         return self._worker is not None and self._worker.is_alive()
 
     def destroy(self) -> None:
+        self._serving = False
+        self._service_thread.join(timeout=2.0)
+        self.service_executor.shutdown()
+        self.service_node.destroy_node()
         self.executor.shutdown()
         self.node.destroy_node()
 
@@ -223,7 +269,7 @@ class SwapHandling:
             req.done.set_result((False, f"the run ended at t={self.plant.t:.3f} s before the swap to {req.target}"))
         end = time.monotonic() + 1.0
         while time.monotonic() < end:
-            rclpy.spin_once(self, timeout_sec=0.05)
+            self.spinner.spin_once(timeout_sec=0.05)
 
     def _swap_refuse_past(self, target: str, at_s: float) -> tuple[bool, str]:
         """PAST_SWAP_RULE: answer a request for an instant already passed, at once."""
@@ -236,16 +282,14 @@ class SwapHandling:
 
     def _swap_due(self) -> bool:
         """At a control instant: is a queued swap due now? (Marks the instant as looked at.)"""
-        if self.switch is not None:
-            self.switch.checked_ns = max(self.switch.checked_ns, to_ns(to_time(self.plant.t)))
-        return self.switch is not None and bool(self.switch.queue) and self.switch.queue[0].at_ns <= to_ns(to_time(self.plant.t))
+        return self.switch is not None and self.switch.look(to_ns(to_time(self.plant.t)))
 
     def _swap_start(self) -> bool:
         """At a control instant: begin the first due swap (its lifecycle calls run in the switch's
         worker). Returns True if one is now in progress; a request for the active scheme is
         answered at once."""
         while self._swap_due():
-            req = self.switch.queue.pop(0)  # the earliest due first
+            req = self.switch.pop_due(to_ns(to_time(self.plant.t)))  # the earliest due first
             if req.target == self.switch.active:
                 self._swap_answer(req, False, f"{req.target} is already active", self.plant.t, 0.0)
                 continue
@@ -289,7 +333,7 @@ class SwapHandling:
         held = None
         while self._swap_start():
             while self.switch.running:
-                rclpy.spin_once(self, timeout_sec=0.005)
+                self.spinner.spin_once(timeout_sec=0.005)
             out = self._swap_finish()
             held = out if out is not None else held
         return held

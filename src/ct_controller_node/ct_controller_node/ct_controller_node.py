@@ -26,7 +26,7 @@ from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 
 from rrc_description.drive_params import load_drives
 from rrc_description.ros_qos import COMMAND_QOS, STATE_QOS
-from rrc_description.ros_main import run_node
+from rrc_description.ros_main import run_node, spin
 from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns
 from rrc_description.payload import payload_estimate
 from rrc_description.ros_parameters import NodeParameters, Param
@@ -200,7 +200,7 @@ def _serve(node: CtControllerNode) -> int:
             return 1  # a standby (configure) that failed stays up unconfigured: a swap to it is refused with the reason
         if autostart == "true":
             node.trigger_activate()
-    rclpy.spin(node)
+    spin(node)  # ros_main.spin: the process's executor, no automatic gc inside the loop
     return 0
 
 

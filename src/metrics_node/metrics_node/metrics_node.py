@@ -22,7 +22,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from rrc_description.ros_qos import LATCHED_QOS
-from rrc_description.ros_main import run_node
+from rrc_description.ros_main import make_executor, run_node
 from rrc_description.ros_parameters import NodeParameters, Param
 from rrc_description.messages import to_ns
 
@@ -104,8 +104,10 @@ class MetricsNode(Node):
 
 
 def _score(node: MetricsNode) -> int:
+    executor = make_executor(node.context)
+    executor.add_node(node)
     while rclpy.ok() and node.result is None:
-        rclpy.spin_once(node, timeout_sec=0.1)
+        executor.spin_once(timeout_sec=0.1)
     return 0 if node.result else 1
 
 

@@ -150,6 +150,19 @@ def apply_params_file(nodes: list[tuple[str, list[str]]], params_file: str) -> l
     return out
 
 
+def ros_args(params: list[str]) -> list[str]:
+    """A node's command line after its executable: --ros-args -p/-r/--params-file."""
+    args = ["--ros-args"]
+    for p in params:
+        if p.startswith("__params_file:="):
+            args += ["--params-file", p.split(":=", 1)[1]]
+        elif p.startswith("__node:="):
+            args += ["-r", p]
+        else:
+            args += ["-p", p]
+    return args
+
+
 class Graph:
     """The running processes; `teardown()` ends them all (SIGTERM, then SIGKILL after a grace)."""
 
@@ -157,19 +170,19 @@ class Graph:
         self.env = env
         self.procs: list[tuple[str, subprocess.Popen]] = []
 
-    def start(self, module: str, params: list[str], log_dir: Path) -> subprocess.Popen:
-        args = [sys.executable, "-m", module, "--ros-args"]
-        for p in params:
-            if p.startswith("__params_file:="):
-                args += ["--params-file", p.split(":=", 1)[1]]
-            elif p.startswith("__node:="):
-                args += ["-r", p]
-            else:
-                args += ["-p", p]
+    def start(self, module: str, params: list[str], log_dir: Path, env: dict | None = None,
+              composed: list[tuple[str, list[str]]] = ()) -> subprocess.Popen:
+        """One node's process, or (composed: the nodes joining it) one rrc_bringup.ros_compose
+        process holding them and this one, logged under this node's name."""
+        if composed:
+            spec = [[m, ros_args(p)] for m, p in [*composed, (module, params)]]
+            args = [sys.executable, "-m", "rrc_bringup.ros_compose", json.dumps(spec)]
+        else:
+            args = [sys.executable, "-m", module] + ros_args(params)
         renamed = [p.split(":=", 1)[1] for p in params if p.startswith("__node:=")]
         path = log_dir / f"{renamed[0] if renamed else module.split('.')[-1]}.log"
         log = open(path, "w")
-        proc = subprocess.Popen(args, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        proc = subprocess.Popen(args, env=dict(self.env, **(env or {})), stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
         proc.log_path, proc.node_name = path, renamed[0] if renamed else module.split(".")[0]
         self.procs.append((module, proc))
         return proc
@@ -226,9 +239,21 @@ def _log_json(path: Path, marker: str) -> dict | None:
 
 def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mode: str = "lockstep",
               say=lambda s: None, log_dir: str | None = None, timeout_s: float = 3600.0, params_file: str | None = None,
-              record_dir: str | None = None, standby: tuple[str, ...] = (), swaps: tuple[tuple[float, str], ...] = ()) -> dict:
+              record_dir: str | None = None, standby: tuple[str, ...] = (), swaps: tuple[tuple[float, str], ...] = (),
+              executor: str = "events", rt_priority: int = 0, compose: bool = False) -> dict:
+    """executor: every node's (ros_main.EXECUTORS); rt_priority > 0: the nodes on the 1 kHz path
+    (plant, controllers, 1 kHz loop, trajectory) ask SCHED_FIFO at that priority and mlockall
+    (rrc_description.realtime; a refusal is reported in the summary, never fatal); compose: the
+    1 kHz loop (if the graph has one) runs in the plant's process (rrc_bringup.ros_compose)."""
+    from rrc_description.ros_main import EXECUTOR_ENV, EXECUTORS
+    from rrc_description.realtime import MLOCK_ENV, SCHED_ENV
+
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
+    if not 0 <= rt_priority <= 99:
+        raise ValueError(f"rt_priority must be 0 (none) or a SCHED_FIFO priority 1-99, got {rt_priority}")
     logs = Path(log_dir or tempfile.mkdtemp(prefix="rrcsim-graph-"))
     logs.mkdir(parents=True, exist_ok=True)
     metrics_json = logs / "metrics.json"
@@ -246,6 +271,9 @@ def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mod
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
     env.setdefault("OPENBLAS_NUM_THREADS", "1")
+    env[EXECUTOR_ENV] = executor
+    rt_env = {SCHED_ENV: str(rt_priority), MLOCK_ENV: "1"} if rt_priority else {}
+    on_path = ("arm_sim_node", "ct_controller_node", "torque_loop_node", "trajectory_node")
     graph = Graph(env)
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
 
@@ -261,10 +289,15 @@ def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mod
         if record_dir:
             recorder = graph.start("rrc_bringup.ros_recorder", [f"out:={Path(record_dir).resolve()}", "until_done:=true"], logs)
             say(f"recording to {record_dir}")
+        joined = [(m, p) for m, p in nodes[:-1] if compose and m == "torque_loop_node.torque_loop_node"]
         for module, params in nodes[:-1]:
-            graph.start(module, params, logs)
+            if (module, params) in joined:
+                continue
+            graph.start(module, params, logs, rt_env if module.startswith(on_path) else None)
             say(f"started {module.split('.')[0]}")
-        plant = graph.start(*nodes[-1], logs)
+        plant = graph.start(*nodes[-1], logs, rt_env, composed=joined)
+        if joined:
+            say("torque_loop_node composed into the plant's process")
         say("started arm_sim_node: running")
 
         metrics_proc = next(p for m, p in graph.procs if m.startswith("metrics_node"))

@@ -136,7 +136,8 @@ def cmd_bringup(args) -> int:
         swaps = tuple(parse_plan(args.swap))
     standby = tuple(c for c in (args.standby or "").split(",") if c)
     record = run_graph(args.controller, args.case, args.repetitions, args.mode, say=_say(False), log_dir=args.logs,
-                       params_file=args.params, record_dir=args.record, standby=standby, swaps=swaps)
+                       params_file=args.params, record_dir=args.record, standby=standby, swaps=swaps,
+                       executor=args.executor, rt_priority=args.rt_priority, compose=args.compose)
     if args.json != "-":
         if record["metrics"]:
             for k, v in record["metrics"].items():
@@ -253,6 +254,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--record", metavar="DIR", help="record every topic of the graph into the bag DIR (MCAP, rosbag2 v9)")
     p.add_argument("--standby", metavar="C1,C2", help="more controllers, configured and inactive, for runtime swaps (e.g. ect,ctdmf)")
     p.add_argument("--swap", nargs="+", metavar="T:CONTROLLER", help="swap the controller at sim time T s (e.g. 7.5:ect 12:pd); implies --standby")
+    p.add_argument("--executor", default="events", choices=("events", "single"),
+                   help="every node's executor: rclpy's EventsExecutor (default) or the SingleThreadedExecutor")
+    p.add_argument("--compose", action="store_true",
+                   help="run the 1 kHz loop (CTDMF's torque_loop_node) in the plant's process, spun by its executor "
+                        "(ROS 2 composition: separate nodes, intra-process transport)")
+    p.add_argument("--rt-priority", type=int, default=0, metavar="PRIO",
+                   help="real time: the 1 kHz path's processes ask SCHED_FIFO at PRIO (1-99) and mlockall; "
+                        "a refusal is reported, never fatal (default 0: neither; on a shared host FIFO preempts everyone)")
     p = sub.add_parser("swap", help="swap the running graph's controller (rrcsim swap --to ect [--at T]); see rrcsim swap -h",
                        add_help=False)
     p.add_argument("args", nargs=argparse.REMAINDER)

@@ -4,18 +4,24 @@ refused by the node's table, a name it does not take, a parameter file rcl canno
 reported in one line on stderr (exit 2) instead of a traceback."""
 from __future__ import annotations
 
+import gc
+import os
 import sys
 from collections.abc import Callable
 
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+from . import realtime
 
 from .ros_parameters import refuse_unknown
 
 
 def run_node(make_node: Callable, body: Callable | None = None, argv=None) -> int:
     """Build the node with make_node(); run body(node) -> exit code, or spin until shut down."""
+    # before rclpy.init: the middleware's threads, created by it, inherit the policy and the lock
+    realtime.apply_from_environment()
     try:
         rclpy.init(args=argv if argv is not None else sys.argv)
     except RuntimeError as exc:  # rclpy's RCLError: e.g. a --params-file rcl cannot parse
@@ -31,7 +37,7 @@ def run_node(make_node: Callable, body: Callable | None = None, argv=None) -> in
             return 2
         if body is not None:
             return body(node)
-        rclpy.spin(node)
+        spin(node)
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 130
@@ -43,3 +49,73 @@ def graph_subscribers(node, topic: str, ignore: tuple[str, ...] = ("recorder",))
     """Subscriptions to `topic` from nodes of the graph, not counting a recorder: a node that
     waits for its consumers must not take the recorder for one."""
     return sum(1 for info in node.get_subscriptions_info_by_topic(topic) if info.node_name not in ignore)
+
+
+# The executor every node spins (a process-wide choice, like a component container's): rclpy's
+# EventsExecutor (C++, events queued by the middleware's listeners) or the default
+# SingleThreadedExecutor, which rebuilds its wait set in Python on every spin (~100-200 us here).
+EXECUTORS = ("events", "single")
+EXECUTOR_ENV = "RRCSIM_EXECUTOR"
+# EventsExecutor.spin_once() without a timeout never fires a timer (rclpy 7.1: seen here, a
+# 50 ms timer fired 0 times in 1 s; 20 times with a timeout), so every spin here has one
+SPIN_TIMEOUT_S = 0.1
+
+
+def executor_kind() -> str:
+    kind = os.environ.get(EXECUTOR_ENV, "events") or "events"
+    if kind not in EXECUTORS:
+        raise ValueError(f"{EXECUTOR_ENV}={kind!r}: choose one of {', '.join(EXECUTORS)}")
+    return kind
+
+
+def make_executor(context=None):
+    context = context or rclpy.get_default_context()
+    if executor_kind() == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
+def spin(node, executor=None) -> None:
+    """rclpy.spin on the process's executor (make_executor), always with a timeout (timers);
+    the garbage collector is frozen once the node is built (start-up's objects are never
+    scanned again) and runs only its young generation, once per second, between callbacks."""
+    executor = executor or make_executor(node.context)
+    executor.add_node(node)
+    collector = QuietCollector()
+    try:
+        while executor.context.ok():
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+            collector.maybe_collect()
+    finally:
+        collector.restore()
+        executor.remove_node(node)
+
+
+class QuietCollector:
+    """No automatic garbage collection inside a loop: gc.freeze() after start-up, automatic
+    collection off, and the young generation collected at most once per `period_s`, when the
+    loop calls maybe_collect() at a moment of its choosing (cyclic garbage, rare here, is still
+    freed). RRCSIM_GC=auto keeps Python's automatic collector."""
+
+    def __init__(self, period_s: float = 1.0):
+        import time
+
+        self._clock = time.monotonic
+        self.period_s = period_s
+        self.enabled = os.environ.get("RRCSIM_GC", "quiet") != "auto"
+        self._next = self._clock() + period_s
+        if self.enabled:
+            gc.collect()
+            gc.freeze()
+            gc.disable()
+
+    def maybe_collect(self) -> None:
+        if self.enabled and self._clock() >= self._next:
+            gc.collect(0)
+            self._next = self._clock() + self.period_s
+
+    def restore(self) -> None:
+        if self.enabled:
+            gc.enable()

@@ -20,7 +20,7 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from rrc_description.drive_params import load_drives
 from rrc_description.ros_qos import COMMAND_QOS, STATE_QOS
-from rrc_description.ros_main import run_node
+from rrc_description.ros_main import run_node, spin
 from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns
 from rrc_description.payload import payload_estimate
 from rrc_description.ros_parameters import NodeParameters, Param
@@ -41,8 +41,8 @@ PARAMETERS = (  # read once at start
 
 
 class TorqueLoopNode(LifecycleNode):
-    def __init__(self):
-        super().__init__("torque_loop_node")
+    def __init__(self, **node_kwargs):  # node_kwargs: e.g. cli_args of a composed process (rrc_bringup.ros_compose)
+        super().__init__("torque_loop_node", **node_kwargs)
         params = NodeParameters(self, PARAMETERS)
         self.active = False
         self.hc_ns = int(round(params["hc_s"] * NS))
@@ -129,7 +129,8 @@ class TorqueLoopNode(LifecycleNode):
             self.last_answered, self.last_msg = stamp, out
 
 
-def _serve(node: TorqueLoopNode) -> int:
+def autostart(node: TorqueLoopNode) -> int:
+    """Configure / activate as the autostart parameter says; 0, or 2 for a bad value."""
     autostart = str(node.get_parameter("autostart").value).lower()
     if autostart not in ("true", "false", "configure"):
         node.get_logger().error(f"autostart must be true, false or configure, got {autostart!r}")
@@ -138,7 +139,14 @@ def _serve(node: TorqueLoopNode) -> int:
         node.trigger_configure()
         if autostart == "true":
             node.trigger_activate()
-    rclpy.spin(node)
+    return 0
+
+
+def _serve(node: TorqueLoopNode) -> int:
+    code = autostart(node)
+    if code:
+        return code
+    spin(node)  # ros_main.spin: the process's executor, no automatic gc inside the loop
     return 0
 
 

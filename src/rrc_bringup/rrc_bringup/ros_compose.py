@@ -1,0 +1,67 @@
+"""The plant and the 1 kHz discrete loop composed into one process (`rrcsim bringup --compose`),
+as ROS 2 components are: the nodes stay separate (their own names, parameters, topics, lifecycle),
+only the transport changes. Both are spun by the plant's executor in the plant's thread, so the
+loop's answer to each /joint_states is computed between two plant ticks, with no process switch
+and no crossing of the host's scheduler in the 1 kHz path (the middleware delivers intra-process).
+
+    python -m rrc_bringup.ros_compose '<json: [[module, [ros args...]], ...]>'   (the plant last)
+
+Each node gets its own command-line arguments (rclpy Node cli_args, global arguments ignored),
+as a component container loads each component with its own parameters.
+"""
+from __future__ import annotations
+
+import json
+import sys
+
+import rclpy
+from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.executors import ExternalShutdownException
+
+from rrc_description import realtime
+from rrc_description.ros_parameters import refuse_unknown
+
+COMPOSABLE = ("torque_loop_node.torque_loop_node",)
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    spec = json.loads(argv[0])
+    *others, (plant_module, plant_args) = spec
+    if plant_module != "arm_sim_node.arm_sim_node" or any(m not in COMPOSABLE for m, _ in others):
+        print(f"error: ros_compose takes {', '.join(COMPOSABLE)} and then arm_sim_node.arm_sim_node", file=sys.stderr)
+        return 2
+    realtime.apply_from_environment()
+    rclpy.init(args=["ros_compose"])
+    from arm_sim_node.arm_sim_node import ArmSimNode, _simulate
+    from torque_loop_node.torque_loop_node import TorqueLoopNode, autostart
+
+    nodes = []
+    try:
+        try:
+            for module, args in others:
+                node = TorqueLoopNode(cli_args=args, use_global_arguments=False)
+                refuse_unknown(node)
+                nodes.append(node)
+                code = autostart(node)
+                if code:
+                    return code
+            plant = ArmSimNode(cli_args=plant_args, use_global_arguments=False)
+            refuse_unknown(plant)
+        except (ValueError, TypeError, InvalidParameterTypeException) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        for node in nodes:
+            plant.spinner.add_node(node)  # the loop's callbacks run in the plant's thread, between ticks
+        code = _simulate(plant)
+        for node in nodes:
+            node.destroy_node()
+        return code
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 130
+    finally:
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
