@@ -126,6 +126,10 @@ def cmd_demo(args) -> int:
     return 0
 
 
+# real time asks SCHED_FIFO by default (issue 10: ECT p99 jitter 23 ms -> 0.13 ms on a loaded host); lockstep needs none
+DEFAULT_RT_PRIORITY = {"realtime": 50, "lockstep": 0}
+
+
 def cmd_bringup(args) -> int:
     from .bringup import run_graph
 
@@ -137,7 +141,8 @@ def cmd_bringup(args) -> int:
     standby = tuple(c for c in (args.standby or "").split(",") if c)
     record = run_graph(args.controller, args.case, args.repetitions, args.mode, say=_say(False), log_dir=args.logs,
                        params_file=args.params, record_dir=args.record, standby=standby, swaps=swaps,
-                       executor=args.executor, rt_priority=args.rt_priority, compose=args.compose)
+                       executor=args.executor,
+                       rt_priority=args.rt_priority if args.rt_priority is not None else DEFAULT_RT_PRIORITY[args.mode], compose=args.compose)
     if args.json != "-":
         if record["metrics"]:
             for k, v in record["metrics"].items():
@@ -259,9 +264,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--compose", action="store_true",
                    help="run the 1 kHz loop (CTDMF's torque_loop_node) in the plant's process, spun by its executor "
                         "(ROS 2 composition: separate nodes, intra-process transport)")
-    p.add_argument("--rt-priority", type=int, default=0, metavar="PRIO",
-                   help="real time: the 1 kHz path's processes ask SCHED_FIFO at PRIO (1-99) and mlockall; "
-                        "a refusal is reported, never fatal (default 0: neither; on a shared host FIFO preempts everyone)")
+    p.add_argument("--rt-priority", type=int, default=None, metavar="PRIO",
+                   help="the 1 kHz path's processes ask SCHED_FIFO at PRIO (1-99) and mlockall; a refusal is reported "
+                        "in the summary, never fatal (default: 50 in real time, 0 = neither in lockstep; FIFO preempts "
+                        "every other process of the host, which keeps 5%% of each core by the kernel's RT throttling)")
     p = sub.add_parser("swap", help="swap the running graph's controller (rrcsim swap --to ect [--at T]); see rrcsim swap -h",
                        add_help=False)
     p.add_argument("args", nargs=argparse.REMAINDER)
