@@ -112,12 +112,18 @@ class TorqueLoopNode(LifecycleNode):
                 self.states.pop(stale)
         for stamp in sorted(self.states):
             is_control = stamp % self.hc_ns == 0
-            if is_control and stamp not in self.demands:
-                return  # wait for this instant's Td
+            if is_control and stamp not in self.demands and not (self.started and max(self.states) > stamp):
+                # wait for this instant's Td. Lockstep always waits here (the plant sends no later
+                # state before this one is answered); in real time, once a later state is in, the
+                # Td is late: the loop keeps the last one and takes the late Td when it comes
+                return
             msg = self.states.pop(stamp)
             q, ts = joint_vector(msg, "position"), joint_vector(msg, "effort")
-            if is_control:
-                self.td = self.demands.pop(stamp)
+            newest = max((t for t in self.demands if t <= stamp), default=None)
+            if newest is not None:
+                self.td = self.demands.pop(newest)
+                for old in [t for t in self.demands if t < newest]:
+                    self.demands.pop(old)
                 self.loop.schedule(np.diag(inertia_matrix(self.model, self.data, q)))
                 if not self.started:
                     self.loop.activate(self.hold_scale * ts, ts)
