@@ -180,7 +180,7 @@ def _record(node: Recorder) -> int:
 
 
 def main(argv=None) -> int:
-    return run_node(Recorder, _record, argv)
+    return run_node(Recorder, _record, argv, own_signals=True)
 
 
 if __name__ == "__main__":

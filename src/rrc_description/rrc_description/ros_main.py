@@ -6,24 +6,56 @@ from __future__ import annotations
 
 import gc
 import os
+import signal
 import sys
+import threading
 from collections.abc import Callable
 
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from . import realtime
 
 from .ros_parameters import refuse_unknown
 
 
-def run_node(make_node: Callable, body: Callable | None = None, argv=None) -> int:
-    """Build the node with make_node(); run body(node) -> exit code, or spin until shut down."""
-    # before rclpy.init: the middleware's threads, created by it, inherit the policy and the lock
+SHUTDOWN_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+SIGNALLED = threading.Event()  # set once a shutdown signal has arrived
+
+
+def shutdown_on_signals() -> None:
+    """SIGINT and SIGTERM shut the default context down from a thread of ours (sigwait), not
+    through rclpy's signal handler; every spin here has a timeout and checks the context.
+
+    Why: rclpy 7.1's handler now and then takes a SIGTERM without shutting the context down
+    (seen here under load: 4 of 80 controller nodes terminated at random instants kept spinning,
+    SIGTERM caught, none pending; the suite's SIGTERM-then-wait steps hung on them). Call before
+    rclpy.init: blocked in this thread, the signals stay blocked in every thread the middleware
+    creates, so only the sigwait below receives them."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, SHUTDOWN_SIGNALS)
+
+    def wait() -> None:
+        signal.sigwait(SHUTDOWN_SIGNALS)
+        SIGNALLED.set()
+        rclpy.try_shutdown()
+
+    threading.Thread(target=wait, name="shutdown-on-signal", daemon=True).start()
+
+
+def run_node(make_node: Callable, body: Callable | None = None, argv=None, own_signals: bool = False) -> int:
+    """Build the node with make_node(); run body(node) -> exit code, or spin until shut down.
+    SIGINT/SIGTERM at any moment end it with exit code 130 (`shutdown_on_signals`), unless the
+    body handles them itself (`own_signals`: the recorder drains and closes its bag first)."""
+    # before rclpy.init: the middleware's threads, created by it, inherit the policy, the lock
+    # and the blocked signals
     realtime.apply_from_environment()
+    if not own_signals:
+        shutdown_on_signals()
     try:
-        rclpy.init(args=argv if argv is not None else sys.argv)
+        rclpy.init(args=argv if argv is not None else sys.argv,
+                   signal_handler_options=SignalHandlerOptions.ALL if own_signals else SignalHandlerOptions.NO)
     except RuntimeError as exc:  # rclpy's RCLError: e.g. a --params-file rcl cannot parse
         print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2
@@ -35,12 +67,14 @@ def run_node(make_node: Callable, body: Callable | None = None, argv=None) -> in
             # every refusal names its node (ParameterError: node, parameter, value, allowed)
             print(f"error: {exc}", file=sys.stderr)
             return 2
-        if body is not None:
-            return body(node)
-        spin(node)
-        return 0
+        code = body(node) if body is not None else spin(node) or 0
+        return 130 if SIGNALLED.is_set() else code
     except (KeyboardInterrupt, ExternalShutdownException):
         return 130
+    except Exception:
+        if not rclpy.ok():  # a signal shut the context down under a call in progress
+            return 130
+        raise
     finally:
         rclpy.try_shutdown()
 
