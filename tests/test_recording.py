@@ -13,6 +13,7 @@ import pytest
 import yaml
 
 from rrc_bringup.bag_tools import BagError, info, recover, score
+from rrc_bringup.bringup import RECORD_HISTORY
 from rrc_bringup.iso_run import run_iso
 
 from conftest import ros_env
@@ -53,6 +54,8 @@ def test_recorded_graph_loses_no_message(recorded):
     for topic in ("/desired_joint_states", "/desired_pose", "/torque_command"):
         assert len(_mcap_stamps(bag, topic)) == 865, topic
     assert len(_mcap_stamps(bag, "/tool_pose")) == 864  # the plant stops at 21.6 s, before that instant's pose
+    described = info(bag)  # and the bag itself says nothing was lost
+    assert described["gaps"] == {} and described["recording"]["lost"] == {} and described["recording"]["missing_ticks"] == {}
 
 
 def test_recorded_bag_is_jazzy_mcap_with_offered_qos(recorded):
@@ -79,26 +82,29 @@ def test_recorded_bag_scores_like_the_live_run_and_the_headless_run(recorded):
     assert described["run_info"]["controller"] == "ect" and described["topics"]["/clock"]["rate_hz"] == pytest.approx(1000.0, rel=1e-3)
 
 
-def _publish_burst(env: dict, n: int) -> dict:
-    """Publish n JointStates and Clocks as fast as rclpy can (far above 1 kHz), with the deep
-    history bring-up gives the 1 kHz publishers; returns what was sent."""
+def _publish_burst(env: dict, n: int, skip: tuple = ()) -> subprocess.CompletedProcess:
+    """Publish n JointStates and Clocks as fast as rclpy can (far above 1 kHz), with the KEEP_ALL
+    history bring-up gives the 1 kHz publishers (bringup.RECORD_HISTORY); the ticks in `skip` are
+    not sent (a publisher that lost them)."""
     code = f"""
 import time, rclpy
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from rrc_description.messages import joint_state, to_time
 rclpy.init()
 node = rclpy.create_node("burst")
-qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+qos = QoSProfile(history=HistoryPolicy.{RECORD_HISTORY.upper()}, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 pc, ps = node.create_publisher(Clock, "/clock", qos), node.create_publisher(JointState, "/joint_states", qos)
 t0 = time.monotonic()
 while (ps.get_subscription_count() < 1 or pc.get_subscription_count() < 1) and time.monotonic() - t0 < 20:
     rclpy.spin_once(node, timeout_sec=0.05)
 time.sleep(0.5)
+skip = set({list(skip)!r})
 for k in range({n}):
-    pc.publish(Clock(clock=to_time(k * 1e-3)))
-    ps.publish(joint_state(k * 1e-3, [0.0] * 7, [0.0] * 7, [0.0] * 7))
+    if k not in skip:
+        pc.publish(Clock(clock=to_time(k * 1e-3)))
+        ps.publish(joint_state(k * 1e-3, [0.0] * 7, [0.0] * 7, [0.0] * 7))
     if k % 500 == 499:
         time.sleep(0.25)   # 1 kHz on average, in bursts of 500
 ps.wait_for_all_acked(); pc.wait_for_all_acked()
@@ -151,6 +157,38 @@ def test_a_bag_cut_short_by_sigkill_is_reported_by_name(tmp_path):
     assert info(tmp_path / "recovered")["messages"] == sum(counts.values())
     stamps = sorted(_mcap_stamps(tmp_path / "recovered", "/joint_states"))
     assert stamps == [k * 1_000_000 for k in range(len(stamps))]  # a prefix of what was sent, nothing out of order
+
+
+def test_lost_messages_are_counted_and_reported_in_the_bag_and_by_rrcsim_info(tmp_path):
+    """A publisher that lost 98 ticks (3.402 .. 3.499 s, as issue 10 saw): the recorder cannot
+    have them, so it says so, in its summary and log, in the bag's metadata, and `rrcsim info`
+    reports the gap from the bag's own stamps and exits 1."""
+    env = ros_env()
+    bag = tmp_path / "bag"
+    rec = subprocess.Popen([sys.executable, "-m", "rrc_bringup.cli", "record", "--out", str(bag), "--topics", "/clock", "/joint_states"],
+                           env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        burst = _publish_burst(env, 4000, skip=tuple(range(3402, 3500)))
+        assert burst.returncode == 0, burst.stderr[-2000:]
+        time.sleep(1.0)
+        rec.send_signal(signal.SIGTERM)
+        out, _ = rec.communicate(timeout=60)
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+    assert rec.returncode == 0, out
+    summary = json.loads(out.split("recorder summary: ", 1)[1].splitlines()[0])
+    assert summary["written"] == {"/clock": 3902, "/joint_states": 3902}
+    assert summary["missing_ticks"] == {"/clock": 98, "/joint_states": 98}
+    assert summary["gaps"]["/joint_states"] == [[3.401, 3.5, 98]]
+    assert "messages lost: /joint_states jumps from 3.401 s to 3.500 s (98 ticks of 1 ms missing)" in out
+    described = info(bag)
+    assert described["gaps"] == {t: {"missing": 98, "spans_s": [[3.401, 3.5, 98]]} for t in ("/clock", "/joint_states")}
+    assert described["recording"]["missing_ticks"] == {"/clock": 98, "/joint_states": 98}
+    cli = subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "info", str(bag)], env=env, capture_output=True, text=True, timeout=120)
+    assert cli.returncode == 1, cli.stdout + cli.stderr
+    assert "LOST: /joint_states misses 98 ticks: 3.401 -> 3.500 s (98)" in cli.stdout
+    assert "recording incomplete: /clock misses 98 ticks" in cli.stderr
 
 
 def test_recorder_refuses_unknown_topics_and_an_existing_bag(tmp_path):

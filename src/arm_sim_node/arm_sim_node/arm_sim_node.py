@@ -91,7 +91,7 @@ class ArmSimNode(SwapHandling, Node):
         config = PlantConfig(mode=PLANT_MODE[key], dt_s=self.tick_s, friction_scale=friction, resolver_lsb_rad=resolver,
                              dac_lsb=tuple(dac))
         self.plant = FlexibleArmPlant(drives, config, beam)
-        # the 1 kHz topics take a deeper history when recorded (qos_overrides.<topic>.publisher.depth)
+        # the 1 kHz topics keep every sample when recorded (qos_overrides.<topic>.publisher.history: keep_all)
         deep = QoSOverridingOptions.with_default_policies()
         self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS, qos_overriding_options=deep)
         self.pub_state = self.create_publisher(JointState, "/joint_states", STATE_QOS, qos_overriding_options=deep)

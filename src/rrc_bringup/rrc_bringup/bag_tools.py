@@ -2,6 +2,7 @@
 ISO score of a bag alone (`rrcsim score`, `rrcsim info`). Uses rosbags only, never rclpy."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -104,9 +105,40 @@ def info(bag: Path | str) -> dict:
             t["rate_hz"] = t["count"] / duration if duration > 0 else None
         run_info = _run_info(reader, required=False)
         return {"path": str(bag), "duration_s": duration, "messages": reader.message_count, "topics": topics, "run_info": run_info,
-                "swaps": swaps(reader)}
+                "swaps": swaps(reader), "gaps": tick_gaps(reader), "recording": recording_losses(bag)}
     finally:
         reader.close()
+
+
+def tick_gaps(reader: AnyReader) -> dict:
+    """Missing ticks of the topics the plant publishes every tick (/clock, /joint_states), from
+    the bag's own stamps: {topic: {"missing": n, "spans_s": [[last s, next s, n], ...]}} (empty:
+    none). The tick is /clock's smallest step; a bag without /clock (headless) has no tick grid."""
+    stamps = {}
+    for topic in ("/clock", "/joint_states"):
+        conns = [c for c in reader.connections if c.topic == topic]
+        if conns:
+            stamps[topic] = np.unique(np.fromiter((ts for _, ts, _ in reader.messages(connections=conns)), dtype=np.int64))
+    clock = stamps.get("/clock")
+    if clock is None or len(clock) < 2:
+        return {}
+    tick = int(np.diff(clock).min())
+    out = {}
+    for topic, st in stamps.items():
+        steps = np.diff(st)
+        jumps = np.nonzero(steps > tick)[0]
+        if len(jumps):
+            spans = [[st[i] / 1e9, st[i + 1] / 1e9, int(steps[i] // tick - 1)] for i in jumps]
+            out[topic] = {"missing": int(sum(sp[2] for sp in spans)), "spans_s": spans[:20]}
+    return out
+
+
+def recording_losses(bag: Path | str) -> dict | None:
+    """What the live recorder counted as lost (ros_recorder: DDS message-lost events, missing
+    ticks), from the bag's metadata custom_data; None for a bag it did not write."""
+    meta = yaml.safe_load((Path(bag) / "metadata.yaml").read_text()).get("rosbag2_bagfile_information", {})
+    raw = (meta.get("custom_data") or {}).get("rrcsim.recording")
+    return json.loads(raw) if raw else None
 
 
 def _run_info(reader: AnyReader, required: bool = True) -> dict | None:

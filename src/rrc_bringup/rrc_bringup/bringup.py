@@ -178,16 +178,19 @@ class Graph:
                 p.wait()
 
 
-# Recording: the 1 kHz publishers keep 1 s of history and, in lockstep, the plant never runs more
-# than RECORDER_LAG_S ahead of what the recorder has written (see ros_recorder).
-RECORD_DEPTH = 1000
+# Recording: the 1 kHz publishers keep every sample until the recorder has acknowledged it
+# (KEEP_ALL; a full history makes publish wait, it never drops one) and, in lockstep, the plant
+# never runs more than RECORDER_LAG_S ahead of what the recorder has written (see ros_recorder).
+# Issue 10: with a KEEP_LAST history of 1000 a recorder that fell behind under load lost runs of
+# ~100-250 consecutive samples (DDS reported them lost: the writer had dropped them unacknowledged).
+RECORD_HISTORY = "keep_all"
 RECORDER_LAG_S = 0.1
 
 
 def recording_params(module: str) -> list[str]:
-    """What a node needs when the graph is recorded: deeper publisher history on its 1 kHz topics."""
+    """What a node needs when the graph is recorded: a KEEP_ALL publisher history on its 1 kHz topics."""
     topics = {"arm_sim_node": ("/clock", "/joint_states", "/diagnostics"), "torque_loop_node": ("/torque_command",)}
-    extra = [f"qos_overrides.{t}.publisher.depth:={RECORD_DEPTH}" for t in topics.get(module.split(".")[0], ())]
+    extra = [f"qos_overrides.{t}.publisher.history:={RECORD_HISTORY}" for t in topics.get(module.split(".")[0], ())]
     if module.startswith("arm_sim_node"):
         extra.append(f"recorder_lag_s:={RECORDER_LAG_S}")
     return extra

@@ -197,7 +197,21 @@ def cmd_info(args) -> int:
         print("run: " + ", ".join(f"{k}={out['run_info'][k]}" for k in ("controller", "hc_s", "repetitions") if k in out["run_info"]))
     for sw in out["swaps"]:
         print(f"swap at {sw['t_s']:.3f} s: {sw['from']} -> {sw['to']} {sw['result']}")
-    return 0
+    # a recording that lost messages says so, loudly, and exits 1
+    lost = []
+    for topic, g in sorted(out["gaps"].items()):
+        spans = ", ".join(f"{a:.3f} -> {b:.3f} s ({n})" for a, b, n in g["spans_s"][:5])
+        lost.append(f"{topic} misses {g['missing']} ticks: {spans}{' ...' if len(g['spans_s']) > 5 else ''}")
+    rec = out["recording"] or {}
+    for topic, n in sorted(rec.get("lost", {}).items()):
+        lost.append(f"the recorder was told by DDS that {n} messages of {topic} were lost")
+    for topic, n in sorted(rec.get("missing_ticks", {}).items()):
+        if topic not in out["gaps"]:
+            lost.append(f"the recorder saw {n} ticks of {topic} missing")
+    for line in lost:
+        print(f"LOST: {line}")
+        print(f"rrcsim info: recording incomplete: {line}", file=sys.stderr)
+    return 1 if lost else 0
 
 
 def cmd_recover(args) -> int:
@@ -268,7 +282,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("bag")
     p.add_argument("--json", metavar="FILE|-")
     p.set_defaults(func=cmd_score)
-    p = sub.add_parser("info", help="topics, counts, rates, duration and run description of a bag")
+    p = sub.add_parser("info", help="topics, counts, rates, duration and run description of a bag; messages it lost (exit 1)")
     p.add_argument("bag")
     p.set_defaults(func=cmd_info)
     p = sub.add_parser("recover", help="a complete bag from one cut short (the recorder killed): its complete chunks")

@@ -7,10 +7,17 @@ Timestamps: a message's own stamp (header or /clock, sim time), so a lockstep ba
 on every run; /run_info (no header) takes the newest /clock seen. A re-sent state (the plant
 re-sends the due state while it waits in lockstep) is recorded as often as it was sent.
 
-Never losing a message: publishers of 1 kHz topics are started with a deep history (bring-up
-sets `qos_overrides.<topic>.publisher.depth`), and in lockstep the plant waits at each command
-instant until the recorder reports (`/recorder/written`, rosgraph_msgs/Clock: every
-/joint_states up to that sim time is written) that it is at most `recorder_lag_s` behind.
+Never losing a message: the recorder's readers keep everything (KEEP_ALL), bring-up starts
+the 1 kHz publishers with a KEEP_ALL history (`qos_overrides.<topic>.publisher.history`), so a
+sample not yet acknowledged by this reader is never dropped from the writer (a KEEP_LAST writer
+did drop them when the recorder fell behind under load: issue 10, DDS reported them lost), and
+in lockstep the plant waits at each command instant until the recorder reports
+(`/recorder/written`, rosgraph_msgs/Clock: every /joint_states up to that sim time is written)
+that it is at most `recorder_lag_s` behind. Where a message is lost anyway (a publisher with a
+shallow history), it is counted, never hidden: DDS's message-lost events and the missing ticks
+of the 1 kHz topics (/clock, /joint_states: a stamp more than tick_s after the last) go into
+the summary, the log and the bag's metadata (custom_data `rrcsim.recording`), and `rrcsim info`
+reports them.
 Closes the bag on SIGINT/SIGTERM, and by itself (until_done) once the plant reported "done" or
 a fault and the graph has been quiet for quiet_s.
 """
@@ -27,6 +34,7 @@ from rosgraph_msgs.msg import Clock
 
 import rclpy
 from rclpy.experimental import EventsExecutor
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -41,6 +49,8 @@ from .bag_tools import GRAPH_TOPICS, TYPESTORE, header_stamp_ns
 
 PROGRESS_TOPIC = "/recorder/written"
 PROGRESS_EVERY_NS = 5_000_000  # report progress every 5 ms of sim time written
+TICK_TOPICS = ("/clock", "/joint_states")  # published every plant tick: a skipped stamp is a lost message
+CUSTOM_KEY = "rrcsim.recording"  # the bag metadata's custom_data entry with what was lost
 
 
 def _ros_type(msgtype: str):
@@ -67,6 +77,7 @@ class Recorder(Node):
         topics = list(self.declare_parameter("topics", [""]).value)
         self.until_done = self.declare_parameter("until_done", False).value
         self.quiet_s = self.declare_parameter("quiet_s", 1.0).value
+        self.tick_ns = int(round(self.declare_parameter("tick_s", 0.001).value * 1e9))
         topics = [t for t in topics if t] or list(GRAPH_TOPICS)
         unknown = [t for t in topics if t not in GRAPH_TOPICS]
         if not out:
@@ -91,9 +102,35 @@ class Recorder(Node):
             # KEEP_ALL, reliable: the reader never drops what the writer delivered
             qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
-            self.create_subscription(_ros_type(msgtype), topic, lambda raw, t=topic: self._on_message(t, raw), qos, raw=True)
-        self.pub_progress = self.create_publisher(Clock, PROGRESS_TOPIC, PROGRESS_QOS)  # its liveliness lease: the plant tells a dead recorder from a slow one
+            self.create_subscription(_ros_type(msgtype), topic, lambda raw, t=topic: self._on_message(t, raw), qos, raw=True,
+                                     event_callbacks=SubscriptionEventCallbacks(message_lost=lambda i, t=topic: self._on_lost(t, i)))
+        # its liveliness lease: the plant tells a dead recorder from a slow one
+        self.pub_progress = self.create_publisher(Clock, PROGRESS_TOPIC, PROGRESS_QOS)
         self.closed = False
+        self.lost = {t: 0 for t in topics}         # DDS message-lost events (samples the writer no longer had)
+        self.last_tick = {t: None for t in TICK_TOPICS if t in topics}
+        self.missing: dict[str, list[list[float]]] = {}  # tick topic -> [[last stamp s, next stamp s, ticks missing]]
+
+    def _on_lost(self, topic: str, info) -> None:
+        self.lost[topic] = int(info.total_count)
+        self.get_logger().error(f"messages lost: DDS reports {info.total_count_change} of {topic} lost before they reached the "
+                                f"recorder (total {info.total_count}); the bag will say so")
+
+    def _check_tick(self, topic: str, stamp: int) -> None:
+        last = self.last_tick[topic]
+        if last is not None and stamp > last + self.tick_ns:
+            n = (stamp - last) // self.tick_ns - 1
+            self.missing.setdefault(topic, []).append([last / 1e9, stamp / 1e9, int(n)])
+            self.get_logger().error(f"messages lost: {topic} jumps from {last / 1e9:.3f} s to {stamp / 1e9:.3f} s "
+                                    f"({n} ticks of {self.tick_ns / 1e6:g} ms missing); the bag will say so")
+        if last is None or stamp > last:
+            self.last_tick[topic] = stamp
+
+    def losses(self) -> dict:
+        """What did not reach the bag: {"lost": {topic: n}, "missing_ticks": {topic: n}, "gaps": {topic: [[from s, to s, n]]}}."""
+        return {"lost": {t: n for t, n in self.lost.items() if n},
+                "missing_ticks": {t: sum(g[2] for g in gaps) for t, gaps in self.missing.items()},
+                "gaps": {t: gaps[:20] for t, gaps in self.missing.items()}}
 
     def _connection(self, topic: str):
         conn = self.connections.get(topic)
@@ -113,6 +150,8 @@ class Recorder(Node):
         self.writer.write(self._connection(topic), self.clock_ns if stamp is None else stamp, raw)
         self.counts[topic] += 1
         self.last_message = time.monotonic()
+        if topic in self.last_tick:
+            self._check_tick(topic, stamp)
         if topic == "/joint_states" and stamp > self.written_ns:
             self.written_ns = stamp
             if stamp - self.reported_ns >= PROGRESS_EVERY_NS:
@@ -126,8 +165,9 @@ class Recorder(Node):
     def close(self) -> dict:
         if not self.closed:
             self.closed = True
+            self.writer.set_custom_data(CUSTOM_KEY, json.dumps(dict(self.losses(), written=dict(self.counts))))
             self.writer.close()
-        return {"bag": self.out, "written": dict(self.counts)}
+        return dict({"bag": self.out, "written": dict(self.counts)}, **self.losses())
 
 
 def _level(status) -> int:

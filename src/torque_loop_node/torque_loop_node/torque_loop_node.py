@@ -49,7 +49,7 @@ class TorqueLoopNode(LifecycleNode):
         self.loop = DiscreteModelFollowingLoop(drives)
         # the RRC loop holds a still link with Tc = S Ts (Eq. 3.55)
         self.hold_scale = np.array([disturbance_scale(d) for d in drives.joints])
-        # 1 kHz: a deeper history when recorded (qos_overrides./torque_command.publisher.depth)
+        # 1 kHz: a KEEP_ALL history when recorded (qos_overrides./torque_command.publisher.history)
         self.pub = self.create_publisher(JointState, "/torque_command", COMMAND_QOS,
                                          qos_overriding_options=QoSOverridingOptions.with_default_policies())
         self.create_subscription(JointState, "/torque_demand", self._on_demand, STATE_QOS)
