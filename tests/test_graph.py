@@ -223,3 +223,55 @@ raise SystemExit(0 if seen and max(seen) >= {t_s} else 1)
         return subprocess.run([sys.executable, "-c", code], env=env, timeout=hang_guard_s + 30).returncode == 0
     except subprocess.TimeoutExpired:
         return False
+
+
+def test_lockstep_waits_for_a_slow_controller_however_slow():
+    """A controller that takes 4 s of wall time for one answer (longer than any watchdog; its
+    process busy, not gone: DDS keeps its liveliness) is waited for: the run completes and its
+    states are those of the commands it got (lockstep never decides by wall time)."""
+    import rclpy
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    from rrc_description.messages import joint_state, to_ns
+    from rrc_description.ros_qos import COMMAND_QOS
+
+    env = _env()
+    old = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
+    os.environ.update({k: env[k] for k in old})
+    procs = [_start(env, "trajectory_node.trajectory_node", "repetitions:=1")]
+    rclpy.init()
+    answered, slow_ns = [], 100_000_000  # the answer to t = 0.1 s comes 4 s late
+    try:
+        node = Node("slow_controller")
+        pub = node.create_publisher(JointState, "/velocity_command", COMMAND_QOS)
+
+        def on_state(msg):
+            stamp = to_ns(msg.header.stamp)
+            if stamp % 25_000_000 or stamp in answered:
+                return
+            if stamp == slow_ns:
+                time.sleep(4.0)  # busy: no spin, no answer, for longer than any watchdog
+            pub.publish(joint_state(stamp / 1e9, velocity=[0.0] * 7))
+            answered.append(stamp)
+
+        node.create_subscription(JointState, "/joint_states", on_state, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        plant = _start(env, "arm_sim_node.arm_sim_node", "command:=velocity", "duration_s:=0.2", "watchdog_timeout_s:=0.5")
+        procs.append(plant)
+        deadline = time.monotonic() + 120  # hang guard
+        while plant.poll() is None and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.01)
+        assert plant.poll() is not None, "hang guard: the plant did not end its 0.2 s run within 120 s of wall time"
+        log = plant.stdout.read()
+    finally:
+        rclpy.try_shutdown()
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        _stop(procs)
+    assert plant.returncode == 0, log
+    assert slow_ns in answered and set(range(0, 200_000_000, 25_000_000)) <= set(answered), answered  # every instant, the slow one too
+    assert "arm disabled" not in log and "refused" not in log, log
