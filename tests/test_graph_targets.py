@@ -16,6 +16,8 @@ from rrc_description.messages import joint_state, to_ns
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 
+pytestmark = pytest.mark.hang_guard(300, "a lockstep plant and controller fed a bad path point by this test, and the plant's fault")
+
 BAD_T = 0.1  # s: the 5th control instant
 DURATION = 0.4
 

@@ -11,6 +11,8 @@ import pytest
 
 from conftest import ros_env
 
+pytestmark = pytest.mark.hang_guard(300, "node processes started with bad parameters to refuse them and exit, or a bring-up to end")
+
 
 def _start(module, *args, timeout=60):
     return subprocess.run([sys.executable, "-m", module, "--ros-args", *args], env=ros_env(), capture_output=True, text=True,
