@@ -187,6 +187,8 @@ class Graph:
                 p.wait()
 
 
+METRICS_HANG_GUARD_S = 120.0  # longest wait for the metrics node's result after the plant's end (a hang guard)
+
 # Recording: the 1 kHz publishers keep every sample until the recorder has acknowledged it
 # (KEEP_ALL; a full history makes publish wait, it never drops one) and, in lockstep, the plant
 # never runs more than RECORDER_LAG_S ahead of what the recorder has written (see ros_recorder).
@@ -296,9 +298,11 @@ def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mod
         metrics = None
         if fault is None:
             try:
-                metrics_proc.wait(timeout=30)
+                metrics_proc.wait(timeout=METRICS_HANG_GUARD_S)
                 metrics = json.loads(metrics_json.read_text())
-            except (subprocess.TimeoutExpired, OSError, json.JSONDecodeError) as exc:
+            except subprocess.TimeoutExpired:
+                fault = {"message": f"hang guard: metrics_node wrote no result within {METRICS_HANG_GUARD_S:g} s of wall time after the plant's end"}
+            except (OSError, json.JSONDecodeError) as exc:
                 fault = {"message": f"metrics_node gave no result: {exc}"}
         record = {"controller": controller, "case": case, "mode": mode, "metrics": metrics, "faults": [fault] if fault else [],
                   "sim_time_s": duration, "wall_time_s": wall, "logs": str(logs)}

@@ -51,6 +51,7 @@ from .bag_tools import GRAPH_TOPICS, TYPESTORE, header_stamp_ns
 PROGRESS_TOPIC = "/recorder/written"
 PROGRESS_EVERY_NS = 5_000_000  # report progress every 5 ms of sim time written
 TICK_TOPICS = ("/clock", "/joint_states")  # published every plant tick: a skipped stamp is a lost message
+DRAIN_QUIET_S, DRAIN_MAX_S = 0.5, 10.0  # on a stop signal: drain until quiet this long, at most this long
 CUSTOM_KEY = "rrcsim.recording"  # the bag metadata's custom_data entry with what was lost
 
 
@@ -210,9 +211,12 @@ def _record(node: Recorder) -> int:
             executor.spin_once(timeout_sec=0.05)
             if node.until_done and node.plant_finished and time.monotonic() - node.last_message > node.quiet_s:
                 break
-        # take what DDS already delivered before closing (a clean stop loses nothing in flight)
-        deadline = time.monotonic() + 0.5
-        while rclpy.ok() and time.monotonic() < deadline:
+        # take what DDS already delivered before closing (a clean stop loses nothing in flight):
+        # until nothing has come for DRAIN_QUIET_S (a recorder behind under load has a backlog),
+        # at most DRAIN_MAX_S (a publisher that keeps going)
+        start = time.monotonic()
+        while (rclpy.ok() and time.monotonic() - max(node.last_message, start) < DRAIN_QUIET_S
+               and time.monotonic() - start < DRAIN_MAX_S):
             executor.spin_once(timeout_sec=0.02)
     finally:
         summary = node.close()
