@@ -142,7 +142,11 @@ def test_a_bag_cut_short_by_sigkill_is_reported_by_name(tmp_path):
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         assert _publish_burst(env, 8000).returncode == 0  # ~2.3 MB: two complete 1 MiB chunks, then the cut
-        time.sleep(1.0)
+        # kill once the recorder has written its two complete chunks (it may be behind under load)
+        deadline = time.monotonic() + 120
+        while sum(f.stat().st_size for f in bag.glob("*.mcap")) < 2 * 2**20 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert sum(f.stat().st_size for f in bag.glob("*.mcap")) >= 2 * 2**20, "hang guard: the recorder wrote no 2 MiB within 120 s"
     finally:
         os.killpg(rec.pid, signal.SIGKILL)
         rec.wait()
