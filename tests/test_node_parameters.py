@@ -11,6 +11,8 @@ import pytest
 
 from conftest import ros_env
 
+pytestmark = pytest.mark.hang_guard(300, "node processes started with bad parameters to refuse them and exit, or a bring-up to end")
+
 
 _ENV: dict = {}
 

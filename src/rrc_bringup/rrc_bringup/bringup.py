@@ -200,16 +200,21 @@ class Graph:
                 p.wait()
 
 
-# Recording: the 1 kHz publishers keep 1 s of history and, in lockstep, the plant never runs more
-# than RECORDER_LAG_S ahead of what the recorder has written (see ros_recorder).
-RECORD_DEPTH = 1000
+METRICS_HANG_GUARD_S = 120.0  # longest wait for the metrics node's result after the plant's end (a hang guard)
+
+# Recording: the 1 kHz publishers keep every sample until the recorder has acknowledged it
+# (KEEP_ALL; a full history makes publish wait, it never drops one) and, in lockstep, the plant
+# never runs more than RECORDER_LAG_S ahead of what the recorder has written (see ros_recorder).
+# Issue 10: with a KEEP_LAST history of 1000 a recorder that fell behind under load lost runs of
+# ~100-250 consecutive samples (DDS reported them lost: the writer had dropped them unacknowledged).
+RECORD_HISTORY = "keep_all"
 RECORDER_LAG_S = 0.1
 
 
 def recording_params(module: str) -> list[str]:
-    """What a node needs when the graph is recorded: deeper publisher history on its 1 kHz topics."""
+    """What a node needs when the graph is recorded: a KEEP_ALL publisher history on its 1 kHz topics."""
     topics = {"arm_sim_node": ("/clock", "/joint_states", "/diagnostics"), "torque_loop_node": ("/torque_command",)}
-    extra = [f"qos_overrides.{t}.publisher.depth:={RECORD_DEPTH}" for t in topics.get(module.split(".")[0], ())]
+    extra = [f"qos_overrides.{t}.publisher.history:={RECORD_HISTORY}" for t in topics.get(module.split(".")[0], ())]
     if module.startswith("arm_sim_node"):
         extra.append(f"recorder_lag_s:={RECORDER_LAG_S}")
     return extra
@@ -326,9 +331,11 @@ def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mod
         metrics = None
         if fault is None:
             try:
-                metrics_proc.wait(timeout=30)
+                metrics_proc.wait(timeout=METRICS_HANG_GUARD_S)
                 metrics = json.loads(metrics_json.read_text())
-            except (subprocess.TimeoutExpired, OSError, json.JSONDecodeError) as exc:
+            except subprocess.TimeoutExpired:
+                fault = {"message": f"hang guard: metrics_node wrote no result within {METRICS_HANG_GUARD_S:g} s of wall time after the plant's end"}
+            except (OSError, json.JSONDecodeError) as exc:
                 fault = {"message": f"metrics_node gave no result: {exc}"}
         record = {"controller": controller, "case": case, "mode": mode, "metrics": metrics, "faults": [fault] if fault else [],
                   "sim_time_s": duration, "wall_time_s": wall, "logs": str(logs)}
