@@ -65,11 +65,6 @@ def _divides_periods(value: float, values: dict) -> None:
             raise ValueError(f"{name} = {values[name]:g} s must be a whole number of ticks")
 
 
-def _below_tick(value: float, values: dict) -> None:
-    if value >= values["tick_s"]:
-        raise ValueError(f"must be below tick_s = {values['tick_s']:g} s (the tick must still be stepped in time)")
-
-
 def _swap_items(value, values: dict) -> None:
     for item in (x for x in value if x):
         at, sep, to = item.partition(":")
@@ -98,10 +93,11 @@ PARAMETERS = (
           "(a controller still loading)", "s", low=0.0, low_open=True),
     Param("hang_guard_s", 300.0, "lockstep: longest wall-time wait for a command of a live controller, the recorder or a "
           "swap: a hang guard, never a deadline (a slow host is waited for)", "s", low=0.0, low_open=True),
-    Param("loop_answer_wait_s", 0.0006, "realtime, a command due every tick (the 1 kHz loop): after each state goes out, the "
-          "longest wall-time wait for its answer before the tick is stepped (the loop computes within the tick, as the "
-          "real one did; a late answer: the last command is held and counted)", "s", low=0.0, check=_below_tick,
-          constraint="below tick_s"),
+    # A fraction of the tick, not seconds: it must stay below the tick whatever tick_s is (a
+    # property test found a tick_s of 0.5 ms refused for the default wait of 0.6 ms).
+    Param("loop_answer_wait_ticks", 0.6, "realtime, a command due every tick (the 1 kHz loop): after each state goes out, the "
+          "longest wall-time wait for its answer before the tick is stepped, in ticks (the loop computes within the tick, "
+          "as the real one did; a late answer: the last command is held and counted)", "ticks", low=0.0, high=0.95),
     Param("duration_s", 0.0, "simulated time to run (0: until stopped)", "s", low=0.0),
     Param("hc_s", 0.025, "the motion controllers' period: poses are published and swaps happen at its multiples", "s",
           low=0.0, low_open=True, check=_multiple_of_tick, constraint="a multiple of tick_s"),
@@ -129,7 +125,7 @@ class ArmSimNode(SwapHandling, Node):
         self.mode, self.command_kind, self.torque_loop = v["mode"], v["command"], v["torque_loop"]
         self.tick_s, self.command_period_s, self.hc_s = v["tick_s"], v["command_period_s"], v["hc_s"]
         self.watchdog_s, self.startup_s, self.duration_s = v["watchdog_timeout_s"], v["startup_timeout_s"], v["duration_s"]
-        self.hang_guard_s, self.loop_answer_wait_s = v["hang_guard_s"], v["loop_answer_wait_s"]
+        self.hang_guard_s, self.loop_answer_wait_s = v["hang_guard_s"], v["loop_answer_wait_ticks"] * v["tick_s"]
         controller, swap_plan, payload = v["controller"], [x for x in v["swap_plan"] if x], v["payload"]
         self.require_pose_subscriber, self.recorder_lag_s = v["require_pose_subscriber"], v["recorder_lag_s"]
         key = (self.command_kind, self.torque_loop)
