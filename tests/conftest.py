@@ -87,6 +87,27 @@ def ros_env() -> dict:
                 AMENT_PREFIX_PATH=sys.prefix, OPENBLAS_NUM_THREADS="1")
 
 
+def rclpy_in_test(env: dict):
+    """rclpy initialised in this (the test's) process on the DDS domain of `env` (ros_env());
+    returns the function that shuts it down and restores the environment, for the test's finally."""
+    import rclpy
+
+    keys = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")
+    old = {k: os.environ.get(k) for k in keys}
+    os.environ.update({k: env[k] for k in keys})
+    rclpy.init()
+
+    def done() -> None:
+        rclpy.try_shutdown()
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+    return done
+
+
 @pytest.fixture(scope="session")
 def recorded(tmp_path_factory):
     """A recorded lockstep graph run (ECT, baseline, 1 repetition): (bring-up record, bag path)."""

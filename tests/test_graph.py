@@ -3,7 +3,6 @@ separate processes in lockstep reproduce the headless run exactly; in lockstep a
 never comes (startup_timeout_s) or dies (its liveliness lease runs out) disables the arm with a
 message naming the command, and a slow one is only waited for (issue 10: no outcome depends on
 the host's speed; wall-clock waits are hang guards that name what they waited for)."""
-import os
 import subprocess
 import sys
 import time
@@ -16,7 +15,7 @@ from rrc_description.drive_params import load_drives
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 
-from conftest import ros_env as _env  # noqa: E402  every test its own DDS domain
+from conftest import rclpy_in_test, ros_env as _env  # noqa: E402  every test its own DDS domain
 
 pytestmark = pytest.mark.hang_guard(300, "the node processes of a lockstep or real-time graph run to end (each plant run is bounded by its own named hang guard)")
 
@@ -48,9 +47,7 @@ def _record_run(env, plant_params, others, duration_s):
     from sensor_msgs.msg import JointState
 
     procs = [_start(env, *o) for o in others]
-    old = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
-    os.environ.update({k: env[k] for k in old})
-    rclpy.init()
+    done = rclpy_in_test(env)
     rec = {}
     try:
         node = Node("graph_test_probe")
@@ -87,12 +84,7 @@ def _record_run(env, plant_params, others, duration_s):
         output = plant.stdout.read() if plant.poll() is not None else ""
         return plant.returncode, output, rec
     finally:
-        rclpy.try_shutdown()
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+        done()
         _stop(procs)
 
 
@@ -238,10 +230,8 @@ def test_lockstep_waits_for_a_slow_controller_however_slow():
     from rrc_description.ros_qos import COMMAND_QOS
 
     env = _env()
-    old = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
-    os.environ.update({k: env[k] for k in old})
     procs = [_start(env, "trajectory_node.trajectory_node", "repetitions:=1")]
-    rclpy.init()
+    done = rclpy_in_test(env)
     answered, slow_ns = [], 100_000_000  # the answer to t = 0.1 s comes 4 s late
     try:
         node = Node("slow_controller")
@@ -265,12 +255,7 @@ def test_lockstep_waits_for_a_slow_controller_however_slow():
         assert plant.poll() is not None, "hang guard: the plant did not end its 0.2 s run within 120 s of wall time"
         log = plant.stdout.read()
     finally:
-        rclpy.try_shutdown()
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+        done()
         _stop(procs)
     assert plant.returncode == 0, log
     assert slow_ns in answered and set(range(0, 200_000_000, 25_000_000)) <= set(answered), answered  # every instant, the slow one too

@@ -1,6 +1,5 @@
 """Bad commands on the wire are refused at the plant's boundary, counted on /diagnostics, and
 never reach the plant's state (issue 4)."""
-import os
 import subprocess
 import sys
 import time
@@ -26,15 +25,13 @@ def test_bad_commands_are_refused_counted_and_harmless():
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    from conftest import ros_env
+    from conftest import rclpy_in_test, ros_env
 
     env = ros_env()
-    old = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
-    os.environ.update({k: env[k] for k in old})
     duration = 1.0
     args = lambda m, *p: [sys.executable, "-m", m, "--ros-args"] + [x for q in p for x in ("-p", q)]  # noqa: E731
     procs = [subprocess.Popen(args("trajectory_node.trajectory_node", "repetitions:=1"), env=env)]
-    rclpy.init()
+    done = rclpy_in_test(env)
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
     drives = load_drives()
     controller = MotionController("ect", CT_BASELINE, drives)
@@ -94,9 +91,7 @@ def test_bad_commands_are_refused_counted_and_harmless():
             rclpy.spin_once(node, timeout_sec=0.02)
         log = plant.stdout.read()
     finally:
-        rclpy.try_shutdown()
-        for k, v in old.items():
-            os.environ.pop(k, None) if v is None else os.environ.__setitem__(k, v)
+        done()
         for p in procs:
             if p.poll() is None:
                 p.terminate()

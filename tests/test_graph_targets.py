@@ -1,7 +1,6 @@
 """The graph checks the desired joint angles as the headless runner does (issue 10): a path point
 beyond a joint's position limit (or not finite), sent through the graph to a real controller and
 plant in lockstep, disables the arm with exactly the fault `closed_loop.simulate` gives."""
-import os
 import subprocess
 import sys
 import time
@@ -44,18 +43,16 @@ def test_out_of_limit_target_through_the_graph_gives_the_headless_fault(kind):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import String
 
-    from conftest import ros_env
+    from conftest import rclpy_in_test, ros_env
 
     path, desired = _bad_path(kind)
     ref = simulate("ect", ArmSetup(load_drives()), desired, DURATION)
     assert ref.fault is not None and ref.fault.time_s == pytest.approx(BAD_T)
     env = ros_env()
-    old = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
-    os.environ.update({k: env[k] for k in old})
     args = lambda m, *p: [sys.executable, "-m", m, "--ros-args"] + [x for q in p for x in ("-p", q)]  # noqa: E731
     procs = [subprocess.Popen(args("ct_controller_node.ct_controller_node", "autostart:=true"), env=env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
-    rclpy.init()
+    done = rclpy_in_test(env)
     states = {}
     try:
         node = Node("bad_path_tester")  # plays trajectory_node with a path that leaves the limits
@@ -91,9 +88,7 @@ def test_out_of_limit_target_through_the_graph_gives_the_headless_fault(kind):
             rclpy.spin_once(node, timeout_sec=0.01)
         log = plant.stdout.read()
     finally:
-        rclpy.try_shutdown()
-        for k, v in old.items():
-            os.environ.pop(k, None) if v is None else os.environ.__setitem__(k, v)
+        done()
         for p in procs:
             if p.poll() is None:
                 p.terminate()

@@ -1,26 +1,21 @@
 """The 1 kHz loop node's hand-over after a swap, driven through its callbacks (no DDS): inactive
 it answers nothing; activated, states from before its first control instant are dropped and it
 answers that instant as soon as both its state and its Td are in, then every tick."""
-import os
 
 import numpy as np
 
 from rrc_description.messages import joint_state, to_ns
 from trajectory_node.joint_path import START_POSTURE
 
-from conftest import ros_env
+from conftest import rclpy_in_test, ros_env
 import pytest
 
 pytestmark = pytest.mark.hang_guard(120, "the torque_loop_node process to answer the states and demands this test sends")
 
 
 def test_torque_loop_answers_its_first_instant_at_once_after_stale_states():
-    import rclpy
-
     env = ros_env()
-    old = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
-    os.environ.update({k: env[k] for k in old})
-    rclpy.init()
+    done = rclpy_in_test(env)
     try:
         from torque_loop_node.torque_loop_node import TorqueLoopNode
 
@@ -45,9 +40,4 @@ def test_torque_loop_answers_its_first_instant_at_once_after_stale_states():
         assert len(sent) == 2 and np.all(np.isfinite(sent[-1].effort))  # and every tick after
         node.destroy_node()
     finally:
-        rclpy.try_shutdown()
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+        done()

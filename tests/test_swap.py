@@ -17,7 +17,7 @@ from rrc_description.robot_model import build_model, inertia_matrix
 from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
 from torque_loop_node.drive_tf import disturbance_scale
 
-from conftest import ros_env
+from conftest import rclpy_in_test, ros_env
 
 pytestmark = pytest.mark.hang_guard(600, "rrcsim bringup of a graph with standby controllers, its swaps and their answers (the module's fixtures run two graphs)")
 
@@ -131,10 +131,7 @@ def test_a_swap_to_a_controller_with_invalid_gains_is_refused_and_the_old_one_ke
     instant and get the refusal with the reason; then ask for t = 0, which has passed by then,
     and get that rule's refusal (controller_wiring.PAST_SWAP_RULE); PD keeps the arm on the path.
     Neither answer depends on when the request arrived (the first is the same at any instant)."""
-    import os
     import re
-
-    import rclpy
 
     from arm_sim_node.controller_wiring import PAST_SWAP_RULE
     from rrc_bringup.ros_swap import swap
@@ -145,9 +142,7 @@ def test_a_swap_to_a_controller_with_invalid_gains_is_refused_and_the_old_one_ke
     graph = subprocess.Popen([sys.executable, "-m", "rrc_bringup.cli", "bringup", "--repetitions", "1", "--logs", str(tmp_path / "logs"),
                               "--json", "-", "--controller", "pd", "--standby", "ect", "--params", str(bad)],
                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    old = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
-    os.environ.update({k: env[k] for k in old})
-    rclpy.init()
+    done = rclpy_in_test(env)
     try:
         first = swap([(None, "ect")], wait_service_s=240.0, timeout_s=300.0)[0]
         late = swap([(0.0, "ect")], wait_service_s=240.0, timeout_s=300.0)[0]
@@ -155,12 +150,7 @@ def test_a_swap_to_a_controller_with_invalid_gains_is_refused_and_the_old_one_ke
     except subprocess.TimeoutExpired:
         pytest.fail("hang guard: the PD graph did not end within 400 s of wall time")
     finally:
-        rclpy.try_shutdown()
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+        done()
         if graph.poll() is None:
             graph.kill()
     assert graph.returncode == 0, err[-2000:]
