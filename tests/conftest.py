@@ -1,5 +1,7 @@
 """Shared fixtures: the packaged drive set and inertia envelope (computed once per session)."""
+import collections
 import os
+import tempfile
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("MPLBACKEND", "Agg")
@@ -51,31 +53,52 @@ def rng():
     return np.random.default_rng(1)
 
 
-_HELD_DOMAINS: list = []  # open lock files: a domain stays ours until this pytest process exits
+# DDS domains (1..100: safe ports on Linux) are claimed with an exclusive flock on a file in the
+# temp directory, so concurrent pytest sessions on one host (CI beside a developer) never share
+# one. A domain claimed during a test is held until COOL_DOWN_TESTS more tests have ended, so a
+# straggler of one test cannot talk to the next, and a session holds ~COOL_DOWN_TESTS domains, not
+# one per ROS test (the suite has more ROS tests than there are domains). The free domain used
+# longest ago (lock file's mtime, across sessions) is taken first.
+COOL_DOWN_TESTS = 20
+_THIS_TEST: list = []                          # lock files claimed during the running test
+_COOLING: collections.deque = collections.deque()  # per ended test, its lock files, oldest first
+
+
+def _lock_path(domain: int) -> str:
+    return os.path.join(tempfile.gettempdir(), f"rrcsim-ros-domain-{domain}.lock")
 
 
 def _claim_domain() -> int:
-    """A DDS domain (1..100) no other test of this or any concurrent pytest session holds.
-
-    Each domain is claimed with an exclusive flock on a file in the temp directory, kept until
-    the process ends, so two suites on one host (CI beside a developer) never share a domain and
-    a domain is never reused within a session (a straggler of one test cannot talk to the next).
-    """
+    """A DDS domain no test of this or any concurrent pytest session holds (see COOL_DOWN_TESTS)."""
     import fcntl
-    import tempfile
 
-    start = os.getpid() % 100
-    for k in range(100):
-        domain = (start + k) % 100 + 1
-        handle = open(os.path.join(tempfile.gettempdir(), f"rrcsim-ros-domain-{domain}.lock"), "w")
+    def last_used(domain: int) -> float:
+        try:
+            return os.stat(_lock_path(domain)).st_mtime
+        except OSError:
+            return 0.0
+
+    for domain in sorted(range(1, 101), key=last_used):
+        handle = open(_lock_path(domain), "a")
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             handle.close()
             continue
-        _HELD_DOMAINS.append(handle)
+        os.utime(_lock_path(domain))
+        _THIS_TEST.append(handle)
         return domain
     raise RuntimeError("all 100 ROS domains are held by running pytest sessions (files rrcsim-ros-domain-*.lock in the temp dir)")
+
+
+@pytest.fixture(autouse=True)
+def _domains_cool_down():
+    yield
+    _COOLING.append(list(_THIS_TEST))
+    _THIS_TEST.clear()
+    while len(_COOLING) > COOL_DOWN_TESTS:
+        for handle in _COOLING.popleft():
+            handle.close()  # releases the flock
 
 
 def ros_env() -> dict:

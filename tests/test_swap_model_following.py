@@ -3,7 +3,6 @@ takes over bumplessly and the arm finishes the ISO run under it."""
 import json
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -22,18 +21,20 @@ def _swap(env, to):
 
 @pytest.mark.hang_guard(GRAPH_HANG_GUARD_S + 60, "a PD graph with ECT and CTDMF standing by, three rrcsim swap answers and the end of the run")
 def test_pd_ect_ctdmf_pd_through_rrcsim_swap_completes(tmp_path):
-    """PD -> ECT -> CTDMF -> PD, each asked with `rrcsim swap` while the lockstep graph runs. When
-    each swap lands depends on when its request arrives, so only the outcome is asserted: three
-    swaps done, in order, at control instants; the run completes with no safety fault."""
+    """PD -> ECT -> CTDMF -> PD, each asked with `rrcsim swap` (next control instant) as soon as
+    the previous one is answered, while the lockstep graph runs. When each swap lands depends on
+    when its request arrives, so only the outcome is asserted: three swaps done, in order, at
+    control instants; the run completes with no safety fault. Five repetitions (72 s of sim
+    time) leave the three requests room on a slow host: lockstep waits for the controllers, so
+    the graph slows with the host and the requests with it."""
     env = ros_env()
-    graph = subprocess.Popen([sys.executable, "-m", "rrc_bringup.cli", "bringup", "--repetitions", "1", "--logs", str(tmp_path / "logs"),
+    graph = subprocess.Popen([sys.executable, "-m", "rrc_bringup.cli", "bringup", "--repetitions", "5", "--logs", str(tmp_path / "logs"),
                               "--json", "-", "--controller", "pd", "--standby", "ect,ctdmf"],
                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         answers = []
         for to in ("ect", "ctdmf", "pd"):
             answers.append(_swap(env, to))
-            time.sleep(1.0)  # spreads the swaps along the path; no outcome depends on it
         out, err = graph.communicate(timeout=GRAPH_HANG_GUARD_S)
     except subprocess.TimeoutExpired:
         pytest.fail(f"hang guard: the swapped graph did not end within {GRAPH_HANG_GUARD_S} s of wall time")
