@@ -185,7 +185,7 @@ def test_lost_messages_are_counted_and_reported_in_the_bag_and_by_rrcsim_info(tm
     assert summary["written"] == {"/clock": 3902, "/joint_states": 3902}
     assert summary["missing_ticks"] == {"/clock": 98, "/joint_states": 98}
     assert summary["gaps"]["/joint_states"] == [[3.401, 3.5, 98]]
-    assert "messages lost: /joint_states jumps from 3.401 s to 3.500 s (98 ticks of 1 ms missing)" in out
+    assert "messages lost: /joint_states misses 98 ticks: 3.401 -> 3.500 s (98); the bag says so" in out
     described = info(bag)
     assert described["gaps"] == {t: {"missing": 98, "spans_s": [[3.401, 3.5, 98]]} for t in ("/clock", "/joint_states")}
     assert described["recording"]["missing_ticks"] == {"/clock": 98, "/joint_states": 98}

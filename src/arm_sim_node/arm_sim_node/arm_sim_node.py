@@ -546,8 +546,12 @@ def _simulate(node: ArmSimNode) -> int:
     # the last ticks must reach every reliable reader (a recorder) before the process goes
     from rclpy.duration import Duration
 
+    # recorded: as long as the recorder needs (a hang guard; it is behind under load); else briefly
+    wait_s = node.hang_guard_s if node.recorder_lag_s > 0 else 5.0
     for pub in (node.pub_clock, node.pub_state, node.pub_pose, node.pub_diag):
-        pub.wait_for_all_acked(Duration(seconds=5.0))
+        if not pub.wait_for_all_acked(Duration(seconds=wait_s)) and node.recorder_lag_s > 0:
+            node.get_logger().error(f"messages lost: {pub.topic_name} not acknowledged by every reader within {wait_s:g} s "
+                                    "(hang guard); the recorder may miss the last ticks")
     node.destroy_node()
     return code
 

@@ -143,23 +143,33 @@ def info(bag: Path | str) -> dict:
 
 def tick_gaps(reader: AnyReader) -> dict:
     """Missing ticks of the topics the plant publishes every tick (/clock, /joint_states), from
-    the bag's own stamps: {topic: {"missing": n, "spans_s": [[last s, next s, n], ...]}} (empty:
-    none). The tick is /clock's smallest step; a bag without /clock (headless) has no tick grid."""
+    the bag's own stamps (`stamp_gaps`); a bag without /clock (headless) has no tick grid."""
     stamps = {}
-    for topic in ("/clock", "/joint_states"):
+    for topic in TICK_TOPICS:
         conns = [c for c in reader.connections if c.topic == topic]
         if conns:
-            stamps[topic] = np.unique(np.fromiter((ts for _, ts, _ in reader.messages(connections=conns)), dtype=np.int64))
-    clock = stamps.get("/clock")
-    if clock is None or len(clock) < 2:
+            stamps[topic] = [ts for _, ts, _ in reader.messages(connections=conns)]
+    return stamp_gaps(stamps) if "/clock" in stamps else {}
+
+
+TICK_TOPICS = ("/clock", "/joint_states")  # published every plant tick: a skipped stamp is a lost message
+
+
+def stamp_gaps(stamps: dict) -> dict:
+    """{topic: stamps ns} of the tick topics -> {topic: {"missing": n, "spans_s": [[last s, next s,
+    n], ...]}} for the topics with missing ticks. The tick is /clock's smallest step (1 ms from the
+    plant, 10 ms from `rrcsim replay --clock 100`); a re-sent stamp is no gap."""
+    clock = np.unique(np.asarray(stamps.get("/clock", ()), dtype=np.int64))
+    if len(clock) < 2:
         return {}
     tick = int(np.diff(clock).min())
     out = {}
-    for topic, st in stamps.items():
+    for topic, values in stamps.items():
+        st = np.unique(np.asarray(values, dtype=np.int64))
         steps = np.diff(st)
         jumps = np.nonzero(steps > tick)[0]
         if len(jumps):
-            spans = [[st[i] / 1e9, st[i + 1] / 1e9, int(steps[i] // tick - 1)] for i in jumps]
+            spans = [[int(st[i]) / 1e9, int(st[i + 1]) / 1e9, int(steps[i] // tick - 1)] for i in jumps]
             out[topic] = {"missing": int(sum(sp[2] for sp in spans)), "spans_s": spans[:20]}
     return out
 

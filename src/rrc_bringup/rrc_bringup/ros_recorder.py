@@ -15,7 +15,7 @@ in lockstep the plant waits at each command instant until the recorder reports
 (`/recorder/written`, rosgraph_msgs/Clock: every /joint_states up to that sim time is written)
 that it is at most `recorder_lag_s` behind. Where a message is lost anyway (a publisher with a
 shallow history), it is counted, never hidden: DDS's message-lost events and the missing ticks
-of the 1 kHz topics (/clock, /joint_states: a stamp more than tick_s after the last) go into
+of the tick topics (/clock, /joint_states: a step longer than /clock's tick) go into
 the summary, the log and the bag's metadata (custom_data `rrcsim.recording`), and `rrcsim info`
 reports them.
 Closes the bag on SIGINT/SIGTERM, and by itself (until_done) once the plant reported "done" or
@@ -24,6 +24,7 @@ a fault and the graph has been quiet for quiet_s.
 from __future__ import annotations
 
 import json
+from array import array
 import signal
 import sys
 import time
@@ -46,11 +47,10 @@ from rrc_description.ros_main import run_node
 from rrc_description.ros_parameters import NodeParameters, Param
 from rrc_description.ros_qos import PROGRESS_QOS
 
-from .bag_tools import GRAPH_TOPICS, TYPESTORE, header_stamp_ns
+from .bag_tools import GRAPH_TOPICS, TICK_TOPICS, TYPESTORE, header_stamp_ns, stamp_gaps
 
 PROGRESS_TOPIC = "/recorder/written"
 PROGRESS_EVERY_NS = 5_000_000  # report progress every 5 ms of sim time written
-TICK_TOPICS = ("/clock", "/joint_states")  # published every plant tick: a skipped stamp is a lost message
 DRAIN_QUIET_S, DRAIN_MAX_S = 0.5, 10.0  # on a stop signal: drain until quiet this long, at most this long
 CUSTOM_KEY = "rrcsim.recording"  # the bag metadata's custom_data entry with what was lost
 
@@ -91,8 +91,6 @@ PARAMETERS = (  # read once at start
           constraint="topics of " + ", ".join(GRAPH_TOPICS)),
     Param("until_done", False, "close the bag once the plant reported done or a fault and the graph has been quiet quiet_s"),
     Param("quiet_s", 1.0, "how long the graph must be quiet before an until_done recorder closes", "s", low=0.0, low_open=True),
-    Param("tick_s", 0.001, "the plant's tick: /clock or /joint_states stamps further apart are missing messages, counted", "s",
-          low=0.0, low_open=True),
 )
 
 
@@ -101,7 +99,6 @@ class Recorder(Node):
         super().__init__("recorder")
         v = NodeParameters(self, PARAMETERS)
         out, self.until_done, self.quiet_s = v["out"], v["until_done"], v["quiet_s"]
-        self.tick_ns = int(round(v["tick_s"] * 1e9))
         topics = [t for t in v["topics"] if t] or list(GRAPH_TOPICS)
         self.writer = Writer(Path(out), version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
@@ -125,29 +122,19 @@ class Recorder(Node):
         self.pub_progress = self.create_publisher(Clock, PROGRESS_TOPIC, PROGRESS_QOS)
         self.closed = False
         self.lost = {t: 0 for t in topics}         # DDS message-lost events (samples the writer no longer had)
-        self.last_tick = {t: None for t in TICK_TOPICS if t in topics}
-        self.missing: dict[str, list[list[float]]] = {}  # tick topic -> [[last stamp s, next stamp s, ticks missing]]
+        self.tick_stamps = {t: array("q") for t in TICK_TOPICS if t in topics}  # for the missing ticks, at close
 
     def _on_lost(self, topic: str, info) -> None:
         self.lost[topic] = int(info.total_count)
         self.get_logger().error(f"messages lost: DDS reports {info.total_count_change} of {topic} lost before they reached the "
                                 f"recorder (total {info.total_count}); the bag will say so")
 
-    def _check_tick(self, topic: str, stamp: int) -> None:
-        last = self.last_tick[topic]
-        if last is not None and stamp > last + self.tick_ns:
-            n = (stamp - last) // self.tick_ns - 1
-            self.missing.setdefault(topic, []).append([last / 1e9, stamp / 1e9, int(n)])
-            self.get_logger().error(f"messages lost: {topic} jumps from {last / 1e9:.3f} s to {stamp / 1e9:.3f} s "
-                                    f"({n} ticks of {self.tick_ns / 1e6:g} ms missing); the bag will say so")
-        if last is None or stamp > last:
-            self.last_tick[topic] = stamp
-
     def losses(self) -> dict:
         """What did not reach the bag: {"lost": {topic: n}, "missing_ticks": {topic: n}, "gaps": {topic: [[from s, to s, n]]}}."""
+        gaps = stamp_gaps(self.tick_stamps)
         return {"lost": {t: n for t, n in self.lost.items() if n},
-                "missing_ticks": {t: sum(g[2] for g in gaps) for t, gaps in self.missing.items()},
-                "gaps": {t: gaps[:20] for t, gaps in self.missing.items()}}
+                "missing_ticks": {t: g["missing"] for t, g in gaps.items()},
+                "gaps": {t: g["spans_s"] for t, g in gaps.items()}}
 
     def _connection(self, topic: str):
         conn = self.connections.get(topic)
@@ -167,8 +154,8 @@ class Recorder(Node):
         self.writer.write(self._connection(topic), self.clock_ns if stamp is None else stamp, raw)
         self.counts[topic] += 1
         self.last_message = time.monotonic()
-        if topic in self.last_tick:
-            self._check_tick(topic, stamp)
+        if topic in self.tick_stamps:
+            self.tick_stamps[topic].append(stamp)
         if topic == "/joint_states" and stamp > self.written_ns:
             self.written_ns = stamp
             if stamp - self.reported_ns >= PROGRESS_EVERY_NS:
@@ -182,7 +169,11 @@ class Recorder(Node):
     def close(self) -> dict:
         if not self.closed:
             self.closed = True
-            self.writer.set_custom_data(CUSTOM_KEY, json.dumps(dict(self.losses(), written=dict(self.counts))))
+            losses = self.losses()
+            for topic, spans in losses["gaps"].items():
+                self.get_logger().error(f"messages lost: {topic} misses {losses['missing_ticks'][topic]} ticks: "
+                                        + ", ".join(f"{a:.3f} -> {b:.3f} s ({n})" for a, b, n in spans[:5]) + "; the bag says so")
+            self.writer.set_custom_data(CUSTOM_KEY, json.dumps(dict(losses, written=dict(self.counts))))
             self.writer.close()
         return dict({"bag": self.out, "written": dict(self.counts)}, **self.losses())
 

@@ -20,7 +20,7 @@ from rosgraph_msgs.msg import Clock
 
 import rclpy
 from rclpy.duration import Duration
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from rrc_description.messages import to_ns, to_time
 from rrc_description.ros_qos import CLOCK_QOS, COMMAND_QOS, COMMAND_TOPICS
@@ -28,16 +28,22 @@ from rrc_description.ros_qos import CLOCK_QOS, COMMAND_QOS, COMMAND_TOPICS
 from .bag_tools import BagError, GRAPH_TOPICS, bag_messages
 from .ros_recorder import _ros_type
 
-DEPTH = 1000  # a whole second at 1 kHz: a slow subscriber is never overrun at --rate 1
+ACK_HANG_GUARD_S = 120.0  # longest wait for every subscriber to acknowledge the last messages
+DEPTH = 1000  # best-effort topics only: a whole second at 1 kHz
+# reliable topics keep every message until each subscriber has acknowledged it (KEEP_ALL): a
+# KEEP_LAST writer drops unacknowledged ones when a subscriber falls behind under load (issue 10)
 
 
 def _qos(offered, command: bool = False) -> QoSProfile:
     latched = bool(offered) and all(q.durability.value == int(DurabilityPolicy.TRANSIENT_LOCAL) for q in offered)
     best_effort = bool(offered) and all(q.reliability.value == int(ReliabilityPolicy.BEST_EFFORT) for q in offered)
     if command:
-        return QoSProfile(depth=DEPTH, reliability=ReliabilityPolicy.RELIABLE, liveliness=COMMAND_QOS.liveliness,
+        return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE, liveliness=COMMAND_QOS.liveliness,
                           liveliness_lease_duration=COMMAND_QOS.liveliness_lease_duration)
-    return QoSProfile(depth=DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+    if best_effort:
+        return QoSProfile(depth=DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
@@ -50,7 +56,9 @@ class Replayer:
         # a command topic offers the liveliness lease the plant requests (ros_qos), or no plant would match it
         self.pubs = {t: node.create_publisher(_ros_type(types[t]), t, _qos(offered[t], t in COMMAND_TOPICS)) for t in types}
         self.t0 = min(m[1] for m in self.messages if m[0] != "/run_info")
-        self.pub_clock = node.create_publisher(Clock, "/clock", CLOCK_QOS) if clock_hz else None
+        # every tick reaches a recorder (a depth-1 /clock dropped the ones it had not acknowledged)
+        self.pub_clock = node.create_publisher(Clock, "/clock", QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)) \
+            if clock_hz else None
         self.clock_hz = clock_hz
         self.sent = 0
 
@@ -148,8 +156,14 @@ def main(argv=None) -> int:
             player.play_following(args.timeout)
         else:
             player.play_timed(args.rate)
-        for p in player.pubs.values():
-            p.wait_for_all_acked(Duration(seconds=5.0))
+        # every subscriber must have acknowledged every message before the process goes (its
+        # history goes with it): a recorder behind under load takes its time; a hang guard only
+        pubs = list(player.pubs.values()) + ([player.pub_clock] if player.pub_clock is not None else [])
+        unacked = [p.topic_name for p in pubs if not p.wait_for_all_acked(Duration(seconds=ACK_HANG_GUARD_S))]
+        if unacked:
+            print(f"rrcsim replay: error: {', '.join(unacked)} not acknowledged by every subscriber within {ACK_HANG_GUARD_S:g} s "
+                  f"(hang guard): a subscriber may have missed messages", file=sys.stderr)
+            return 1
         print(f"replayed {player.sent} messages from {args.bag}", flush=True)
         return 0
     except (BagError, RuntimeError) as exc:
