@@ -151,7 +151,8 @@ def test_realtime_run_is_paced_by_the_wall_clock_and_reports_jitter():
 
     code, log = _run_plant_realtime(_env(), [("trajectory_node.trajectory_node", "repetitions:=1"),
                                              ("ct_controller_node.ct_controller_node", "law:=pd", "kp:=6.0", "autostart:=true")],
-                                    ["command:=velocity", "duration_s:=10.0"])
+                                    # the watchdog is tested elsewhere; here a host stall must not end the run
+                                    ["command:=velocity", "duration_s:=10.0", "watchdog_timeout_s:=60.0"])
     assert code == 0, log
     summary = json.loads(log.split("realtime summary: ", 1)[1].splitlines()[0])
     assert summary["ticks"] == 10000

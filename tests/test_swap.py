@@ -192,8 +192,11 @@ def test_the_past_swap_rule():
 
 def test_one_swap_in_real_time(tmp_path):
     """ECT -> PD in real time at 3 s (queued at start: a request waiting in the plant's service
-    costs its 1 kHz loop on this 2-core host, README)."""
-    run, record = _bringup(tmp_path, "--controller", "ect", "--mode", "realtime", "--swap", "3:pd")
+    costs its 1 kHz loop on this 2-core host, README). The watchdog is tested elsewhere: here a
+    stall of a loaded host (seen: 1.4 s) must not disable the arm."""
+    patient = tmp_path / "patient.yaml"
+    patient.write_text("arm_sim_node:\n  ros__parameters:\n    watchdog_timeout_s: 60.0\n")
+    run, record = _bringup(tmp_path, "--controller", "ect", "--mode", "realtime", "--swap", "3:pd", "--params", str(patient))
     assert run.returncode == 0, run.stderr[-2000:]
     answer = record["swaps"][0]
     assert answer["result"] == "ok" and "swap ect -> pd at t=3." in answer["reason"]
