@@ -4,7 +4,8 @@ a rosbag2 bag as Jazzy writes it (MCAP, metadata v9, each topic's offered QoS as
 report it).
 
 Timestamps: a message's own stamp (header or /clock, sim time), so a lockstep bag is the same
-on every run; /run_info (no header) takes the newest /clock seen. A re-sent state (the plant
+on every run; /run_info (no header) takes the first /clock seen (0 before any): not the newest,
+which made its stamp depend on whether it or some /clock arrived first (issue 10). A re-sent state (the plant
 re-sends the due state while it waits in lockstep) is recorded as often as it was sent.
 
 Never losing a message: the recorder's readers keep everything (KEEP_ALL), bring-up starts
@@ -105,7 +106,7 @@ class Recorder(Node):
         self.out = out
         self.connections: dict[str, object] = {}
         self.counts = {t: 0 for t in topics}
-        self.clock_ns = 0
+        self.clock_ns = None  # the first /clock stamp seen
         self.written_ns = -1
         self.reported_ns = -PROGRESS_EVERY_NS
         self.last_message = time.monotonic()
@@ -150,8 +151,8 @@ class Recorder(Node):
             return
         stamp = header_stamp_ns(raw) if topic != "/run_info" else None
         if topic == "/clock":
-            self.clock_ns = max(self.clock_ns, stamp)
-        self.writer.write(self._connection(topic), self.clock_ns if stamp is None else stamp, raw)
+            self.clock_ns = stamp if self.clock_ns is None else self.clock_ns
+        self.writer.write(self._connection(topic), (self.clock_ns or 0) if stamp is None else stamp, raw)
         self.counts[topic] += 1
         self.last_message = time.monotonic()
         if topic in self.tick_stamps:
