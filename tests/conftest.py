@@ -110,6 +110,23 @@ def ros_env() -> dict:
                 AMENT_PREFIX_PATH=sys.prefix, OPENBLAS_NUM_THREADS="1")
 
 
+def stop_bringup(proc, grace_s: float = 60.0) -> None:
+    """End a `rrcsim bringup` the test started, if still running: SIGTERM first, so it tears its
+    nodes down (they run in sessions of their own: a SIGKILLed bring-up leaves them orphaned),
+    SIGKILL only if it has not ended within grace_s (a hang guard)."""
+    import signal
+    import subprocess
+
+    if proc.poll() is not None:
+        return
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.wait(timeout=grace_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
 def rclpy_in_test(env: dict):
     """rclpy initialised in this (the test's) process on the DDS domain of `env` (ros_env());
     returns the function that shuts it down and restores the environment, for the test's finally."""

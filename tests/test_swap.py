@@ -17,7 +17,7 @@ from rrc_description.robot_model import build_model, inertia_matrix
 from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
 from torque_loop_node.drive_tf import disturbance_scale
 
-from conftest import rclpy_in_test, ros_env
+from conftest import rclpy_in_test, ros_env, stop_bringup
 
 pytestmark = pytest.mark.hang_guard(600, "rrcsim bringup of a graph with standby controllers, its swaps and their answers (the module's fixtures run two graphs)")
 
@@ -151,8 +151,7 @@ def test_a_swap_to_a_controller_with_invalid_gains_is_refused_and_the_old_one_ke
         pytest.fail("hang guard: the PD graph did not end within 400 s of wall time")
     finally:
         done()
-        if graph.poll() is None:
-            graph.kill()
+        stop_bringup(graph)
     assert graph.returncode == 0, err[-2000:]
     assert not first["successful"]
     assert "ect_controller refused to configure" in first["reason"] and "kp must be positive" in first["reason"], first

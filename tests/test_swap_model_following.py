@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from conftest import ros_env
+from conftest import ros_env, stop_bringup
 
 GRAPH_HANG_GUARD_S = 500
 
@@ -39,8 +39,7 @@ def test_pd_ect_ctdmf_pd_through_rrcsim_swap_completes(tmp_path):
     except subprocess.TimeoutExpired:
         pytest.fail(f"hang guard: the swapped graph did not end within {GRAPH_HANG_GUARD_S} s of wall time")
     finally:
-        if graph.poll() is None:
-            graph.kill()
+        stop_bringup(graph)
     assert graph.returncode == 0, err[-3000:]
     assert [a["successful"] for a in answers] == [True, True, True], answers
     record = json.loads(out)
