@@ -110,6 +110,22 @@ def ros_env() -> dict:
                 AMENT_PREFIX_PATH=sys.prefix, OPENBLAS_NUM_THREADS="1")
 
 
+def stop_nodes(procs, grace_s: float = 10.0) -> None:
+    """End node processes a test started: SIGTERM to all, then SIGKILL what has not ended within
+    grace_s (a hang guard: nodes end on SIGTERM at any moment, ros_main.shutdown_on_signals)."""
+    import subprocess
+
+    for p in procs:
+        if p.poll() is None:
+            p.terminate()
+    for p in procs:
+        try:
+            p.wait(timeout=grace_s)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
 def stop_bringup(proc, grace_s: float = 60.0) -> None:
     """End a `rrcsim bringup` the test started, if still running: SIGTERM first, so it tears its
     nodes down (they run in sessions of their own: a SIGKILLed bring-up leaves them orphaned),

@@ -15,7 +15,7 @@ from rrc_description.drive_params import load_drives
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 
-from conftest import rclpy_in_test, ros_env as _env  # noqa: E402  every test its own DDS domain
+from conftest import rclpy_in_test, ros_env as _env, stop_nodes  # noqa: E402  every test its own DDS domain
 
 pytestmark = pytest.mark.hang_guard(300, "the node processes of a lockstep or real-time graph run to end (each plant run is bounded by its own named hang guard)")
 
@@ -25,18 +25,6 @@ def _start(env, module, *params):
     for p in params:
         args += ["-p", p]
     return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
-def _stop(procs):
-    for p in procs:
-        if p.poll() is None:
-            p.terminate()
-    for p in procs:
-        try:
-            p.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
 
 
 def _record_run(env, plant_params, others, duration_s):
@@ -85,7 +73,7 @@ def _record_run(env, plant_params, others, duration_s):
         return plant.returncode, output, rec
     finally:
         done()
-        _stop(procs)
+        stop_nodes(procs)
 
 
 @pytest.mark.parametrize("law, command", [("ect", "torque"), ("pd", "velocity")])
@@ -135,7 +123,7 @@ def _run_plant_realtime(env, others, params, timeout=120):
         plant = subprocess.run(args, env=env, capture_output=True, text=True, timeout=timeout)
         return plant.returncode, plant.stdout + plant.stderr
     finally:
-        _stop(procs)
+        stop_nodes(procs)
 
 
 def test_realtime_run_is_paced_by_the_wall_clock_and_reports_jitter():
@@ -188,7 +176,7 @@ def test_controller_killed_mid_run_disables_the_arm(mode):
             pytest.fail("hang guard: the plant did not disable the arm within 120 s of wall time after its controller was killed")
         log = plant.stdout.read()
     finally:
-        _stop(procs)
+        stop_nodes(procs)
     assert plant.returncode == 1, log
     if mode == "lockstep":
         assert ("lockstep: the velocity command stamped t=" in log and " will not come: no live publisher on /velocity_command "
@@ -257,7 +245,7 @@ def test_lockstep_waits_for_a_slow_controller_however_slow():
         log = plant.stdout.read()
     finally:
         done()
-        _stop(procs)
+        stop_nodes(procs)
     assert plant.returncode == 0, log
     assert slow_ns in answered and set(range(0, 200_000_000, 25_000_000)) <= set(answered), answered  # every instant, the slow one too
     assert "arm disabled" not in log and "refused" not in log, log

@@ -25,7 +25,7 @@ def test_bad_commands_are_refused_counted_and_harmless():
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    from conftest import rclpy_in_test, ros_env
+    from conftest import rclpy_in_test, ros_env, stop_nodes
 
     env = ros_env()
     duration = 1.0
@@ -92,10 +92,7 @@ def test_bad_commands_are_refused_counted_and_harmless():
         log = plant.stdout.read()
     finally:
         done()
-        for p in procs:
-            if p.poll() is None:
-                p.terminate()
-            p.wait(timeout=10)
+        stop_nodes(procs)
     assert plant.returncode == 0, log
     n = len([s for s in seen["answered"] if s < duration * 1e9])  # the final state at t = duration is not stepped
     assert n == 40

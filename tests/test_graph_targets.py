@@ -43,7 +43,7 @@ def test_out_of_limit_target_through_the_graph_gives_the_headless_fault(kind):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import String
 
-    from conftest import rclpy_in_test, ros_env
+    from conftest import rclpy_in_test, ros_env, stop_nodes
 
     path, desired = _bad_path(kind)
     ref = simulate("ect", ArmSetup(load_drives()), desired, DURATION)
@@ -89,10 +89,7 @@ def test_out_of_limit_target_through_the_graph_gives_the_headless_fault(kind):
         log = plant.stdout.read()
     finally:
         done()
-        for p in procs:
-            if p.poll() is None:
-                p.terminate()
-            p.wait(timeout=10)
+        stop_nodes(procs)
     assert plant.returncode == 1, log
     errors = [ln.split("]: ", 1)[-1] for ln in log.splitlines() if "[ERROR]" in ln]
     assert errors and errors[-1] == ref.fault.message, log  # the same text: joint, limit, value, bound, time
