@@ -14,11 +14,7 @@ from __future__ import annotations
 import json
 import sys
 
-import rclpy
-from rclpy.exceptions import InvalidParameterTypeException
-from rclpy.executors import ExternalShutdownException
-
-from rrc_description import realtime
+from rrc_description.ros_main import run_node
 from rrc_description.ros_parameters import refuse_unknown
 
 COMPOSABLE = ("torque_loop_node.torque_loop_node",)
@@ -31,36 +27,31 @@ def main(argv=None) -> int:
     if plant_module != "arm_sim_node.arm_sim_node" or any(m not in COMPOSABLE for m, _ in others):
         print(f"error: ros_compose takes {', '.join(COMPOSABLE)} and then arm_sim_node.arm_sim_node", file=sys.stderr)
         return 2
-    realtime.apply_from_environment()
-    rclpy.init(args=["ros_compose"])
     from arm_sim_node.arm_sim_node import ArmSimNode, _simulate
     from torque_loop_node.torque_loop_node import TorqueLoopNode, autostart
 
-    nodes = []
-    try:
-        try:
-            for module, args in others:
-                node = TorqueLoopNode(cli_args=args, use_global_arguments=False)
-                refuse_unknown(node)
-                nodes.append(node)
-                code = autostart(node)
-                if code:
-                    return code
-            plant = ArmSimNode(cli_args=plant_args, use_global_arguments=False)
-            refuse_unknown(plant)
-        except (ValueError, TypeError, InvalidParameterTypeException) as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 2
-        for node in nodes:
+    loops = []
+
+    def make_plant():
+        for _, args in others:
+            node = TorqueLoopNode(cli_args=args, use_global_arguments=False)
+            refuse_unknown(node)
+            loops.append(node)
+        return ArmSimNode(cli_args=plant_args, use_global_arguments=False)
+
+    def serve(plant) -> int:
+        for node in loops:
+            code = autostart(node)
+            if code:
+                return code
             plant.spinner.add_node(node)  # the loop's callbacks run in the plant's thread, between ticks
         code = _simulate(plant)
-        for node in nodes:
+        for node in loops:
             node.destroy_node()
         return code
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 130
-    finally:
-        rclpy.try_shutdown()
+
+    # the same start, signals and stop as every node (ros_main.run_node); refusals name their node
+    return run_node(make_plant, serve, argv=["ros_compose"])
 
 
 if __name__ == "__main__":
