@@ -253,6 +253,8 @@ def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mod
     from rrc_description.ros_main import EXECUTOR_ENV, EXECUTORS
     from rrc_description.realtime import MLOCK_ENV, SCHED_ENV
 
+    from .ros_compose import COMPOSABLE
+
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
     if executor not in EXECUTORS:
@@ -294,7 +296,7 @@ def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mod
         if record_dir:
             recorder = graph.start("rrc_bringup.ros_recorder", [f"out:={Path(record_dir).resolve()}", "until_done:=true"], logs)
             say(f"recording to {record_dir}")
-        joined = [(m, p) for m, p in nodes[:-1] if compose and m == "torque_loop_node.torque_loop_node"]
+        joined = [(m, p) for m, p in nodes[:-1] if compose and m in COMPOSABLE]
         for module, params in nodes[:-1]:
             if (module, params) in joined:
                 continue
