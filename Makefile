@@ -2,7 +2,7 @@
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 BIN := $(VENV)/bin
-PACKAGES := rrc_description torque_loop_node arm_sim_node ct_controller_node trajectory_node metrics_node rrc_bringup
+PACKAGES := rrc_description rrc_control rrc_ros torque_loop_node arm_sim_node ct_controller_node trajectory_node metrics_node rrc_bringup
 STAMP := $(VENV)/.rrcsim-setup
 # One BLAS thread per process: the plant's matrices are small, and threads only add overhead.
 export OPENBLAS_NUM_THREADS := 1

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("rrc_description", "torque_loop_node", "arm_sim_node", "ct_controller_node", "trajectory_node", "metrics_node", "rrc_bringup")
+PACKAGES = ("rrc_description", "rrc_control", "rrc_ros", "torque_loop_node", "arm_sim_node", "ct_controller_node", "trajectory_node", "metrics_node", "rrc_bringup")
 
 
 def _rrcsim(*args, timeout=300):

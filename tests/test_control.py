@@ -5,10 +5,11 @@ import pytest
 
 from arm_sim_node.plant import PlantConfig
 from ct_controller_node.backward_difference import BackwardDifference
-from ct_controller_node.control_laws import ControllerGains, GainError, MotionController
+from ct_controller_node.control_laws import MotionController
+from rrc_control.gains import ControllerGains, GainError
 from metrics_node.iso_metrics import PathSamples, circle_metrics
 from rrc_bringup.closed_loop import ArmSetup, simulate
-from rrc_bringup.schemes import Scheme
+from rrc_control.schemes import Scheme
 from rrc_description.payload import load_payload
 from rrc_description.robot_model import build_model, tool_pose
 

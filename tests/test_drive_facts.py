@@ -4,7 +4,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from torque_loop_node import drive_tf
+from rrc_control import drive_tf
 
 
 def test_joint1_drive_poles_tend_to_thesis_value(drives):

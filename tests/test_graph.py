@@ -190,7 +190,7 @@ def _wait_for_sim_time(env, t_s: float, hang_guard_s: float) -> bool:
     code = f"""
 import time, rclpy
 from rosgraph_msgs.msg import Clock
-from rrc_description.ros_qos import CLOCK_QOS
+from rrc_ros.ros_qos import CLOCK_QOS
 rclpy.init()
 node = rclpy.create_node("sim_time_probe")
 seen = []
@@ -215,8 +215,8 @@ def test_lockstep_waits_for_a_slow_controller_however_slow():
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    from rrc_description.messages import joint_state, to_ns
-    from rrc_description.ros_qos import COMMAND_QOS
+    from rrc_ros.messages import joint_state, to_ns
+    from rrc_ros.ros_qos import COMMAND_QOS
 
     env = _env()
     procs = [_start(env, "trajectory_node.trajectory_node", "repetitions:=1")]

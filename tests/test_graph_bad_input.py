@@ -6,11 +6,12 @@ import time
 
 import numpy as np
 
-from ct_controller_node.control_laws import CT_BASELINE, MotionController
+from ct_controller_node.control_laws import MotionController
+from rrc_control.gains import CT_BASELINE
 from rrc_bringup.closed_loop import ArmSetup, simulate
 from rrc_description.drive_params import load_drives
-from rrc_description.messages import joint_state, joint_vector, to_ns
-from rrc_description.ros_qos import COMMAND_QOS
+from rrc_ros.messages import joint_state, joint_vector, to_ns
+from rrc_ros.ros_qos import COMMAND_QOS
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 import pytest

@@ -11,7 +11,7 @@ import yaml
 
 from rrc_bringup.closed_loop import ArmSetup, simulate
 from rrc_description.drive_params import load_drives
-from rrc_description.messages import joint_state, to_ns
+from rrc_ros.messages import joint_state, to_ns
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 

@@ -4,7 +4,7 @@ answers that instant as soon as both its state and its Td are in, then every tic
 
 import numpy as np
 
-from rrc_description.messages import joint_state, to_ns
+from rrc_ros.messages import joint_state, to_ns
 from trajectory_node.joint_path import START_POSTURE
 
 from conftest import rclpy_in_test, ros_env

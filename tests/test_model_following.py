@@ -5,17 +5,17 @@ import numpy as np
 import pytest
 
 from rrc_bringup.model_facts import disturbance_inertias
-from torque_loop_node import drive_tf
+from rrc_control import drive_tf
 from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
-from torque_loop_node.disturbance import discrete_disturbance_step
-from torque_loop_node.model_following import (
+from rrc_control.disturbance import discrete_disturbance_step
+from rrc_control.model_following import (
     CTDMF_BASELINE,
     ModelFollowingSpec,
     continuous_design,
     discrete_design,
     robustness_M,
 )
-from torque_loop_node.pole_placement import DesignError, solve_diophantine
+from rrc_control.pole_placement import DesignError, solve_diophantine
 
 W = np.geomspace(1.0, 1e5, 3000)
 

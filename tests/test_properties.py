@@ -262,7 +262,7 @@ def test_parameter_file_is_taken_or_refused_naming_node_and_parameter(tmp_path_f
     from rclpy.node import Node
 
     from arm_sim_node.arm_sim_node import PARAMETERS
-    from rrc_description.ros_parameters import NodeParameters, refuse_unknown
+    from rrc_ros.ros_parameters import NodeParameters, refuse_unknown
     from rrc_description.validation import ParameterError
 
     path = tmp_path_factory.mktemp("params") / "p.yaml"

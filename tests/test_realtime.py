@@ -14,7 +14,7 @@ from conftest import ros_env
 
 pytestmark = pytest.mark.hang_guard(400, "a real-time bring-up of the CTDMF graph (21.6 s of wall time) or a probe process")
 
-PROBE = ("import json; from rrc_description import realtime; "
+PROBE = ("import json; from rrc_ros import realtime; "
          "print(json.dumps(realtime.apply_from_environment()))")
 
 

@@ -91,7 +91,7 @@ import time, rclpy
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from rrc_description.messages import joint_state, to_time
+from rrc_ros.messages import joint_state, to_time
 rclpy.init()
 node = rclpy.create_node("burst")
 qos = QoSProfile(history=HistoryPolicy.{RECORD_HISTORY.upper()}, depth=1000, reliability=ReliabilityPolicy.RELIABLE)

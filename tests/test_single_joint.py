@@ -7,7 +7,7 @@ import pytest
 from scipy.signal import ss2tf
 
 from rrc_bringup.single_joint import discrete_disturbance_gain, period_map
-from torque_loop_node import drive_tf
+from rrc_control import drive_tf
 
 
 def test_disturbance_numerator_equals_the_state_space_transfer_function(drives):

@@ -9,13 +9,14 @@ import numpy as np
 import pytest
 
 from arm_sim_node.safety import SafetyLimits
-from ct_controller_node.control_laws import CT_BASELINE, PD_BASELINE, MotionController
+from ct_controller_node.control_laws import MotionController
+from rrc_control.gains import CT_BASELINE, PD_BASELINE
 from rrc_bringup.bag_tools import TYPESTORE, path_errors, segment_scores, swaps, write_run_bag
 from rrc_bringup.iso_run import run_iso
 from rrc_description.drive_params import load_drives
 from rrc_description.robot_model import build_model, inertia_matrix
 from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
-from torque_loop_node.drive_tf import disturbance_scale
+from rrc_control.drive_tf import disturbance_scale
 
 from conftest import rclpy_in_test, ros_env, stop_bringup
 
@@ -129,11 +130,11 @@ def test_swap_to_ctdmf_hands_over_at_s_ts_then_runs_the_path_like_its_unswapped_
 def test_a_swap_to_a_controller_with_invalid_gains_is_refused_and_the_old_one_keeps_going(tmp_path):
     """Through the service, as another tool would call it: ask for ECT at the next control
     instant and get the refusal with the reason; then ask for t = 0, which has passed by then,
-    and get that rule's refusal (controller_wiring.PAST_SWAP_RULE); PD keeps the arm on the path.
+    and get that rule's refusal (swap_timing.PAST_SWAP_RULE); PD keeps the arm on the path.
     Neither answer depends on when the request arrived (the first is the same at any instant)."""
     import re
 
-    from arm_sim_node.controller_wiring import PAST_SWAP_RULE
+    from rrc_control.swap_timing import PAST_SWAP_RULE
     from rrc_bringup.ros_swap import swap
 
     env = ros_env()
@@ -168,7 +169,7 @@ def test_a_swap_to_a_controller_with_invalid_gains_is_refused_and_the_old_one_ke
 def test_the_past_swap_rule():
     """A swap's instant is the first control instant at or after at_s; it has passed once the plant
     has looked for swaps at that instant (it is then refused, never moved)."""
-    from arm_sim_node.controller_wiring import swap_has_passed, swap_instant
+    from rrc_control.swap_timing import swap_has_passed, swap_instant
 
     hc = HC_NS
     assert swap_instant(5_000_000_000, hc) == 5_000_000_000 and swap_instant(5_010_000_000, hc) == 5_025_000_000

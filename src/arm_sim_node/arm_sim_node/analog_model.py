@@ -58,7 +58,7 @@ N_INPUTS = 3 * NJ
 CMD, BIAS_LINK, BIAS_GEAR = slice(0, NJ), slice(NJ, 2 * NJ), slice(2 * NJ, 3 * NJ)
 
 
-def _miso_realisation(r, s, t):
+def miso_realisation(r, s, t):
     """Observable canonical form of Tc = (T/R) Td - (S/R) Ts, deg S = deg R = 3, deg T <= 3.
 
     Returns (A 3x3, B 3x2 for [Td, Ts], C 1x3, D 1x2)."""
@@ -111,7 +111,7 @@ class AnalogStack:
             b_mat[z_i, idx] = 1.0
         else:  # cmf
             for j, design in enumerate(cmf_designs):
-                ar, br, cr, dr = _miso_realisation(design.R, design.S, design.T)
+                ar, br, cr, dr = miso_realisation(design.R, design.S, design.T)
                 xr = lay.extra(0)[j] + np.arange(3)
                 a_mat[np.ix_(xr, xr)] = ar
                 b_mat[xr, j] += br[:, 0]                     # Td

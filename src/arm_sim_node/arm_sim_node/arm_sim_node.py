@@ -4,7 +4,7 @@ Publishes /clock and /joint_states every tick, /tool_pose at the command period,
 takes /torque_command (effort = Tc or Td) or /velocity_command (velocity = w_c).
 Real time (mode realtime): paced by the wall clock, the newest valid command held (ZOH), a
 watchdog, and a jitter/latency summary on /diagnostics at the end.
-Lockstep (default): at every tick where a command is due (every command_period_s) the plant
+Lockstep (default): at every tick where a command is due (the scheme's command period) the plant
 waits for the command stamped with that tick's measurement, then steps; between them the DAC
 holds the last command. No outcome depends on wall time: a slow controller is waited for; a dead
 one (no live publisher on the command topic: its DDS liveliness lease, ros_qos, ran out or it
@@ -32,24 +32,20 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
-from dataclasses import replace
-
-from rrc_description.drive_params import DriveSet, load_drives
-from rrc_description.ros_qos import COMMAND_QOS, PROGRESS_QOS, STATE_QOS, CLOCK_QOS, LATCHED_QOS
-from rrc_description import realtime
-from rrc_description.ros_main import QuietCollector, executor_kind, graph_subscribers, make_executor, run_node
-from rrc_description.ros_parameters import Param, NodeParameters
+from rrc_control.schemes import SCHEMES, plant_command, scheme as scheme_record
+from rrc_description.drive_params import load_drives
+from rrc_ros.ros_qos import COMMAND_QOS, PROGRESS_QOS, STATE_QOS, CLOCK_QOS, LATCHED_QOS
+from rrc_ros import realtime
+from rrc_ros.ros_main import QuietCollector, executor_kind, graph_subscribers, make_executor, run_node
+from rrc_ros.ros_parameters import Param, NodeParameters
 from rrc_description.k1607_reference import JOINT_NAMES
-from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns, to_time
-from rrc_description.payload import load_payload
+from rrc_ros.messages import MessageError, joint_state, joint_vector, to_ns, to_time
 
-from .controller_wiring import COMMAND_FIELD, COMMAND_TOPIC, WIRING, wiring
-from .plant import FlexibleArmPlant, PlantConfig
+from .plant import FlexibleArmPlant, arm_of_case
 from .ros_controller_switch import ControllerSwitch, SwapHandling
 
 NS = 1_000_000_000
 OVERRUN_S = 0.05  # real time: lateness (s) beyond which the plant re-anchors its wall clock
-PLANT_MODE = {("torque", "rrc"): "torque", ("torque", "cmf"): "cmf", ("velocity", "rrc"): "velocity"}
 
 
 def _multiple_of_tick(value: float, values: dict) -> None:
@@ -59,7 +55,7 @@ def _multiple_of_tick(value: float, values: dict) -> None:
 
 
 def _divides_periods(value: float, values: dict) -> None:
-    for name in ("command_period_s", "hc_s"):
+    for name in ("hc_s",):
         ticks = values[name] / value
         if abs(ticks - round(ticks)) > 1e-9 * max(1.0, ticks) or round(ticks) < 1:
             raise ValueError(f"{name} = {values[name]:g} s must be a whole number of ticks")
@@ -71,22 +67,20 @@ def _swap_items(value, values: dict) -> None:
         try:
             if not sep or not (float(at) >= 0 and float(at) < float("inf")):
                 raise ValueError("expected T_S:SCHEME with T_S >= 0")
-            wiring(to)
+            scheme_record(to)
         except ValueError as exc:
             raise ValueError(f"item {item!r}: expected T_S:SCHEME ({exc})") from None
 
 
-# Every parameter of the plant (rrc_description.ros_parameters), read once at start (read-only);
+# Every parameter of the plant (rrc_ros.ros_parameters), read once at start (read-only);
 # no upper bounds but the plant's own: none of these has a physical maximum.
 PARAMETERS = (
     Param("mode", "lockstep", "lockstep (wait for every due command) or realtime (wall-clock paced)", choices=("lockstep", "realtime")),
-    Param("command", "torque", "torque: /torque_command into the torque loops; velocity: /velocity_command into the velocity loops",
-          choices=("torque", "velocity")),
-    Param("torque_loop", "rrc", "rrc (the RRC lead loop) or cmf (plus the analog model-following loop)", choices=("rrc", "cmf")),
+    Param("scheme", "ect", "the control scheme active at start (rrc_control.schemes): it sets the analog loop, the command "
+          "topic and field, and the command period (hc_s, or every tick with the 1 kHz loop)", choices=tuple(SCHEMES)),
+    Param("case", "", "the test case's name, for the run's record (rrc_control.case)"),
     Param("tick_s", 0.001, "plant tick (1 kHz)", "s", low=0.0, low_open=True, check=_divides_periods,
-          constraint="divides command_period_s and hc_s"),
-    Param("command_period_s", 0.025, "period at which commands are due (1/hc, or 0.001 with the 1 kHz loop)", "s",
-          low=0.0, low_open=True, check=_multiple_of_tick, constraint="a multiple of tick_s"),
+          constraint="divides hc_s"),
     Param("watchdog_timeout_s", 2.0, "realtime: oldest command kept (lockstep waits for a live controller)", "s",
           low=0.0, low_open=True),
     Param("startup_timeout_s", 30.0, "longest wait for /run_info at start and for a first publisher of the command topic "
@@ -101,10 +95,11 @@ PARAMETERS = (
     Param("duration_s", 0.0, "simulated time to run (0: until stopped)", "s", low=0.0),
     Param("hc_s", 0.025, "the motion controllers' period: poses are published and swaps happen at its multiples", "s",
           low=0.0, low_open=True, check=_multiple_of_tick, constraint="a multiple of tick_s"),
-    Param("controller", "", "the scheme active at start, for runtime swaps (empty: no swaps)", choices=("", *WIRING)),
+    Param("switch_controllers", False, "serve runtime controller swaps (~/switch_controller; the controllers are the "
+          "lifecycle nodes <scheme>_controller)"),
     Param("swap_plan", [""], "swaps queued at start, each 'T_S:SCHEME' (deterministic in lockstep; the service takes more while running)",
-          check=_swap_items, constraint="items T_S:SCHEME, T_S >= 0 s, SCHEME one of " + ", ".join(WIRING)),
-    Param("payload", "none", "none or beam (the thesis's 12.2 kg beam at tool0)", choices=("none", "beam")),
+          check=_swap_items, constraint="items T_S:SCHEME, T_S >= 0 s, SCHEME one of " + ", ".join(SCHEMES)),
+    Param("payload_scale", 0.0, "payload at tool0: the thesis's 12.2 kg beam with its mass and inertia x this (0: none)", low=0.0),
     Param("require_pose_subscriber", False, "start only once /tool_pose has a subscriber (a metrics node)"),
     Param("recorder_lag_s", 0.0, "lockstep with a recorder: at each command instant wait until the recorder has written "
           "/joint_states up to this long ago (0: no recorder)", "s", low=0.0),
@@ -113,7 +108,7 @@ PARAMETERS = (
     Param("kc_scale", [1.0] * 7, "per-joint factor on each torque loop's Kc (hardware case)", low=0.0, low_open=True, length=7),
     Param("friction_scale", 0.0, "0: no Coulomb friction (Ch. 4); 1: the drive file's (Ch. 5)", low=0.0),
     Param("resolver_lsb_rad", 0.0, "resolver quantum (0: ideal)", "rad", low=0.0),
-    Param("dac_lsb", [0.0] * 7, "DAC quantum per joint in the command's unit, N m or rad/s (0: ideal)", low=0.0, length=7),
+    Param("dac_bits", 0, "DAC resolution over +/- the command limit (0: ideal)", "bit", low=0, high=24),
 )
 
 
@@ -122,23 +117,17 @@ class ArmSimNode(SwapHandling, Node):
     def __init__(self, **node_kwargs):  # node_kwargs: e.g. cli_args of a composed process (rrc_bringup.ros_compose)
         super().__init__("arm_sim_node", **node_kwargs)
         v = NodeParameters(self, PARAMETERS)
-        self.mode, self.command_kind, self.torque_loop = v["mode"], v["command"], v["torque_loop"]
-        self.tick_s, self.command_period_s, self.hc_s = v["tick_s"], v["command_period_s"], v["hc_s"]
+        self.mode, self.scheme, self.case = v["mode"], scheme_record(v["scheme"]), v["case"]
+        self.tick_s, self.hc_s = v["tick_s"], v["hc_s"]
+        self.command_period_s = self.scheme.command_period_s(self.hc_s, self.tick_s)
         self.watchdog_s, self.startup_s, self.duration_s = v["watchdog_timeout_s"], v["startup_timeout_s"], v["duration_s"]
         self.hang_guard_s, self.loop_answer_wait_s = v["hang_guard_s"], v["loop_answer_wait_ticks"] * v["tick_s"]
-        controller, swap_plan, payload = v["controller"], [x for x in v["swap_plan"] if x], v["payload"]
+        swap_plan = [x for x in v["swap_plan"] if x]
         self.require_pose_subscriber, self.recorder_lag_s = v["require_pose_subscriber"], v["recorder_lag_s"]
-        key = (self.command_kind, self.torque_loop)
-        if key not in PLANT_MODE:
-            raise ValueError(f"arm_sim_node: unsupported command={self.command_kind} with torque_loop={self.torque_loop}")
-        drives = load_drives(v["limits_file"] or load_drives.__defaults__[0])
-        # the Chapter 5 hardware-like arm: the controllers keep the nominal model, the plant differs
-        kc_scale, friction, resolver, dac = list(v["kc_scale"]), v["friction_scale"], v["resolver_lsb_rad"], list(v["dac_lsb"])
-        drives = DriveSet(tuple(replace(j, Kc=j.Kc * f) for j, f in zip(drives.joints, kc_scale)))
-        beam = load_payload() if payload == "beam" else None
-        config = PlantConfig(mode=PLANT_MODE[key], dt_s=self.tick_s, friction_scale=friction, resolver_lsb_rad=resolver,
-                             dac_lsb=tuple(dac))
-        self.plant = FlexibleArmPlant(drives, config, beam)
+        # the arm of the case (rrc_control.case), built as the headless runner builds it
+        nominal = load_drives(v["limits_file"] or load_drives.__defaults__[0])
+        drives, config, payload = arm_of_case(v, nominal, self.scheme.plant_loop, self.tick_s)
+        self.plant = FlexibleArmPlant(drives, config, payload)
         # the 1 kHz topics keep every sample when recorded (qos_overrides.<topic>.publisher.history: keep_all)
         deep = QoSOverridingOptions.with_default_policies()
         self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS, qos_overriding_options=deep)
@@ -157,11 +146,8 @@ class ArmSimNode(SwapHandling, Node):
             self.create_subscription(JointState, topic, lambda m, t=topic: self._on_command(m, t), COMMAND_QOS,
                                      event_callbacks=SubscriptionEventCallbacks(liveliness=lambda i, t=topic: self._on_liveliness(t, i)))
         self.switch = None
-        if controller:
-            if wiring(controller).plant_mode != PLANT_MODE[key]:
-                raise ValueError(f"arm_sim_node: controller={controller} needs the {wiring(controller).plant_mode} loop, "
-                                 f"not command={self.command_kind} with torque_loop={self.torque_loop}")
-            self.switch = ControllerSwitch(self, controller)
+        if v["switch_controllers"]:
+            self.switch = ControllerSwitch(self, self.scheme.name)
             if self.mode == "lockstep":  # the plant waits for the swap: its lifecycle calls are hang-guarded only
                 self.switch.call_timeout_s = self.hang_guard_s
             for item in swap_plan:
@@ -171,7 +157,7 @@ class ArmSimNode(SwapHandling, Node):
                 except ValueError as exc:
                     raise ValueError(f"arm_sim_node: swap_plan item {item!r}: expected T_S:SCHEME ({exc})") from None
         elif swap_plan:
-            raise ValueError("arm_sim_node: swap_plan needs the parameter controller (the scheme active at start)")
+            raise ValueError("arm_sim_node: swap_plan needs switch_controllers:=true (swaps between lifecycle controllers)")
         self.swaps: list[dict] = []
         self.swap_req = None  # the request whose lifecycle calls are running
         self.create_subscription(String, "/run_info", self._on_run_info, LATCHED_QOS)
@@ -255,8 +241,13 @@ class ArmSimNode(SwapHandling, Node):
         return False
 
     @property
+    def command(self):
+        """What the drives take now (rrc_control.schemes.Command: kind, topic, field)."""
+        return plant_command(self.plant.mode)
+
+    @property
     def field(self) -> str:
-        return COMMAND_FIELD[self.plant.command_kind]
+        return self.command.field
 
     def _on_command(self, msg: JointState, topic: str) -> None:
         """Validate at the boundary: the topic of the present loop, names, length, finiteness,
@@ -265,8 +256,8 @@ class ArmSimNode(SwapHandling, Node):
         if self.swap_req is not None:
             self._reject(f"command refused: a controller swap is in progress (stamp {to_ns(msg.header.stamp) / 1e9:.6f} s)")
             return
-        if topic != COMMAND_TOPIC[self.plant.command_kind]:
-            self._reject(f"command refused: {topic} while the drives take {COMMAND_TOPIC[self.plant.command_kind]} ({self.plant.mode} loop)")
+        if topic != self.command.topic:
+            self._reject(f"command refused: {topic} while the drives take {self.command.topic} ({self.plant.mode} loop)")
             return
         try:
             cmd = joint_vector(msg, self.field)
@@ -524,7 +515,7 @@ class ArmSimNode(SwapHandling, Node):
         it). A slow controller is no fault; none alive on the command topic is, once one was (or
         none has appeared within startup_timeout_s: a controller still loading its model is
         waited for that long)."""
-        topic = COMMAND_TOPIC[self.plant.command_kind]
+        topic = self.command.topic
         if self.alive[topic] > 0:
             self.seen_alive.add(topic)
             return None

@@ -23,13 +23,15 @@ import pinocchio as pin
 from rrc_description.drive_params import DriveSet
 from rrc_description.payload import Payload
 from rrc_description.robot_model import build_model, inertia_matrix, tool_pose
-from torque_loop_node.model_following import CTCMF_BASELINE, ModelFollowingSpec, continuous_design
+from rrc_control.case import payload_of, real_drives
+from rrc_control.drive_tf import disturbance_scale
+from rrc_control.model_following import CTCMF_BASELINE, ModelFollowingSpec, continuous_design
+from rrc_control.schemes import PLANT_LOOPS
 
 from .balanced_expm import BalancedExpm
-from .analog_model import BIAS_LINK, CMD, N_INPUTS, AnalogStack
+from .analog_model import BIAS_LINK, CMD, N_INPUTS, AnalogStack, miso_realisation
 from .safety import Fault, SafetyLimits
 
-COMMAND_KIND = {"torque": "torque", "rigid": "torque_demand", "cmf": "torque_demand", "velocity": "velocity"}
 
 
 @dataclass(frozen=True)
@@ -112,7 +114,7 @@ class FlexibleArmPlant:
         self.mode = mode
         self.stack, self._expm = self._stacks[mode]
         self.layout = self.stack.layout
-        self._kind = COMMAND_KIND[mode]
+        self._kind = PLANT_LOOPS[mode]
         self._cmd_bound = self.limits.bound(self._kind)
         n = self.layout.size
         self._z = np.zeros(n + N_INPUTS)   # [x; u] of the current tick
@@ -170,8 +172,6 @@ class FlexibleArmPlant:
         gravity = pin.computeGeneralizedGravity(self.model, self.data, self.x[:7])
         if self._kind == "torque_demand":
             return gravity
-        from torque_loop_node.drive_tf import disturbance_scale
-
         return np.array([disturbance_scale(d) for d in self.drives.joints]) * gravity
 
     def _expm_store(self) -> None:
@@ -179,11 +179,9 @@ class FlexibleArmPlant:
 
     def _cmf_rest(self, td: np.ndarray, ts: np.ndarray) -> np.ndarray:
         """Filter states of the analog model-following loops at rest for constant Td, Ts (N m)."""
-        from .analog_model import _miso_realisation
-
         rest = []
         for j, d in enumerate(self.cmf_designs):
-            a, b, _, _ = _miso_realisation(d.R, d.S, d.T)
+            a, b, _, _ = miso_realisation(d.R, d.S, d.T)
             rest.append(-np.linalg.solve(a, b @ np.array([td[j], ts[j]])))
         return np.concatenate(rest)
 
@@ -246,7 +244,7 @@ class FlexibleArmPlant:
             return None
         cmd = np.asarray(cmd, dtype=float)
         if cmd.shape != (7,) or not (np.abs(cmd) <= self._cmd_bound).all():
-            return self._trip(self.limits.check_command(self.t, cmd, self._kind))
+            return self.trip(self.limits.check_command(self.t, cmd, self._kind))
         if self._dac_lsb is not None:
             cmd = np.round(cmd / self._dac_lsb) * self._dac_lsb
         if self._tick % self._refresh_every == 0:
@@ -269,7 +267,7 @@ class FlexibleArmPlant:
         self._tick += 1
         self.t = self._t0 + self._tick * self._dt  # no drift from summing dt
         if not (np.abs(out[self._check_index] - self._state_mid) <= self._state_half).all():
-            return self._trip(self.limits.check_state(self.t, self.x[:7], self.x[7:14], self._ts))
+            return self.trip(self.limits.check_state(self.t, self.x[:7], self.x[7:14], self._ts))
         return None
 
     def check_targets(self, q_target: np.ndarray) -> Fault | None:
@@ -277,13 +275,13 @@ class FlexibleArmPlant:
         is used (the safety layer checks commanded values before a command is issued, Ch. 5.1);
         a violation latches like any fault. The headless loop and the graph's plant both call this."""
         fault = self.limits.check_position_targets(self.t, np.asarray(q_target, dtype=float))
-        return None if fault is None else self._trip(fault)
+        return None if fault is None else self.trip(fault)
 
     def disable(self, limit: str, value: float = float("nan"), bound: float = float("nan")) -> Fault:
         """Disable the arm for a reason outside the plant (a watchdog, a lost controller)."""
-        return self._trip(Fault(self.t, "all", limit, value, bound))
+        return self.trip(Fault(self.t, "all", limit, value, bound))
 
-    def _trip(self, fault: Fault) -> Fault:
+    def trip(self, fault: Fault) -> Fault:
         """Latch the fault and apply the brakes: link and gear rates to zero, commands ignored."""
         self.fault = fault
         self._ts = np.where(np.isfinite(self._ts), self._ts, 0.0)
@@ -318,3 +316,22 @@ class FlexibleArmPlant:
     @property
     def enabled(self) -> bool:
         return self.fault is None
+
+
+def dac_lsb(drives: DriveSet, plant_loop: str, bits: int) -> tuple[float, ...]:
+    """Per-joint DAC quantum (N m or rad/s) of a `bits`-bit DAC spanning +/- the command limit of
+    the drive file's `drives` for what `plant_loop` takes (0.0 each for bits = 0: ideal)."""
+    if bits == 0:
+        return (0.0,) * 7
+    return tuple(float(v) for v in 2 * SafetyLimits(drives).bound(PLANT_LOOPS[plant_loop]) / 2**bits)
+
+
+def arm_of_case(values, drives: DriveSet, plant_loop: str, dt_s: float = PlantConfig.dt_s):
+    """(drives, PlantConfig, payload) of the simulated arm from a case's plant part (keys of
+    rrc_control.case.NODE_FIELDS["arm_sim_node"]: kc_scale, friction_scale, resolver_lsb_rad,
+    dac_bits, payload_scale) and the drive file's `drives`: what the headless runner and the
+    plant node both build."""
+    config = PlantConfig(mode=plant_loop, dt_s=dt_s, friction_scale=float(values["friction_scale"]),
+                         resolver_lsb_rad=float(values["resolver_lsb_rad"]),
+                         dac_lsb=dac_lsb(drives, plant_loop, int(values["dac_bits"])))
+    return real_drives(drives, values["kc_scale"]), config, payload_of(float(values["payload_scale"]))

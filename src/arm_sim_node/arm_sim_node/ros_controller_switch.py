@@ -12,7 +12,7 @@ service; this one carries named values and answers successful + reason): request
 `controller` (string: pd, ect, ctcmf, ctdmf) and optionally `at_s` (double: swap at the first
 control instant at or after this sim time, s; default the next one). The answer comes when the
 swap is done or refused. A request whose at_s has passed when it arrives is refused at once
-(controller_wiring.PAST_SWAP_RULE). Strict (CONVENTIONS.md): the new scheme's nodes are configured if
+(rrc_control.swap_timing.PAST_SWAP_RULE). Strict (CONVENTIONS.md): the new scheme's nodes are configured if
 needed and activated only after the old ones are deactivated; if any step fails the old nodes
 are re-activated, the plant keeps its loop, and the reason is returned.
 """
@@ -38,10 +38,11 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.task import Future
 
-from rrc_description.messages import to_ns, to_time
-from rrc_description.ros_qos import STATE_QOS
+from rrc_ros.messages import to_ns, to_time
+from rrc_ros.ros_qos import STATE_QOS
 
-from .controller_wiring import PAST_SWAP_RULE, WIRING, swap_has_passed, swap_steps, wiring
+from rrc_control.schemes import LIFECYCLE_NODES, SCHEMES, scheme, swap_steps
+from rrc_control.swap_timing import PAST_SWAP_RULE, swap_has_passed
 
 CALL_TIMEOUT_S = 5.0  # real time: longest wait for a lifecycle service (lockstep: the plant's hang guard)
 REASON_WAIT_S = 10.0  # longest wait for the diagnostic that says why a node refused a transition
@@ -94,12 +95,12 @@ class ControllerSwitch:
         self._service_thread = threading.Thread(target=self._serve, name="switch-service", daemon=True)
         self._service_thread.start()
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, STATE_QOS)
-        for name in {n for w in WIRING.values() for n in w.nodes}:
+        for name in LIFECYCLE_NODES:
             self._client(name)  # discovered now, so a swap makes no first-call discovery wait
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for s in msg.status:
-            if s.name in {n for w in WIRING.values() for n in w.nodes} and s.level[0] >= 2:
+            if s.name in LIFECYCLE_NODES and s.level[0] >= 2:
                 self.last_error[s.name] = s.message
 
     def _serve(self) -> None:
@@ -110,8 +111,8 @@ class ControllerSwitch:
         values = {p.name: p.value for p in request.parameters}
         target = values.get("controller").string_value if "controller" in values else ""
         at_s = values["at_s"].double_value if "at_s" in values else -1.0
-        if target not in WIRING:
-            response.results = [SetParametersResult(successful=False, reason=f"unknown controller {target!r}; choose one of {', '.join(WIRING)}")]
+        if target not in SCHEMES:
+            response.results = [SetParametersResult(successful=False, reason=f"unknown controller {target!r}; choose one of {', '.join(SCHEMES)}")]
             return response
         with self._lock:  # the check and the queueing at once: the plant cannot pass at_s in between
             passed = at_s >= 0 and swap_has_passed(int(round(at_s * 1e9)), self.checked_ns, self.hc_ns)
@@ -131,7 +132,7 @@ class ControllerSwitch:
     def request(self, target: str, at_s: float) -> Future:
         """Queue a swap to `target` at the first control instant at or after at_s (s); the
         future gets (ok, reason) when it is done or refused."""
-        wiring(target)
+        scheme(target)
         with self._lock:
             return self._enqueue(target, at_s)
 
@@ -226,7 +227,7 @@ class ControllerSwitch:
     def execute(self, target: str) -> None:
         """Configure (if needed) and activate the target's nodes, deactivating the active ones
         first; on any failure restore the old set and raise SwapError."""
-        wiring(target)
+        scheme(target)
         off, on = swap_steps(self.active, target)
         for name in on:  # configure first: a controller with bad gains is refused before anything changes
             st = self.state(name)
@@ -306,9 +307,9 @@ class SwapHandling:
         req, old = self.swap_req, self.swap_from
         held = None
         if ok:
-            w = wiring(req.target)
-            held = self.plant.switch_mode(w.plant_mode)
-            self.command_period_s = self.tick_s if w.command_every_tick else self.hc_s
+            w = scheme(req.target)
+            held = self.plant.switch_mode(w.plant_loop)
+            self.command_period_s = w.command_period_s(self.hc_s, self.tick_s)
             self.pending.clear()
             self.last_used_ns = to_ns(to_time(self.plant.t)) - 1  # only the new law's answers from now on
             reason = f"swap {old} -> {req.target} at t={self.plant.t:.3f} s done"

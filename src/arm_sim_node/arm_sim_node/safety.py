@@ -10,7 +10,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from rrc_description.k1607_reference import JOINT_NAMES
-from torque_loop_node.drive_tf import disturbance_scale
+from rrc_control.drive_tf import disturbance_scale
 
 
 @dataclass(frozen=True)

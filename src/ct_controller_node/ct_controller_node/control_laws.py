@@ -19,43 +19,10 @@ from rrc_description.drive_params import DriveSet
 from rrc_description.payload import Payload
 from rrc_description.robot_model import build_model, inertia_matrix
 
-from torque_loop_node.drive_tf import disturbance_scale
+from rrc_control.drive_tf import disturbance_scale
+from rrc_control.gains import LAW_OUTPUT, ControllerGains
 
 from .backward_difference import BackwardDifference
-
-LAWS = ("pd", "ct", "ect")
-
-
-class GainError(ValueError):
-    """Controller gains or settings that cannot be used; the message names the parameter."""
-
-
-@dataclass(frozen=True)
-class ControllerGains:
-    """kp (s^-1 for PD, s^-2 for CT/ECT), kd (s^-1), hc_s (s); feed-forward flags of Ch. 4.3.4."""
-
-    kp: float
-    kd: float = 0.0
-    hc_s: float = 0.025
-    use_acceleration: bool = True   # False: drop q_d''
-    use_velocity: bool = True       # False: drop q_d' as well (only with use_acceleration False)
-
-    def validate(self, law: str) -> None:
-        if law not in LAWS:
-            raise GainError(f"unknown control law {law!r}; choose one of {', '.join(LAWS)}")
-        for name in ("kp", "hc_s"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0.0):
-                raise GainError(f"{law}: {name} must be positive and finite, got {value!r}")
-        if law != "pd" and not (np.isfinite(self.kd) and self.kd > 0.0):
-            raise GainError(f"{law}: kd must be positive and finite, got {self.kd!r}")
-        if self.use_acceleration and not self.use_velocity:
-            raise GainError(f"{law}: dropping q_d' while keeping q_d'' is not a thesis case")
-
-
-PD_BASELINE = ControllerGains(kp=6.0, hc_s=0.025)           # Table 4.1
-CT_BASELINE = ControllerGains(kp=200.0, kd=20.0, hc_s=0.025)  # Table 4.1 (ECT, CTCMF, CTDMF)
-
 
 class MotionController:
     """One of the three laws, with its own model of the arm (payload estimate included)."""
@@ -79,7 +46,7 @@ class MotionController:
 
     @property
     def output(self) -> str:
-        return {"pd": "velocity", "ct": "torque_demand", "ect": "torque"}[self.law]
+        return LAW_OUTPUT[self.law]
 
     def activate(self, q_d: np.ndarray) -> None:
         """Hand-over: seed the backward differences at q_d (at rest)."""

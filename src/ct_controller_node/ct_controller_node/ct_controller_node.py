@@ -3,8 +3,8 @@
 
 Lockstep: at each control instant t_k (a multiple of hc on the plant's clock) it waits for the
 /joint_states and the /desired_joint_states stamped t_k and publishes the command stamped t_k:
-/velocity_command (pd), /torque_command (ect; ct with the analog loop) or /torque_demand (ct with
-the 1 kHz loop).
+the topic of its scheme's record (rrc_control.schemes: /velocity_command for pd, /torque_command
+for ect and ctcmf, /torque_demand for ctdmf's 1 kHz loop).
 Hand-over (CONVENTIONS.md): configured but inactive, it keeps listening to the desired path
 and answers nothing; on its first tick after activation it seeds its backward differences from
 the last two desired samples it heard (so q_d' and q_d'' are the path's own from the first
@@ -24,13 +24,16 @@ from sensor_msgs.msg import JointState
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 
 from rrc_description.drive_params import load_drives
-from rrc_description.ros_qos import COMMAND_QOS, STATE_QOS
-from rrc_description.ros_main import run_node, spin
-from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns
-from rrc_description.payload import payload_estimate
-from rrc_description.ros_parameters import NodeParameters, Param
+from rrc_ros.ros_qos import COMMAND_QOS, STATE_QOS
+from rrc_ros.ros_main import run_node, spin
+from rrc_ros.messages import MessageError, joint_state, joint_vector, to_ns
+from rrc_ros.ros_parameters import NodeParameters, Param
 
-from .control_laws import LAWS, ControllerGains, GainError, MotionController
+from rrc_control.case import model_drives, payload_of
+from rrc_control.gains import ControllerGains, GainError
+from rrc_control.schemes import SCHEMES, scheme
+
+from .control_laws import MotionController
 
 NS = 1_000_000_000
 
@@ -45,7 +48,7 @@ def _gains_check(name: str):
     message is about it (use_acceleration: the feed-forward rule)."""
     def check(value, values: dict) -> None:
         try:
-            _gains(values).validate(values["law"])
+            _gains(values).validate(scheme(values["scheme"]).law)
         except GainError as exc:
             if re.search(rf"\b{name}\b", str(exc)) or (name == "use_acceleration" and "q_d'" in str(exc)):
                 raise
@@ -55,7 +58,8 @@ def _gains_check(name: str):
 # Read at configure, so settable while unconfigured or inactive (and checked then); takes effect
 # at the next configure.
 PARAMETERS = (
-    Param("law", "ect", "control law: pd (Eq. 3.1), ct (Eq. 2.2) or ect (Eq. 3.57)", choices=LAWS, read_only=False),
+    Param("scheme", "ect", "control scheme (rrc_control.schemes): pd (Eq. 3.1), ect (Eq. 3.57), ctcmf or ctdmf (Eq. 2.2 "
+          "into the analog or the 1 kHz model-following loop)", choices=tuple(SCHEMES), read_only=False),
     Param("kp", 200.0, "proportional gain (PD: s^-1; CT, ECT: s^-2)", "1/s or 1/s^2", low=0.0, low_open=True,
           read_only=False, check=_gains_check("kp")),
     Param("kd", 20.0, "derivative gain (CT, ECT; unused by PD)", "1/s", low=0.0, read_only=False, check=_gains_check("kd"),
@@ -64,10 +68,10 @@ PARAMETERS = (
     Param("use_acceleration", True, "feed q_d'' forward (Ch. 4.3.4)", read_only=False, check=_gains_check("use_acceleration"),
           constraint="false when use_velocity is false"),
     Param("use_velocity", True, "feed q_d' forward (Ch. 4.3.4)", read_only=False),
-    Param("torque_loop", "rrc", "law ct: cmf (analog) -> /torque_command, dmf (1 kHz) -> /torque_demand", choices=("rrc", "cmf", "dmf"),
-          read_only=False),
-    Param("payload_estimate", "none", "the controller's model of the payload", read_only=False,
-          check=lambda value, _: payload_estimate(value), constraint="none, beam or beam_x<factor>"),
+    Param("payload_estimate_scale", 0.0, "the controller's model of the payload: the 12.2 kg beam's mass and inertia x this "
+          "(0: none)", low=0.0, read_only=False),
+    Param("model_kc_scale", [1.0] * 7, "the controller's model of each torque loop's Kc, x the drive file's", low=0.0,
+          low_open=True, length=7, read_only=False),
     Param("autostart", "false", "true (configure + activate), configure (standby) or false", dynamic_typing=True,
           choices=("true", "false", "configure"), deferrable=False),
 )
@@ -97,23 +101,21 @@ class CtControllerNode(LifecycleNode):
 
     def on_configure(self, state: State) -> TransitionCallbackReturn:
         g = lambda name: self.get_parameter(name).value  # noqa: E731
-        law = g("law")
+        law = scheme(g("scheme")).law
         try:
             gains = ControllerGains(kp=float(g("kp")), kd=float(g("kd")), hc_s=float(g("hc_s")),
                                     use_acceleration=bool(g("use_acceleration")), use_velocity=bool(g("use_velocity")))
             gains.validate(law)  # the law's own checks first, then the rest of the table
-            estimate = payload_estimate(g("payload_estimate"))
             refused = self.params.refusals()
             if refused:
                 raise ValueError(refused[0])
-            self.controller = MotionController(law, gains, load_drives(), estimate)
+            self.controller = MotionController(law, gains, model_drives(load_drives(), g("model_kc_scale")),
+                                               payload_of(float(g("payload_estimate_scale"))))
         except (GainError, ValueError) as exc:
             self.get_logger().error(f"configure refused: {exc}")
             self._report(DiagnosticStatus.ERROR, f"configure refused: {exc}")
             return TransitionCallbackReturn.FAILURE
-        topic = {"pd": "/velocity_command", "ect": "/torque_command"}.get(law)
-        if law == "ct":
-            topic = "/torque_demand" if g("torque_loop") == "dmf" else "/torque_command"
+        topic = scheme(g("scheme")).law_topic
         self.pub = self.create_publisher(JointState, topic, COMMAND_QOS)  # liveliness: the plant tells dead from slow
         self.create_subscription(JointState, "/desired_joint_states", self._on_desired, STATE_QOS)
         self.period_ns = int(round(gains.hc_s * NS))
@@ -172,7 +174,7 @@ class CtControllerNode(LifecycleNode):
             self._seed(stamp, q_d)
         out = self.controller.update(q_d, q, qd)
         t_s = stamp / NS
-        msg = joint_state(t_s, velocity=out) if self.controller.law == "pd" else joint_state(t_s, effort=out)
+        msg = joint_state(t_s, velocity=out) if self.controller.output == "velocity" else joint_state(t_s, effort=out)
         self.pub.publish(msg)
         self.last_answered, self.last_msg = stamp, msg
         for old in [s for s in self.states if s < stamp]:

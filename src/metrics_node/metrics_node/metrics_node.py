@@ -21,10 +21,10 @@ import rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from rrc_description.ros_qos import LATCHED_QOS
-from rrc_description.ros_main import make_executor, run_node
-from rrc_description.ros_parameters import NodeParameters, Param
-from rrc_description.messages import to_ns
+from rrc_ros.ros_qos import LATCHED_QOS
+from rrc_ros.ros_main import make_executor, run_node
+from rrc_ros.ros_parameters import NodeParameters, Param
+from rrc_ros.messages import to_ns
 
 from .iso_metrics import MetricsError, quaternion_matrix, score_path
 

@@ -14,9 +14,9 @@ import numpy as np  # noqa: E402
 
 from rrc_description.drive_params import DriveSet, load_drives  # noqa: E402
 from rrc_description.inertia_range import RATED_PAYLOAD_FACTOR, inertia_envelope  # noqa: E402
-from torque_loop_node import drive_tf  # noqa: E402
-from torque_loop_node.disturbance import discrete_disturbance_step, simulate_discrete_loop  # noqa: E402
-from torque_loop_node.model_following import continuous_design, robustness_M  # noqa: E402
+from rrc_control import drive_tf  # noqa: E402
+from rrc_control.disturbance import discrete_disturbance_step, simulate_discrete_loop  # noqa: E402
+from rrc_control.model_following import continuous_design, robustness_M  # noqa: E402
 
 from .model_facts import disturbance_inertias  # noqa: E402
 from .single_joint import StabilityMap, stability_map  # noqa: E402

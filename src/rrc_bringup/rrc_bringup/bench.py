@@ -18,7 +18,7 @@ from rrc_description import k1607_reference as ref
 from rrc_description.drive_params import load_drives
 
 from .closed_loop import ArmSetup, simulate
-from .schemes import CONTROLLERS
+from rrc_control.schemes import CONTROLLERS
 
 BENCH_POSE = np.array(ref.CHECK_POSE_NOMINAL)
 

@@ -15,96 +15,91 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
+from rrc_control.case import Case, for_scheme
+from rrc_control.schemes import SCHEMES
 from rrc_description.drive_params import load_drives
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 
-from .cases import build_case
-from .schemes import SCHEMES
+from .cases import CASES, case as named_case
 
-GRAPH_CASES = ("baseline", "rate100", "payload", "payload_under", "payload_over", "no_acc", "no_acc_vel", "hardware", "hardware_payload")
-
-
-def _estimate_name(payload) -> str:
-    if payload is None:
-        return "none"
-    return "beam" if " x" not in payload.name else "beam_x" + payload.name.split(" x")[-1]
+GRAPH_CASES = tuple(CASES)
 
 
-def _controller_params(controller: str, case: str, autostart: str) -> list[str]:
-    scheme = SCHEMES[controller]
-    g = build_case(case, controller, load_drives()).gains
-    estimate = _estimate_name(build_case(case, controller, load_drives()).setup.payload_estimate)
-    return [f"law:={scheme.law}", f"kp:={g.kp}", f"kd:={g.kd}", f"hc_s:={g.hc_s}", f"autostart:={autostart}",
-            f"use_acceleration:={str(g.use_acceleration).lower()}", f"use_velocity:={str(g.use_velocity).lower()}",
-            f"payload_estimate:={estimate}", f"torque_loop:={'dmf' if scheme.discrete_loop else 'cmf' if scheme.analog_loop else 'rrc'}"]
+def ros_value(value) -> str:
+    """A parameter value as `-p name:=value` takes it (YAML: true/false, lists, quoted strings)."""
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(ros_value(v) for v in value) + "]"
+    if isinstance(value, str):
+        return "''" if value == "" else value
+    return repr(float(value)) if isinstance(value, float) else str(value)
 
 
-def graph_nodes(controller: str, case: str, repetitions: int, metrics_json: str,
-                standby: tuple[str, ...] = (), swaps: tuple[tuple[float, str], ...] = ()) -> tuple[list[tuple[str, list[str]]], float]:
-    """[(module, ros params)] for every node but the plant, the plant's, and the run's duration (s).
-    With standby controllers (runtime swaps), every controller is named <scheme>_controller
-    (controller_wiring.WIRING), the standby ones configured but inactive."""
+def _params(values: dict) -> list[str]:
+    return [f"{k}:={ros_value(v)}" for k, v in values.items()]
+
+
+def _as_case(case: Case | str, controller: str) -> Case:
+    if isinstance(case, Case):
+        return case if case.scheme == controller else for_scheme(case, controller)
     if case not in GRAPH_CASES:
         raise ValueError(f"unknown case {case!r}; choose one of {', '.join(GRAPH_CASES)}")
+    return named_case(case, controller)
+
+
+def graph_nodes(controller: str, case: Case | str, repetitions: int, metrics_json: str,
+                standby: tuple[str, ...] = (), swaps: tuple[tuple[float, str], ...] = ()) -> tuple[list[tuple[str, list[str]]], float]:
+    """[(module, ros params)] for every node but the plant, the plant's, and the run's duration (s).
+    `case`: a named case or any Case value; each node gets its part of it (Case.to_parameters).
+    With standby controllers (runtime swaps), every controller is named <scheme>_controller
+    (rrc_control.schemes), the standby ones configured but inactive, each with its own gains."""
     unknown = [c for c in standby if c not in SCHEMES]
     if unknown:
         raise ValueError(f"unknown standby controller(s) {', '.join(unknown)}; choose from {', '.join(SCHEMES)}")
     standby = tuple(c for c in dict.fromkeys(standby) if c != controller)
-    scheme = SCHEMES[controller]
-    spec_case = build_case(case, controller, load_drives())
-    g = spec_case.gains
-    path = plan(PathSpec(hc_s=g.hc_s, repetitions=repetitions), load_drives())
-    estimate = _estimate_name(spec_case.setup.payload_estimate)
-    nodes = [("trajectory_node.trajectory_node", [f"hc_s:={g.hc_s}", f"repetitions:={repetitions}", f"controller:={controller}",
-                                                   "require_pose_subscriber:=true"]),
+    c = _as_case(case, controller)
+    parts = c.to_parameters()
+    path = plan(PathSpec(hc_s=c.hc_s, repetitions=repetitions), load_drives())
+    nodes = [("trajectory_node.trajectory_node", _params(parts["trajectory_node"]) + [f"repetitions:={repetitions}",
+                                                   f"controller:={controller}", "require_pose_subscriber:=true"]),
              ("metrics_node.metrics_node", [f"json_path:={metrics_json}"])]
-    for name, autostart in [(controller, "true")] + [(c, "configure") for c in standby]:
+    for name, autostart in [(controller, "true")] + [(s, "configure") for s in standby]:
         rename = [f"__node:={name}_controller"] if standby else []
-        nodes.append(("ct_controller_node.ct_controller_node", _controller_params(name, case, autostart) + rename))
-    loop_users = [c for c in (controller, *standby) if SCHEMES[c].discrete_loop]
-    if loop_users:
-        nodes.append(("torque_loop_node.torque_loop_node", [f"hc_s:={g.hc_s}", f"payload_estimate:={estimate}",
-                                                             f"autostart:={'true' if scheme.discrete_loop else 'configure'}"]))
-    command = "velocity" if scheme.plant_mode == "velocity" else "torque"
-    plant = [f"command:={command}", f"torque_loop:={'cmf' if scheme.analog_loop else 'rrc'}",
-             f"command_period_s:={0.001 if scheme.discrete_loop else g.hc_s}", f"duration_s:={path.duration_s}",
-             f"payload:={'beam' if spec_case.setup.payload else 'none'}", "require_pose_subscriber:=true", f"hc_s:={g.hc_s}"]
+        own = _as_case(c, name).to_parameters()["ct_controller_node"]
+        nodes.append(("ct_controller_node.ct_controller_node", _params(own) + [f"autostart:={autostart}"] + rename))
+    scheme = SCHEMES[controller]
+    if any(SCHEMES[s].discrete_loop for s in (controller, *standby)):
+        nodes.append(("torque_loop_node.torque_loop_node", _params(parts["torque_loop_node"])
+                      + [f"autostart:={'true' if scheme.discrete_loop else 'configure'}"]))
+    plant = _params(parts["arm_sim_node"]) + [f"duration_s:={path.duration_s}", "require_pose_subscriber:=true"]
     if standby:
-        plant.append(f"controller:={controller}")
+        plant.append("switch_controllers:=true")
     if swaps:  # queued in the plant at start: in lockstep each happens exactly at its instant
-        plant.append("swap_plan:=[" + ",".join(f"'{float(t)}:{c}'" for t, c in swaps) + "]")
-    cfg = spec_case.setup.plant_config
-    if spec_case.setup.model_drives is not None:  # the hardware-like arm differs from the model
-        real, model = spec_case.setup.drives, spec_case.setup.model_drives
-        plant += [f"kc_scale:={[float(a.Kc / b.Kc) for a, b in zip(real.joints, model.joints)]}",
-                  f"friction_scale:={cfg.friction_scale}", f"resolver_lsb_rad:={cfg.resolver_lsb_rad!r}",
-                  f"dac_lsb:={[float(v) for v in np.broadcast_to(np.asarray(cfg.dac_lsb, float), (7,))]}"]
+        plant.append("swap_plan:=[" + ",".join(f"'{float(t)}:{s}'" for t, s in swaps) + "]")
     return nodes + [("arm_sim_node.arm_sim_node", plant)], path.duration_s
 
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "config"
+# set by --controller (scheme, gains) and by --case (hc_s, the name): not in the per-case files
+FROM_COMMAND_LINE = ("case", "scheme", "kp", "kd", "hc_s")
 
 
 def case_parameters(case: str) -> dict:
     """The case-specific settings of every node as a standard ros__parameters mapping (the
-    controller's law and gains come from --controller)."""
-    probe = build_case(case, "ect", load_drives())
-    g = probe.gains
-    estimate = _estimate_name(probe.setup.payload_estimate)
+    controller's scheme and gains come from --controller)."""
+    parts = named_case(case, "ect").to_parameters()
+    plant = {k: v for k, v in parts["arm_sim_node"].items() if k not in FROM_COMMAND_LINE}
     return {
-        "arm_sim_node": {"ros__parameters": {"payload": "beam" if probe.setup.payload else "none",
-                                             "watchdog_timeout_s": 2.0, "startup_timeout_s": 30.0}},
-        "ct_controller_node": {"ros__parameters": {"use_acceleration": g.use_acceleration,
-                                                   "use_velocity": g.use_velocity, "payload_estimate": estimate}},
-        "torque_loop_node": {"ros__parameters": {"payload_estimate": estimate}},
+        "arm_sim_node": {"ros__parameters": dict(plant, watchdog_timeout_s=2.0, startup_timeout_s=30.0)},
+        "ct_controller_node": {"ros__parameters": {k: v for k, v in parts["ct_controller_node"].items() if k not in FROM_COMMAND_LINE}},
+        "torque_loop_node": {"ros__parameters": {k: v for k, v in parts["torque_loop_node"].items() if k not in FROM_COMMAND_LINE}},
     }
 
 
 # The graph's timing must agree across nodes: it comes from --case and --repetitions only.
-GRAPH_WIDE = ("hc_s", "repetitions", "duration_s", "command_period_s", "tick_s", "mode")
+GRAPH_WIDE = ("hc_s", "repetitions", "duration_s", "tick_s", "mode", "scheme")
 
 
 def write_config(directory: Path = CONFIG_DIR) -> list[Path]:
@@ -242,16 +237,16 @@ def _log_json(path: Path, marker: str) -> dict | None:
     return json.loads(lines[-1].split(marker, 1)[1]) if lines else None
 
 
-def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mode: str = "lockstep",
+def run_graph(controller: str, case: Case | str = "baseline", repetitions: int = 5, mode: str = "lockstep",
               say=lambda s: None, log_dir: str | None = None, timeout_s: float = 3600.0, params_file: str | None = None,
               record_dir: str | None = None, standby: tuple[str, ...] = (), swaps: tuple[tuple[float, str], ...] = (),
               executor: str = "events", rt_priority: int = 0, compose: bool = False) -> dict:
     """executor: every node's (ros_main.EXECUTORS); rt_priority > 0: the nodes on the 1 kHz path
     (plant, controllers, 1 kHz loop, trajectory) ask SCHED_FIFO at that priority and mlockall
-    (rrc_description.realtime; a refusal is reported in the summary, never fatal); compose: the
+    (rrc_ros.realtime; a refusal is reported in the summary, never fatal); compose: the
     1 kHz loop (if the graph has one) runs in the plant's process (rrc_bringup.ros_compose)."""
-    from rrc_description.ros_main import EXECUTOR_ENV, EXECUTORS
-    from rrc_description.realtime import MLOCK_ENV, SCHED_ENV
+    from rrc_ros.ros_main import EXECUTOR_ENV, EXECUTORS
+    from rrc_ros.realtime import MLOCK_ENV, SCHED_ENV
 
     from .ros_compose import COMPOSABLE
 
@@ -339,7 +334,7 @@ def run_graph(controller: str, case: str = "baseline", repetitions: int = 5, mod
                 fault = {"message": f"hang guard: metrics_node wrote no result within {METRICS_HANG_GUARD_S:g} s of wall time after the plant's end"}
             except (OSError, json.JSONDecodeError) as exc:
                 fault = {"message": f"metrics_node gave no result: {exc}"}
-        record = {"controller": controller, "case": case, "mode": mode, "metrics": metrics, "faults": [fault] if fault else [],
+        record = {"controller": controller, "case": case.name if isinstance(case, Case) else case, "mode": mode, "metrics": metrics, "faults": [fault] if fault else [],
                   "sim_time_s": duration, "wall_time_s": wall, "logs": str(logs)}
         if standby:  # planned or asked live with `rrcsim swap`: every swap the plant logged
             marker = "swap record: "

@@ -252,7 +252,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=5.0, help="simulated seconds per measurement (default 5)")
     p.set_defaults(func=cmd_bench)
     from .cases import CASES
-    from .schemes import CONTROLLERS
+    from rrc_control.schemes import CONTROLLERS
 
     p = sub.add_parser("run", help="one controller on one case of the ISO 9283 test, headless, scored")
     p.add_argument("--controller", required=True, choices=CONTROLLERS)

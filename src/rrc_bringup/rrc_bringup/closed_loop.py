@@ -15,12 +15,13 @@ import numpy as np
 
 from arm_sim_node.plant import FlexibleArmPlant, PlantConfig
 from arm_sim_node.safety import Fault
-from ct_controller_node.control_laws import ControllerGains, MotionController
+from ct_controller_node.control_laws import MotionController
+from rrc_control.gains import ControllerGains
 from rrc_description.drive_params import DriveSet
 from rrc_description.payload import Payload
 from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
 
-from .schemes import SCHEMES, Scheme
+from rrc_control.schemes import SCHEMES, Scheme
 
 DesiredSource = Callable[[float], np.ndarray]  # t (s) -> q_d (rad)
 
@@ -66,7 +67,7 @@ def build(scheme: Scheme | str, setup: ArmSetup, gains: ControllerGains | None =
     scheme = SCHEMES[scheme] if isinstance(scheme, str) else scheme
     gains = gains or scheme.gains
     model_drives = setup.model_drives or setup.drives
-    cfg = replace(setup.plant_config, mode=scheme.plant_mode)
+    cfg = replace(setup.plant_config, mode=scheme.plant_loop)
     if scheme.analog_loop is not None:
         cfg = replace(cfg, cmf_spec=scheme.analog_loop)
     plant = FlexibleArmPlant(setup.drives, cfg, setup.payload)

@@ -250,7 +250,7 @@ def _wrist_inertias() -> dict:
 
 def _motor_share() -> np.ndarray:
     from rrc_description.drive_params import load_drives
-    from torque_loop_node.drive_tf import disturbance_scale
+    from rrc_control.drive_tf import disturbance_scale
 
     drives = load_drives()
     jl = _wrist_inertias()["unloaded"]

@@ -17,7 +17,7 @@ from rrc_description.robot_model import build_model, tool_pose
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import TOOL_ROTATION, JointPath, plan
 
-from .cases import build_case
+from .cases import Case, arm_setup, case as named_case
 from .closed_loop import RunResult, simulate
 
 
@@ -51,20 +51,20 @@ def score(path: JointPath, q_actual: np.ndarray) -> dict:
     return score_path(path.p_m[: len(p_act)], p_act, r_cmd, r_act, path.segment_ranges, path.spec.circle_points, path.spec.repetitions)
 
 
-def run_iso(controller: str, case: str = "baseline", repetitions: int = 5, drives: DriveSet | None = None, progress=None) -> IsoRun:
+def run_iso(controller: str | Case, case: str = "baseline", repetitions: int = 5, drives: DriveSet | None = None,
+            progress=None) -> IsoRun:
+    """The ISO path under `controller` on the named `case`, or under a Case value (any case a
+    user writes; `case` is then ignored)."""
     drives = drives or load_drives()
-    spec_case = build_case(case, controller, drives)
-    spec = PathSpec(hc_s=spec_case.gains.hc_s, repetitions=repetitions)
+    c = controller if isinstance(controller, Case) else named_case(case, controller)
+    setup = arm_setup(c, drives)
+    spec = PathSpec(hc_s=c.hc_s, repetitions=repetitions)
     path = plan(spec, drives)
     wall0 = time.perf_counter()
-    result = simulate(controller, spec_case.setup, path.desired, path.duration_s, spec_case.gains, progress)
+    result = simulate(c.scheme, setup, path.desired, path.duration_s, c.gains, progress)
     metrics = None
     if result.fault is None:
         metrics = score(path, result.log["q"][: len(path.q)])
-    g = spec_case.gains
-    params = {"hc_s": g.hc_s, "kp": g.kp, "kd": g.kd, "use_acceleration": g.use_acceleration, "use_velocity": g.use_velocity,
-              "repetitions": repetitions, "payload": spec_case.setup.payload.name if spec_case.setup.payload else None,
-              "payload_estimate": spec_case.setup.payload_estimate.name if spec_case.setup.payload_estimate else None,
-              "plant_dt_s": spec_case.setup.plant_config.dt_s, "friction_scale": spec_case.setup.plant_config.friction_scale}
-    return IsoRun(controller, case, spec_case.description, metrics, result.fault.to_dict() if result.fault else None,
+    params = dict(c.parameters_record(drives), repetitions=repetitions, plant_dt_s=setup.plant_config.dt_s)
+    return IsoRun(c.scheme, c.name, c.description, metrics, result.fault.to_dict() if result.fault else None,
                   result.sim_time_s, time.perf_counter() - wall0, params, result, path)

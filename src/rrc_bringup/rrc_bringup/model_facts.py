@@ -14,9 +14,9 @@ from rrc_description.drive_params import DriveSet, load_drives
 from rrc_description.inertia_range import inertia_envelope
 from rrc_description.payload import load_payload
 from rrc_description.robot_model import build_model, holding_torque, inertia_matrix
-from torque_loop_node import drive_tf
-from torque_loop_node.disturbance import discrete_disturbance_step
-from torque_loop_node.model_following import continuous_design, robustness_M
+from rrc_control import drive_tf
+from rrc_control.disturbance import discrete_disturbance_step
+from rrc_control.model_following import continuous_design, robustness_M
 
 THESIS_POLE = complex(-12.0, 154.0)   # Eq. 3.12, joint 1
 THESIS_DAMPING_RATIO = (0.06, 0.6)   # -Bl/Jl of joint 1, thesis Ch. 3.2

@@ -17,7 +17,7 @@ from metrics_node.iso_metrics import KEYS
 from .cases import CASES
 from .findings import evaluate
 from .plots import LABELS, case_bar_chart
-from .schemes import CONTROLLERS
+from rrc_control.schemes import CONTROLLERS
 
 THESIS_FIGURES = {"baseline": "Fig. 4.6", "rate100": "Figs. 4.9-4.11", "payload": "Figs. 4.12-4.16", "payload_under": "Figs. 4.14-4.16",
                   "payload_over": "Figs. 4.14-4.16", "no_acc": "Figs. 4.18-4.20", "no_acc_vel": "Figs. 4.18-4.20",

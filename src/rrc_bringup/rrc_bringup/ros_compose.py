@@ -14,8 +14,8 @@ from __future__ import annotations
 import json
 import sys
 
-from rrc_description.ros_main import run_node
-from rrc_description.ros_parameters import refuse_unknown
+from rrc_ros.ros_main import run_node
+from rrc_ros.ros_parameters import refuse_unknown
 
 COMPOSABLE = ("torque_loop_node.torque_loop_node",)
 

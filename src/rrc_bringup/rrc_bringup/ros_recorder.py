@@ -44,9 +44,9 @@ from rclpy.serialization import deserialize_message
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from rrc_description.ros_main import run_node
-from rrc_description.ros_parameters import NodeParameters, Param
-from rrc_description.ros_qos import PROGRESS_QOS
+from rrc_ros.ros_main import run_node
+from rrc_ros.ros_parameters import NodeParameters, Param
+from rrc_ros.ros_qos import PROGRESS_QOS
 
 from .bag_tools import GRAPH_TOPICS, TICK_TOPICS, TYPESTORE, header_stamp_ns, stamp_gaps
 

@@ -22,8 +22,8 @@ import rclpy
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from rrc_description.messages import to_ns, to_time
-from rrc_description.ros_qos import CLOCK_QOS, COMMAND_QOS, COMMAND_TOPICS
+from rrc_ros.messages import to_ns, to_time
+from rrc_ros.ros_qos import CLOCK_QOS, COMMAND_QOS, COMMAND_TOPICS
 
 from .bag_tools import BagError, GRAPH_TOPICS, bag_messages
 from .ros_recorder import _ros_type

@@ -25,15 +25,15 @@ from scipy.linalg import expm
 from scipy.signal import lfilter
 
 from arm_sim_node.analog_model import BIAS_LINK, CMD, AnalogStack
-from ct_controller_node.control_laws import ControllerGains
+from rrc_control.gains import ControllerGains
 from rrc_description.drive_params import DriveSet
-from torque_loop_node import drive_tf
+from rrc_control import drive_tf
 from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
-from torque_loop_node.disturbance import simulate_discrete_loop
-from torque_loop_node.model_following import continuous_design, discrete_design, zoh_model
-from torque_loop_node.pole_placement import tustin_polynomials
+from rrc_control.disturbance import simulate_discrete_loop
+from rrc_control.model_following import continuous_design, discrete_design, zoh_model
+from rrc_control.pole_placement import tustin_polynomials
 
-from .schemes import SCHEMES
+from rrc_control.schemes import SCHEMES
 
 NJ = 7
 TICK_S = 1e-3  # the plant tick and the 1 kHz loop's period
@@ -107,10 +107,10 @@ def period_map(scheme_name: str, drives: DriveSet, jl: np.ndarray, jl_model: np.
     jl = np.asarray(jl, dtype=float)
     jl_model = jl if jl_model is None else np.asarray(jl_model, dtype=float)
     designs = None
-    if scheme.plant_mode == "cmf":
+    if scheme.plant_loop == "cmf":
         at = jl_model if cmf_design_jl is None else np.asarray(cmf_design_jl, dtype=float)
         designs = [continuous_design(d, float(x), scheme.analog_loop) for d, x in zip(drives.joints, at)]
-    stack = AnalogStack(drives, scheme.plant_mode, designs)
+    stack = AnalogStack(drives, scheme.plant_loop, designs)
     phi, gam, _ = _tick_matrices(stack, jl)
     n = stack.layout.size
     law = _law_gain(scheme_name, stack, drives, jl_model, gains)

@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import drive_tf
-from .model_following import CTDMF_BASELINE, ModelFollowingSpec, zoh_model
-from .pole_placement import DesignError, tustin_polynomials
+from rrc_control import drive_tf
+from rrc_control.model_following import CTDMF_BASELINE, ModelFollowingSpec, zoh_model
+from rrc_control.pole_placement import DesignError, tustin_polynomials
 
 NJ = 7
 

@@ -18,15 +18,15 @@ from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from rrc_description.drive_params import load_drives
-from rrc_description.ros_qos import COMMAND_QOS, STATE_QOS
-from rrc_description.ros_main import run_node, spin
-from rrc_description.messages import MessageError, joint_state, joint_vector, to_ns
-from rrc_description.payload import payload_estimate
-from rrc_description.ros_parameters import NodeParameters, Param
+from rrc_ros.ros_qos import COMMAND_QOS, STATE_QOS
+from rrc_ros.ros_main import run_node, spin
+from rrc_ros.messages import MessageError, joint_state, joint_vector, to_ns
+from rrc_control.case import model_drives, payload_of
+from rrc_ros.ros_parameters import NodeParameters, Param
 from rrc_description.robot_model import build_model, inertia_matrix
 
 from .discrete_loop import DiscreteModelFollowingLoop
-from .drive_tf import disturbance_scale
+from rrc_control.drive_tf import disturbance_scale
 
 NS = 1_000_000_000
 
@@ -34,8 +34,10 @@ PARAMETERS = (  # read once at start
     Param("autostart", "true", "true (configure + activate), configure (standby) or false", dynamic_typing=True,
           choices=("true", "false", "configure")),
     Param("hc_s", 0.025, "the motion controller's period: Td arrives at its multiples", "s", low=0.0, low_open=True),
-    Param("payload_estimate", "none", "the controllers' model of the payload (M_ii(q) for R, S, T)",
-          check=lambda value, _: payload_estimate(value), constraint="none, beam or beam_x<factor>"),
+    Param("payload_estimate_scale", 0.0, "the controllers' model of the payload (M_ii(q) for R, S, T): the 12.2 kg beam's "
+          "mass and inertia x this (0: none)", low=0.0),
+    Param("model_kc_scale", [1.0] * 7, "the controllers' model of each torque loop's Kc, x the drive file's", low=0.0,
+          low_open=True, length=7),
 )
 
 
@@ -45,8 +47,8 @@ class TorqueLoopNode(LifecycleNode):
         params = NodeParameters(self, PARAMETERS)
         self.active = False
         self.hc_ns = int(round(params["hc_s"] * NS))
-        beam = payload_estimate(params["payload_estimate"])
-        drives = load_drives()
+        beam = payload_of(params["payload_estimate_scale"])
+        drives = model_drives(load_drives(), params["model_kc_scale"])
         self.model = build_model(beam)
         self.data = self.model.createData()
         self.loop = DiscreteModelFollowingLoop(drives)

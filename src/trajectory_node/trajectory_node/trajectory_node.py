@@ -17,10 +17,10 @@ from std_msgs.msg import String
 from rclpy.node import Node
 
 from rrc_description.drive_params import load_drives
-from rrc_description.ros_qos import STATE_QOS, CLOCK_QOS, LATCHED_QOS
-from rrc_description.ros_main import graph_subscribers, run_node
-from rrc_description.ros_parameters import NodeParameters, Param
-from rrc_description.messages import joint_state, to_ns, to_time
+from rrc_ros.ros_qos import STATE_QOS, CLOCK_QOS, LATCHED_QOS
+from rrc_ros.ros_main import graph_subscribers, run_node
+from rrc_ros.ros_parameters import NodeParameters, Param
+from rrc_ros.messages import joint_state, to_ns, to_time
 
 from .iso_path import PathSpec
 from .joint_path import plan

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 
-from .validation import ParameterError
+from rrc_description.validation import ParameterError
 
 INT64_MAX = 2**63 - 1
 

@@ -11,7 +11,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 
-from .k1607_reference import JOINT_NAMES
+from rrc_description.k1607_reference import JOINT_NAMES
 
 NS = 1_000_000_000
 

@@ -1,0 +1,194 @@
+"""A test case as one value: what the simulated arm is, what its controllers believe, and the
+controller's gains (thesis Ch. 4.3 and Ch. 5), for one control scheme.
+
+Plain numbers only, so that the same value runs headless (`rrc_bringup.cases.arm_setup`) and in
+the node graph: `to_parameters()` gives each node's ROS parameters and `from_parameters()` reads
+them back to an equal Case (a tested round trip), and every node builds its block from its own
+part with the same functions the headless runner uses (`real_drives`, `model_drives`,
+`payload_of`). Any case a user writes (`dataclasses.replace` of a named one, or a parameter file)
+runs in both.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+
+from rrc_description.drive_params import DriveSet
+from rrc_description.payload import Payload, load_payload
+
+from .gains import ControllerGains
+from .schemes import SCHEMES, scheme
+
+__all__ = ["Case", "CASES", "KC_HARDWARE_FACTOR", "RESOLVER_LSB_RAD", "DAC_BITS", "case", "for_scheme", "real_drives", "model_drives",
+           "payload_of", "NODE_FIELDS"]
+
+ONES = (1.0,) * 7
+# Chapter 5: the real arm's torque-loop gains differ from the nominal RRC values ("tuned by
+# hand for each joint", thesis Ch. 5.2). A fixed, documented pattern of +/-15% per joint:
+KC_HARDWARE_FACTOR = (1.15, 0.85, 1.10, 0.90, 1.15, 0.85, 1.10)
+# 16-bit resolver-to-digital conversion per joint revolution: 2 pi / 65536 = 9.6e-5 rad.
+RESOLVER_LSB_RAD = 2 * math.pi / 65536
+# 12-bit DAC over +/- the command's limit (tau_max, Tc_max or v_max): lsb = 2 limit / 4096 per joint.
+DAC_BITS = 12
+
+
+@dataclass(frozen=True)
+class Case:
+    """name, scheme (pd, ect, ctcmf, ctdmf), description (not compared).
+
+    The controllers: kp (s^-1 PD, s^-2 CT/ECT), kd (s^-1), hc_s (s), the feed-forward flags,
+    payload_estimate_scale (their model of the beam: mass and inertia x this; 0: no payload),
+    model_kc_scale (their Kc / the drive file's, per joint).
+    The arm: payload_scale (the 12.2 kg beam x this at tool0; 0: none), kc_scale (real Kc / the
+    drive file's, per joint), friction_scale (x the drive file's Coulomb friction), resolver_lsb_rad
+    (0: ideal), dac_bits (0: ideal)."""
+
+    name: str
+    scheme: str
+    kp: float
+    kd: float
+    hc_s: float
+    use_acceleration: bool = True
+    use_velocity: bool = True
+    payload_estimate_scale: float = 0.0
+    model_kc_scale: tuple[float, ...] = ONES
+    payload_scale: float = 0.0
+    kc_scale: tuple[float, ...] = ONES
+    friction_scale: float = 0.0
+    resolver_lsb_rad: float = 0.0
+    dac_bits: int = 0
+    description: str = field(default="", compare=False)
+
+    def __post_init__(self):
+        scheme(self.scheme)  # a clear error for an unknown scheme
+        for name in ("kc_scale", "model_kc_scale"):
+            value = tuple(float(v) for v in getattr(self, name))
+            if len(value) != 7 or not all(math.isfinite(v) and v > 0 for v in value):
+                raise ValueError(f"case {self.name}: {name} must be 7 positive finite factors, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, value)
+        for name in ("payload_scale", "payload_estimate_scale", "friction_scale", "resolver_lsb_rad"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"case {self.name}: {name} must be a finite number >= 0, got {value!r}")
+        if not (isinstance(self.dac_bits, int) and 0 <= self.dac_bits <= 24):
+            raise ValueError(f"case {self.name}: dac_bits must be an integer in [0, 24] (0: ideal), got {self.dac_bits!r}")
+        self.gains.validate(scheme(self.scheme).law)
+
+    @property
+    def gains(self) -> ControllerGains:
+        return ControllerGains(kp=self.kp, kd=self.kd, hc_s=self.hc_s, use_acceleration=self.use_acceleration,
+                               use_velocity=self.use_velocity)
+
+    def with_gains(self, gains: ControllerGains) -> "Case":
+        return replace(self, kp=gains.kp, kd=gains.kd, hc_s=gains.hc_s, use_acceleration=gains.use_acceleration,
+                       use_velocity=gains.use_velocity)
+
+    def to_parameters(self) -> dict[str, dict]:
+        """Each node's ROS parameters for this case ({node: {name: value}}; lists for vectors)."""
+        values = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
+        values["case"] = values.pop("name")
+        return {node: {k: values[k] for k in keys} for node, keys in NODE_FIELDS.items()}
+
+    @classmethod
+    def from_parameters(cls, parameters: dict[str, dict], description: str = "") -> "Case":
+        """The Case that `to_parameters` gave `parameters` (each field read from the first node that carries it)."""
+        values = {}
+        for node, keys in NODE_FIELDS.items():
+            for k in keys:
+                if k not in values and k in parameters.get(node, {}):
+                    values[k] = parameters[node][k]
+        values["name"] = values.pop("case")
+        missing = [f.name for f in fields(cls) if f.name not in values and f.name != "description"]
+        if missing:
+            raise ValueError(f"case parameters lack {', '.join(missing)}")
+        return cls(description=description, **values)
+
+    def parameters_record(self, drives: DriveSet) -> dict:
+        """The case's true values as `rrcsim run --json` lists them under `parameters`: per joint
+        the real arm's kc_scale and Coulomb friction coulomb_nm (N m at the gear output)."""
+        coulomb = [self.friction_scale * j.coulomb for j in drives.joints]
+        return {"case": self.name, "scheme": self.scheme, "hc_s": self.hc_s, "kp": self.kp, "kd": self.kd,
+                "use_acceleration": self.use_acceleration, "use_velocity": self.use_velocity,
+                "payload_scale": self.payload_scale, "payload_estimate_scale": self.payload_estimate_scale,
+                "friction_scale": self.friction_scale, "resolver_lsb_rad": self.resolver_lsb_rad, "dac_bits": self.dac_bits,
+                "kc_scale": list(self.kc_scale), "model_kc_scale": list(self.model_kc_scale), "coulomb_nm": coulomb}
+
+
+# Which node carries which field (the plant: the real arm; the controllers: their model and gains).
+NODE_FIELDS = {
+    "arm_sim_node": ("case", "scheme", "hc_s", "payload_scale", "kc_scale", "friction_scale", "resolver_lsb_rad", "dac_bits"),
+    "ct_controller_node": ("scheme", "kp", "kd", "hc_s", "use_acceleration", "use_velocity", "payload_estimate_scale",
+                           "model_kc_scale"),
+    "torque_loop_node": ("hc_s", "payload_estimate_scale", "model_kc_scale"),
+    "trajectory_node": ("hc_s",),
+}
+
+
+def real_drives(drives: DriveSet, kc_scale) -> DriveSet:
+    """The simulated arm's drives: the drive file's with each Kc scaled (the hardware case)."""
+    return DriveSet(tuple(replace(j, Kc=j.Kc * float(f)) for j, f in zip(drives.joints, kc_scale)))
+
+
+def model_drives(drives: DriveSet, model_kc_scale) -> DriveSet:
+    """The controllers' model of the drives (the drive file's unless identified otherwise)."""
+    if all(float(f) == 1.0 for f in model_kc_scale):
+        return drives
+    return real_drives(drives, model_kc_scale)
+
+
+def payload_of(scale: float) -> Payload | None:
+    """The beam scaled by `scale` (mass and inertia; 1: the thesis's 12.2 kg beam), None for 0."""
+    if scale == 0:
+        return None
+    beam = load_payload()
+    return beam if scale == 1 else beam.scaled(scale)
+
+
+def _base(name: str, scheme_name: str, description: str) -> Case:
+    g = SCHEMES[scheme_name].gains
+    return Case(name, scheme_name, g.kp, g.kd, g.hc_s, g.use_acceleration, g.use_velocity, description=description)
+
+
+def _hardware(c: Case) -> Case:
+    return replace(c, kc_scale=KC_HARDWARE_FACTOR, friction_scale=1.0, resolver_lsb_rad=RESOLVER_LSB_RAD, dac_bits=DAC_BITS)
+
+
+def _no_acc(c: Case) -> Case:
+    return c if c.scheme == "pd" else replace(c, use_acceleration=False)
+
+
+# The thesis's test matrix: name -> (description, what it changes from the scheme's baseline).
+CASES = {
+    "baseline": ("Table 4.1: 40 Hz, no payload, model exact", lambda c: c),
+    "rate100": ("Table 4.1 at 100 Hz (hc = 0.01 s)", lambda c: replace(c, hc_s=0.01)),
+    "payload": ("12.2 kg beam, known to the controllers", lambda c: replace(c, payload_scale=1.0, payload_estimate_scale=1.0)),
+    "payload_under": ("beam on; controllers' model 0.75x its mass and inertia",
+                      lambda c: replace(c, payload_scale=1.0, payload_estimate_scale=0.75)),
+    "payload_over": ("beam on; controllers' model 1.25x its mass and inertia",
+                     lambda c: replace(c, payload_scale=1.0, payload_estimate_scale=1.25)),
+    "no_acc": ("baseline without q_d''", _no_acc),
+    "no_acc_vel": ("baseline without q_d'' and q_d'",
+                   lambda c: c if c.scheme == "pd" else replace(c, use_acceleration=False, use_velocity=False)),
+    "hardware": ("Ch. 5: Kc off nominal, Coulomb friction, 16-bit resolvers, 12-bit DACs, no payload", _hardware),
+    "hardware_payload": ("Ch. 5 with the beam (ECT without q_d'', as the thesis ran it)",
+                         lambda c: (_no_acc if c.scheme == "ect" else (lambda x: x))(
+                             replace(_hardware(c), payload_scale=1.0, payload_estimate_scale=1.0))),
+}
+
+
+def for_scheme(c: Case, scheme_name: str) -> Case:
+    """Case `c` under another scheme: the named case's own values for it (a thesis case), else
+    `c` with that scheme's baseline kp and kd (a user's case; period and flags kept)."""
+    if c.name in CASES and c == case(c.name, c.scheme):
+        return case(c.name, scheme_name)
+    g = SCHEMES[scheme_name].gains
+    return replace(c, scheme=scheme_name, kp=g.kp, kd=g.kd)
+
+
+def case(name: str, scheme_name: str) -> Case:
+    """The named case of the thesis's matrix for one scheme."""
+    if name not in CASES:
+        raise ValueError(f"unknown case {name!r}; choose one of {', '.join(CASES)}")
+    scheme(scheme_name)
+    description, change = CASES[name]
+    return change(_base(name, scheme_name, description))
