@@ -82,11 +82,11 @@ def test_config_files_are_current_and_valid(tmp_path):
 def test_params_file_wins_and_graph_timing_is_refused(tmp_path):
     from rrc_bringup.bringup import apply_params_file
 
-    nodes = [("arm_sim_node.arm_sim_node", ["watchdog_timeout_s:=2.0", "payload:=none"])]
+    nodes = [("arm_sim_node.arm_sim_node", ["watchdog_timeout_s:=2.0", "payload_scale:=0.0"])]
     f = tmp_path / "p.yaml"
     f.write_text("arm_sim_node:\n  ros__parameters:\n    watchdog_timeout_s: 0.5\n")
     (module, params), = apply_params_file(nodes, str(f))
-    assert params == ["payload:=none", f"__params_file:={f}"]
+    assert params == ["payload_scale:=0.0", f"__params_file:={f}"]
     f.write_text("trajectory_node:\n  ros__parameters:\n    hc_s: 0.01\n")
     with pytest.raises(ValueError, match="trajectory_node sets hc_s: the graph's timing comes from --case"):
         apply_params_file([("trajectory_node.trajectory_node", [])], str(f))

@@ -76,13 +76,13 @@ def _record_run(env, plant_params, others, duration_s):
         stop_nodes(procs)
 
 
-@pytest.mark.parametrize("law, command", [("ect", "torque"), ("pd", "velocity")])
-def test_lockstep_graph_equals_headless_run(law, command):
+@pytest.mark.parametrize("law", ["ect", "pd"])
+def test_lockstep_graph_equals_headless_run(law):
     duration = 6.0  # the 5 s settle and the first second of the corner section
     env = _env()
-    code, output, rec = _record_run(env, [f"command:={command}"],
+    code, output, rec = _record_run(env, [f"scheme:={law}"],
                                     [("trajectory_node.trajectory_node", "repetitions:=1"),
-                                     ("ct_controller_node.ct_controller_node", f"law:={law}", "autostart:=true",
+                                     ("ct_controller_node.ct_controller_node", f"scheme:={law}", "autostart:=true",
                                       f"kp:={200.0 if law == 'ect' else 6.0}")], duration)
     assert code == 0, output
     drives = load_drives()
@@ -130,9 +130,9 @@ def test_realtime_run_is_paced_by_the_wall_clock_and_reports_jitter():
     import json
 
     code, log = _run_plant_realtime(_env(), [("trajectory_node.trajectory_node", "repetitions:=1"),
-                                             ("ct_controller_node.ct_controller_node", "law:=pd", "kp:=6.0", "autostart:=true")],
+                                             ("ct_controller_node.ct_controller_node", "scheme:=pd", "kp:=6.0", "autostart:=true")],
                                     # the watchdog is tested elsewhere; here a host stall must not end the run
-                                    ["command:=velocity", "duration_s:=10.0", "watchdog_timeout_s:=60.0"])
+                                    ["scheme:=pd", "duration_s:=10.0", "watchdog_timeout_s:=60.0"])
     assert code == 0, log
     summary = json.loads(log.split("realtime summary: ", 1)[1].splitlines()[0])
     assert summary["ticks"] == 10000
@@ -146,7 +146,7 @@ def test_realtime_run_is_paced_by_the_wall_clock_and_reports_jitter():
 def test_realtime_watchdog_disables_the_arm_without_a_controller():
     t0 = time.monotonic()
     code, log = _run_plant_realtime(_env(), [("trajectory_node.trajectory_node", "repetitions:=1")],
-                                    ["command:=torque", "duration_s:=20.0", "watchdog_timeout_s:=1.0", "startup_timeout_s:=6.0"])
+                                    ["scheme:=ect", "duration_s:=20.0", "watchdog_timeout_s:=1.0", "startup_timeout_s:=6.0"])
     assert code == 1
     assert "t=0.0000 s: all: no controller answered the first state within 6 s; arm not enabled" in log
     assert 6.0 <= time.monotonic() - t0  # never enabled before its startup timeout (the run's own hang guard: 120 s)
@@ -159,9 +159,9 @@ def test_controller_killed_mid_run_disables_the_arm(mode):
     trips the watchdog. The plant's log tells when the run is under way, not a sleep."""
     env = _env()
     procs = [_start(env, "trajectory_node.trajectory_node", "repetitions:=1"),
-             _start(env, "ct_controller_node.ct_controller_node", "law:=pd", "kp:=6.0", "autostart:=true")]
+             _start(env, "ct_controller_node.ct_controller_node", "scheme:=pd", "kp:=6.0", "autostart:=true")]
     try:
-        args = [sys.executable, "-m", "arm_sim_node.arm_sim_node", "--ros-args", "-p", f"mode:={mode}", "-p", "command:=velocity",
+        args = [sys.executable, "-m", "arm_sim_node.arm_sim_node", "--ros-args", "-p", f"mode:={mode}", "-p", "scheme:=pd",
                 "-p", "duration_s:=600.0", "-p", "watchdog_timeout_s:=2.0", "-p", "hang_guard_s:=120.0"]
         plant = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         procs.append(plant)
@@ -236,7 +236,7 @@ def test_lockstep_waits_for_a_slow_controller_however_slow():
             answered.append(stamp)
 
         node.create_subscription(JointState, "/joint_states", on_state, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
-        plant = _start(env, "arm_sim_node.arm_sim_node", "command:=velocity", "duration_s:=0.2", "watchdog_timeout_s:=0.5")
+        plant = _start(env, "arm_sim_node.arm_sim_node", "scheme:=pd", "duration_s:=0.2", "watchdog_timeout_s:=0.5")
         procs.append(plant)
         deadline = time.monotonic() + 120  # hang guard
         while plant.poll() is None and time.monotonic() < deadline:

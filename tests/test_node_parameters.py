@@ -28,16 +28,16 @@ def _start(module, *args, timeout=60):
 
 
 @pytest.mark.parametrize("module, args, line", [
-    ("arm_sim_node.arm_sim_node", ["-p", "no_such_param:=1.0"], r"arm_sim_node: unknown parameter no_such_param; it takes command, "),
+    ("arm_sim_node.arm_sim_node", ["-p", "no_such_param:=1.0"], r"arm_sim_node: unknown parameter no_such_param; it takes case, dac_bits, "),
     ("arm_sim_node.arm_sim_node", ["-p", "watchdog_timeot_s:=1.0"], r"unknown parameter watchdog_timeot_s \(did you mean watchdog_timeout_s\?\)"),
     ("arm_sim_node.arm_sim_node", ["-p", "watchdog_timeout_s:=-3.0"],
      r"arm_sim_node: parameter watchdog_timeout_s = -3\.0 refused: must be > 0; allowed \(0, inf\) s"),
     ("arm_sim_node.arm_sim_node", ["-p", "watchdog_timeout_s:=3"], r"watchdog_timeout_s = 3 refused: must be a floating-point number \(write 3\.0\)"),
-    ("arm_sim_node.arm_sim_node", ["-p", "command_period_s:=0.0015"], r"command_period_s = 0\.0015 refused: must be a whole number of plant ticks"),
+    ("arm_sim_node.arm_sim_node", ["-p", "hc_s:=0.0015"], r"hc_s = 0\.0015 refused: must be a whole number of plant ticks"),
     ("arm_sim_node.arm_sim_node", ["-p", "limits_file:=/nonexistent/drives.yaml"], r"limits_file = '/nonexistent/drives.yaml' refused: .*cannot read"),
     ("ct_controller_node.ct_controller_node", ["-p", "kp:=3"], r"ct_controller_node: parameter kp = 3 refused: must be a floating-point"),
     ("ct_controller_node.ct_controller_node", ["-p", "kpp:=1.0"], r"ct_controller_node: unknown parameter kpp \(did you mean kp\?\)"),
-    ("torque_loop_node.torque_loop_node", ["-p", "payload_estimate:=beam_x-1"], r"torque_loop_node: parameter payload_estimate = 'beam_x-1' refused: "),
+    ("torque_loop_node.torque_loop_node", ["-p", "payload_estimate_scale:=-1.0"], r"torque_loop_node: parameter payload_estimate_scale = -1\.0 refused: must be >= 0"),
     ("trajectory_node.trajectory_node", ["-p", "repetitions:=0"], r"trajectory_node: parameter repetitions = 0 refused: must be >= 1"),
     ("metrics_node.metrics_node", ["-p", "json_pth:=x.json"], r"metrics_node: unknown parameter json_pth \(did you mean json_path\?\)"),
     ("rrc_bringup.ros_recorder", ["-p", "out:=/tmp/rrcsim-no-bag", "-p", "quiet_s:=.inf"], r"recorder: parameter quiet_s = inf refused: must be finite"),
@@ -53,8 +53,8 @@ def test_a_node_refuses_bad_parameters_at_start_in_one_line(module, args, line):
 
 @pytest.mark.parametrize("args, line", [
     (["-p", "kp:=.nan"], "configure refused: ect: kp must be positive and finite, got nan"),
-    (["-p", "law:=ct", "-p", "kd:=0.0"], "configure refused: ct: kd must be positive and finite, got 0.0"),
-    (["-p", "torque_loop:=xyz"], "configure refused: ct_controller_node: parameter torque_loop = 'xyz' refused: not one of the choices"),
+    (["-p", "scheme:=ctcmf", "-p", "kd:=0.0"], "configure refused: ct: kd must be positive and finite, got 0.0"),
+    (["-p", "scheme:=xyz"], "configure refused: ct_controller_node: parameter scheme = 'xyz' refused: not one of the choices"),
 ])
 def test_a_controller_refuses_bad_gains_at_configure(args, line):
     """A lifecycle controller checks its values when it configures (CONVENTIONS: "configured: gains
@@ -83,7 +83,7 @@ def _bringup(*args):
     ("arm_sim_node", "no_such_param: 1.0", "node arm_sim_node exited (code 2): arm_sim_node: unknown parameter no_such_param;"),
     ("arm_sim_node", "watchdog_timeout_s: -3.0", "node arm_sim_node exited (code 2): arm_sim_node: parameter watchdog_timeout_s = -3.0 refused"),
     ("ct_controller_node", "kp: .nan", "node ct_controller_node exited (code 1): configure refused: ect: kp must be positive and finite, got nan"),
-    ("arm_sim_nod", "payload: beam", "no node arm_sim_nod in the graph"),
+    ("arm_sim_nod", "payload_scale: 1.0", "no node arm_sim_nod in the graph"),
 ])
 def test_bringup_prints_the_refusing_nodes_own_line(tmp_path, node, params, said):
     path = tmp_path / "p.yaml"
@@ -126,11 +126,11 @@ def test_set_while_running_is_validated_by_the_same_table(ros):
         assert setp("kp", 150.0).successful and node.get_parameter("kp").value == 150.0
         r = setp("kd", 0.0)
         assert not r.successful and "kd = 0.0 refused: ect: kd must be positive" in r.reason
-        assert setp("law", "pd").successful and setp("kd", 0.0).successful  # PD has no kd
-        r = setp("law", "ect")  # a change that makes another value wrong is refused, naming both
-        assert not r.successful and r.reason == ("ct_controller_node: parameter law = 'ect' refused: with it, kd = 0.0 is refused: "
+        assert setp("scheme", "pd").successful and setp("kd", 0.0).successful  # PD has no kd
+        r = setp("scheme", "ect")  # a change that makes another value wrong is refused, naming both
+        assert not r.successful and r.reason == ("ct_controller_node: parameter scheme = 'ect' refused: with it, kd = 0.0 is refused: "
                                                  "ect: kd must be positive and finite, got 0.0")
-        assert node.get_parameter("law").value == "pd"
+        assert node.get_parameter("scheme").value == "pd"
         from rclpy.exceptions import ParameterNotDeclaredException
 
         with pytest.raises(ParameterNotDeclaredException):  # (through the service: a failed result)

@@ -229,8 +229,8 @@ def test_bag_reader_refuses_a_bad_metadata_file_by_name(small_bag, tmp_path_fact
 
 
 # ------------------------------------------------------------------------------ parameters
-param_names = st.sampled_from(["watchdog_timeout_s", "tick_s", "mode", "kc_scale", "dac_lsb", "duration_s", "swap_plan", "payload",
-                               "limits_file", "controller", "recorder_lag_s", "no_such_param", "watchdog_timeot_s", "Mode"]) \
+param_names = st.sampled_from(["watchdog_timeout_s", "tick_s", "mode", "kc_scale", "dac_bits", "duration_s", "swap_plan", "payload_scale",
+                               "limits_file", "switch_controllers", "recorder_lag_s", "no_such_param", "watchdog_timeot_s", "Mode"]) \
     | st.from_regex(r"[a-z][a-z0-9_]{0,20}", fullmatch=True)
 param_values = (st.floats(allow_nan=True, allow_infinity=True) | st.integers(-2**63, 2**63 - 1) | st.booleans()
                 | st.text(max_size=12) | st.sampled_from(["lockstep", "realtime", "beam", "ect", "1.5:pd", "/nope.yaml"])
@@ -238,8 +238,8 @@ param_values = (st.floats(allow_nan=True, allow_infinity=True) | st.integers(-2*
                 | st.lists(st.sampled_from(["1.0:ect", "x:pd", "2.0:nope", ""]), min_size=1, max_size=3))
 
 
-good_params = st.sampled_from([("watchdog_timeout_s", 1.5), ("mode", "realtime"), ("kc_scale", [1.1] * 7), ("dac_lsb", [0.01] * 7),
-                                ("duration_s", 3.0), ("payload", "beam"), ("swap_plan", ["1.0:ect"]), ("controller", "pd"),
+good_params = st.sampled_from([("watchdog_timeout_s", 1.5), ("mode", "realtime"), ("kc_scale", [1.1] * 7), ("dac_bits", 12),
+                                ("duration_s", 3.0), ("payload_scale", 1.0), ("swap_plan", ["1.0:ect"]), ("switch_controllers", True),
                                 ("recorder_lag_s", 0.1), ("tick_s", 0.0005), ("require_pose_subscriber", True)])
 
 

@@ -47,6 +47,8 @@ def _gains_check(name: str):
     """The law's own validation (ControllerGains.validate), reported against `name` when its
     message is about it (use_acceleration: the feed-forward rule)."""
     def check(value, values: dict) -> None:
+        if values["scheme"] not in SCHEMES:
+            return  # refused as scheme (its choices)
         try:
             _gains(values).validate(scheme(values["scheme"]).law)
         except GainError as exc:
@@ -101,8 +103,10 @@ class CtControllerNode(LifecycleNode):
 
     def on_configure(self, state: State) -> TransitionCallbackReturn:
         g = lambda name: self.get_parameter(name).value  # noqa: E731
-        law = scheme(g("scheme")).law
         try:
+            if g("scheme") not in SCHEMES:  # the table's refusal names it
+                raise ValueError(self.params.refusals()[0])
+            law = SCHEMES[g("scheme")].law
             gains = ControllerGains(kp=float(g("kp")), kd=float(g("kd")), hc_s=float(g("hc_s")),
                                     use_acceleration=bool(g("use_acceleration")), use_velocity=bool(g("use_velocity")))
             gains.validate(law)  # the law's own checks first, then the rest of the table

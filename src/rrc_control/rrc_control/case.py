@@ -85,9 +85,10 @@ class Case:
 
     def to_parameters(self) -> dict[str, dict]:
         """Each node's ROS parameters for this case ({node: {name: value}}; lists for vectors)."""
-        values = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
+        values = asdict(self)
         values["case"] = values.pop("name")
-        return {node: {k: values[k] for k in keys} for node, keys in NODE_FIELDS.items()}
+        return {node: {k: (list(values[k]) if isinstance(values[k], tuple) else values[k]) for k in keys}
+                for node, keys in NODE_FIELDS.items()}
 
     @classmethod
     def from_parameters(cls, parameters: dict[str, dict], description: str = "") -> "Case":
