@@ -19,8 +19,20 @@ def _bringup(env, *args, timeout=240):
     return subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "bringup", *args], env=env, capture_output=True, text=True, timeout=timeout)
 
 
-@pytest.mark.parametrize("controller, case", [("pd", "baseline"), ("ect", "baseline"), ("ctcmf", "baseline"), ("ctdmf", "baseline"),
-                                              ("ect", "hardware")])
+# every controller on the baseline, and every other case of the matrix under a controller in turn
+GRAPH_RUNS = [("pd", "baseline"), ("ect", "baseline"), ("ctcmf", "baseline"), ("ctdmf", "baseline"), ("pd", "rate100"),
+              ("ctcmf", "payload"), ("ctdmf", "payload_under"), ("ect", "payload_over"), ("ctcmf", "no_acc"),
+              ("ctdmf", "no_acc_vel"), ("ect", "hardware"), ("ctdmf", "hardware_payload"), ("ect", "hardware_payload")]
+
+
+def test_the_graph_runs_cover_every_case_and_controller():
+    from rrc_control.case import CASES
+    from rrc_control.schemes import SCHEMES
+
+    assert {c for _, c in GRAPH_RUNS} == set(CASES) and {s for s, _ in GRAPH_RUNS} == set(SCHEMES)
+
+
+@pytest.mark.parametrize("controller, case", GRAPH_RUNS)
 def test_lockstep_graph_matches_headless_run(controller, case, tmp_path):
     import json
 
@@ -102,3 +114,23 @@ def test_params_file_reaches_the_nodes(tmp_path):
     assert run.returncode == 2
     assert "node ct_controller_node exited" in run.stderr
     assert "configure refused: ect: kp must be positive and finite, got -5.0" in (logs / "ct_controller_node.log").read_text()
+
+
+def test_a_case_a_user_writes_runs_in_the_graph_as_headless(tmp_path, monkeypatch):
+    """Any Case value (here: off-nominal Kc, a lighter beam mis-estimated, friction) goes to the
+    nodes whole (run_graph takes the value) and scores as its headless run."""
+    from dataclasses import replace
+
+    from rrc_bringup.bringup import run_graph
+    from rrc_control.case import case
+
+    mine = replace(case("baseline", "ctcmf"), name="mine", kc_scale=(1.1, 0.9, 1.05, 0.95, 1.1, 0.9, 1.0), payload_scale=0.5,
+                   payload_estimate_scale=0.6, friction_scale=0.5, model_kc_scale=(1.05,) * 7)
+    for k, v in _env().items():
+        monkeypatch.setenv(k, v)
+    graph = run_graph("ctcmf", mine, repetitions=1, log_dir=str(tmp_path))
+    ref = run_iso(mine, repetitions=1).record()
+    assert ref["faults"] == [] and graph["faults"] == [], (ref["faults"], graph["faults"])
+    assert graph["case"] == "mine"
+    for key, value in ref["metrics"].items():
+        assert graph["metrics"][key] == pytest.approx(value, rel=1e-9, abs=1e-12), key

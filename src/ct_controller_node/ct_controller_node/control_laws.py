@@ -49,8 +49,23 @@ class MotionController:
         return LAW_OUTPUT[self.law]
 
     def activate(self, q_d: np.ndarray) -> None:
-        """Hand-over: seed the backward differences at q_d (at rest)."""
+        """Hand-over at rest: seed the backward differences at q_d (rad)."""
         self.diff.seed(q_d)
+
+    def hand_over(self, stamp_ns: int, q_d: np.ndarray, heard=()) -> str:
+        """Hand-over at the control instant stamp_ns (CONVENTIONS.md, "Controllers and switching"):
+        seed the backward differences from the two desired samples heard just before it, when
+        they are the path's last two instants (q_d' and q_d'' are then the path's own from the
+        first tick, as if the law had run all along), else at rest at q_d. heard: (stamp ns,
+        q_d rad) pairs. Returns how it was seeded ("from the desired path" or "at rest")."""
+        period_ns = int(round(self.period_s * 1e9))
+        hist = [(t, q) for t, q in heard if t < stamp_ns][-2:]
+        if len(hist) == 2 and hist[1][0] == stamp_ns - period_ns and hist[0][0] == stamp_ns - 2 * period_ns:
+            (_, q2), (_, q1) = hist
+            self.diff.seed(q1, (q1 - q2) / self.period_s)
+            return "from the desired path"
+        self.activate(q_d)
+        return "at rest"
 
     def update(self, q_d: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """One control tick: command from desired q_d and measured q (rad), q' (rad/s)."""

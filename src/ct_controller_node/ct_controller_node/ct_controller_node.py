@@ -186,16 +186,7 @@ class CtControllerNode(LifecycleNode):
 
 
     def _seed(self, stamp: int, q_d) -> None:
-        """Seed the backward differences from the two desired samples just before `stamp`, when
-        they are the path's last two instants, else at rest at q_d."""
-        hist = [(t, q) for t, q in self.recent_desired if t < stamp]
-        if len(hist) == 2 and hist[1][0] == stamp - self.period_ns and hist[0][0] == stamp - 2 * self.period_ns:
-            (_, q2), (_, q1) = hist
-            self.controller.diff.seed(q1, (q1 - q2) / self.controller.period_s)
-            how = "from the desired path"
-        else:
-            self.controller.activate(q_d)
-            how = "at rest"
+        how = self.controller.hand_over(stamp, q_d, self.recent_desired)
         self.seeded = True
         self.recent_desired.clear()
         self.get_logger().info(f"active at t={stamp / NS:.3f} s, backward differences seeded {how}")

@@ -21,6 +21,7 @@ from rrc_description.drive_params import DriveSet
 from rrc_description.payload import Payload
 from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
 
+from rrc_control.schedule import TickSchedule
 from rrc_control.schemes import SCHEMES, Scheme
 
 DesiredSource = Callable[[float], np.ndarray]  # t (s) -> q_d (rad)
@@ -89,23 +90,19 @@ def simulate(
     the controller handed over at desired(0)."""
     scheme = SCHEMES[scheme] if isinstance(scheme, str) else scheme
     plant, controller, loop = build(scheme, setup, gains)
-    dt = plant.config.dt_s
-    ticks_per_control = int(round(controller.period_s / dt))
-    if abs(ticks_per_control * dt - controller.period_s) > 1e-12:
-        raise ValueError(f"hc = {controller.period_s} s is not a multiple of the plant tick {dt} s")
-    n_ticks = int(round(duration_s / dt))
+    schedule = TickSchedule.of(scheme, controller.period_s, plant.config.dt_s)  # the graph's pacers step the same
+    n_ticks = schedule.ticks(duration_s)
     q0 = np.asarray(desired(0.0), dtype=float)
-    hold = plant.reset(q0 if q_start is None else np.asarray(q_start, dtype=float))
-    controller.activate(q0)
-    cmd = hold
+    cmd = plant.reset(q0 if q_start is None else np.asarray(q_start, dtype=float))
+    controller.hand_over(0, q0)  # nothing heard before the run: at rest at q_d(0)
     demand = None
     if loop is not None:
         loop.schedule(np.diag(_inertia(controller, q0)))
-        loop.activate(hold, plant.transducer_torque())
+        cmd = loop.hand_over(plant.transducer_torque())
     log = RunLog()
     wall0 = time.perf_counter()
     for k in range(n_ticks):
-        if k % ticks_per_control == 0:
+        if schedule.control_instant(k):
             meas = plant.measurement()
             q_d = np.asarray(desired(meas.t_s), dtype=float)
             plant.check_targets(q_d)  # latches a fault for a target beyond the joint limits
@@ -116,7 +113,7 @@ def simulate(
             else:
                 cmd = out
             _record(log, meas, q_d, out)
-            if progress is not None and k % (ticks_per_control * 40) == 0:
+            if progress is not None and k % (schedule.hc_ticks * 40) == 0:
                 progress(k / n_ticks)
         if loop is not None:
             cmd = loop.update(demand, plant.transducer_torque())

@@ -49,6 +49,7 @@ class DiscreteModelFollowingLoop:
         self.jl = np.full(NJ, np.nan)
         self._hist = np.zeros((NJ, 12))
         self._coef = np.zeros((NJ, 12))
+        self._hold_scale = np.array([drive_tf.disturbance_scale(d) for d in drives.joints])  # S of Eq. 3.55
 
     def schedule(self, jl: np.ndarray) -> None:
         """Recompute R, S, T for link inertias jl (kg m^2, one per joint). Raises DesignError if
@@ -103,6 +104,13 @@ class DiscreteModelFollowingLoop:
         self._hist[:, 0:4] = td[:, None]
         self._hist[:, 4:8] = ts[:, None]
         self._hist[:, 8:12] = tc[:, None]
+
+    def hand_over(self, ts: np.ndarray) -> np.ndarray:
+        """Take the drives over from the RRC loops holding a still link: Tc = S Ts (Eq. 3.55, the
+        command that holds it), histories at rest (see activate). Returns that Tc (N m)."""
+        tc = self._hold_scale * np.asarray(ts, float)
+        self.activate(tc, ts)
+        return tc
 
     def update(self, td: np.ndarray, ts: np.ndarray) -> np.ndarray:
         """One 1 kHz tick: new Td and sampled Ts (N m) in, Tc (N m) out."""

@@ -26,7 +26,6 @@ from rrc_ros.ros_parameters import NodeParameters, Param
 from rrc_description.robot_model import build_model, inertia_matrix
 
 from .discrete_loop import DiscreteModelFollowingLoop
-from rrc_control.drive_tf import disturbance_scale
 
 NS = 1_000_000_000
 
@@ -52,8 +51,6 @@ class TorqueLoopNode(LifecycleNode):
         self.model = build_model(beam)
         self.data = self.model.createData()
         self.loop = DiscreteModelFollowingLoop(drives)
-        # the RRC loop holds a still link with Tc = S Ts (Eq. 3.55)
-        self.hold_scale = np.array([disturbance_scale(d) for d in drives.joints])
         # 1 kHz: a KEEP_ALL history when recorded (qos_overrides./torque_command.publisher.history)
         self.pub = self.create_publisher(JointState, "/torque_command", COMMAND_QOS,
                                          qos_overriding_options=QoSOverridingOptions.with_default_policies())
@@ -127,7 +124,7 @@ class TorqueLoopNode(LifecycleNode):
                     self.demands.pop(old)
                 self.loop.schedule(np.diag(inertia_matrix(self.model, self.data, q)))
                 if not self.started:
-                    self.loop.activate(self.hold_scale * ts, ts)
+                    self.loop.hand_over(ts)
                     self.started = True
                     self.get_logger().info(f"handed over at t={stamp / NS:.3f} s (Tc = S Ts, histories at rest)")
             tc = self.loop.update(self.td, ts)
