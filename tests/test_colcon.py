@@ -24,7 +24,8 @@ def install(tmp_path_factory):
     run = subprocess.run([colcon, "--log-base", str(base / "log"), "build", "--symlink-install", "--build-base", str(base / "build"),
                           "--install-base", str(base / "install")], cwd=ROOT / "ros_ws", capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stdout + run.stderr
-    assert "7 packages finished" in run.stdout
+    packages = sorted(x.parent.name for x in (ROOT / "ros_ws" / "src").glob("*/package.xml"))
+    assert f"{len(packages)} packages finished" in run.stdout and len(packages) >= 9, (packages, run.stdout)
     return base / "install"
 
 

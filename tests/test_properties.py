@@ -78,8 +78,8 @@ def _same(plant, snap):
 @given(name=names, vals=values, stamp=stamps, topic=st.sampled_from(["/torque_command", "/velocity_command"]))
 def test_command_gate_refuses_by_name_and_never_touches_the_plant(plant_node, name, vals, stamp, topic):
     node = plant_node
-    node.pending.clear()
-    before, snap = node.rejected, _snapshot(node.plant)
+    node.gate.pending.clear()
+    before, snap = node.gate.rejected, _snapshot(node.plant)
     node._on_command(_msg(name, vals, stamp, "effort"), topic)  # never raises
     _same(node.plant, snap)
     stamp_ns = stamp[0] * 1_000_000_000 + stamp[1]
@@ -87,11 +87,11 @@ def test_command_gate_refuses_by_name_and_never_touches_the_plant(plant_node, na
              and stamp_ns == 0)
     event("taken" if valid else "refused")
     if valid:
-        assert node.rejected == before and list(node.pending) == [0]
-        np.testing.assert_array_equal(node.pending[0], vals)
+        assert node.gate.rejected == before and list(node.gate.pending) == [0]
+        np.testing.assert_array_equal(node.gate.pending[0], vals)
     else:
-        assert node.rejected == before + 1 and not node.pending
-        why = node.rejections[-1]
+        assert node.gate.rejected == before + 1 and not node.gate.pending
+        why = node.gate.rejections[-1]
         assert why.startswith("command refused: ") and re.search(
             r"/velocity_command while|joint names|effort has \d+ values|not finite at joint_\d|in the future|in the past", why), why
 
@@ -100,19 +100,19 @@ def test_command_gate_refuses_by_name_and_never_touches_the_plant(plant_node, na
 @given(name=names, vals=values, stamp=stamps)
 def test_desired_gate_refuses_by_name_and_never_touches_the_plant(plant_node, name, vals, stamp):
     node = plant_node
-    node.targets.clear()
-    before, snap = node.rejected, _snapshot(node.plant)
+    node.gate.targets.clear()
+    before, snap = node.gate.rejected, _snapshot(node.plant)
     node._on_desired(_msg(name, vals, stamp, "position"))
     _same(node.plant, snap)
     stamp_ns = stamp[0] * 1_000_000_000 + stamp[1]
     if list(name) == NAMES and len(vals) == 7 and stamp_ns == -1:
-        assert node.rejected == before and not node.targets  # the instant last checked, re-sent: nothing new
+        assert node.gate.rejected == before and not node.gate.targets  # the instant last checked, re-sent: nothing new
     elif list(name) == NAMES and len(vals) == 7 and stamp_ns == 0:  # kept for plant.check_targets, NaN/Inf included
-        assert node.rejected == before and list(node.targets) == [0]
+        assert node.gate.rejected == before and list(node.gate.targets) == [0]
     else:
-        assert node.rejected == before + 1 and not node.targets
+        assert node.gate.rejected == before + 1 and not node.gate.targets
         assert re.match(r"desired joint angles refused: (joint names|position has \d+ values|stamp .* in the (future|past))",
-                        node.rejections[-1]), node.rejections[-1]
+                        node.gate.rejections[-1]), node.gate.rejections[-1]
 
 
 @FAST

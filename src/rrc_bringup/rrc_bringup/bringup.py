@@ -21,6 +21,8 @@ from rrc_description.drive_params import load_drives
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 
+from rrc_ros.summary import read_summary
+
 from .cases import CASES, case as named_case
 
 GRAPH_CASES = tuple(CASES)
@@ -232,11 +234,6 @@ def _died(proc: subprocess.Popen) -> str:
     return f"node {proc.node_name} exited (code {proc.returncode}){said} (log: {proc.log_path})"
 
 
-def _log_json(path: Path, marker: str) -> dict | None:
-    lines = [ln for ln in path.read_text().splitlines() if marker in ln] if path.exists() else []
-    return json.loads(lines[-1].split(marker, 1)[1]) if lines else None
-
-
 def run_graph(controller: str, case: Case | str = "baseline", repetitions: int = 5, mode: str = "lockstep",
               say=lambda s: None, log_dir: str | None = None, timeout_s: float = 3600.0, params_file: str | None = None,
               record_dir: str | None = None, standby: tuple[str, ...] = (), swaps: tuple[tuple[float, str], ...] = (),
@@ -262,7 +259,7 @@ def run_graph(controller: str, case: Case | str = "baseline", repetitions: int =
     if swaps and not standby:
         standby = tuple(dict.fromkeys(to for _, to in swaps))
     nodes, duration = graph_nodes(controller, case, repetitions, str(metrics_json), standby, swaps)
-    nodes[-1][1].append(f"mode:={mode}")
+    nodes[-1][1].extend([f"mode:={mode}", f"summary_path:={logs / 'arm_sim_node.json'}"])
     if params_file:
         nodes = apply_params_file(nodes, params_file)
     if record_dir:
@@ -289,7 +286,8 @@ def run_graph(controller: str, case: Case | str = "baseline", repetitions: int =
     try:
         recorder = None
         if record_dir:
-            recorder = graph.start("rrc_bringup.ros_recorder", [f"out:={Path(record_dir).resolve()}", "until_done:=true"], logs)
+            recorder = graph.start("rrc_bringup.ros_recorder", [f"out:={Path(record_dir).resolve()}", "until_done:=true",
+                                                                 f"summary_path:={logs / 'recorder.json'}"], logs)
             say(f"recording to {record_dir}")
         joined = [(m, p) for m, p in nodes[:-1] if compose and m in COMPOSABLE]
         for module, params in nodes[:-1]:
@@ -324,7 +322,8 @@ def run_graph(controller: str, case: Case | str = "baseline", repetitions: int =
             errors = error_lines(logs / "arm_sim_node.log")
             if plant.returncode == 2 and errors:  # refused at start (its parameters): not a fault of a run
                 raise RuntimeError(_died(plant))
-            fault = {"message": errors[-1] if errors else f"arm_sim_node exited {plant.returncode}"}
+            said = (read_summary(logs / "arm_sim_node.json") or {}).get("fault")
+            fault = {"message": said["message"] if said else errors[-1] if errors else f"arm_sim_node exited {plant.returncode}"}
         metrics = None
         if fault is None:
             try:
@@ -336,22 +335,21 @@ def run_graph(controller: str, case: Case | str = "baseline", repetitions: int =
                 fault = {"message": f"metrics_node gave no result: {exc}"}
         record = {"controller": controller, "case": case.name if isinstance(case, Case) else case, "mode": mode, "metrics": metrics, "faults": [fault] if fault else [],
                   "sim_time_s": duration, "wall_time_s": wall, "logs": str(logs)}
-        if standby:  # planned or asked live with `rrcsim swap`: every swap the plant logged
-            marker = "swap record: "
-            lines = [ln for ln in (logs / "arm_sim_node.log").read_text().splitlines() if marker in ln]
-            record["swaps"] = [json.loads(ln.split(marker, 1)[1]) for ln in lines]
+        plant_summary = read_summary(logs / "arm_sim_node.json") or {}
+        if standby:  # planned or asked live with `rrcsim swap`: every swap the plant did or refused
+            record["swaps"] = plant_summary.get("swaps", [])
         if recorder is not None:
             try:
                 recorder.wait(timeout=60)
             except subprocess.TimeoutExpired:
                 os.killpg(recorder.pid, signal.SIGTERM)
                 recorder.wait(timeout=30)
-            record["bag"] = {"path": str(record_dir), "sent": _log_json(logs / "arm_sim_node.log", "sent: "),
-                             "written": (_log_json(logs / "ros_recorder.log", "recorder summary: ") or {}).get("written")}
+            record["bag"] = {"path": str(record_dir), "sent": plant_summary.get("sent"),
+                             "written": (read_summary(logs / "recorder.json") or {}).get("written")}
         if mode == "lockstep":
             record["lockstep_speed"] = duration / wall if fault is None else None
         else:
-            record["realtime"] = _log_json(logs / "arm_sim_node.log", "realtime summary: ")
+            record["realtime"] = plant_summary.get("realtime")
         return record
     finally:
         graph.teardown()

@@ -31,7 +31,7 @@ import sys
 import time
 from pathlib import Path
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 
 import rclpy
@@ -47,6 +47,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rrc_ros.ros_main import run_node
 from rrc_ros.ros_parameters import NodeParameters, Param
 from rrc_ros.ros_qos import PROGRESS_QOS
+from rrc_ros.summary import finished, write_summary
 
 from .bag_tools import GRAPH_TOPICS, TICK_TOPICS, TYPESTORE, header_stamp_ns, stamp_gaps
 
@@ -91,6 +92,7 @@ PARAMETERS = (  # read once at start
     Param("topics", [""], "topics to record (empty: all of the graph's)", check=_topics_check,
           constraint="topics of " + ", ".join(GRAPH_TOPICS)),
     Param("until_done", False, "close the bag once the plant reported done or a fault and the graph has been quiet quiet_s"),
+    Param("summary_path", "", "where to write the recording's summary (JSON, rrc_ros.summary; empty: none)"),
     Param("quiet_s", 1.0, "how long the graph must be quiet before an until_done recorder closes", "s", low=0.0, low_open=True),
 )
 
@@ -99,7 +101,7 @@ class Recorder(Node):
     def __init__(self):
         super().__init__("recorder")
         v = NodeParameters(self, PARAMETERS)
-        out, self.until_done, self.quiet_s = v["out"], v["until_done"], v["quiet_s"]
+        out, self.until_done, self.quiet_s, self.summary_path = v["out"], v["until_done"], v["quiet_s"], v["summary_path"]
         topics = [t for t in v["topics"] if t] or list(GRAPH_TOPICS)
         self.writer = Writer(Path(out), version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
@@ -164,7 +166,7 @@ class Recorder(Node):
                 self.pub_progress.publish(Clock(clock=_time(stamp)))
         elif topic == "/diagnostics" and not self.plant_finished:
             msg = deserialize_message(raw, DiagnosticArray)
-            self.plant_finished = any(s.name == "arm_sim_node" and (s.message in ("done", "disabled") or _level(s) >= DiagnosticStatus.ERROR[0])
+            self.plant_finished = any(s.name == "arm_sim_node" and finished(s)
                                       for s in msg.status)
 
     def close(self) -> dict:
@@ -177,10 +179,6 @@ class Recorder(Node):
             self.writer.set_custom_data(CUSTOM_KEY, json.dumps(dict(losses, written=dict(self.counts))))
             self.writer.close()
         return dict({"bag": self.out, "written": dict(self.counts)}, **self.losses())
-
-
-def _level(status) -> int:
-    return status.level[0] if isinstance(status.level, bytes) else int(status.level)
 
 
 def _time(ns: int):
@@ -213,7 +211,9 @@ def _record(node: Recorder) -> int:
     finally:
         summary = node.close()
         executor.shutdown()
-        print("recorder summary: " + json.dumps(summary), flush=True)
+        node.get_logger().info("recorder summary: " + json.dumps(summary))
+        if node.summary_path:
+            write_summary(node.summary_path, dict(summary, node="recorder"))
     return 0
 
 

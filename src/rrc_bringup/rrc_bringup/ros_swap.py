@@ -1,5 +1,5 @@
 """`rrcsim swap`: ask the running graph's plant to swap the controller (the service of
-arm_sim_node.ros_controller_switch), and wait for the answer.
+arm_sim_node.ros_controller_manager), and wait for the answer.
 
     rrcsim swap --to ect               at the next control instant
     rrcsim swap --to ect --at 7.5      at the first control instant at or after t = 7.5 s (sim time)

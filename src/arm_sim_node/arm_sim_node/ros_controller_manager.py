@@ -1,6 +1,8 @@
-"""The plant's controller switch (the role of ros2_control's controller manager, which also runs
-beside the hardware): the service `/arm_sim_node/switch_controller` and the lifecycle calls of a
-swap, done by the plant between two control ticks.
+"""The controller manager beside the simulated hardware (the role of ros2_control's): the service
+`/arm_sim_node/switch_controller`, the lifecycle calls of a swap (ControllerSwitch), and when a
+swap happens within the plant's tick schedule (ControllerManager). The manager talks to the
+plant node through a narrow interface (`Hardware`): the plant's time, taking a new analog loop,
+reporting; it never touches the node's other state.
 
 The service is a plain callback on a node of its own (`<plant>_switch_service`), spun by a
 thread of its own: the plant's executor (the EventsExecutor, which runs no coroutine) never sees
@@ -19,6 +21,7 @@ are re-activated, the plant keeps its loop, and the reason is returned.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Protocol
 
 from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import State as LcState, Transition
@@ -26,7 +29,6 @@ from lifecycle_msgs.srv import ChangeState, GetState
 from rcl_interfaces.msg import SetParametersResult
 from rcl_interfaces.srv import SetParameters
 
-import json
 import threading
 import time
 
@@ -40,6 +42,7 @@ from rclpy.task import Future
 
 from rrc_ros.messages import to_ns, to_time
 from rrc_ros.ros_qos import STATE_QOS
+from rrc_ros.summary import ERROR_LEVEL, SWAP_DONE, SWAP_REFUSED, level_of
 
 from rrc_control.schemes import LIFECYCLE_NODES, SCHEMES, scheme, swap_steps
 from rrc_control.swap_timing import PAST_SWAP_RULE, swap_has_passed
@@ -65,8 +68,8 @@ class ControllerSwitch:
     `start(target)` runs the lifecycle calls in a worker thread on a node of its own (the plant
     keeps ticking in real time), `result()` is None until they are done."""
 
-    def __init__(self, node, active: str):
-        self.plant_node = node
+    def __init__(self, node, active: str, hc_s: float, refuse_past):
+        self.refuse_past = refuse_past  # (target, at_s) -> (False, reason): answers a request for a passed instant
         self.node = rclpy.create_node(f"{node.get_name()}_switch", context=node.context)
         self.executor = SingleThreadedExecutor(context=node.context)
         self.executor.add_node(self.node)
@@ -79,7 +82,7 @@ class ControllerSwitch:
         self.last_error: dict[str, str] = {}
         self.call_timeout_s = CALL_TIMEOUT_S
         self.checked_ns = -1  # the last control instant at which the plant looked for due swaps
-        self.hc_ns = int(round(node.hc_s * 1e9))
+        self.hc_ns = int(round(hc_s * 1e9))
         # the queue and checked_ns are shared by the plant's thread and the service's threads
         self._lock = threading.Lock()
         # the service on its own node and thread: each waiting request holds one of the
@@ -100,7 +103,7 @@ class ControllerSwitch:
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for s in msg.status:
-            if s.name in LIFECYCLE_NODES and s.level[0] >= 2:
+            if s.name in LIFECYCLE_NODES and level_of(s) >= ERROR_LEVEL:
                 self.last_error[s.name] = s.message
 
     def _serve(self) -> None:
@@ -118,7 +121,7 @@ class ControllerSwitch:
             passed = at_s >= 0 and swap_has_passed(int(round(at_s * 1e9)), self.checked_ns, self.hc_ns)
             done = None if passed else self._enqueue(target, at_s)
         if done is None:
-            ok, reason = self.plant_node._swap_refuse_past(target, at_s)
+            ok, reason = self.refuse_past(target, at_s)
         else:
             answered = threading.Event()
             done.add_done_callback(lambda _f: answered.set())
@@ -254,88 +257,126 @@ class ControllerSwitch:
         self.active = target
 
 
-class SwapHandling:
-    """The plant node's side of a swap (mixed into ArmSimNode, which provides plant, switch,
-    pending, command_period_s, tick_s, hc_s, last_used_ns, swaps, _diagnose)."""
+class Hardware(Protocol):
+    """What the manager needs from the plant node."""
+
+    @property
+    def t_s(self) -> float: ...  # the plant's time (s)
+
+    def take_scheme(self, target: str) -> np.ndarray: ...  # the plant's loop for `target`; the command the DAC holds
+
+    def holding_command(self) -> np.ndarray: ...  # the command that holds the arm where it is
+
+    def report(self, level: int, message: str, values: dict | None = None) -> None: ...  # log + /diagnostics
+
+    def spin_once(self, timeout_s: float) -> None: ...
+
+
+class ControllerManager:
+    """Swaps at control instants (the plant's tick schedule, rrc_control.schedule): lockstep does
+    the whole swap at its instant (the plant waits); real time starts it at its instant, holds
+    the last command for one period and then the holding command while the lifecycle calls run,
+    and takes the new loop at the first control instant after they are done."""
+
+    def __init__(self, hardware: Hardware, node, active: str, hc_s: float, call_timeout_s: float | None = None):
+        self.hw = hardware
+        self.switch = ControllerSwitch(node, active, hc_s, self._refuse_past)
+        if call_timeout_s is not None:
+            self.switch.call_timeout_s = call_timeout_s
+        self.records: list[dict] = []  # every swap done or refused, as `rrcsim bringup --json` lists them
+        self.request_running: SwapRequest | None = None
+        self.started_t_s = 0.0
+        self._wall0, self._from = 0.0, active
+
+    @property
+    def active(self) -> str:
+        return self.switch.active
+
+    @property
+    def in_progress(self) -> bool:
+        return self.request_running is not None
+
+    def request(self, target: str, at_s: float) -> Future:
+        return self.switch.request(target, at_s)
 
     def finish_requests(self) -> None:
         """Answer swap requests the run did not reach."""
-        if self.switch is None or not (self.switch.queue or self.swap_req):
+        if not (self.switch.queue or self.request_running):
             return
-        if self.swap_req is not None:
+        if self.request_running is not None:
             while self.switch.running:
                 time.sleep(0.01)
-            self._swap_finish()
+            self._finish()
         for req in self.switch.due(2**62):
-            req.done.set_result((False, f"the run ended at t={self.plant.t:.3f} s before the swap to {req.target}"))
+            req.done.set_result((False, f"the run ended at t={self.hw.t_s:.3f} s before the swap to {req.target}"))
         end = time.monotonic() + 1.0
         while time.monotonic() < end:
-            self.spinner.spin_once(timeout_sec=0.05)
+            self.hw.spin_once(0.05)
 
-    def _swap_refuse_past(self, target: str, at_s: float) -> tuple[bool, str]:
+    def destroy(self) -> None:
+        self.switch.destroy()
+
+    def _refuse_past(self, target: str, at_s: float) -> tuple[bool, str]:
         """PAST_SWAP_RULE: answer a request for an instant already passed, at once."""
         old = self.switch.active
-        reason = (f"swap {old} -> {target} at t={at_s:.3f} s refused: that instant has passed (plant at t={self.plant.t:.3f} s "
+        reason = (f"swap {old} -> {target} at t={at_s:.3f} s refused: that instant has passed (plant at t={self.hw.t_s:.3f} s "
                   f"when the request arrived; {PAST_SWAP_RULE}); {old} stays active")
-        req = SwapRequest(int(round(at_s * 1e9)), 0, target, Future())
-        self._swap_answer(req, False, reason, self.plant.t, 0.0, old)
+        self._answer(SwapRequest(int(round(at_s * 1e9)), 0, target, Future()), False, reason, self.hw.t_s, 0.0, old)
         return False, reason
 
-    def _swap_due(self) -> bool:
+    def due(self) -> bool:
         """At a control instant: is a queued swap due now? (Marks the instant as looked at.)"""
-        return self.switch is not None and self.switch.look(to_ns(to_time(self.plant.t)))
+        return self.switch.look(to_ns(to_time(self.hw.t_s)))
 
-    def _swap_start(self) -> bool:
+    def start_due(self) -> bool:
         """At a control instant: begin the first due swap (its lifecycle calls run in the switch's
         worker). Returns True if one is now in progress; a request for the active scheme is
         answered at once."""
-        while self._swap_due():
-            req = self.switch.pop_due(to_ns(to_time(self.plant.t)))  # the earliest due first
+        while self.due():
+            req = self.switch.pop_due(to_ns(to_time(self.hw.t_s)))  # the earliest due first
             if req.target == self.switch.active:
-                self._swap_answer(req, False, f"{req.target} is already active", self.plant.t, 0.0)
+                self._answer(req, False, f"{req.target} is already active", self.hw.t_s, 0.0)
                 continue
-            self.swap_req, self.swap_t0, self.swap_wall0, self.swap_from = req, self.plant.t, time.perf_counter(), self.switch.active
+            self.request_running, self.started_t_s, self._wall0, self._from = req, self.hw.t_s, time.perf_counter(), self.switch.active
             self.switch.start(req.target)
             return True
         return False
 
-    def _swap_finish(self) -> np.ndarray | None:
-        """At a control instant, once the worker is done: switch the plant's loop (if the swap
-        succeeded) before this instant's state goes out. Returns the command the DAC holds in
-        the new loop's unit (None: the loop did not change)."""
+    def try_finish(self) -> np.ndarray | None:
+        """Real time, at a control instant: once the lifecycle calls are done, take the new loop.
+        Returns the command the DAC holds in the new loop's unit (None: the loop did not change)."""
+        if self.switch.running:
+            return None
+        return self._finish()
+
+    def _finish(self) -> np.ndarray | None:
         ok, why = self.switch.result()
-        req, old = self.swap_req, self.swap_from
+        req, old = self.request_running, self._from
         held = None
         if ok:
-            w = scheme(req.target)
-            held = self.plant.switch_mode(w.plant_loop)
-            self.command_period_s = w.command_period_s(self.hc_s, self.tick_s)
-            self.pending.clear()
-            self.last_used_ns = to_ns(to_time(self.plant.t)) - 1  # only the new law's answers from now on
-            reason = f"swap {old} -> {req.target} at t={self.plant.t:.3f} s done"
+            held = self.hw.take_scheme(req.target)
+            reason = f"swap {old} -> {req.target} at t={self.hw.t_s:.3f} s done"
         else:
-            reason = f"swap {old} -> {req.target} at t={self.plant.t:.3f} s refused: {why}; {old} stays active"
-        self._swap_answer(req, ok, reason, self.plant.t, time.perf_counter() - self.swap_wall0, old)
-        self.swap_req = None
+            reason = f"swap {old} -> {req.target} at t={self.hw.t_s:.3f} s refused: {why}; {old} stays active"
+        self._answer(req, ok, reason, self.hw.t_s, time.perf_counter() - self._wall0, old)
+        self.request_running = None
         return held
 
-    def _swap_answer(self, req, ok: bool, reason: str, t: float, wall_s: float, old: str | None = None) -> None:
+    def _answer(self, req, ok: bool, reason: str, t: float, wall_s: float, old: str | None = None) -> None:
         old = old or self.switch.active
-        (self.get_logger().info if ok else self.get_logger().warning)(reason)
         record = {"t_s": round(t, 6), "from": old, "to": req.target, "result": "ok" if ok else "refused", "reason": reason,
                   "wall_ms": round(wall_s * 1e3, 1)}
-        self.swaps.append(record)
-        self.get_logger().info("swap record: " + json.dumps(record))
-        self._diagnose(DiagnosticStatus.OK if ok else DiagnosticStatus.WARN, "controller swap" if ok else "controller swap refused", record)
+        self.records.append(record)
+        self.hw.report(DiagnosticStatus.OK if ok else DiagnosticStatus.WARN, SWAP_DONE if ok else SWAP_REFUSED,
+                       dict(record))
         req.done.set_result((ok, reason))
 
-    def _swap_lockstep(self) -> np.ndarray | None:
+    def swap_lockstep(self) -> np.ndarray | None:
         """Lockstep: the whole swap happens at this instant; the plant waits for it."""
         held = None
-        while self._swap_start():
+        while self.start_due():
             while self.switch.running:
-                self.spinner.spin_once(timeout_sec=0.005)
-            out = self._swap_finish()
+                self.hw.spin_once(0.005)
+            out = self._finish()
             held = out if out is not None else held
         return held
-
