@@ -93,3 +93,24 @@ def test_numerics_never_import_rclpy():
         if re.search(r"^\s*(import|from)\s+rclpy", path.read_text(), re.M):
             offenders.append(str(path))
     assert offenders == []
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_package_xml_states_every_project_package_it_imports(pkg):
+    """The dependency graph follows the hardware: each package.xml lists (exec_depend) every
+    project package its modules import, and no node package is imported by the plant or by a
+    library package (rrc_description, rrc_control, rrc_ros)."""
+    base = ROOT / "src" / pkg
+    imported = set()
+    for path in (base / pkg).glob("*.py"):
+        for other in PACKAGES:
+            if other != pkg and re.search(rf"^\s*(from|import)\s+{other}\b", path.read_text(), re.M):
+                imported.add(other)
+    declared = set(re.findall(r"<(?:exec_)?depend>([a-z_0-9]+)</(?:exec_)?depend>", (base / "package.xml").read_text()))
+    assert imported <= declared, f"{pkg} imports {sorted(imported - declared)} without declaring them"
+    if pkg != "rrc_bringup":  # bring-up starts every node by module name, so it depends on all of them
+        stale = (declared & set(PACKAGES)) - imported
+        assert not stale, f"{pkg} declares {sorted(stale)} it does not use"
+    nodes = {"arm_sim_node", "torque_loop_node", "ct_controller_node", "trajectory_node", "metrics_node", "rrc_bringup"}
+    if pkg in ("rrc_description", "rrc_control", "rrc_ros", "arm_sim_node"):
+        assert not imported & nodes, f"{pkg} imports node packages {sorted(imported & nodes)}"

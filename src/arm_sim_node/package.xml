@@ -6,8 +6,9 @@
   <description>The simulated arm: rigid-body dynamics, flexible drives, analog torque and velocity loops, safety.</description>
   <maintainer email="rrcsim@example.org">rrcsim team</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>rrc_control</exec_depend>
+  <exec_depend>rrc_ros</exec_depend>
   <exec_depend>rrc_description</exec_depend>
-  <exec_depend>torque_loop_node</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>pinocchio</exec_depend>

@@ -6,6 +6,8 @@
   <description>The 40 Hz motion controllers: PD, computed torque and Equivalent Computed Torque.</description>
   <maintainer email="rrcsim@example.org">rrcsim team</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>rrc_control</exec_depend>
+  <exec_depend>rrc_ros</exec_depend>
   <exec_depend>rrc_description</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>pinocchio</exec_depend>

@@ -6,6 +6,7 @@
   <description>ISO 9283 path metrics: cornering overshoot, path accuracy, L2 and orientation errors.</description>
   <maintainer email="rrcsim@example.org">rrcsim team</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>rrc_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <test_depend>python3-pytest</test_depend>

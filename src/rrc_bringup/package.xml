@@ -6,6 +6,8 @@
   <description>The rrcsim command: model checks, Chapter 3 analysis, benchmarks, headless runs and graph bring-up.</description>
   <maintainer email="rrcsim@example.org">rrcsim team</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>rrc_control</exec_depend>
+  <exec_depend>rrc_ros</exec_depend>
   <exec_depend>rrc_description</exec_depend>
   <exec_depend>torque_loop_node</exec_depend>
   <exec_depend>arm_sim_node</exec_depend>

@@ -6,6 +6,8 @@
   <description>RRC torque-loop transfer functions, pole-placement designs and the 1 kHz discrete model-following loop (CTDMF).</description>
   <maintainer email="rrcsim@example.org">rrcsim team</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>rrc_control</exec_depend>
+  <exec_depend>rrc_ros</exec_depend>
   <exec_depend>rrc_description</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>rclpy</exec_depend>

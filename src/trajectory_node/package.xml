@@ -6,6 +6,7 @@
   <description>The ISO 9283 test path and its inverse kinematics.</description>
   <maintainer email="rrcsim@example.org">rrcsim team</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>rrc_ros</exec_depend>
   <exec_depend>rrc_description</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>rclpy</exec_depend>

@@ -363,7 +363,7 @@ def _quaternion(r: np.ndarray) -> tuple[float, float, float, float]:
     return float(q.x), float(q.y), float(q.z), float(q.w)
 
 
-def _simulate(node: ArmSimNode) -> int:
+def simulate(node: ArmSimNode) -> int:
     code = run_lockstep(node) if node.mode == "lockstep" else run_realtime(node)
     if node.manager is not None:
         node.manager.finish_requests()
@@ -388,7 +388,7 @@ def _simulate(node: ArmSimNode) -> int:
 
 
 def main(argv=None) -> int:
-    return run_node(ArmSimNode, _simulate, argv)
+    return run_node(ArmSimNode, simulate, argv)
 
 
 if __name__ == "__main__":

@@ -90,7 +90,7 @@ class CtControllerNode(LifecycleNode):
         self.seeded = False
         self.states: dict[int, JointState] = {}
         self.desired: dict[int, JointState] = {}
-        self.pub = None
+        self.pub = self.desired_sub = None
         self.last_answered = -1  # stamp (ns) of the last command sent: a re-sent state is not answered twice
         self.last_msg = None
         self.recent_desired: deque = deque(maxlen=2)  # (stamp ns, q_d rad) heard while inactive
@@ -121,9 +121,27 @@ class CtControllerNode(LifecycleNode):
             return TransitionCallbackReturn.FAILURE
         topic = scheme(g("scheme")).law_topic
         self.pub = self.create_publisher(JointState, topic, COMMAND_QOS)  # liveliness: the plant tells dead from slow
-        self.create_subscription(JointState, "/desired_joint_states", self._on_desired, STATE_QOS)
+        self.desired_sub = self.create_subscription(JointState, "/desired_joint_states", self._on_desired, STATE_QOS)
         self.period_ns = int(round(gains.hc_s * NS))
         return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state: State) -> TransitionCallbackReturn:
+        """Back to unconfigured: the law, its publisher and subscription go (a new configure,
+        with the parameters as they are then, makes them again: never a second publisher)."""
+        self._release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: State) -> TransitionCallbackReturn:
+        self._release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _release(self) -> None:
+        if self.pub is not None:
+            self.destroy_publisher(self.pub)
+            self.destroy_subscription(self.desired_sub)
+        self.pub, self.desired_sub, self.controller = None, None, None
+        self.last_answered, self.last_msg = -1, None
+        self.recent_desired.clear()
 
     def on_activate(self, state: State) -> TransitionCallbackReturn:
         self.active, self.seeded = True, False

@@ -112,12 +112,12 @@ def cmd_demo(args) -> int:
     from metrics_node.iso_metrics import KEYS
 
     from .plots import LABELS
-    from .reproduce import _one
+    from .reproduce import run_record
 
     say = _say(False)
     say(f"running PD and ECT on the baseline ISO 9283 test ({args.repetitions} circle repetitions, both cores)")
     with ProcessPoolExecutor(max_workers=2) as pool:
-        pd, ect = pool.map(_one, [("pd", "baseline", args.repetitions), ("ect", "baseline", args.repetitions)])
+        pd, ect = pool.map(run_record, [("pd", "baseline", args.repetitions), ("ect", "baseline", args.repetitions)])
     print(f"{'measure':<14}{'PD':>10}{'ECT':>10}{'ECT vs PD':>12}")
     for k in KEYS:
         a, b = pd["metrics"][k], ect["metrics"][k]

@@ -24,7 +24,8 @@ THESIS_FIGURES = {"baseline": "Fig. 4.6", "rate100": "Figs. 4.9-4.11", "payload"
                   "hardware": "Figs. 5.3-5.5", "hardware_payload": "Figs. 5.6-5.8"}
 
 
-def _one(job: tuple[str, str, int]) -> dict:
+def run_record(job: tuple[str, str, int]) -> dict:
+    """The `rrcsim run --json` record of one (controller, case, repetitions) job (a pool worker's unit)."""
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from .iso_run import run_iso
 
@@ -45,12 +46,12 @@ def run_matrix(jobs: int = 2, repetitions: int = 5, controllers=CONTROLLERS, cas
     records = []
     if jobs <= 1:
         for i, job in enumerate(work):
-            records.append(_one(job))
+            records.append(run_record(job))
             if progress:
                 _bar(i + 1, len(work), t0)
     else:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = [pool.submit(_one, job) for job in work]
+            futures = [pool.submit(run_record, job) for job in work]
             for i, fut in enumerate(as_completed(futures)):
                 records.append(fut.result())
                 if progress:

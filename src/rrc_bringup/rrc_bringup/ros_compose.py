@@ -27,7 +27,7 @@ def main(argv=None) -> int:
     if plant_module != "arm_sim_node.arm_sim_node" or any(m not in COMPOSABLE for m, _ in others):
         print(f"error: ros_compose takes {', '.join(COMPOSABLE)} and then arm_sim_node.arm_sim_node", file=sys.stderr)
         return 2
-    from arm_sim_node.arm_sim_node import ArmSimNode, _simulate
+    from arm_sim_node.arm_sim_node import ArmSimNode, simulate
     from torque_loop_node.torque_loop_node import TorqueLoopNode, autostart
 
     loops = []
@@ -45,7 +45,7 @@ def main(argv=None) -> int:
             if code:
                 return code
             plant.spinner.add_node(node)  # the loop's callbacks run in the plant's thread, between ticks
-        code = _simulate(plant)
+        code = simulate(plant)
         for node in loops:
             node.destroy_node()
         return code

@@ -44,6 +44,7 @@ from rclpy.serialization import deserialize_message
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
 
+from rrc_ros.messages import message_type
 from rrc_ros.ros_main import run_node
 from rrc_ros.ros_parameters import NodeParameters, Param
 from rrc_ros.ros_qos import PROGRESS_QOS
@@ -55,12 +56,6 @@ PROGRESS_TOPIC = "/recorder/written"
 PROGRESS_EVERY_NS = 5_000_000  # report progress every 5 ms of sim time written
 DRAIN_QUIET_S, DRAIN_MAX_S = 0.5, 10.0  # on a stop signal: drain until quiet this long, at most this long
 CUSTOM_KEY = "rrcsim.recording"  # the bag metadata's custom_data entry with what was lost
-
-
-def _ros_type(msgtype: str):
-    pkg, _, name = msgtype.split("/")
-    module = __import__(f"{pkg}.msg", fromlist=[name])
-    return getattr(module, name)
 
 
 def _bag_qos(profile: QoSProfile) -> Qos:
@@ -119,7 +114,7 @@ class Recorder(Node):
             # KEEP_ALL, reliable: the reader never drops what the writer delivered
             qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
-            self.create_subscription(_ros_type(msgtype), topic, lambda raw, t=topic: self._on_message(t, raw), qos, raw=True,
+            self.create_subscription(message_type(msgtype), topic, lambda raw, t=topic: self._on_message(t, raw), qos, raw=True,
                                      event_callbacks=SubscriptionEventCallbacks(message_lost=lambda i, t=topic: self._on_lost(t, i)))
         # its liveliness lease: the plant tells a dead recorder from a slow one
         self.pub_progress = self.create_publisher(Clock, PROGRESS_TOPIC, PROGRESS_QOS)

@@ -22,11 +22,10 @@ import rclpy
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from rrc_ros.messages import to_ns, to_time
+from rrc_ros.messages import message_type, to_ns, to_time
 from rrc_ros.ros_qos import CLOCK_QOS, COMMAND_QOS, COMMAND_TOPICS
 
 from .bag_tools import BagError, GRAPH_TOPICS, bag_messages
-from .ros_recorder import _ros_type
 
 ACK_HANG_GUARD_S = 120.0  # longest wait for every subscriber to acknowledge the last messages
 DEPTH = 1000  # best-effort topics only: a whole second at 1 kHz
@@ -54,7 +53,7 @@ class Replayer:
         if not self.messages:
             raise BagError(f"{bag}: no messages on {', '.join(topics) if topics else 'any topic'}")
         # a command topic offers the liveliness lease the plant requests (ros_qos), or no plant would match it
-        self.pubs = {t: node.create_publisher(_ros_type(types[t]), t, _qos(offered[t], t in COMMAND_TOPICS)) for t in types}
+        self.pubs = {t: node.create_publisher(message_type(types[t]), t, _qos(offered[t], t in COMMAND_TOPICS)) for t in types}
         self.t0 = min(m[1] for m in self.messages if m[0] != "/run_info")
         # every tick reaches a recorder (a depth-1 /clock dropped the ones it had not acknowledged)
         self.pub_clock = node.create_publisher(Clock, "/clock", QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)) \

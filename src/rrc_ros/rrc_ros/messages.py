@@ -52,3 +52,10 @@ def joint_vector(msg: JointState, field: str) -> np.ndarray:
     if bad:
         raise MessageError(f"{field} is not finite at {', '.join(bad)}")
     return np.array(values, dtype=float)
+
+
+def message_type(msgtype: str):
+    """The rosidl Python class of a type name as bags spell it ("sensor_msgs/msg/JointState")."""
+    pkg, _, name = msgtype.split("/")
+    module = __import__(f"{pkg}.msg", fromlist=[name])
+    return getattr(module, name)

@@ -43,19 +43,10 @@ PARAMETERS = (  # read once at start
 class TorqueLoopNode(LifecycleNode):
     def __init__(self, **node_kwargs):  # node_kwargs: e.g. cli_args of a composed process (rrc_bringup.ros_compose)
         super().__init__("torque_loop_node", **node_kwargs)
-        params = NodeParameters(self, PARAMETERS)
+        self.params = NodeParameters(self, PARAMETERS)
         self.active = False
-        self.hc_ns = int(round(params["hc_s"] * NS))
-        beam = payload_of(params["payload_estimate_scale"])
-        drives = model_drives(load_drives(), params["model_kc_scale"])
-        self.model = build_model(beam)
-        self.data = self.model.createData()
-        self.loop = DiscreteModelFollowingLoop(drives)
-        # 1 kHz: a KEEP_ALL history when recorded (qos_overrides./torque_command.publisher.history)
-        self.pub = self.create_publisher(JointState, "/torque_command", COMMAND_QOS,
-                                         qos_overriding_options=QoSOverridingOptions.with_default_policies())
-        self.create_subscription(JointState, "/torque_demand", self._on_demand, STATE_QOS)
-        self.create_subscription(JointState, "/joint_states", self._on_state, STATE_QOS)
+        self.hc_ns = int(round(self.params["hc_s"] * NS))
+        self.loop = self.pub = self.demand_sub = self.state_sub = None
         self.demands: dict[int, np.ndarray] = {}
         self.states: dict[int, JointState] = {}
         self.td = None
@@ -63,16 +54,51 @@ class TorqueLoopNode(LifecycleNode):
         self.last_answered = -1
         self.last_msg = None
 
+    def on_configure(self, state: State) -> TransitionCallbackReturn:
+        """The controllers' model (payload estimate, Kc) and the loop's design; the publisher."""
+        beam = payload_of(self.params["payload_estimate_scale"])
+        drives = model_drives(load_drives(), self.params["model_kc_scale"])
+        self.model = build_model(beam)
+        self.data = self.model.createData()
+        self.loop = DiscreteModelFollowingLoop(drives)
+        # 1 kHz: a KEEP_ALL history when recorded (qos_overrides./torque_command.publisher.history)
+        self.pub = self.create_publisher(JointState, "/torque_command", COMMAND_QOS,
+                                         qos_overriding_options=QoSOverridingOptions.with_default_policies())
+        self.demand_sub = self.create_subscription(JointState, "/torque_demand", self._on_demand, STATE_QOS)
+        return TransitionCallbackReturn.SUCCESS
+
     def on_activate(self, state: State) -> TransitionCallbackReturn:
         self.active, self.started, self.td = True, False, None
         self.states.clear()
         self.demands.clear()
+        # the 1 kHz state only while active: a standby loop costs the host nothing
+        self.state_sub = self.create_subscription(JointState, "/joint_states", self._on_state, STATE_QOS)
         self.get_logger().info("active: hands over at its next control instant")
         return super().on_activate(state)
 
     def on_deactivate(self, state: State) -> TransitionCallbackReturn:
         self.active = False
+        self.destroy_subscription(self.state_sub)
+        self.state_sub = None
         return super().on_deactivate(state)
+
+    def on_cleanup(self, state: State) -> TransitionCallbackReturn:
+        """Back to unconfigured: the loop, its publisher and subscription go (a new configure makes them again)."""
+        self._release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: State) -> TransitionCallbackReturn:
+        self._release()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _release(self) -> None:
+        for sub in (self.state_sub, self.demand_sub):
+            if sub is not None:
+                self.destroy_subscription(sub)
+        if self.pub is not None:
+            self.destroy_publisher(self.pub)
+        self.loop = self.pub = self.demand_sub = self.state_sub = None
+        self.last_answered, self.last_msg = -1, None
 
     def _on_demand(self, msg: JointState) -> None:
         if not self.active:
