@@ -114,3 +114,9 @@ def test_package_xml_states_every_project_package_it_imports(pkg):
     nodes = {"arm_sim_node", "torque_loop_node", "ct_controller_node", "trajectory_node", "metrics_node", "rrc_bringup"}
     if pkg in ("rrc_description", "rrc_control", "rrc_ros", "arm_sim_node"):
         assert not imported & nodes, f"{pkg} imports node packages {sorted(imported & nodes)}"
+
+
+def test_every_test_file_a_source_comment_cites_exists():
+    cited = {(str(path.relative_to(ROOT)), name) for path in (ROOT / "src").glob("*/*/*.py")
+             for name in re.findall(r"tests/(test_[a-z0-9_]+\.py)", path.read_text())}
+    assert cited and [c for c in cited if not (ROOT / "tests" / c[1]).exists()] == []

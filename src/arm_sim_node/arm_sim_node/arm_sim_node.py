@@ -31,7 +31,7 @@ from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from rrc_control.schedule import TickSchedule
-from rrc_control.schemes import plant_command, scheme as scheme_record
+from rrc_control.schemes import PLANT_COMMAND_TOPICS, plant_command, scheme as scheme_record
 from rrc_description.drive_params import load_drives
 from rrc_description.k1607_reference import JOINT_NAMES
 from rrc_ros.messages import MessageError, joint_state, joint_vector, to_ns, to_time
@@ -50,7 +50,6 @@ from .safety import Fault
 __all__ = ["ArmSimNode", "PARAMETERS", "main"]
 
 NS = 1_000_000_000
-COMMAND_TOPICS = ("/torque_command", "/velocity_command")
 
 
 class ArmSimNode(Node):
@@ -78,7 +77,7 @@ class ArmSimNode(Node):
         self.recorder_ns = -1
         self.seen_alive: set[str] = set()
         # alive: publishers of each topic whose liveliness lease holds (ros_qos.COMMAND_QOS)
-        self.alive = {"/torque_command": 0, "/velocity_command": 0, "/recorder/written": 0}
+        self.alive = dict.fromkeys((*PLANT_COMMAND_TOPICS, "/recorder/written"), 0)
         self._make_publishers()
         self._make_subscriptions()
         swap_plan = [x for x in v["swap_plan"] if x]
@@ -123,7 +122,7 @@ class ArmSimNode(Node):
             self.create_subscription(Clock, "/recorder/written", self._on_recorder, PROGRESS_QOS,
                                      event_callbacks=SubscriptionEventCallbacks(liveliness=lambda i: self._on_liveliness("/recorder/written", i)))
         # both command topics: the one the present loop takes is used, the other refused
-        for topic in COMMAND_TOPICS:
+        for topic in PLANT_COMMAND_TOPICS:
             self.create_subscription(JointState, topic, lambda m, t=topic: self._on_command(m, t), COMMAND_QOS,
                                      event_callbacks=SubscriptionEventCallbacks(liveliness=lambda i, t=topic: self._on_liveliness(t, i)))
         self.create_subscription(String, "/run_info", self._on_run_info, LATCHED_QOS)

@@ -44,7 +44,7 @@ class PlantConfig:
     dt_s: float = 1e-3
     # 20 ms, with M taken at the window's predicted mid-point: against RK4 of the full model a
     # 0.4 s, 0.09 rad transient is off by 3e-6 rad (1e-6 at 10 ms, 2e-5 at 50 ms; tests/test_plant.py),
-    # and halving dt and this together changes the run metrics by < 1% (tests/test_step_convergence.py).
+    # and halving dt and this together changes the run metrics by < 1% (tests/test_control.py, test_step_halving_changes_metrics_by_less_than_one_percent).
     inertia_refresh_s: float = 0.02
     # 0 in the Chapter 4 simulations (the thesis's model has viscous damping only); 1 for the
     # Chapter 5 hardware-like arm, which carries the drive file's Coulomb friction.

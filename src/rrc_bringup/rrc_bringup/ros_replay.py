@@ -23,7 +23,8 @@ from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from rrc_ros.messages import message_type, to_ns, to_time
-from rrc_ros.ros_qos import CLOCK_QOS, COMMAND_QOS, COMMAND_TOPICS
+from rrc_control.schemes import COMMAND_TOPICS
+from rrc_ros.ros_qos import CLOCK_QOS, COMMAND_QOS
 
 from .bag_tools import BagError, GRAPH_TOPICS, bag_messages
 

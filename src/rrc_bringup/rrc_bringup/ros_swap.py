@@ -24,8 +24,9 @@ import rclpy
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 
+from rrc_control.schemes import CONTROLLERS
+
 SERVICE = "/arm_sim_node/switch_controller"
-CONTROLLERS = ("pd", "ect", "ctcmf", "ctdmf")
 
 
 def parse_plan(items: list[str]) -> list[tuple[float, str]]:

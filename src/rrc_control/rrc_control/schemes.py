@@ -10,7 +10,8 @@ from dataclasses import dataclass
 from .gains import CT_BASELINE, LAW_OUTPUT, PD_BASELINE, ControllerGains
 from .model_following import CTCMF_BASELINE, CTDMF_BASELINE, ModelFollowingSpec
 
-__all__ = ["Command", "COMMANDS", "PLANT_LOOPS", "Scheme", "SCHEMES", "CONTROLLERS", "scheme", "plant_command", "swap_steps", "LIFECYCLE_NODES", "TORQUE_DEMAND_TOPIC"]
+__all__ = ["Command", "COMMANDS", "PLANT_LOOPS", "Scheme", "SCHEMES", "CONTROLLERS", "scheme", "plant_command", "swap_steps", "LIFECYCLE_NODES", "TORQUE_DEMAND_TOPIC",
+           "PLANT_COMMAND_TOPICS", "COMMAND_TOPICS"]
 
 
 @dataclass(frozen=True)
@@ -30,6 +31,8 @@ COMMANDS = {
 }
 # The 1 kHz loop takes Td on a topic of its own and hands Tc to the plant on /torque_command.
 TORQUE_DEMAND_TOPIC = "/torque_demand"
+PLANT_COMMAND_TOPICS = tuple(dict.fromkeys(c.topic for c in COMMANDS.values()))  # what the plant listens to
+COMMAND_TOPICS = PLANT_COMMAND_TOPICS + (TORQUE_DEMAND_TOPIC,)  # every command on the wire
 
 # The plant's analog loops and the command kind each takes (rigid: no drives, Td straight to the links).
 PLANT_LOOPS = {"torque": "torque", "velocity": "velocity", "cmf": "torque_demand", "rigid": "torque_demand"}

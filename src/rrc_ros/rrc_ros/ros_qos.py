@@ -21,4 +21,3 @@ COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, livel
                          liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))
 PROGRESS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, liveliness=LivelinessPolicy.AUTOMATIC,
                           liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))
-COMMAND_TOPICS = ("/velocity_command", "/torque_command", "/torque_demand")

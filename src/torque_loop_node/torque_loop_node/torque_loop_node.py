@@ -22,6 +22,7 @@ from rrc_ros.ros_qos import COMMAND_QOS, STATE_QOS
 from rrc_ros.ros_main import run_node, spin
 from rrc_ros.messages import MessageError, joint_state, joint_vector, to_ns
 from rrc_control.case import model_drives, payload_of
+from rrc_control.schemes import SCHEMES, TORQUE_DEMAND_TOPIC
 from rrc_ros.ros_parameters import NodeParameters, Param
 from rrc_description.robot_model import build_model, inertia_matrix
 
@@ -62,9 +63,9 @@ class TorqueLoopNode(LifecycleNode):
         self.data = self.model.createData()
         self.loop = DiscreteModelFollowingLoop(drives)
         # 1 kHz: a KEEP_ALL history when recorded (qos_overrides./torque_command.publisher.history)
-        self.pub = self.create_publisher(JointState, "/torque_command", COMMAND_QOS,
+        self.pub = self.create_publisher(JointState, SCHEMES["ctdmf"].command.topic, COMMAND_QOS,
                                          qos_overriding_options=QoSOverridingOptions.with_default_policies())
-        self.demand_sub = self.create_subscription(JointState, "/torque_demand", self._on_demand, STATE_QOS)
+        self.demand_sub = self.create_subscription(JointState, TORQUE_DEMAND_TOPIC, self._on_demand, STATE_QOS)
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: State) -> TransitionCallbackReturn:
