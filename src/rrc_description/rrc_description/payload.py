@@ -49,23 +49,6 @@ def load_payload(path: Path | str = PAYLOAD_PATH) -> Payload:
     return Payload(str(raw["name"]), mass, com, inertia)
 
 
-def payload_estimate(name: str) -> Payload | None:
-    """The controllers' model of the payload by name (node parameter payload_estimate): none,
-    beam, or beam_x<factor> (the beam scaled, e.g. beam_x0.75, beam_x1.25)."""
-    if name == "none":
-        return None
-    if name == "beam":
-        return load_payload()
-    if name.startswith("beam_x"):
-        try:
-            factor = float(name[len("beam_x"):])
-        except ValueError:
-            factor = None
-        if factor is not None:
-            return load_payload().scaled(factor)
-    raise ParameterError(f"payload estimate {name!r}: expected none, beam or beam_x<factor>")
-
-
 def _vector3(value, key: str) -> tuple[float, float, float]:
     try:
         vec = tuple(float(v) for v in value)
