@@ -7,6 +7,10 @@ Input: desired joint angles q_d (rad) and the measurement (q rad, q' rad/s). Out
 torque loop) or Tc (N m, ECT: into the RRC torque loops). M^ and Q^ come from the controller's
 own Pinocchio model (link terms and payload estimate only, never motor or transmission inertia);
 Q^ = h(q, q') + Bl q' (Coriolis, centrifugal, gravity and the link viscous friction of Eq. 2.1).
+With a model of the gear-output Coulomb friction Fc (identified, issue 14), ECT adds the steady
+Tc that overcomes it through the RRC loop: from the motor side (3.3-3.5) at rest with (3.13),
+N Kc (Tc - Ts) = Ts + Fc sign(g'), the term Fc/(N Kc) sign, taken at the desired rate (the
+backward difference of q_d, smoothed over FRICTION_FF_RAD_S) so that it does not chatter.
 """
 from __future__ import annotations
 
@@ -24,10 +28,14 @@ from rrc_control.gains import LAW_OUTPUT, ControllerGains
 
 from .backward_difference import BackwardDifference
 
+# tanh(q_d'/w) for the friction feed-forward: 0.02 rad/s, the plant's own smoothing of sign(g').
+FRICTION_FF_RAD_S = 0.02
+
 class MotionController:
     """One of the three laws, with its own model of the arm (payload estimate included)."""
 
-    def __init__(self, law: str, gains: ControllerGains, drives: DriveSet, payload_estimate: Payload | None = None):
+    def __init__(self, law: str, gains: ControllerGains, drives: DriveSet, payload_estimate: Payload | None = None,
+                 coulomb_nm=None):
         gains.validate(law)
         self.law, self.gains, self.drives = law, gains, drives
         self.model = build_model(payload_estimate)
@@ -38,6 +46,8 @@ class MotionController:
         self._scale = np.array([disturbance_scale(d) for d in drives.joints])  # S of Eq. 3.57 (Eqs. 3.55-3.56)
         self._motor_inertia = v("N") * v("Jm") / v("Kc")  # N Jm / Kc of Eq. 3.48
         self._motor_damping = v("N") * v("Bm") / v("Kc")  # N Bm / Kc of Eq. 3.49
+        fc = np.zeros(7) if coulomb_nm is None else np.asarray(coulomb_nm, dtype=float)
+        self._friction_ff = fc / (v("N") * v("Kc")) if np.any(fc > 0) else None  # Fc/(N Kc), see the module docstring
         self.last_inertia_diag: np.ndarray | None = None
 
     @property
@@ -56,6 +66,7 @@ class MotionController:
         """One control tick: command from desired q_d and measured q (rad), q' (rad/s)."""
         g = self.gains
         vel_d, acc_d = self.diff.update(q_d)
+        rate_d = vel_d
         if self.law == "pd":
             return g.kp * (q_d - q)                                            # Eq. 3.1
         if not g.use_acceleration:
@@ -68,4 +79,7 @@ class MotionController:
         q_hat = pin.nonLinearEffects(self.model, self.data, q, qd) + self._bl * qd
         if self.law == "ct":
             return m_hat @ v + q_hat                                           # Eq. 2.2
-        return self._scale * (m_hat @ v + q_hat) + self._motor_inertia * v + self._motor_damping * qd  # Eq. 3.57
+        tc = self._scale * (m_hat @ v + q_hat) + self._motor_inertia * v + self._motor_damping * qd  # Eq. 3.57
+        if self._friction_ff is not None:
+            tc = tc + self._friction_ff * np.tanh(rate_d / FRICTION_FF_RAD_S)
+        return tc

@@ -74,6 +74,8 @@ PARAMETERS = (
           "(0: none)", low=0.0, read_only=False),
     Param("model_kc_scale", [1.0] * 7, "the controller's model of each torque loop's Kc, x the drive file's", low=0.0,
           low_open=True, length=7, read_only=False),
+    Param("model_coulomb_nm", [0.0] * 7, "the controller's model of each gear output's Coulomb friction (ECT feeds it "
+          "forward; 0: none)", "N m", low=0.0, length=7, read_only=False),
     Param("autostart", "false", "true (configure + activate), configure (standby) or false", dynamic_typing=True,
           choices=("true", "false", "configure"), deferrable=False),
 )
@@ -114,7 +116,7 @@ class CtControllerNode(LifecycleNode):
             if refused:
                 raise ValueError(refused[0])
             self.controller = MotionController(law, gains, model_drives(load_drives(), g("model_kc_scale")),
-                                               payload_of(float(g("payload_estimate_scale"))))
+                                               payload_of(float(g("payload_estimate_scale"))), g("model_coulomb_nm"))
         except (GainError, ValueError) as exc:
             self.get_logger().error(f"configure refused: {exc}")
             self._report(DiagnosticStatus.ERROR, f"configure refused: {exc}")

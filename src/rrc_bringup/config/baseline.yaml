@@ -28,6 +28,14 @@ ct_controller_node:
     - 1.0
     - 1.0
     - 1.0
+    model_coulomb_nm:
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
 torque_loop_node:
   ros__parameters:
     payload_estimate_scale: 0.0

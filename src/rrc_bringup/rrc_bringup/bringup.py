@@ -18,6 +18,7 @@ from pathlib import Path
 from rrc_control.case import Case, for_scheme
 from rrc_control.schemes import SCHEMES
 from rrc_description.drive_params import load_drives
+from trajectory_node.excitation import ExcitationSpec, plan_excitation
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 
@@ -50,21 +51,30 @@ def _as_case(case: Case | str, controller: str) -> Case:
 
 
 def graph_nodes(controller: str, case: Case | str, repetitions: int, metrics_json: str,
-                standby: tuple[str, ...] = (), swaps: tuple[tuple[float, str], ...] = ()) -> tuple[list[tuple[str, list[str]]], float]:
+                standby: tuple[str, ...] = (), swaps: tuple[tuple[float, str], ...] = (),
+                excitation: ExcitationSpec | None = None) -> tuple[list[tuple[str, list[str]]], float]:
     """[(module, ros params)] for every node but the plant, the plant's, and the run's duration (s).
     `case`: a named case or any Case value; each node gets its part of it (Case.to_parameters).
     With standby controllers (runtime swaps), every controller is named <scheme>_controller
-    (rrc_control.schemes), the standby ones configured but inactive, each with its own gains."""
+    (rrc_control.schemes), the standby ones configured but inactive, each with its own gains.
+    excitation: the identification path instead of the ISO test (issue 14): no metrics node
+    (nothing to score), the plant and the path start without waiting for one."""
     unknown = [c for c in standby if c not in SCHEMES]
     if unknown:
         raise ValueError(f"unknown standby controller(s) {', '.join(unknown)}; choose from {', '.join(SCHEMES)}")
     standby = tuple(c for c in dict.fromkeys(standby) if c != controller)
     c = _as_case(case, controller)
     parts = c.to_parameters()
-    path = plan(PathSpec(hc_s=c.hc_s, repetitions=repetitions), load_drives())
-    nodes = [("trajectory_node.trajectory_node", _params(parts["trajectory_node"]) + [f"repetitions:={repetitions}",
-                                                   f"controller:={controller}", "require_pose_subscriber:=true"]),
-             ("metrics_node.metrics_node", [f"json_path:={metrics_json}"])]
+    if excitation is not None:
+        path = plan_excitation(ExcitationSpec(**{**excitation.__dict__, "hc_s": c.hc_s}), load_drives())
+        nodes = [("trajectory_node.trajectory_node", _params(parts["trajectory_node"]) + [
+            f"controller:={controller}", "path:=excitation", f"excitation_duration_s:={float(excitation.duration_s)!r}",
+            f"excitation_rate_scale:={float(excitation.rate_scale)!r}"])]
+    else:
+        path = plan(PathSpec(hc_s=c.hc_s, repetitions=repetitions), load_drives())
+        nodes = [("trajectory_node.trajectory_node", _params(parts["trajectory_node"]) + [f"repetitions:={repetitions}",
+                                                       f"controller:={controller}", "require_pose_subscriber:=true"]),
+                 ("metrics_node.metrics_node", [f"json_path:={metrics_json}"])]
     for name, autostart in [(controller, "true")] + [(s, "configure") for s in standby]:
         rename = [f"__node:={name}_controller"] if standby else []
         own = _as_case(c, name).to_parameters()["ct_controller_node"]
@@ -73,7 +83,9 @@ def graph_nodes(controller: str, case: Case | str, repetitions: int, metrics_jso
     if any(SCHEMES[s].discrete_loop for s in (controller, *standby)):
         nodes.append(("torque_loop_node.torque_loop_node", _params(parts["torque_loop_node"])
                       + [f"autostart:={'true' if scheme.discrete_loop else 'configure'}"]))
-    plant = _params(parts["arm_sim_node"]) + [f"duration_s:={path.duration_s}", "require_pose_subscriber:=true"]
+    plant = _params(parts["arm_sim_node"]) + [f"duration_s:={path.duration_s}"]
+    if excitation is None:
+        plant.append("require_pose_subscriber:=true")
     if standby:
         plant.append("switch_controllers:=true")
     if swaps:  # queued in the plant at start: in lockstep each happens exactly at its instant
@@ -240,11 +252,13 @@ def _log_json(path: Path, marker: str) -> dict | None:
 def run_graph(controller: str, case: Case | str = "baseline", repetitions: int = 5, mode: str = "lockstep",
               say=lambda s: None, log_dir: str | None = None, timeout_s: float = 3600.0, params_file: str | None = None,
               record_dir: str | None = None, standby: tuple[str, ...] = (), swaps: tuple[tuple[float, str], ...] = (),
-              executor: str = "events", rt_priority: int = 0, compose: bool = False) -> dict:
+              executor: str = "events", rt_priority: int = 0, compose: bool = False,
+              excitation: ExcitationSpec | None = None) -> dict:
     """executor: every node's (ros_main.EXECUTORS); rt_priority > 0: the nodes on the 1 kHz path
     (plant, controllers, 1 kHz loop, trajectory) ask SCHED_FIFO at that priority and mlockall
     (rrc_ros.realtime; a refusal is reported in the summary, never fatal); compose: the
-    1 kHz loop (if the graph has one) runs in the plant's process (rrc_bringup.ros_compose)."""
+    1 kHz loop (if the graph has one) runs in the plant's process (rrc_bringup.ros_compose);
+    excitation: run the identification path (no metrics; record it with record_dir)."""
     from rrc_ros.ros_main import EXECUTOR_ENV, EXECUTORS
     from rrc_ros.realtime import MLOCK_ENV, SCHED_ENV
 
@@ -261,7 +275,7 @@ def run_graph(controller: str, case: Case | str = "baseline", repetitions: int =
     metrics_json = logs / "metrics.json"
     if swaps and not standby:
         standby = tuple(dict.fromkeys(to for _, to in swaps))
-    nodes, duration = graph_nodes(controller, case, repetitions, str(metrics_json), standby, swaps)
+    nodes, duration = graph_nodes(controller, case, repetitions, str(metrics_json), standby, swaps, excitation)
     nodes[-1][1].append(f"mode:={mode}")
     if params_file:
         nodes = apply_params_file(nodes, params_file)
@@ -302,13 +316,13 @@ def run_graph(controller: str, case: Case | str = "baseline", repetitions: int =
             say("torque_loop_node composed into the plant's process")
         say("started arm_sim_node: running")
 
-        metrics_proc = next(p for m, p in graph.procs if m.startswith("metrics_node"))
+        metrics_proc = next((p for m, p in graph.procs if m.startswith("metrics_node")), None)
         last_report = time.monotonic()
         while plant.poll() is None:
             dead = [p for m, p in graph.procs if p not in (plant, metrics_proc, recorder) and p.poll() is not None]
             if recorder is not None and recorder.poll() not in (None, 0):  # 0: it closed its bag after the plant's end
                 dead = [recorder]
-            if metrics_proc.poll() not in (None, 0):  # refused at start (0: it scored, as it should at the end)
+            if metrics_proc is not None and metrics_proc.poll() not in (None, 0):  # refused at start (0: it scored, as it should at the end)
                 dead = [metrics_proc]
             if dead:
                 raise RuntimeError(_died(dead[0]))
@@ -326,7 +340,7 @@ def run_graph(controller: str, case: Case | str = "baseline", repetitions: int =
                 raise RuntimeError(_died(plant))
             fault = {"message": errors[-1] if errors else f"arm_sim_node exited {plant.returncode}"}
         metrics = None
-        if fault is None:
+        if fault is None and metrics_proc is not None:
             try:
                 metrics_proc.wait(timeout=METRICS_HANG_GUARD_S)
                 metrics = json.loads(metrics_json.read_text())

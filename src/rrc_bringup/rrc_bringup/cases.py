@@ -18,5 +18,6 @@ def arm_setup(c: Case, drives: DriveSet) -> ArmSetup:
     real, config, payload = arm_of_case(parts["arm_sim_node"], drives, SCHEMES[c.scheme].plant_loop)
     model = parts["ct_controller_node"]
     return ArmSetup(real, payload=payload, model_drives=model_drives(drives, model["model_kc_scale"]),
-                    payload_estimate=payload_of(model["payload_estimate_scale"]), plant_config=config)
+                    payload_estimate=payload_of(model["payload_estimate_scale"]), plant_config=config,
+                    model_coulomb_nm=tuple(model["model_coulomb_nm"]))
 

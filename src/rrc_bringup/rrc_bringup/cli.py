@@ -86,7 +86,7 @@ def cmd_run(args) -> int:
             last[0] = pct
             say(f"  {pct:3d}%")
 
-    run = run_iso(args.controller, args.case, args.repetitions, progress=progress)
+    run = run_iso(_case_of(args), args.case, args.repetitions, progress=progress)
     record = run.record()
     if args.json != "-":
         print(f"{args.controller.upper()} / {args.case}: {run.description}")
@@ -103,6 +103,44 @@ def cmd_run(args) -> int:
             say(f"wrote {path}")
     _emit_json(record, args.json)
     return 0 if run.metrics else 1
+
+
+def _case_of(args):
+    """The named case for --controller, with the controllers' model from --model-from if given."""
+    from rrc_control.case import case
+
+    c = case(args.case, args.controller)
+    if getattr(args, "model_from", None):
+        from .identify import load_identification, model_from
+
+        c = model_from(c, load_identification(args.model_from))
+    return c
+
+
+def cmd_identify(args) -> int:
+    from .identify import IdentificationError, identify_bag, residual_plot
+
+    try:
+        ident = identify_bag(args.bag)
+    except IdentificationError as exc:
+        print(f"rrcsim identify: refused: {exc}", file=sys.stderr)
+        return 1
+    record = ident.record()
+    if args.json != "-":
+        print(f"{args.bag}: {ident.samples} ticks")
+        print(f"  {'joint':<8}{'Kc factor':>10} {'95% CI':>19}  {'Coulomb N m':>11} {'95% CI':>17}  {'viscous N m s':>13}  {'R^2':>7}")
+        for j, e in enumerate(ident.joints):
+            print(f"  joint_{j + 1:<2}{e.kc_scale:10.4f} [{e.kc_scale_ci95[0]:8.4f},{e.kc_scale_ci95[1]:8.4f}]  "
+                  f"{e.coulomb_nm:11.3f} [{e.coulomb_nm_ci95[0]:7.3f},{e.coulomb_nm_ci95[1]:7.3f}]  {e.viscous_nm_s:13.3f}  {e.fit_r2:7.4f}")
+        p = ident.payload
+        print("  payload: " + (f"{p['mass_kg']:.2f} kg [{p['mass_kg_ci95'][0]:.2f}, {p['mass_kg_ci95'][1]:.2f}]" if p.get("identified")
+                               else f"not identified ({p.get('reason')})"))
+    if args.out:
+        path = residual_plot(ident, args.out)
+        _emit_json(record, str(Path(args.out) / "identification.json"))
+        _say(args.json == "-")(f"wrote {path} and {Path(args.out) / 'identification.json'}")
+    _emit_json(record, args.json)
+    return 0
 
 
 def cmd_demo(args) -> int:
@@ -139,10 +177,17 @@ def cmd_bringup(args) -> int:
 
         swaps = tuple(parse_plan(args.swap))
     standby = tuple(c for c in (args.standby or "").split(",") if c)
-    record = run_graph(args.controller, args.case, args.repetitions, args.mode, say=_say(False), log_dir=args.logs,
+    excitation = None
+    if args.excitation:
+        from trajectory_node.excitation import ExcitationSpec
+
+        excitation = ExcitationSpec(duration_s=args.excitation_duration, rate_scale=args.excitation_rate_scale)
+    case = _case_of(args) if args.model_from else args.case
+    record = run_graph(args.controller, case, args.repetitions, args.mode, say=_say(False), log_dir=args.logs,
                        params_file=args.params, record_dir=args.record, standby=standby, swaps=swaps,
                        executor=args.executor,
-                       rt_priority=args.rt_priority if args.rt_priority is not None else DEFAULT_RT_PRIORITY[args.mode], compose=args.compose)
+                       rt_priority=args.rt_priority if args.rt_priority is not None else DEFAULT_RT_PRIORITY[args.mode], compose=args.compose,
+                       excitation=excitation)
     if args.json != "-":
         if record["metrics"]:
             for k, v in record["metrics"].items():
@@ -151,14 +196,16 @@ def cmd_bringup(args) -> int:
                 print(f"  simulated {record['sim_time_s']:.2f} s in {record['wall_time_s']:.1f} s wall (lockstep {record['lockstep_speed']:.2f}x real time)")
             else:
                 print(f"  real time: {record['realtime']}")
-        else:
+        elif record["faults"]:
             print(f"  no metrics: {record['faults'][0]['message']}")
+        else:
+            print(f"  excitation run done ({record['sim_time_s']:.2f} s simulated in {record['wall_time_s']:.1f} s wall)")
         for sw in record.get("swaps", []):
             print(f"  {sw['reason']}")
         if "bag" in record:
             print(f"  bag {record['bag']['path']}: written {record['bag']['written']}")
     _emit_json(record, args.json)
-    return 0 if record["metrics"] else 1
+    return 0 if record["metrics"] or (excitation is not None and not record["faults"]) else 1
 
 
 def cmd_record(args) -> int:
@@ -260,6 +307,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repetitions", type=int, default=5, help="circle repetitions (default 5)")
     p.add_argument("--json", metavar="FILE|-", help="write the run record as JSON to FILE or stdout")
     p.add_argument("--plot", metavar="DIR", help="write path and error plots (PNG) into DIR")
+    p.add_argument("--model-from", metavar="IDENT.json", help="the controllers' model of Kc and friction from `rrcsim identify --json`")
     p.set_defaults(func=cmd_run)
     p = sub.add_parser("bringup", help="the node graph, one process per node, run to the end and scored")
     p.add_argument("--controller", required=True, choices=CONTROLLERS)
@@ -270,6 +318,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--logs", metavar="DIR", help="where each node's output goes (default: a temporary directory)")
     p.add_argument("--params", metavar="FILE", help="ros__parameters YAML (see src/rrc_bringup/config/); its keys win over the case's")
     p.set_defaults(func=cmd_bringup)
+    p.add_argument("--model-from", metavar="IDENT.json", help="the controllers' model of Kc and friction from `rrcsim identify --json`")
+    p.add_argument("--excitation", action="store_true",
+                   help="run the identification path (per-joint multi-sine, trajectory_node.excitation) instead of the ISO "
+                        "test; no metrics: record it with --record and read it with `rrcsim identify`")
+    p.add_argument("--excitation-duration", type=float, default=15.0, metavar="S", help="seconds of multi-sine (default 15)")
+    p.add_argument("--excitation-rate-scale", type=float, default=1.0, metavar="X", help="peak joint rates x X (default 1)")
     p.add_argument("--record", metavar="DIR", help="record every topic of the graph into the bag DIR (MCAP, rosbag2 v9)")
     p.add_argument("--standby", metavar="C1,C2", help="more controllers, configured and inactive, for runtime swaps (e.g. ect,ctdmf)")
     p.add_argument("--swap", nargs="+", metavar="T:CONTROLLER", help="swap the controller at sim time T s (e.g. 7.5:ect 12:pd); implies --standby")
@@ -297,6 +351,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("bag")
     p.add_argument("--json", metavar="FILE|-")
     p.set_defaults(func=cmd_score)
+    p = sub.add_parser("identify", help="per joint Kc factor, Coulomb and viscous friction (and the payload) from a recorded run")
+    p.add_argument("bag")
+    p.add_argument("--json", metavar="FILE|-", help="write {joint_i: {kc_scale, coulomb_nm, viscous_nm_s, ...}} to FILE or stdout")
+    p.add_argument("--out", metavar="DIR", help="write the residual plot and identification.json into DIR")
+    p.set_defaults(func=cmd_identify)
     p = sub.add_parser("info", help="topics, counts, rates, duration and run description of a bag; messages it lost (exit 1)")
     p.add_argument("bag")
     p.set_defaults(func=cmd_info)

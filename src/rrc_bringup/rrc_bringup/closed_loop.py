@@ -60,6 +60,7 @@ class ArmSetup:
     model_drives: DriveSet | None = None
     payload_estimate: Payload | None = None
     plant_config: PlantConfig = PlantConfig()
+    model_coulomb_nm: tuple[float, ...] | None = None  # the controllers' gear-output Coulomb friction (N m)
 
 
 def build(scheme: Scheme | str, setup: ArmSetup, gains: ControllerGains | None = None):
@@ -71,7 +72,7 @@ def build(scheme: Scheme | str, setup: ArmSetup, gains: ControllerGains | None =
     if scheme.analog_loop is not None:
         cfg = replace(cfg, cmf_spec=scheme.analog_loop)
     plant = FlexibleArmPlant(setup.drives, cfg, setup.payload)
-    controller = MotionController(scheme.law, gains, model_drives, setup.payload_estimate)
+    controller = MotionController(scheme.law, gains, model_drives, setup.payload_estimate, setup.model_coulomb_nm)
     loop = DiscreteModelFollowingLoop(model_drives, scheme.discrete_loop) if scheme.discrete_loop else None
     return plant, controller, loop
 
@@ -84,9 +85,12 @@ def simulate(
     gains: ControllerGains | None = None,
     progress: Callable[[float], None] | None = None,
     q_start: np.ndarray | None = None,
+    on_tick: Callable[[object, np.ndarray], None] | None = None,
 ) -> RunResult:
     """Run the closed loop for duration_s (s) from rest at q_start (rad; default desired(0)),
-    the controller handed over at desired(0)."""
+    the controller handed over at desired(0). on_tick(measurement, cmd), if given, sees every
+    1 ms tick: the measurement at its start and the command held over it (what /joint_states
+    and the command topic carry; rrc_control.identification reads them)."""
     scheme = SCHEMES[scheme] if isinstance(scheme, str) else scheme
     plant, controller, loop = build(scheme, setup, gains)
     dt = plant.config.dt_s
@@ -120,6 +124,8 @@ def simulate(
                 progress(k / n_ticks)
         if loop is not None:
             cmd = loop.update(demand, plant.transducer_torque())
+        if on_tick is not None:
+            on_tick(plant.measurement(), cmd)
         plant.step(cmd)
         if plant.fault is not None:
             break

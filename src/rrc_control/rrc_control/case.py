@@ -19,10 +19,11 @@ from rrc_description.payload import Payload, load_payload
 from .gains import ControllerGains
 from .schemes import SCHEMES, scheme
 
-__all__ = ["Case", "CASES", "KC_HARDWARE_FACTOR", "RESOLVER_LSB_RAD", "DAC_BITS", "case", "for_scheme", "real_drives", "model_drives",
+__all__ = ["Case", "CASES", "ZEROS", "KC_HARDWARE_FACTOR", "RESOLVER_LSB_RAD", "DAC_BITS", "case", "for_scheme", "real_drives", "model_drives",
            "payload_of", "NODE_FIELDS"]
 
 ONES = (1.0,) * 7
+ZEROS = (0.0,) * 7
 # Chapter 5: the real arm's torque-loop gains differ from the nominal RRC values ("tuned by
 # hand for each joint", thesis Ch. 5.2). A fixed, documented pattern of +/-15% per joint:
 KC_HARDWARE_FACTOR = (1.15, 0.85, 1.10, 0.90, 1.15, 0.85, 1.10)
@@ -38,7 +39,8 @@ class Case:
 
     The controllers: kp (s^-1 PD, s^-2 CT/ECT), kd (s^-1), hc_s (s), the feed-forward flags,
     payload_estimate_scale (their model of the beam: mass and inertia x this; 0: no payload),
-    model_kc_scale (their Kc / the drive file's, per joint).
+    model_kc_scale (their Kc / the drive file's, per joint), model_coulomb_nm (their Coulomb
+    friction at each gear output, N m; ECT feeds it forward; 0: none, as the thesis's model).
     The arm: payload_scale (the 12.2 kg beam x this at tool0; 0: none), kc_scale (real Kc / the
     drive file's, per joint), friction_scale (x the drive file's Coulomb friction), resolver_lsb_rad
     (0: ideal), dac_bits (0: ideal)."""
@@ -52,6 +54,7 @@ class Case:
     use_velocity: bool = True
     payload_estimate_scale: float = 0.0
     model_kc_scale: tuple[float, ...] = ONES
+    model_coulomb_nm: tuple[float, ...] = ZEROS
     payload_scale: float = 0.0
     kc_scale: tuple[float, ...] = ONES
     friction_scale: float = 0.0
@@ -66,6 +69,10 @@ class Case:
             if len(value) != 7 or not all(math.isfinite(v) and v > 0 for v in value):
                 raise ValueError(f"case {self.name}: {name} must be 7 positive finite factors, got {getattr(self, name)!r}")
             object.__setattr__(self, name, value)
+        value = tuple(float(v) for v in self.model_coulomb_nm)
+        if len(value) != 7 or not all(math.isfinite(v) and v >= 0 for v in value):
+            raise ValueError(f"case {self.name}: model_coulomb_nm must be 7 finite torques >= 0 (N m), got {self.model_coulomb_nm!r}")
+        object.__setattr__(self, "model_coulomb_nm", value)
         for name in ("payload_scale", "payload_estimate_scale", "friction_scale", "resolver_lsb_rad"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
@@ -106,20 +113,24 @@ class Case:
 
     def parameters_record(self, drives: DriveSet) -> dict:
         """The case's true values as `rrcsim run --json` lists them under `parameters`: per joint
-        the real arm's kc_scale and Coulomb friction coulomb_nm (N m at the gear output)."""
+        the real arm's kc_scale, Coulomb friction coulomb_nm (N m at the gear output) and the
+        viscous damping on the gear viscous_nm_s (N^2 Bm, N m s/rad): the keys `rrcsim identify`
+        estimates."""
         coulomb = [self.friction_scale * j.coulomb for j in drives.joints]
+        viscous = [j.N**2 * j.Bm for j in drives.joints]
         return {"case": self.name, "scheme": self.scheme, "hc_s": self.hc_s, "kp": self.kp, "kd": self.kd,
                 "use_acceleration": self.use_acceleration, "use_velocity": self.use_velocity,
                 "payload_scale": self.payload_scale, "payload_estimate_scale": self.payload_estimate_scale,
                 "friction_scale": self.friction_scale, "resolver_lsb_rad": self.resolver_lsb_rad, "dac_bits": self.dac_bits,
-                "kc_scale": list(self.kc_scale), "model_kc_scale": list(self.model_kc_scale), "coulomb_nm": coulomb}
+                "kc_scale": list(self.kc_scale), "model_kc_scale": list(self.model_kc_scale), "coulomb_nm": coulomb,
+                "viscous_nm_s": viscous, "model_coulomb_nm": list(self.model_coulomb_nm)}
 
 
 # Which node carries which field (the plant: the real arm; the controllers: their model and gains).
 NODE_FIELDS = {
     "arm_sim_node": ("case", "scheme", "hc_s", "payload_scale", "kc_scale", "friction_scale", "resolver_lsb_rad", "dac_bits"),
     "ct_controller_node": ("scheme", "kp", "kd", "hc_s", "use_acceleration", "use_velocity", "payload_estimate_scale",
-                           "model_kc_scale"),
+                           "model_kc_scale", "model_coulomb_nm"),
     "torque_loop_node": ("hc_s", "payload_estimate_scale", "model_kc_scale"),
     "trajectory_node": ("hc_s",),
 }

@@ -1,4 +1,5 @@
-"""ROS 2 node: the ISO path (a thin wrapper over ``joint_path``). Publishes the latched
+"""ROS 2 node: the ISO path (a thin wrapper over ``joint_path``), or with path:=excitation the
+identification path of ``excitation`` (a per-joint multi-sine; its /run_info has no ISO segments). Publishes the latched
 /run_info (YAML: q_start, rates, repetitions, segments) once, then on each /clock tick that is a
 control instant /desired_joint_states (position = q_d) and /desired_pose, stamped with that tick;
 "done" on /diagnostics when the last repetition is over (q_d is then held at the path's end).
@@ -22,6 +23,7 @@ from rrc_ros.ros_main import graph_subscribers, run_node
 from rrc_ros.ros_parameters import NodeParameters, Param
 from rrc_ros.messages import joint_state, to_ns, to_time
 
+from .excitation import ExcitationError, ExcitationSpec, plan_excitation
 from .iso_path import PathSpec
 from .joint_path import plan
 
@@ -39,6 +41,10 @@ PARAMETERS = (  # read once at start
     Param("speed_m_s", 0.25, "tool speed on the circle", "m/s", low=0.0, low_open=True, check=_path_check),
     Param("controller", "", "the controller's name, for /run_info (a label)"),
     Param("require_pose_subscriber", False, "hold /run_info (which starts the plant) until a metrics node listens"),
+    Param("path", "iso", "which path: the ISO 9283 test or the identification excitation (issue 14)", choices=("iso", "excitation")),
+    Param("excitation_duration_s", 15.0, "path excitation: how long the multi-sine runs", "s", low=0.0, low_open=True),
+    Param("excitation_rate_scale", 1.0, "path excitation: peak joint rates x trajectory_node.excitation.PEAK_RATE_RAD_S",
+          low=0.0, low_open=True),
 )
 
 
@@ -50,10 +56,17 @@ class TrajectoryNode(Node):
         # with a metrics node in the graph: hold /run_info (which starts the plant) until the
         # metrics node listens, so no commanded pose is published into the void
         self.require_pose_subscriber = v["require_pose_subscriber"]
-        try:
-            self.path = plan(PathSpec(hc_s=hc, repetitions=reps, speed_m_s=speed), load_drives())
-        except ValueError as exc:  # e.g. a speed whose path leaves the joint limits
-            raise ValueError(f"trajectory_node: no path for hc_s = {hc!r}, repetitions = {reps!r}, speed_m_s = {speed!r}: {exc}") from None
+        if v["path"] == "excitation":
+            spec = ExcitationSpec(hc_s=hc, duration_s=v["excitation_duration_s"], rate_scale=v["excitation_rate_scale"])
+            try:
+                self.path = plan_excitation(spec, load_drives())
+            except ExcitationError as exc:
+                raise ValueError(f"trajectory_node: no excitation path: {exc}") from None
+        else:
+            try:
+                self.path = plan(PathSpec(hc_s=hc, repetitions=reps, speed_m_s=speed), load_drives())
+            except ValueError as exc:  # e.g. a speed whose path leaves the joint limits
+                raise ValueError(f"trajectory_node: no path for hc_s = {hc!r}, repetitions = {reps!r}, speed_m_s = {speed!r}: {exc}") from None
         self.period_ns = int(round(hc * NS))
         self.pub_q = self.create_publisher(JointState, "/desired_joint_states", STATE_QOS)
         self.pub_p = self.create_publisher(PoseStamped, "/desired_pose", STATE_QOS)
@@ -62,11 +75,14 @@ class TrajectoryNode(Node):
         self.next_k = 0
         self.last_clock_ns = -1
         self.pub_info = self.create_publisher(String, "/run_info", LATCHED_QOS)
-        self.info_text = yaml.safe_dump({
-            "path": "ISO 9283 corner + circle (trajectory_node.iso_path)", "hc_s": hc, "repetitions": reps, "speed_m_s": speed,
-            "controller": controller, "q_start": [float(v) for v in self.path.q[0]],
-            "segments": {k: list(v) for k, v in self.path.segment_ranges.items()},
-            "circle_points": self.path.spec.circle_points, "duration_s": self.path.duration_s})
+        if v["path"] == "excitation":
+            self.info_text = yaml.safe_dump(dict(self.path.run_info(), controller=controller))
+        else:
+            self.info_text = yaml.safe_dump({
+                "path": "ISO 9283 corner + circle (trajectory_node.iso_path)", "hc_s": hc, "repetitions": reps, "speed_m_s": speed,
+                "controller": controller, "q_start": [float(v) for v in self.path.q[0]],
+                "segments": {k: list(v) for k, v in self.path.segment_ranges.items()},
+                "circle_points": self.path.spec.circle_points, "duration_s": self.path.duration_s})
         self.create_subscription(Clock, "/clock", self._on_clock, CLOCK_QOS)
         self.info_sent = False
         self.info_timer = self.create_timer(0.05, self._publish_info_when_ready)
@@ -99,7 +115,7 @@ class TrajectoryNode(Node):
             arr = DiagnosticArray()
             arr.header.stamp = to_time(t_s)
             arr.status = [DiagnosticStatus(level=DiagnosticStatus.OK, name="trajectory_node", message="done",
-                                           values=[KeyValue(key="repetitions", value=str(self.path.spec.repetitions))])]
+                                           values=[KeyValue(key="repetitions", value=str(getattr(self.path.spec, "repetitions", 0)))])]
             self.pub_diag.publish(arr)
             self.done_sent = True
         self.pub_q.publish(joint_state(t_s, position=self.path.desired(t_s)))

@@ -1,0 +1,159 @@
+"""`rrcsim identify`: the real arm's torque-loop gains and friction from a recorded run
+(rrc_control.identification does the numerics; this module reads bags, runs the headless
+excitation, writes the JSON and the residual plot, and turns an identification into the
+controllers' model for `--model-from`).
+
+A bag is read through rosbags only: /joint_states (position q, velocity q', effort Ts) at every
+tick, the command into the RRC loops (/torque_command: Tc, held from its stamp until the next),
+/run_info (the path, the command period). Nothing names the case: the plant's hidden Kc and
+friction are what the estimate must find.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from rrc_control.case import Case
+from rrc_control.identification import Identification, IdentificationError, RunSignals, identify
+from rrc_description.drive_params import DriveSet, load_drives
+from rrc_description.k1607_reference import JOINT_NAMES
+from trajectory_node.excitation import ExcitationSpec, plan_excitation
+
+from .cases import arm_setup
+from .closed_loop import simulate
+
+__all__ = ["signals_from_bag", "identify_bag", "run_excitation", "identify_case", "model_from", "load_identification",
+           "residual_plot", "IdentificationError"]
+
+
+def signals_from_bag(bag: str | Path) -> RunSignals:
+    """RunSignals of a recorded run: every /joint_states tick and the /torque_command Tc held
+    over it. Refuses a bag without Tc on the wire (PD: /velocity_command; CTCMF: only Td)."""
+    from .bag_tools import BagError, _reading
+
+    with _reading(bag) as reader:
+        topics = {c.topic for c in reader.connections}
+        if "/joint_states" not in topics:
+            raise IdentificationError(f"{bag}: no /joint_states: nothing was measured")
+        if "/torque_command" not in topics:
+            got = "/velocity_command (PD: Tc is made inside the analog velocity loop)" if "/velocity_command" in topics else (
+                "/torque_demand only (CTCMF: Tc is made inside the analog model-following filter)" if "/torque_demand" in topics
+                else "no command topic")
+            raise IdentificationError(f"{bag}: identification needs the torque command Tc into the RRC loops (/torque_command: "
+                                      f"an ECT or CTDMF run); this bag has {got}")
+        states: dict[int, tuple] = {}
+        commands: dict[int, np.ndarray] = {}
+        conns = [c for c in reader.connections if c.topic in ("/joint_states", "/torque_command")]
+        for conn, _, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            if list(msg.name) != list(JOINT_NAMES):
+                raise IdentificationError(f"{bag}: {conn.topic} names {list(msg.name)}: a bag of another robot")
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            if conn.topic == "/joint_states":
+                states[stamp] = (np.asarray(msg.position, float), np.asarray(msg.velocity, float), np.asarray(msg.effort, float))
+            else:
+                commands[stamp] = np.asarray(msg.effort, float)  # a re-sent command (lockstep) has the same value
+    if not commands:
+        raise IdentificationError(f"{bag}: /torque_command carries no message")
+    t_ns = np.array(sorted(states))
+    c_ns = np.array(sorted(commands))
+    first = np.searchsorted(t_ns, c_ns[0])  # Tc is known from the first command on
+    t_ns = t_ns[first:]
+    idx = np.searchsorted(c_ns, t_ns, side="right") - 1
+    cmd = np.array([commands[c] for c in c_ns])
+    # the last state has no tick after it: its command is not applied within the run
+    t_ns = t_ns[:-1]
+    q, qd, ts = (np.array([states[t][i] for t in t_ns]) for i in range(3))
+    try:
+        return RunSignals(t_ns / 1e9, q, qd, ts, cmd[idx[:-1]], source=str(bag))
+    except BagError as exc:  # pragma: no cover - re-raised with the bag's name
+        raise IdentificationError(str(exc)) from exc
+
+
+def identify_bag(bag: str | Path, drives: DriveSet | None = None) -> Identification:
+    return identify(signals_from_bag(bag), drives or load_drives())
+
+
+def run_excitation(c: Case, spec: ExcitationSpec | None = None, drives: DriveSet | None = None):
+    """The excitation path under case `c`, headless, every tick logged: (RunSignals, fault or None).
+    What a sweep calls per sampled arm (no bag: the same signals the graph would record)."""
+    drives = drives or load_drives()
+    spec = spec or ExcitationSpec(hc_s=c.hc_s)
+    path = plan_excitation(replace(spec, hc_s=c.hc_s), drives)
+    log = {"t": [], "q": [], "qd": [], "ts": [], "tc": []}
+
+    def on_tick(meas, cmd):
+        log["t"].append(meas.t_s)
+        log["q"].append(meas.q)
+        log["qd"].append(meas.qd)
+        log["ts"].append(meas.ts)
+        log["tc"].append(np.array(cmd, dtype=float))
+
+    result = simulate(c.scheme, arm_setup(c, drives), path.desired, path.duration_s, c.gains, on_tick=on_tick)
+    sig = RunSignals(np.array(log["t"]), *(np.array(log[k]) for k in ("q", "qd", "ts", "tc")), source=f"headless {c.scheme}/{c.name}")
+    return sig, result.fault
+
+
+def identify_case(c: Case, spec: ExcitationSpec | None = None, drives: DriveSet | None = None) -> Identification:
+    """Run the excitation under `c` headless and identify the arm from its signals alone."""
+    if c.scheme not in ("ect", "ctdmf"):
+        raise IdentificationError(f"identification needs Tc on the wire: run the excitation with ect or ctdmf, not {c.scheme}")
+    drives = drives or load_drives()
+    sig, fault = run_excitation(c, spec, drives)
+    if fault is not None:
+        raise IdentificationError(f"the excitation run tripped: {fault.to_dict() if hasattr(fault, 'to_dict') else fault}")
+    return identify(sig, drives)
+
+
+def load_identification(path: str | Path) -> dict:
+    """The `identify --json` record of `path`, checked: joint_1..joint_7 with kc_scale and coulomb_nm."""
+    try:
+        raw = json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read an identification: {exc}") from exc
+    for j in JOINT_NAMES:
+        v = raw.get(j) if isinstance(raw, dict) else None
+        if not isinstance(v, dict) or not all(isinstance(v.get(k), (int, float)) for k in ("kc_scale", "coulomb_nm")):
+            raise ValueError(f"{path}: {j} lacks kc_scale and coulomb_nm (not an `rrcsim identify --json` record)")
+    return raw
+
+
+def model_from(c: Case, ident: dict | Identification) -> Case:
+    """Case `c` with the controllers' model set to the identification: model_kc_scale (ECT's
+    N Jm/Kc, N Bm/Kc and S; the model-following designs' B/A) and model_coulomb_nm (ECT's
+    friction feed-forward). The real arm is unchanged."""
+    record = ident.record() if isinstance(ident, Identification) else ident
+    kc = tuple(float(record[j]["kc_scale"]) for j in JOINT_NAMES)
+    fc = tuple(max(0.0, float(record[j]["coulomb_nm"])) for j in JOINT_NAMES)
+    return replace(c, model_kc_scale=kc, model_coulomb_nm=fc)
+
+
+def residual_plot(ident: Identification, out_dir: str | Path) -> Path:
+    """out_dir/identify_residuals.png: per joint the filtered left-hand side, the fit and the residual."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(7, 2, figsize=(12, 16), sharex=True)
+    for row, (name, (t, y, fit)) in enumerate(ident.residuals.items()):
+        e = ident.joints[row]
+        axes[row, 0].plot(t, y, lw=0.8, label="L (T2 s+1)[N^2 Jm s g' + Ts]")
+        axes[row, 0].plot(t, fit, lw=0.8, ls="--", label="fit")
+        axes[row, 0].set_ylabel(f"{name}\nN m")
+        axes[row, 1].plot(t, y - fit, lw=0.6, color="C3")
+        axes[row, 1].set_title(f"residual rms {e.rms_residual_nm:.3g} N m; Kc x{e.kc_scale:.4f}, Fc {e.coulomb_nm:.3g} N m",
+                               fontsize=8)
+    axes[0, 0].legend(fontsize=7)
+    axes[-1, 0].set_xlabel("t (s)")
+    axes[-1, 1].set_xlabel("t (s)")
+    fig.tight_layout()
+    path = out / "identify_residuals.png"
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
