@@ -32,32 +32,41 @@ __all__ = ["signals_from_bag", "identify_bag", "run_excitation", "identify_case"
 def signals_from_bag(bag: str | Path) -> RunSignals:
     """RunSignals of a recorded run: every /joint_states tick and the /torque_command Tc held
     over it. Refuses a bag without Tc on the wire (PD: /velocity_command; CTCMF: only Td)."""
-    from .bag_tools import BagError, _reading
+    from .bag_tools import _reading
 
-    with _reading(bag) as reader:
-        topics = {c.topic for c in reader.connections}
+    refusal = None
+    states: dict[int, tuple] = {}
+    commands: dict[int, np.ndarray] = {}
+    with _reading(bag) as reader:  # (it turns any error inside into "damaged bag": refusals are raised after it)
+        topics = {c.topic for c in reader.connections if c.msgcount > 0}  # the recorder opens every graph topic
         if "/joint_states" not in topics:
-            raise IdentificationError(f"{bag}: no /joint_states: nothing was measured")
-        if "/torque_command" not in topics:
+            refusal = f"{bag}: no /joint_states: nothing was measured"
+        elif "/torque_command" not in topics:
             got = "/velocity_command (PD: Tc is made inside the analog velocity loop)" if "/velocity_command" in topics else (
                 "/torque_demand only (CTCMF: Tc is made inside the analog model-following filter)" if "/torque_demand" in topics
                 else "no command topic")
-            raise IdentificationError(f"{bag}: identification needs the torque command Tc into the RRC loops (/torque_command: "
-                                      f"an ECT or CTDMF run); this bag has {got}")
-        states: dict[int, tuple] = {}
-        commands: dict[int, np.ndarray] = {}
-        conns = [c for c in reader.connections if c.topic in ("/joint_states", "/torque_command")]
-        for conn, _, raw in reader.messages(connections=conns):
-            msg = reader.deserialize(raw, conn.msgtype)
-            if list(msg.name) != list(JOINT_NAMES):
-                raise IdentificationError(f"{bag}: {conn.topic} names {list(msg.name)}: a bag of another robot")
-            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-            if conn.topic == "/joint_states":
-                states[stamp] = (np.asarray(msg.position, float), np.asarray(msg.velocity, float), np.asarray(msg.effort, float))
-            else:
-                commands[stamp] = np.asarray(msg.effort, float)  # a re-sent command (lockstep) has the same value
-    if not commands:
-        raise IdentificationError(f"{bag}: /torque_command carries no message")
+            refusal = (f"{bag}: identification needs the torque command Tc into the RRC loops (/torque_command: "
+                       f"an ECT or CTDMF run); this bag has {got}")
+        else:
+            conns = [c for c in reader.connections if c.topic in ("/joint_states", "/torque_command", "/diagnostics")]
+            for conn, _, raw in reader.messages(connections=conns):
+                msg = reader.deserialize(raw, conn.msgtype)
+                if conn.topic == "/diagnostics":
+                    tripped = [st for st in msg.status if st.name == "arm_sim_node" and _level(st) >= 2]
+                    if tripped:  # the brakes hold the arm after a fault: its signals are no longer the drive's
+                        refusal = f"{bag}: the run tripped ({tripped[0].message}): identify a run that completed"
+                        break
+                    continue
+                if list(msg.name) != list(JOINT_NAMES):
+                    refusal = f"{bag}: {conn.topic} names {list(msg.name)}: a bag of another robot"
+                    break
+                stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+                if conn.topic == "/joint_states":
+                    states[stamp] = (np.asarray(msg.position, float), np.asarray(msg.velocity, float), np.asarray(msg.effort, float))
+                else:
+                    commands[stamp] = np.asarray(msg.effort, float)  # a re-sent command (lockstep) has the same value
+    if refusal:
+        raise IdentificationError(refusal)
     t_ns = np.array(sorted(states))
     c_ns = np.array(sorted(commands))
     first = np.searchsorted(t_ns, c_ns[0])  # Tc is known from the first command on
@@ -67,10 +76,11 @@ def signals_from_bag(bag: str | Path) -> RunSignals:
     # the last state has no tick after it: its command is not applied within the run
     t_ns = t_ns[:-1]
     q, qd, ts = (np.array([states[t][i] for t in t_ns]) for i in range(3))
-    try:
-        return RunSignals(t_ns / 1e9, q, qd, ts, cmd[idx[:-1]], source=str(bag))
-    except BagError as exc:  # pragma: no cover - re-raised with the bag's name
-        raise IdentificationError(str(exc)) from exc
+    return RunSignals(t_ns / 1e9, q, qd, ts, cmd[idx[:-1]], source=str(bag))
+
+
+def _level(status) -> int:
+    return status.level[0] if isinstance(status.level, bytes) else int(status.level)
 
 
 def identify_bag(bag: str | Path, drives: DriveSet | None = None) -> Identification:
