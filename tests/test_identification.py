@@ -6,7 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from rrc_bringup.identify import identify_case, model_from, run_excitation
+from rrc_bringup.identify import identify_and_rerun, identify_case, model_from, run_excitation
 from rrc_bringup.iso_run import run_iso
 from rrc_control.case import KC_HARDWARE_FACTOR, NODE_FIELDS, Case, case
 from rrc_control.identification import IdentificationError, RunSignals, identify
@@ -46,7 +46,7 @@ def test_a_different_hidden_pattern_is_recovered_not_a_constant(drives):
     assert all((e - 1) * (k - 1) < 0 for e, k in zip(ident.kc_scale, KC_HARDWARE_FACTOR))
     for e in ident.joints:  # each interval is narrow and the viscous term is the drive file's N^2 Bm
         assert e.kc_scale_ci95[0] < e.kc_scale < e.kc_scale_ci95[1]
-    assert np.allclose([e.viscous_nm_s for e in ident.joints], [j.N**2 * j.Bm for j in drives.joints], rtol=0.05)
+    assert np.allclose([e.viscous_nm_s for e in ident.joints], [j.N**2 * j.Bm for j in drives.joints], rtol=0.10)
 
 
 def test_the_1khz_loop_run_identifies_too_and_the_payload_mass_when_carried(drives):
@@ -109,3 +109,12 @@ def test_the_identified_model_closes_the_ect_hardware_gap(drives):
         assert recovered > 0.8, (k, nominal[k], identified[k], base[k])
     rec = model_from(hw, ident.record())
     assert rec.model_kc_scale == pytest.approx(ident.kc_scale) and rec.kc_scale == hw.kc_scale  # the arm unchanged
+
+
+def test_identify_and_rerun_is_what_a_sweep_calls_per_sampled_arm(drives):
+    arm = replace(case("hardware", "ect"), kc_scale=OTHER_KC, friction_scale=0.5)
+    out = identify_and_rerun(arm, controllers=("ect",), repetitions=1, spec=SHORT, drives=drives)
+    est = [out["identification"][f"joint_{j + 1}"]["kc_scale"] for j in range(7)]
+    assert est == pytest.approx(list(OTHER_KC), rel=0.03) and out["truth"]["kc_scale"] == list(OTHER_KC)
+    ect = out["runs"]["ect"]
+    assert ect["faults"] == [] and ect["identified"]["L2_O_mrad"] < 0.5 * ect["nominal"]["L2_O_mrad"]

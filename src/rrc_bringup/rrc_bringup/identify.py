@@ -26,7 +26,7 @@ from .cases import arm_setup
 from .closed_loop import simulate
 
 __all__ = ["signals_from_bag", "identify_bag", "run_excitation", "identify_case", "model_from", "load_identification",
-           "residual_plot", "IdentificationError"]
+           "residual_plot", "identify_and_rerun", "IdentificationError"]
 
 
 def signals_from_bag(bag: str | Path) -> RunSignals:
@@ -133,12 +133,42 @@ def load_identification(path: str | Path) -> dict:
 
 def model_from(c: Case, ident: dict | Identification) -> Case:
     """Case `c` with the controllers' model set to the identification: model_kc_scale (ECT's
-    N Jm/Kc, N Bm/Kc and S; the model-following designs' B/A) and model_coulomb_nm (ECT's
-    friction feed-forward). The real arm is unchanged."""
+    N Jm/Kc, N Bm/Kc and S; the 1 kHz loop's B/A), model_coulomb_nm (ECT's friction
+    feed-forward) and, when the payload's mass was identified, payload_estimate_scale = that
+    mass / the beam's (the controllers' payload model is the beam's shape scaled). The real arm
+    is unchanged."""
+    from rrc_description.payload import load_payload
+
     record = ident.record() if isinstance(ident, Identification) else ident
     kc = tuple(float(record[j]["kc_scale"]) for j in JOINT_NAMES)
     fc = tuple(max(0.0, float(record[j]["coulomb_nm"])) for j in JOINT_NAMES)
-    return replace(c, model_kc_scale=kc, model_coulomb_nm=fc)
+    out = replace(c, model_kc_scale=kc, model_coulomb_nm=fc)
+    payload = record.get("payload") or {}
+    if payload.get("identified"):
+        out = replace(out, payload_estimate_scale=max(0.0, float(payload["mass_kg"])) / load_payload().mass_kg)
+    return out
+
+
+def identify_and_rerun(c: Case, controllers=("pd", "ect", "ctcmf", "ctdmf"), repetitions: int = 5,
+                       spec: ExcitationSpec | None = None, drives: DriveSet | None = None) -> dict:
+    """What a sweep does per sampled arm `c` (its kc_scale, friction_scale, payload...): the
+    excitation under ECT, identified from its signals in memory, then the ISO test under each
+    controller with the nominal model and with the identified one. Returns {"identification":
+    record, "truth": c's parameters record, "runs": {controller: {"nominal": metrics,
+    "identified": metrics, "faults": [...]}}}. A refused identification raises IdentificationError."""
+    from rrc_control.case import for_scheme
+
+    from .iso_run import run_iso
+
+    drives = drives or load_drives()
+    ident = identify_case(for_scheme(c, "ect"), spec, drives)
+    runs = {}
+    for name in controllers:
+        nominal = for_scheme(c, name)
+        a = run_iso(nominal, repetitions=repetitions, drives=drives)
+        b = run_iso(model_from(nominal, ident), repetitions=repetitions, drives=drives)
+        runs[name] = {"nominal": a.metrics, "identified": b.metrics, "faults": [f for f in (a.fault, b.fault) if f]}
+    return {"identification": ident.record(), "truth": c.parameters_record(drives), "runs": runs}
 
 
 def residual_plot(ident: Identification, out_dir: str | Path) -> Path:

@@ -20,7 +20,10 @@ multiplied by (T2 s + 1), and friction at the gear output F(g') = Fc tanh(g'/w) 
     (T2 s + 1) [N^2 Jm s g' + Ts]
         = (N Kc) (T1 s + 1)(Tc - Ts) - Bv (T2 s + 1) g' - Fc (T2 s + 1) tanh(g'/w)
 
-is linear in theta = (N Kc, Bv, Fc). Every term is passed through the same low-pass
+is linear in theta = (N Kc, Bv, Fc) for a given smoothing w of the Coulomb step; w itself is
+found per joint as the minimum of the residual over w (a 1-D search; the residual has one sharp
+minimum, at the plant's own 0.02 rad/s on every joint here, and a w fixed 2x off would bias Kc
+by 5-11% and Fc by 19-33%: measured). The intervals are conditional on that w. Every term is passed through the same low-pass
 L(s) = lambda^4/(s + lambda)^4 (a state-variable filter: L times any of the s-polynomials
 above is proper, so no signal is differentiated numerically; lambda = 150 rad/s, below the
 drive and loop modes' 150-450 rad/s which the 1 kHz samples resolve, above the path's
@@ -49,7 +52,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import signal
+from scipy import optimize, signal
 
 from rrc_description.drive_params import DriveSet
 
@@ -59,8 +62,10 @@ __all__ = ["RunSignals", "JointEstimate", "Identification", "IdentificationError
 # lambda of L(s): below the drive and loop modes (150-450 rad/s), above the excitation (<= 23 rad/s).
 FILTER_BANDWIDTH_RAD_S = 150.0
 FILTER_ORDER = 4
-# w of the Coulomb model tanh(g'/w): the plant's own regularisation of sign(g')
-# (arm_sim_node.plant.PlantConfig.coulomb_smoothing_rad_s); a real arm's sign is its w -> 0 limit.
+# w of the Coulomb model tanh(g'/w) is estimated per joint (the residual's minimum over this
+# range, 1-D search; measured: a w fixed 2x off biases Kc by 5-11% and Coulomb by 19-33%).
+SMOOTHING_RANGE_RAD_S = (0.002, 0.2)
+# the excitation checks count gear rates beyond 5x max(w, this) as clearly moving
 FRICTION_SMOOTHING_RAD_S = 0.02
 # The first samples are the filters' start (they start at rest at the first sample's values).
 SETTLE_S = 0.1
@@ -131,6 +136,7 @@ class JointEstimate:
     coulomb_nm_ci95: tuple[float, float]
     viscous_nm_s: float
     viscous_nm_s_ci95: tuple[float, float]
+    coulomb_smoothing_rad_s: float
     rms_residual_nm: float
     fit_r2: float
     reversals: int
@@ -141,7 +147,7 @@ class JointEstimate:
         return {"kc_scale": self.kc_scale, "kc_scale_ci95": list(self.kc_scale_ci95),
                 "coulomb_nm": self.coulomb_nm, "coulomb_nm_ci95": list(self.coulomb_nm_ci95),
                 "viscous_nm_s": self.viscous_nm_s, "viscous_nm_s_ci95": list(self.viscous_nm_s_ci95),
-                "rms_residual_nm": self.rms_residual_nm, "fit_r2": self.fit_r2, "reversals": self.reversals,
+                "coulomb_smoothing_rad_s": self.coulomb_smoothing_rad_s, "rms_residual_nm": self.rms_residual_nm, "fit_r2": self.fit_r2, "reversals": self.reversals,
                 "side_share": list(self.side_share)}
 
 
@@ -159,7 +165,7 @@ class Identification:
         out = {f"joint_{j + 1}": e.record() for j, e in enumerate(self.joints)}
         out["payload"] = self.payload
         out["method"] = {"source": self.source, "samples": self.samples, "filter_bandwidth_rad_s": FILTER_BANDWIDTH_RAD_S,
-                         "friction_smoothing_rad_s": FRICTION_SMOOTHING_RAD_S,
+                         "smoothing_range_rad_s": list(SMOOTHING_RANGE_RAD_S),
                          "regression": "(T2 s+1)[N^2 Jm s g' + Ts] = N Kc (T1 s+1)(Tc-Ts) - Bv (T2 s+1) g' - Fc (T2 s+1) tanh(g'/w), "
                                        "g' = q' + s Ts/(Bf s+Kf), all through lambda^4/(s+lambda)^4"}
         return out
@@ -197,44 +203,56 @@ def _hac_covariance(a: np.ndarray, r: np.ndarray, lags: int) -> np.ndarray:
     return xtx_inv @ s @ xtx_inv
 
 
-def gear_rate(sig: RunSignals, drives: DriveSet) -> np.ndarray:
-    """g' (n, 7) rad/s from the spring relation (3.9): q' + s/(Bf s + Kf) Ts."""
-    dt = sig.dt_s
-    out = sig.qd.copy()
-    for j, d in enumerate(drives.joints):
-        out[:, j] += _filter([1.0, 0.0], [d.Bf, d.Kf], sig.ts[:, j], dt, "foh")
-    return out
-
-
-def _regress_joint(sig: RunSignals, d, j: int, gd: np.ndarray):
+def _regressors(sig: RunSignals, d, j: int):
+    """y and the w-independent regressors (N Kc, Bv) of joint j, filtered (module docstring),
+    and the function giving the Coulomb regressor for a smoothing w."""
     dt = sig.dt_s
     inv_l = _lowpass()
     n2jm = d.N**2 * d.Jm
     lead2, lead1 = np.array([d.T2, 1.0]), np.array([d.T1, 1.0])
     spring = np.array([d.Bf, d.Kf])
     ts, qd, tc = sig.ts[:, j], sig.qd[:, j], sig.tc[:, j]
-    phi = np.tanh(gd / FRICTION_SMOOTHING_RAD_S)
+    gd = qd + _filter([1.0, 0.0], spring, ts, dt, "foh")  # g' from the spring relation (3.9)
     # y = L (T2 s+1)[N^2 Jm s (q' + s Ts/(Bf s+Kf)) + Ts]
     y = (_filter(np.polymul(lead2, [n2jm, 0.0]), inv_l, qd, dt, "foh")
          + _filter(np.polymul(lead2, np.polyadd([n2jm, 0.0, 0.0], spring)), np.polymul(inv_l, spring), ts, dt, "foh"))
     a_kc = _filter(lead1, inv_l, tc, dt, "zoh") - _filter(lead1, inv_l, ts, dt, "foh")
     a_bv = -(_filter(lead2, inv_l, qd, dt, "foh") + _filter(np.polymul(lead2, [1.0, 0.0]), np.polymul(inv_l, spring), ts, dt, "foh"))
-    a_fc = -_filter(lead2, inv_l, phi, dt, "zoh")
     keep = sig.t_s - sig.t_s[0] >= SETTLE_S
-    a = np.column_stack([a_kc, a_bv, a_fc])[keep]
-    return y[keep], a, sig.t_s[keep]
+
+    def coulomb_regressor(w: float) -> np.ndarray:
+        return -_filter(lead2, inv_l, np.tanh(gd / w), dt, "zoh")[keep]
+
+    return y[keep], np.column_stack([a_kc, a_bv])[keep], coulomb_regressor, sig.t_s[keep], gd
+
+
+def _fit_smoothing(y: np.ndarray, a2: np.ndarray, coulomb_regressor) -> tuple[float, np.ndarray]:
+    """The friction smoothing w that minimises the residual (a 1-D search on log w over
+    SMOOTHING_RANGE_RAD_S: the model is linear in theta for each w) and the regressors at it."""
+    def rss(log_w: float) -> float:
+        a = np.column_stack([a2, coulomb_regressor(math.exp(log_w))])
+        theta, *_ = np.linalg.lstsq(a, y, rcond=None)
+        return float(np.sum((y - a @ theta) ** 2))
+
+    grid = np.log(np.geomspace(*SMOOTHING_RANGE_RAD_S, 13))
+    k = int(np.argmin([rss(v) for v in grid]))
+    lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+    best = optimize.minimize_scalar(rss, bounds=(lo, hi), method="bounded", options={"xatol": 1e-3}).x
+    w = float(math.exp(best))
+    return w, np.column_stack([a2, coulomb_regressor(w)])
 
 
 def identify(sig: RunSignals, drives: DriveSet, thresholds: Thresholds = Thresholds(), payload: bool = True) -> Identification:
     """Per-joint estimates from `sig` (the drive file's `drives` is the model's prior: N, Jm,
     Kf, Bf, T1, T2 known, Kc nominal). Raises IdentificationError naming every joint and
     parameter the run does not excite enough."""
-    gd = gear_rate(sig, drives)
     lags = int(math.ceil(10.0 / (FILTER_BANDWIDTH_RAD_S * sig.dt_s)))  # ~10 filter time constants
     estimates, problems, residuals = [], [], {}
+    gd = np.zeros_like(sig.qd)
     for j, d in enumerate(drives.joints):
         name = f"joint_{j + 1}"
-        y, a, t = _regress_joint(sig, d, j, gd[:, j])
+        y, a2, coulomb_regressor, t, gd[:, j] = _regressors(sig, d, j)
+        w, a = _fit_smoothing(y, a2, coulomb_regressor)
         theta, *_ = np.linalg.lstsq(a, y, rcond=None)
         r = y - a @ theta
         cov = _hac_covariance(a, r, lags)
@@ -242,14 +260,14 @@ def identify(sig: RunSignals, drives: DriveSet, thresholds: Thresholds = Thresho
         nkc0 = d.N * d.Kc
         kc, bv, fc = theta[0] / nkc0, theta[1], theta[2]
         kc_half = half[0] / nkc0
-        big = np.abs(gd[:, j]) > 5 * FRICTION_SMOOTHING_RAD_S
-        signs = np.sign(gd[big, j])
+        fast = 5 * max(w, FRICTION_SMOOTHING_RAD_S)
+        signs = np.sign(gd[np.abs(gd[:, j]) > fast, j])
         reversals = int(np.count_nonzero(np.diff(signs) != 0)) if signs.size else 0
-        share = (float(np.mean(gd[:, j] > 5 * FRICTION_SMOOTHING_RAD_S)), float(np.mean(gd[:, j] < -5 * FRICTION_SMOOTHING_RAD_S)))
+        share = (float(np.mean(gd[:, j] > fast)), float(np.mean(gd[:, j] < -fast)))
         mine = []
         if reversals < thresholds.reversals or min(share) < thresholds.side_share:
             mine.append(f"{name}: Coulomb friction not excited: the gear reversed {reversals} times above "
-                        f"{5 * FRICTION_SMOOTHING_RAD_S:g} rad/s and ran {share[0]:.0%}/{share[1]:.0%} of the run each way "
+                        f"{fast:.3g} rad/s and ran {share[0]:.0%}/{share[1]:.0%} of the run each way "
                         f"(needs >= {thresholds.reversals} and >= {thresholds.side_share:.0%})")
         if not kc_half <= thresholds.kc_rel * abs(kc):
             mine.append(f"{name}: Kc not excited enough: 95% interval +/-{kc_half:.3g} on the factor {kc:.4g} "
@@ -267,7 +285,7 @@ def identify(sig: RunSignals, drives: DriveSet, thresholds: Thresholds = Thresho
             kc_scale=float(kc), kc_scale_ci95=(float(kc - kc_half), float(kc + kc_half)),
             coulomb_nm=float(fc), coulomb_nm_ci95=(float(fc - half[2]), float(fc + half[2])),
             viscous_nm_s=float(bv), viscous_nm_s_ci95=(float(bv - half[1]), float(bv + half[1])),
-            rms_residual_nm=float(np.sqrt(np.mean(r**2))), fit_r2=float(1 - np.sum(r**2) / ss) if ss > 0 else float("nan"),
+            coulomb_smoothing_rad_s=w, rms_residual_nm=float(np.sqrt(np.mean(r**2))), fit_r2=float(1 - np.sum(r**2) / ss) if ss > 0 else float("nan"),
             reversals=reversals, side_share=share, problems=tuple(mine)))
         residuals[name] = (t, y, a @ theta)
     if problems:
