@@ -90,3 +90,21 @@ def test_a_bag_without_the_torque_command_is_refused_with_the_reason(bags, tmp_p
     run = _rrcsim("identify", str(out))
     assert run.returncode == 1
     assert "identification needs the torque command Tc into the RRC loops" in run.stderr
+
+
+def test_bringup_with_the_identified_model_runs_as_the_headless_run_does(bags, tmp_path):
+    """`--model-from` reaches the controller node (model_kc_scale, model_coulomb_nm): the graph's
+    metrics equal `rrcsim run --model-from`'s, and the orientation error falls far below the
+    nominal model's."""
+    ident = tmp_path / "ident.json"
+    assert _rrcsim("identify", str(bags["hardware"]), "--json", str(ident)).returncode == 0
+    common = ("--controller", "ect", "--case", "hardware", "--repetitions", "1", "--json", "-")
+    graph = _rrcsim("bringup", *common, "--model-from", str(ident), env=ros_env())
+    assert graph.returncode == 0, graph.stderr[-3000:]
+    headless = _rrcsim("run", *common, "--model-from", str(ident))
+    nominal = _rrcsim("run", *common)
+    g, h, n = (json.loads(r.stdout)["metrics"] for r in (graph, headless, nominal))
+    assert g == pytest.approx(h, rel=1e-9)
+    assert h["L2_O_mrad"] < 0.1 * n["L2_O_mrad"]
+    assert json.loads(headless.stdout)["parameters"]["model_coulomb_nm"] == pytest.approx(
+        [json.loads(ident.read_text())[f"joint_{j + 1}"]["coulomb_nm"] for j in range(7)])
