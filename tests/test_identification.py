@@ -118,3 +118,13 @@ def test_identify_and_rerun_is_what_a_sweep_calls_per_sampled_arm(drives):
     assert est == pytest.approx(list(OTHER_KC), rel=0.03) and out["truth"]["kc_scale"] == list(OTHER_KC)
     ect = out["runs"]["ect"]
     assert ect["faults"] == [] and ect["identified"]["L2_O_mrad"] < 0.5 * ect["nominal"]["L2_O_mrad"]
+
+
+def test_the_graph_runs_the_excitation_without_a_metrics_node():
+    from rrc_bringup.bringup import graph_nodes
+
+    nodes, duration = graph_nodes("ect", "hardware", 1, "unused.json", excitation=SHORT)
+    modules = [m for m, _ in nodes]
+    assert "metrics_node.metrics_node" not in modules and modules[-1] == "arm_sim_node.arm_sim_node"
+    assert "path:=excitation" in nodes[0][1] and "require_pose_subscriber:=true" not in nodes[-1][1]
+    assert duration == pytest.approx(SHORT.hold_s + SHORT.duration_s + 0.5 + SHORT.hc_s, abs=SHORT.hc_s)

@@ -66,7 +66,9 @@ def graph_nodes(controller: str, case: Case | str, repetitions: int, metrics_jso
     c = _as_case(case, controller)
     parts = c.to_parameters()
     if excitation is not None:
-        path = plan_excitation(ExcitationSpec(**{**excitation.__dict__, "hc_s": c.hc_s}), load_drives())
+        # the trajectory node is given duration and rate scale (hold and ramp: ExcitationSpec's defaults)
+        path = plan_excitation(ExcitationSpec(hc_s=c.hc_s, duration_s=excitation.duration_s, rate_scale=excitation.rate_scale),
+                               load_drives())
         nodes = [("trajectory_node.trajectory_node", _params(parts["trajectory_node"]) + [
             f"controller:={controller}", "path:=excitation", f"excitation_duration_s:={float(excitation.duration_s)!r}",
             f"excitation_rate_scale:={float(excitation.rate_scale)!r}"])]

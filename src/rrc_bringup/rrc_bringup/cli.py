@@ -351,7 +351,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("bag")
     p.add_argument("--json", metavar="FILE|-")
     p.set_defaults(func=cmd_score)
-    p = sub.add_parser("identify", help="per joint Kc factor, Coulomb and viscous friction (and the payload) from a recorded run")
+    p = sub.add_parser("identify", help="per joint Kc factor, Coulomb and viscous friction (and the payload) from a recorded run",
+                       description="Least squares on the drive equations (SPEC 2-3; rrc_control.identification) from the bag's "
+                                   "/joint_states (q, q', Ts) and /torque_command (Tc: an ECT or CTDMF run). The run must "
+                                   "reverse every gear well above the friction smoothing and vary Tc - Ts apart from the gear "
+                                   "rate (record one with `rrcsim bringup --controller ect --excitation --record DIR`); a bag "
+                                   "that does not is refused (exit 1) naming joint, parameter and why.")
     p.add_argument("bag")
     p.add_argument("--json", metavar="FILE|-", help="write {joint_i: {kc_scale, coulomb_nm, viscous_nm_s, ...}} to FILE or stdout")
     p.add_argument("--out", metavar="DIR", help="write the residual plot and identification.json into DIR")

@@ -29,7 +29,8 @@ above is proper, so no signal is differentiated numerically; lambda = 150 rad/s,
 drive and loop modes' 150-450 rad/s which the 1 kHz samples resolve, above the path's
 content). Ts and q' are taken as linear between samples (first-order hold), Tc and the
 friction term as held over each tick (zero-order hold: the DAC's and the plant's friction
-input). Least squares per joint on y = L (T2 s + 1)[N^2 Jm s g' + Ts] against the three
+input). Tc is the command as sent, before the 12-bit DAC: its quantum (up to 1 N m at joints
+1-2) is noise to the regression, not a bias. Least squares per joint on y = L (T2 s + 1)[N^2 Jm s g' + Ts] against the three
 filtered regressors; 95% intervals from the Newey-West (HAC) covariance, because the filtered
 residuals are correlated over ~1/lambda (a plain sigma^2 (A'A)^-1 would be ~10x too narrow).
 
