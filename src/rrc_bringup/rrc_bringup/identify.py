@@ -26,7 +26,7 @@ from .cases import arm_setup
 from .closed_loop import simulate
 
 __all__ = ["signals_from_bag", "identify_bag", "run_excitation", "identify_case", "model_from", "load_identification",
-           "residual_plot", "identify_and_rerun", "IdentificationError"]
+           "residual_plot", "identified_case", "identify_and_rerun", "IdentificationError"]
 
 
 def signals_from_bag(bag: str | Path) -> RunSignals:
@@ -149,6 +149,16 @@ def model_from(c: Case, ident: dict | Identification) -> Case:
     return out
 
 
+def identified_case(c: Case, spec: ExcitationSpec | None = None, drives: DriveSet | None = None) -> tuple[Case, dict]:
+    """(c with the controllers' model identified on c's arm, the identification record): the
+    excitation run under ECT on c's arm, identified from its signals in memory. A sweep's
+    `run_chunk` can run the returned Case like any other (identify, then re-run)."""
+    from rrc_control.case import for_scheme
+
+    ident = identify_case(for_scheme(c, "ect"), spec, drives)
+    return model_from(c, ident), ident.record()
+
+
 def identify_and_rerun(c: Case, controllers=("pd", "ect", "ctcmf", "ctdmf"), repetitions: int = 5,
                        spec: ExcitationSpec | None = None, drives: DriveSet | None = None) -> dict:
     """What a sweep does per sampled arm `c` (its kc_scale, friction_scale, payload...): the
@@ -161,14 +171,14 @@ def identify_and_rerun(c: Case, controllers=("pd", "ect", "ctcmf", "ctdmf"), rep
     from .iso_run import run_iso
 
     drives = drives or load_drives()
-    ident = identify_case(for_scheme(c, "ect"), spec, drives)
+    _, ident = identified_case(c, spec, drives)
     runs = {}
     for name in controllers:
         nominal = for_scheme(c, name)
         a = run_iso(nominal, repetitions=repetitions, drives=drives)
         b = run_iso(model_from(nominal, ident), repetitions=repetitions, drives=drives)
         runs[name] = {"nominal": a.metrics, "identified": b.metrics, "faults": [f for f in (a.fault, b.fault) if f]}
-    return {"identification": ident.record(), "truth": c.parameters_record(drives), "runs": runs}
+    return {"identification": ident, "truth": c.parameters_record(drives), "runs": runs}
 
 
 def residual_plot(ident: Identification, out_dir: str | Path) -> Path:
