@@ -128,3 +128,15 @@ def test_the_graph_runs_the_excitation_without_a_metrics_node():
     assert "metrics_node.metrics_node" not in modules and modules[-1] == "arm_sim_node.arm_sim_node"
     assert "path:=excitation" in nodes[0][1] and "require_pose_subscriber:=true" not in nodes[-1][1]
     assert duration == pytest.approx(SHORT.hold_s + SHORT.duration_s + 0.5 + SHORT.hc_s, abs=SHORT.hc_s)
+
+
+def test_the_motor_inertia_fits_too_except_at_the_tool_roll_where_only_kc_over_jm_is_identifiable(drives):
+    sig, _ = run_excitation(case("hardware", "ect"), SHORT, drives)
+    with pytest.raises(IdentificationError) as err:
+        identify(sig, drives, payload=False, fit_motor_inertia=True)
+    text = str(err.value)
+    assert "joint_7: Kc not excited enough" in text and "only Kc/Jm is identifiable" in text
+    # joints 1-4 and 6 keep their Kc interval within 1% with Jm free (joint 5's widens to ~1.1% in 10 s)
+    assert not any(f"joint_{j}: Kc" in text for j in (1, 2, 3, 4, 6))
+    known = identify(sig, drives, payload=False)
+    assert known.joints[6].ts_share < 0.1 < min(e.ts_share for e in known.joints[:6])

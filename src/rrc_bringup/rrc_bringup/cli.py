@@ -121,7 +121,7 @@ def cmd_identify(args) -> int:
     from .identify import IdentificationError, identify_bag, residual_plot
 
     try:
-        ident = identify_bag(args.bag)
+        ident = identify_bag(args.bag, fit_motor_inertia=args.fit_motor_inertia)
     except IdentificationError as exc:
         print(f"rrcsim identify: refused: {exc}", file=sys.stderr)
         return 1
@@ -360,6 +360,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("bag")
     p.add_argument("--json", metavar="FILE|-", help="write {joint_i: {kc_scale, coulomb_nm, viscous_nm_s, ...}} to FILE or stdout")
     p.add_argument("--out", metavar="DIR", help="write the residual plot and identification.json into DIR")
+    p.add_argument("--fit-motor-inertia", action="store_true",
+                   help="fit each motor's Jm too (default: the drive file's); the tool roll then refuses: only Kc/Jm is identifiable there")
     p.set_defaults(func=cmd_identify)
     p = sub.add_parser("info", help="topics, counts, rates, duration and run description of a bag; messages it lost (exit 1)")
     p.add_argument("bag")

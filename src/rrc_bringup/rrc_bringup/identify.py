@@ -83,8 +83,8 @@ def _level(status) -> int:
     return status.level[0] if isinstance(status.level, bytes) else int(status.level)
 
 
-def identify_bag(bag: str | Path, drives: DriveSet | None = None) -> Identification:
-    return identify(signals_from_bag(bag), drives or load_drives())
+def identify_bag(bag: str | Path, drives: DriveSet | None = None, fit_motor_inertia: bool = False) -> Identification:
+    return identify(signals_from_bag(bag), drives or load_drives(), fit_motor_inertia=fit_motor_inertia)
 
 
 def run_excitation(c: Case, spec: ExcitationSpec | None = None, drives: DriveSet | None = None):

@@ -32,7 +32,17 @@ friction term as held over each tick (zero-order hold: the DAC's and the plant's
 input). Tc is the command as sent, before the 12-bit DAC: its quantum (up to 1 N m at joints
 1-2) is noise to the regression, not a bias. Least squares per joint on y = L (T2 s + 1)[N^2 Jm s g' + Ts] against the three
 filtered regressors; 95% intervals from the Newey-West (HAC) covariance, because the filtered
-residuals are correlated over ~1/lambda (a plain sigma^2 (A'A)^-1 would be ~10x too narrow).
+residuals are correlated over ~1/lambda (a plain sigma^2 (A'A)^-1 is 5.5-6x narrower: measured).
+
+What is not identifiable, and why (measured on the hardware case's excitation): the drive file's
+Jm, Kf, Bf, T1, T2 are taken as known. Jm can be fitted as well (`fit_motor_inertia`; within
++/-0.5-3% at joints 1-6 from 15 s, Kc unchanged, though joint 5's Kc interval widens to ~1.1%
+in a 10 s run), but not at the tool roll: there Ts carries 4% of the motor
+side's torque balance (`ts_share`, rms; 92-95% at joints 1-4, 21-33% at 5-6: the link is
+0.0016 kg m^2 against N^2 Jm = 0.042), so the
+equation is nearly homogeneous in (N Kc, Jm, Bv, Fc) and only their ratios are identifiable (the
+fit collapses to all-zero); a Jm 10% off in the drive file biases Kc there by +9% (joint 5:
++6.6%, joints 1-4 < 0.7%). Kf 10% off or T1 5% off bias Kc by < 0.6% and 1.2%.
 
 What the run must excite, per joint (else `IdentificationError` names joint, parameter and
 why): the gear must reverse (Coulomb vs a constant offset) at rates well above w, both signs
@@ -142,7 +152,10 @@ class JointEstimate:
     fit_r2: float
     reversals: int
     side_share: tuple[float, float]
+    ts_share: float = float("nan")  # rms of L (T2 s+1) Ts over that of y: how much of the motor side Ts carries
     problems: tuple[str, ...] = ()
+    motor_inertia_scale: float | None = None  # fit_motor_inertia: Jm / the drive file's
+    motor_inertia_scale_ci95: tuple[float, float] | None = None
 
     def record(self) -> dict:
         return {"kc_scale": self.kc_scale, "kc_scale_ci95": list(self.kc_scale_ci95),
@@ -219,12 +232,15 @@ def _regressors(sig: RunSignals, d, j: int):
          + _filter(np.polymul(lead2, np.polyadd([n2jm, 0.0, 0.0], spring)), np.polymul(inv_l, spring), ts, dt, "foh"))
     a_kc = _filter(lead1, inv_l, tc, dt, "zoh") - _filter(lead1, inv_l, ts, dt, "foh")
     a_bv = -(_filter(lead2, inv_l, qd, dt, "foh") + _filter(np.polymul(lead2, [1.0, 0.0]), np.polymul(inv_l, spring), ts, dt, "foh"))
+    # L (T2 s+1) s g': the motor-inertia term over N^2 Jm (a regressor when Jm is fitted too)
+    a_jm = (_filter(np.polymul(lead2, [1.0, 0.0]), inv_l, qd, dt, "foh")
+            + _filter(np.polymul(lead2, [1.0, 0.0, 0.0]), np.polymul(inv_l, spring), ts, dt, "foh"))
     keep = sig.t_s - sig.t_s[0] >= SETTLE_S
 
     def coulomb_regressor(w: float) -> np.ndarray:
         return -_filter(lead2, inv_l, np.tanh(gd / w), dt, "zoh")[keep]
 
-    return y[keep], np.column_stack([a_kc, a_bv])[keep], coulomb_regressor, sig.t_s[keep], gd
+    return y[keep], np.column_stack([a_kc, a_bv])[keep], coulomb_regressor, sig.t_s[keep], gd, n2jm * a_jm[keep]
 
 
 def _fit_smoothing(y: np.ndarray, a2: np.ndarray, coulomb_regressor) -> tuple[float, np.ndarray]:
@@ -243,24 +259,32 @@ def _fit_smoothing(y: np.ndarray, a2: np.ndarray, coulomb_regressor) -> tuple[fl
     return w, np.column_stack([a2, coulomb_regressor(w)])
 
 
-def identify(sig: RunSignals, drives: DriveSet, thresholds: Thresholds = Thresholds(), payload: bool = True) -> Identification:
+def identify(sig: RunSignals, drives: DriveSet, thresholds: Thresholds = Thresholds(), payload: bool = True,
+             fit_motor_inertia: bool = False) -> Identification:
     """Per-joint estimates from `sig` (the drive file's `drives` is the model's prior: N, Jm,
-    Kf, Bf, T1, T2 known, Kc nominal). Raises IdentificationError naming every joint and
-    parameter the run does not excite enough."""
+    Kf, Bf, T1, T2 known, Kc nominal). fit_motor_inertia: Jm is a fourth unknown (its term
+    N^2 Jm s g' moves to the regressors); then only Kc/Jm is identifiable where Ts carries little
+    of the motor side's torque (the tool roll: see `ts_share`). Raises IdentificationError naming
+    every joint and parameter the run does not excite enough."""
     lags = int(math.ceil(10.0 / (FILTER_BANDWIDTH_RAD_S * sig.dt_s)))  # ~10 filter time constants
     estimates, problems, residuals = [], [], {}
     gd = np.zeros_like(sig.qd)
     for j, d in enumerate(drives.joints):
         name = f"joint_{j + 1}"
-        y, a2, coulomb_regressor, t, gd[:, j] = _regressors(sig, d, j)
+        y, a2, coulomb_regressor, t, gd[:, j], a_jm = _regressors(sig, d, j)
+        ts_share = float(np.std(y - a_jm) / np.std(y)) if np.std(y) > 0 else 0.0  # L (T2 s+1) Ts in y
+        if fit_motor_inertia:
+            y, a2 = y - a_jm, np.column_stack([a2, -a_jm])
         w, a = _fit_smoothing(y, a2, coulomb_regressor)
         theta, *_ = np.linalg.lstsq(a, y, rcond=None)
         r = y - a @ theta
         cov = _hac_covariance(a, r, lags)
         half = Z95 * np.sqrt(np.maximum(np.diag(cov), 0.0))
         nkc0 = d.N * d.Kc
-        kc, bv, fc = theta[0] / nkc0, theta[1], theta[2]
+        kc, bv, fc = theta[0] / nkc0, theta[1], theta[-1]
         kc_half = half[0] / nkc0
+        half = np.array([half[0], half[1], half[-1], half[2] if fit_motor_inertia else np.nan])
+        jm = (float(theta[2]), (float(theta[2] - half[3]), float(theta[2] + half[3]))) if fit_motor_inertia else None
         fast = 5 * max(w, FRICTION_SMOOTHING_RAD_S)
         signs = np.sign(gd[np.abs(gd[:, j]) > fast, j])
         reversals = int(np.count_nonzero(np.diff(signs) != 0)) if signs.size else 0
@@ -272,7 +296,9 @@ def identify(sig: RunSignals, drives: DriveSet, thresholds: Thresholds = Thresho
                         f"(needs >= {thresholds.reversals} and >= {thresholds.side_share:.0%})")
         if not kc_half <= thresholds.kc_rel * abs(kc):
             mine.append(f"{name}: Kc not excited enough: 95% interval +/-{kc_half:.3g} on the factor {kc:.4g} "
-                        f"(needs <= {thresholds.kc_rel:.0%}; Tc - Ts must vary apart from the gear rate)")
+                        f"(needs <= {thresholds.kc_rel:.0%}; Tc - Ts must vary apart from the gear rate"
+                        + (f"; with Jm fitted too only Kc/Jm is identifiable when Ts carries little of the motor side's "
+                           f"torque: here {ts_share:.1%} of it" if fit_motor_inertia else "") + ")")
         if not half[2] <= thresholds.coulomb_of_nominal * max(d.coulomb, 1e-9):
             mine.append(f"{name}: Coulomb friction not identified: 95% interval +/-{half[2]:.3g} N m "
                         f"(needs <= {thresholds.coulomb_of_nominal:.0%} of the nominal {d.coulomb:g} N m)")
@@ -287,7 +313,8 @@ def identify(sig: RunSignals, drives: DriveSet, thresholds: Thresholds = Thresho
             coulomb_nm=float(fc), coulomb_nm_ci95=(float(fc - half[2]), float(fc + half[2])),
             viscous_nm_s=float(bv), viscous_nm_s_ci95=(float(bv - half[1]), float(bv + half[1])),
             coulomb_smoothing_rad_s=w, rms_residual_nm=float(np.sqrt(np.mean(r**2))), fit_r2=float(1 - np.sum(r**2) / ss) if ss > 0 else float("nan"),
-            reversals=reversals, side_share=share, problems=tuple(mine)))
+            reversals=reversals, side_share=share, ts_share=ts_share, problems=tuple(mine),
+            motor_inertia_scale=None if jm is None else jm[0], motor_inertia_scale_ci95=None if jm is None else jm[1]))
         residuals[name] = (t, y, a @ theta)
     if problems:
         raise IdentificationError("the run does not excite what identification needs:\n  " + "\n  ".join(problems))
