@@ -23,26 +23,27 @@ multiplied by (T2 s + 1), and friction at the gear output F(g') = Fc tanh(g'/w) 
 is linear in theta = (N Kc, Bv, Fc) for a given smoothing w of the Coulomb step; w itself is
 found per joint as the minimum of the residual over w (a 1-D search; the residual has one sharp
 minimum, at the plant's own 0.02 rad/s on every joint here, and a w fixed 2x off would bias Kc
-by 5-11% and Fc by 19-33%: measured). The intervals are conditional on that w. Every term is passed through the same low-pass
-L(s) = lambda^4/(s + lambda)^4 (a state-variable filter: L times any of the s-polynomials
-above is proper, so no signal is differentiated numerically; lambda = 150 rad/s, below the
-drive and loop modes' 150-450 rad/s which the 1 kHz samples resolve, above the path's
-content). Ts and q' are taken as linear between samples (first-order hold), Tc and the
-friction term as held over each tick (zero-order hold: the DAC's and the plant's friction
-input). Tc is the command as sent, before the 12-bit DAC: its quantum (up to 1 N m at joints
-1-2) is noise to the regression, not a bias. Least squares per joint on y = L (T2 s + 1)[N^2 Jm s g' + Ts] against the three
-filtered regressors; 95% intervals from the Newey-West (HAC) covariance, because the filtered
-residuals are correlated over ~1/lambda (a plain sigma^2 (A'A)^-1 is 5.5-6x narrower: measured).
+by 5-11% and Fc by 19-33%: measured). The intervals are conditional on that w. Every term is
+passed through the same low-pass L(s) = lambda^4/(s + lambda)^4 (a state-variable filter: L
+times any of the s-polynomials above is proper, so no signal is differentiated numerically;
+lambda = 150 rad/s, below the drive and loop modes' 150-450 rad/s which the 1 kHz samples
+resolve, above the path's content). Ts and q' are taken as linear between samples (first-order
+hold), Tc and the friction term as held over each tick (zero-order hold: the DAC's and the
+plant's friction input). Tc is the command as sent, before the 12-bit DAC: its quantum (up to 1
+N m at joints 1-2) is noise to the regression, not a bias. Least squares per joint on y = L (T2
+s + 1)[N^2 Jm s g' + Ts] against the three filtered regressors; 95% intervals from the
+Newey-West (HAC) covariance, because the filtered residuals are correlated over ~1/lambda (a
+plain sigma^2 (A'A)^-1 is 5.5-6x narrower: measured).
 
-What is not identifiable, and why (measured on the hardware case's excitation): the drive file's
-Jm, Kf, Bf, T1, T2 are taken as known. Jm can be fitted as well (`fit_motor_inertia`; within
-+/-0.5-3% at joints 1-6 from 15 s, Kc unchanged, though joint 5's Kc interval widens to ~1.1%
-in a 10 s run), but not at the tool roll: there Ts carries 4% of the motor
-side's torque balance (`ts_share`, rms; 92-95% at joints 1-4, 21-33% at 5-6: the link is
-0.0016 kg m^2 against N^2 Jm = 0.042), so the
-equation is nearly homogeneous in (N Kc, Jm, Bv, Fc) and only their ratios are identifiable (the
-fit collapses to all-zero); a Jm 10% off in the drive file biases Kc there by +9% (joint 5:
-+6.6%, joints 1-4 < 0.7%). Kf 10% off or T1 5% off bias Kc by < 0.6% and 1.2%.
+What is not identifiable, and why (measured on the hardware case's excitation): the drive
+file's Jm, Kf, Bf, T1, T2 are taken as known. Jm can be fitted as well (`fit_motor_inertia`;
+within +/-0.5-3% at joints 1-6 from 15 s, Kc unchanged, though joint 5's Kc interval widens to
+~1.1% in a 10 s run), but not at the tool roll: there Ts carries 4% of the motor side's torque
+balance (`ts_share`, rms; 92-95% at joints 1-4, 21-33% at 5-6: the link is 0.0016 kg m^2
+against N^2 Jm = 0.042), so the equation is nearly homogeneous in (N Kc, Jm, Bv, Fc) and only
+their ratios are identifiable (the fit collapses to all-zero); a Jm 10% off in the drive file
+biases Kc there by +9% (joint 5: +6.6%, joints 1-4 < 0.7%). Kf 10% off or T1 5% off bias Kc by
+< 0.6% and 1.2%.
 
 What the run must excite, per joint (else `IdentificationError` names joint, parameter and
 why): the gear must reverse (Coulomb vs a constant offset) at rates well above w, both signs
