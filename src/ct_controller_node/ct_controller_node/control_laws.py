@@ -66,7 +66,7 @@ class MotionController:
         """One control tick: command from desired q_d and measured q (rad), q' (rad/s)."""
         g = self.gains
         vel_d, acc_d = self.diff.update(q_d)
-        rate_d = vel_d
+        rate_d = vel_d  # the friction feed-forward keeps it when q_d' is not fed forward (no_acc_vel)
         if self.law == "pd":
             return g.kp * (q_d - q)                                            # Eq. 3.1
         if not g.use_acceleration:
