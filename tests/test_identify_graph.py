@@ -73,23 +73,37 @@ def test_another_hidden_pattern_in_the_plant_gives_that_pattern(bags, tmp_path):
         assert abs(e["kc_scale"] - truth["kc_scale"][j]) > 0.1  # not the hardware case's pattern
 
 
-def test_a_bag_without_the_torque_command_is_refused_with_the_reason(bags, tmp_path):
+def _rewrite(bag, out, drop=(), fault_at_ns=None):
+    """The bag without the topics `drop`, and with an arm_sim_node ERROR on /diagnostics at fault_at_ns."""
     from rosbags.highlevel import AnyReader
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     from rrc_bringup.bag_tools import GRAPH_TOPICS, TYPESTORE
 
-    out = tmp_path / "no_command"
-    with AnyReader([bags["hardware"]], default_typestore=TYPESTORE) as reader, \
-            Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        conns = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=TYPESTORE, offered_qos_profiles=[GRAPH_TOPICS[c.topic][1]])
-                 for c in reader.connections if c.topic != "/torque_command"}
+    ts = TYPESTORE
+    with AnyReader([bag], default_typestore=ts) as reader, Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conns = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=ts, offered_qos_profiles=[GRAPH_TOPICS[c.topic][1]])
+                 for c in reader.connections if c.topic not in drop}
         for c, t, raw in reader.messages():
             if c.id in conns:
                 writer.write(conns[c.id], t, raw)
-    run = _rrcsim("identify", str(out))
+        if fault_at_ns is not None:
+            diag = next(c.id for c in reader.connections if c.topic == "/diagnostics")
+            Time, Header = ts.types["builtin_interfaces/msg/Time"], ts.types["std_msgs/msg/Header"]
+            Status, Array = ts.types["diagnostic_msgs/msg/DiagnosticStatus"], ts.types["diagnostic_msgs/msg/DiagnosticArray"]
+            status = Status(level=2, name="arm_sim_node", message="joint_7: rate limit", hardware_id="", values=[])
+            msg = Array(header=Header(stamp=Time(sec=fault_at_ns // 10**9, nanosec=fault_at_ns % 10**9), frame_id=""), status=[status])
+            writer.write(conns[diag], fault_at_ns, ts.serialize_cdr(msg, "diagnostic_msgs/msg/DiagnosticArray"))
+    return out
+
+
+def test_a_bag_without_the_torque_command_or_that_tripped_is_refused_with_the_reason(bags, tmp_path):
+    run = _rrcsim("identify", str(_rewrite(bags["hardware"], tmp_path / "no_command", drop=("/torque_command",))))
     assert run.returncode == 1
     assert "identification needs the torque command Tc into the RRC loops" in run.stderr
+    run = _rrcsim("identify", str(_rewrite(bags["hardware"], tmp_path / "tripped", fault_at_ns=6 * 10**9)))
+    assert run.returncode == 1
+    assert "the run tripped (joint_7: rate limit): identify a run that completed" in run.stderr
 
 
 def test_bringup_with_the_identified_model_runs_as_the_headless_run_does(bags, tmp_path):
