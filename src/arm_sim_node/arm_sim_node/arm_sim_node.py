@@ -66,8 +66,7 @@ class ArmSimNode(Node):
         self.summary_path = v["summary_path"]
         # the arm of the case (rrc_control.case), built as the headless runner builds it
         nominal = load_drives(v["limits_file"] or load_drives.__defaults__[0])
-        drives, config, payload = arm_of_case(v, nominal, start_scheme.plant_loop, self.tick_s)
-        self.plant = FlexibleArmPlant(drives, config, payload)
+        self.plant = FlexibleArmPlant(**arm_of_case(v, nominal, start_scheme.plant_loop, self.tick_s))
         self.gate = CommandGate(self.mode, v["watchdog_timeout_s"])
         self.summary: dict = {"node": "arm_sim_node", "case": self.case, "scheme": start_scheme.name, "mode": self.mode}
         self.wait_failure = ""   # why the last wait ended without its event

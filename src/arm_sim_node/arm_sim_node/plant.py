@@ -23,7 +23,7 @@ import pinocchio as pin
 from rrc_description.drive_params import DriveSet
 from rrc_description.payload import Payload
 from rrc_description.robot_model import build_model, inertia_matrix, tool_pose
-from rrc_control.case import payload_of, real_drives
+from rrc_control.case import model_drives, payload_of, real_drives
 from rrc_control.drive_tf import disturbance_scale
 from rrc_control.model_following import CTCMF_BASELINE, ModelFollowingSpec, continuous_design
 from rrc_control.schemes import PLANT_LOOPS
@@ -70,8 +70,12 @@ class Measurement:
 class FlexibleArmPlant:
     """The arm with its analog loops; see the module docstring for state, inputs and outputs."""
 
-    def __init__(self, drives: DriveSet, config: PlantConfig = PlantConfig(), payload: Payload | None = None):
+    def __init__(self, drives: DriveSet, config: PlantConfig = PlantConfig(), payload: Payload | None = None,
+                 design_drives: DriveSet | None = None):
+        """drives: the real arm's; design_drives: what the analog model-following loops were
+        designed on (the controllers' model of the drives; default `drives`)."""
         self.drives, self.config, self.payload = drives, config, payload
+        self.design_drives = design_drives or drives
         self.model = build_model(payload)
         self.data = self.model.createData()
         self._cmf_designs = None
@@ -105,7 +109,7 @@ class FlexibleArmPlant:
                 from rrc_description.inertia_range import inertia_envelope
 
                 jl = tuple(inertia_envelope().minimum)
-            self._cmf_designs = [continuous_design(d, j, self.config.cmf_spec) for d, j in zip(self.drives.joints, jl)]
+            self._cmf_designs = [continuous_design(d, j, self.config.cmf_spec) for d, j in zip(self.design_drives.joints, jl)]
         return self._cmf_designs
 
     def _use_stack(self, mode: str) -> None:
@@ -326,12 +330,15 @@ def dac_lsb(drives: DriveSet, plant_loop: str, bits: int) -> tuple[float, ...]:
     return tuple(float(v) for v in 2 * SafetyLimits(drives).bound(PLANT_LOOPS[plant_loop]) / 2**bits)
 
 
-def arm_of_case(values, drives: DriveSet, plant_loop: str, dt_s: float = PlantConfig.dt_s):
-    """(drives, PlantConfig, payload) of the simulated arm from a case's plant part (keys of
-    rrc_control.case.NODE_FIELDS["arm_sim_node"]: kc_scale, friction_scale, resolver_lsb_rad,
-    dac_bits, payload_scale) and the drive file's `drives`: what the headless runner and the
-    plant node both build."""
+def arm_of_case(values, drives: DriveSet, plant_loop: str, dt_s: float = PlantConfig.dt_s) -> dict:
+    """FlexibleArmPlant's arguments (drives, config, payload, design_drives) for the simulated arm
+    of a case's plant part (keys of rrc_control.case.NODE_FIELDS["arm_sim_node"]: kc_scale,
+    friction_scale, resolver_lsb_rad, dac_bits, payload_scale, model_kc_scale) and the drive
+    file's `drives`: what the headless runner and the plant node both build. The analog
+    model-following loop (CTCMF) is designed on the controllers' model of the drives, as the
+    real circuit was designed on the data its designers had, never on the arm's hidden Kc."""
     config = PlantConfig(mode=plant_loop, dt_s=dt_s, friction_scale=float(values["friction_scale"]),
                          resolver_lsb_rad=float(values["resolver_lsb_rad"]),
                          dac_lsb=dac_lsb(drives, plant_loop, int(values["dac_bits"])))
-    return real_drives(drives, values["kc_scale"]), config, payload_of(float(values["payload_scale"]))
+    return {"drives": real_drives(drives, values["kc_scale"]), "config": config, "payload": payload_of(float(values["payload_scale"])),
+            "design_drives": model_drives(drives, values["model_kc_scale"])}

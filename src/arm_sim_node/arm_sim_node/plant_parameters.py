@@ -66,6 +66,8 @@ PARAMETERS = (
     Param("limits_file", "", "drive and limit parameter file (empty: the packaged drives.yaml)",
           check=lambda value, _: load_drives(value) if value else None, constraint="a drive file load_drives accepts"),
     Param("kc_scale", [1.0] * 7, "per-joint factor on each torque loop's Kc (hardware case)", low=0.0, low_open=True, length=7),
+    Param("model_kc_scale", [1.0] * 7, "the controllers' model of each torque loop's Kc, x the drive file's: what the analog "
+          "model-following loop (CTCMF) is designed on", low=0.0, low_open=True, length=7),
     Param("friction_scale", 0.0, "0: no Coulomb friction (Ch. 4); 1: the drive file's (Ch. 5)", low=0.0),
     Param("resolver_lsb_rad", 0.0, "resolver quantum (0: ideal)", "rad", low=0.0),
     Param("summary_path", "", "where to write the run's summary (JSON, rrc_ros.summary; empty: none)"),

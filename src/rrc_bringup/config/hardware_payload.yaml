@@ -13,6 +13,14 @@ arm_sim_node:
     friction_scale: 1.0
     resolver_lsb_rad: 9.587379924285257e-05
     dac_bits: 12
+    model_kc_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
     watchdog_timeout_s: 2.0
     startup_timeout_s: 30.0
 ct_controller_node:

@@ -13,6 +13,14 @@ arm_sim_node:
     friction_scale: 0.0
     resolver_lsb_rad: 0.0
     dac_bits: 0
+    model_kc_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
     watchdog_timeout_s: 2.0
     startup_timeout_s: 30.0
 ct_controller_node:

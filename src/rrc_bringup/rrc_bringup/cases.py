@@ -15,9 +15,9 @@ __all__ = ["CASES", "Case", "case", "arm_setup"]
 def arm_setup(c: Case, drives: DriveSet) -> ArmSetup:
     """The plant's and the controllers' side of case `c` from the drive file's `drives`."""
     parts = c.to_parameters()
-    real, config, payload = arm_of_case(parts["arm_sim_node"], drives, SCHEMES[c.scheme].plant_loop)
+    arm = arm_of_case(parts["arm_sim_node"], drives, SCHEMES[c.scheme].plant_loop)
     model = parts["ct_controller_node"]
-    return ArmSetup(real, payload=payload, model_drives=model_drives(drives, model["model_kc_scale"]),
-                    payload_estimate=payload_of(model["payload_estimate_scale"]), plant_config=config,
+    return ArmSetup(arm["drives"], payload=arm["payload"], model_drives=model_drives(drives, model["model_kc_scale"]),
+                    payload_estimate=payload_of(model["payload_estimate_scale"]), plant_config=arm["config"],
                     model_coulomb_nm=tuple(model["model_coulomb_nm"]))
 

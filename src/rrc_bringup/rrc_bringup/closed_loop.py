@@ -72,7 +72,7 @@ def build(scheme: Scheme | str, setup: ArmSetup, gains: ControllerGains | None =
     cfg = replace(setup.plant_config, mode=scheme.plant_loop)
     if scheme.analog_loop is not None:
         cfg = replace(cfg, cmf_spec=scheme.analog_loop)
-    plant = FlexibleArmPlant(setup.drives, cfg, setup.payload)
+    plant = FlexibleArmPlant(setup.drives, cfg, setup.payload, design_drives=model_drives)  # CTCMF's analog loop: the model's design
     controller = MotionController(scheme.law, gains, model_drives, setup.payload_estimate, setup.model_coulomb_nm)
     loop = DiscreteModelFollowingLoop(model_drives, scheme.discrete_loop) if scheme.discrete_loop else None
     return plant, controller, loop

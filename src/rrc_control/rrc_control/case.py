@@ -128,7 +128,9 @@ class Case:
 
 # Which node carries which field (the plant: the real arm; the controllers: their model and gains).
 NODE_FIELDS = {
-    "arm_sim_node": ("case", "scheme", "hc_s", "payload_scale", "kc_scale", "friction_scale", "resolver_lsb_rad", "dac_bits"),
+    # model_kc_scale: the analog model-following loop (CTCMF) is designed on the controllers' model
+    "arm_sim_node": ("case", "scheme", "hc_s", "payload_scale", "kc_scale", "friction_scale", "resolver_lsb_rad", "dac_bits",
+                     "model_kc_scale"),
     "ct_controller_node": ("scheme", "kp", "kd", "hc_s", "use_acceleration", "use_velocity", "payload_estimate_scale",
                            "model_kc_scale", "model_coulomb_nm"),
     "torque_loop_node": ("hc_s", "payload_estimate_scale", "model_kc_scale"),
