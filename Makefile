@@ -4,6 +4,11 @@ VENV := .venv
 BIN := $(VENV)/bin
 PACKAGES := rrc_description torque_loop_node arm_sim_node ct_controller_node trajectory_node metrics_node rrc_bringup
 STAMP := $(VENV)/.rrcsim-setup
+# tf2_msgs has no wheel on PyPI: built here with rosidl (cmake, gcc, the generator wheels of
+# requirements.txt) into the venv's prefix, where the ROS 2 wheels keep their own interfaces.
+TF2_MSGS := interfaces/tf2_msgs
+TF2_BUILD := $(VENV)/build/tf2_msgs
+PREFIX = $(abspath $(VENV))
 # One BLAS thread per process: the plant's matrices are small, and threads only add overhead.
 export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
@@ -13,10 +18,19 @@ export MPLBACKEND := Agg
 
 setup: $(STAMP)
 
-$(STAMP): requirements.txt $(foreach p,$(PACKAGES),src/$(p)/setup.py src/$(p)/package.xml)
+$(STAMP): requirements.txt $(foreach p,$(PACKAGES),src/$(p)/setup.py src/$(p)/package.xml) $(wildcard $(TF2_MSGS)/*.* $(TF2_MSGS)/*/*)
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -r requirements.txt
+	@command -v cmake >/dev/null && command -v gcc >/dev/null && command -v g++ >/dev/null || \
+	  { echo "make setup: building tf2_msgs needs cmake, gcc and g++ (apt-get install cmake build-essential)"; exit 1; }
+	rm -rf $(TF2_BUILD) && mkdir -p $(VENV)/build
+	@echo "building $(TF2_MSGS) with rosidl into $(VENV) (log: $(TF2_BUILD).log)"
+	@{ PATH="$(PREFIX)/bin:$$PATH" AMENT_PREFIX_PATH="$(PREFIX)" cmake -S $(TF2_MSGS) -B $(TF2_BUILD) \
+	    -DCMAKE_INSTALL_PREFIX="$(PREFIX)" -DCMAKE_PREFIX_PATH="$(PREFIX)" -DPython3_EXECUTABLE="$(PREFIX)/bin/python" \
+	    -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF && \
+	  PATH="$(PREFIX)/bin:$$PATH" cmake --build $(TF2_BUILD) -j 2 && cmake --install $(TF2_BUILD); } > $(TF2_BUILD).log 2>&1 || \
+	  { tail -40 $(TF2_BUILD).log; echo "make setup: the tf2_msgs build failed (log: $(TF2_BUILD).log)"; exit 1; }
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation $(foreach p,$(PACKAGES),-e src/$(p))
 	@touch $(STAMP)
 
