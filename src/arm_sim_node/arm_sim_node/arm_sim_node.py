@@ -46,6 +46,7 @@ from rrc_description.payload import load_payload
 from .controller_wiring import COMMAND_FIELD, COMMAND_TOPIC, WIRING, wiring
 from .plant import FlexibleArmPlant, PlantConfig
 from .ros_controller_switch import ControllerSwitch, SwapHandling
+from .ros_robot_state import RobotStatePublishers, tf_period_check
 
 NS = 1_000_000_000
 OVERRUN_S = 0.05  # real time: lateness (s) beyond which the plant re-anchors its wall clock
@@ -114,6 +115,8 @@ PARAMETERS = (
     Param("friction_scale", 0.0, "0: no Coulomb friction (Ch. 4); 1: the drive file's (Ch. 5)", low=0.0),
     Param("resolver_lsb_rad", 0.0, "resolver quantum (0: ideal)", "rad", low=0.0),
     Param("dac_lsb", [0.0] * 7, "DAC quantum per joint in the command's unit, N m or rad/s (0: ideal)", low=0.0, length=7),
+    Param("tf_rate_hz", 50.0, "rate of /tf (the link frames from the resolver angles) in sim time, as robot_state_publisher's "
+          "publish_frequency (0: no /tf)", "Hz", low=0.0, check=tf_period_check(0.001), constraint="0 or 1/tf_rate_hz a multiple of tick_s"),
 )
 
 
@@ -146,6 +149,7 @@ class ArmSimNode(SwapHandling, Node):
         self.pub_pose = self.create_publisher(PoseStamped, "/tool_pose", STATE_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS, qos_overriding_options=deep)
         self.sent = {"/clock": 0, "/joint_states": 0, "/tool_pose": 0, "/diagnostics": 0}
+        self.robot_state = RobotStatePublishers(self, v["tf_rate_hz"], self.sent)  # /robot_description, /tf_static, /tf
         self.recorder_ns = -1
         if self.recorder_lag_s > 0:
             self.create_subscription(Clock, "/recorder/written", self._on_recorder, PROGRESS_QOS,
@@ -439,6 +443,7 @@ class ArmSimNode(SwapHandling, Node):
         self.pub_state.publish(self._state_msg)
         self.sent["/clock"] += 1
         self.sent["/joint_states"] += 1
+        self.robot_state.tick(ns, m.q)
 
     def _publish_pose(self) -> None:
         pose = self.plant.tool_pose()
@@ -540,7 +545,7 @@ class ArmSimNode(SwapHandling, Node):
         if self.q_start is None or (self.require_pose_subscriber and graph_subscribers(self, "/tool_pose") == 0):
             return False
         if self.recorder_lag_s > 0:
-            for pub in (self.pub_clock, self.pub_state, self.pub_pose, self.pub_diag):
+            for pub in (self.pub_clock, self.pub_state, self.pub_pose, self.pub_diag, *self.robot_state.publishers):
                 infos = self.get_subscriptions_info_by_topic(pub.topic_name)
                 if "recorder" not in {i.node_name for i in infos} or pub.get_subscription_count() < len(infos):
                     return False
@@ -591,7 +596,7 @@ def _simulate(node: ArmSimNode) -> int:
 
     # recorded: as long as the recorder needs (a hang guard; it is behind under load); else briefly
     wait_s = node.hang_guard_s if node.recorder_lag_s > 0 else 5.0
-    for pub in (node.pub_clock, node.pub_state, node.pub_pose, node.pub_diag):
+    for pub in (node.pub_clock, node.pub_state, node.pub_pose, node.pub_diag, *node.robot_state.publishers):
         if not pub.wait_for_all_acked(Duration(seconds=wait_s)) and node.recorder_lag_s > 0:
             node.get_logger().error(f"messages lost: {pub.topic_name} not acknowledged by every reader within {wait_s:g} s "
                                     "(hang guard); the recorder may miss the last ticks")

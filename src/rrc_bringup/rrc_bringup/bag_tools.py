@@ -13,6 +13,8 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.typesys import Stores, get_typestore
 
 from metrics_node.iso_metrics import quaternion_matrix, score_path
+
+from .bag_writer import BagWriter
 from rrc_description.k1607_reference import JOINT_NAMES
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -38,7 +40,12 @@ GRAPH_TOPICS = {
     "/torque_demand": ("sensor_msgs/msg/JointState", qos(10)),
     "/run_info": ("std_msgs/msg/String", qos(1, latched=True)),
     "/diagnostics": ("diagnostic_msgs/msg/DiagnosticArray", qos(10)),
+    # the robot state, as robot_state_publisher and tf2_ros offer it (arm_sim_node.ros_robot_state)
+    "/robot_description": ("std_msgs/msg/String", qos(1, latched=True)),
+    "/tf": ("tf2_msgs/msg/TFMessage", qos(100)),
+    "/tf_static": ("tf2_msgs/msg/TFMessage", qos(1, latched=True)),
 }
+UNSTAMPED = ("/run_info", "/robot_description")  # std_msgs/String: no header
 
 
 class BagError(ValueError):
@@ -53,6 +60,22 @@ def header_stamp_ns(raw: bytes) -> int:
         raise BagError(f"message of {len(raw)} bytes is too short to carry a stamp")
     order = "little" if raw[1] & 1 else "big"
     return int.from_bytes(raw[4:8], order, signed=True) * 1_000_000_000 + int.from_bytes(raw[8:12], order)
+
+
+def message_stamp_ns(topic: str, raw: bytes) -> int | None:
+    """The sim-time stamp (ns) of a serialized message of one of GRAPH_TOPICS: its header's, a
+    tf2_msgs/TFMessage's first transform's (CDR: the sequence length, then that header), None
+    for the topics without a stamp (UNSTAMPED) and an empty TFMessage."""
+    if topic in UNSTAMPED:
+        return None
+    if GRAPH_TOPICS.get(topic, ("",))[0] == "tf2_msgs/msg/TFMessage":
+        if len(raw) < 8:
+            raise BagError(f"{topic}: message of {len(raw)} bytes is too short for a TFMessage")
+        order = "little" if raw[1] & 1 else "big"
+        if int.from_bytes(raw[4:8], order) == 0:
+            return None
+        return header_stamp_ns(raw[:4] + raw[8:])
+    return header_stamp_ns(raw)
 
 
 def _open(bag: Path | str) -> AnyReader:
@@ -138,7 +161,13 @@ def info(bag: Path | str) -> dict:
             t["rate_hz"] = t["count"] / duration if duration > 0 else None
         run_info = _run_info(reader, required=False)
         return {"path": str(bag), "duration_s": duration, "messages": reader.message_count, "topics": topics, "run_info": run_info,
-                "swaps": swaps(reader), "gaps": tick_gaps(reader), "recording": recording_losses(bag)}
+                "swaps": swaps(reader), "gaps": tick_gaps(reader), "recording": recording_losses(bag), "ros_distro": bag_distro(bag)}
+
+
+def bag_distro(bag: Path | str) -> str | None:
+    """The ROS 2 distribution the bag's metadata names (rosbag2's ros_distro)."""
+    meta = yaml.safe_load((Path(bag) / "metadata.yaml").read_text()).get("rosbag2_bagfile_information", {})
+    return meta.get("ros_distro")
 
 
 def tick_gaps(reader: AnyReader) -> dict:
@@ -303,8 +332,6 @@ def score(bag: Path | str) -> dict:
 def write_run_bag(path: Path | str, run) -> Path:
     """A bag (MCAP, v9) of a headless `iso_run.IsoRun` at its command instants: /run_info,
     /desired_pose, /tool_pose (FK of the resolver angles) and /joint_states, stamped on sim time."""
-    from rosbags.rosbag2 import StoragePlugin, Writer
-
     from rrc_description.robot_model import build_model, tool_pose
 
     import pinocchio as pin
@@ -324,7 +351,7 @@ def write_run_bag(path: Path | str, run) -> Path:
     model = build_model()
     data = model.createData()
     out = Path(path)
-    with Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+    with BagWriter(out) as writer:
         conns = {t: writer.add_connection(t, GRAPH_TOPICS[t][0], typestore=ts, offered_qos_profiles=[GRAPH_TOPICS[t][1]])
                  for t in ("/run_info", "/desired_pose", "/tool_pose", "/joint_states")}
         writer.write(conns["/run_info"], 0, ts.serialize_cdr(String(data=info_text), "std_msgs/msg/String"))
@@ -351,7 +378,6 @@ def recover(bag: Path | str, out: Path | str) -> dict:
     topic and where the data ended."""
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
-    from rosbags.rosbag2 import StoragePlugin, Writer
 
     src = Path(bag)
     files = sorted(src.glob("*.mcap")) if src.is_dir() else []
@@ -372,7 +398,7 @@ def recover(bag: Path | str, out: Path | str) -> dict:
         except Exception as exc:  # the cut: a partial record or chunk
             stopped = f"{type(exc).__name__} at the cut"
     counts: dict[str, int] = {}
-    with Writer(Path(out), version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+    with BagWriter(Path(out)) as writer:
         conns = {}
         for cid, (topic, msgtype) in channels.items():
             offered = [GRAPH_TOPICS[topic][1]] if topic in GRAPH_TOPICS else []

@@ -195,7 +195,7 @@ def cmd_info(args) -> int:
     from .bag_tools import info
 
     out = info(args.bag)
-    print(f"{out['path']}: {out['messages']} messages over {out['duration_s']:.2f} s")
+    print(f"{out['path']}: {out['messages']} messages over {out['duration_s']:.2f} s (ROS 2 {out['ros_distro'] or 'distribution unnamed'})")
     for topic, t in sorted(out["topics"].items()):
         rate = f"{t['rate_hz']:8.1f} Hz" if t["rate_hz"] else ""
         print(f"  {topic:<24} {t['type']:<36} {t['count']:8d} {rate}")

@@ -3,8 +3,9 @@
 a rosbag2 bag as Jazzy writes it (MCAP, metadata v9, each topic's offered QoS as its publishers
 report it).
 
-Timestamps: a message's own stamp (header or /clock, sim time), so a lockstep bag is the same
-on every run; /run_info (no header) takes the first /clock seen (0 before any): not the newest,
+Timestamps: a message's own stamp (header, /clock, a TFMessage's first transform; sim time), so
+a lockstep bag is the same on every run; /run_info and /robot_description (no header) take the
+first /clock seen (0 before any): not the newest,
 which made its stamp depend on whether it or some /clock arrived first (issue 10). A re-sent state (the plant
 re-sends the due state while it waits in lockstep) is recorded as often as it was sent.
 
@@ -42,13 +43,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2 import StoragePlugin, Writer
-
 from rrc_description.ros_main import run_node
 from rrc_description.ros_parameters import NodeParameters, Param
 from rrc_description.ros_qos import PROGRESS_QOS
 
-from .bag_tools import GRAPH_TOPICS, TICK_TOPICS, TYPESTORE, header_stamp_ns, stamp_gaps
+from .bag_writer import BagWriter
+from .bag_tools import GRAPH_TOPICS, TICK_TOPICS, TYPESTORE, message_stamp_ns, stamp_gaps
 
 PROGRESS_TOPIC = "/recorder/written"
 PROGRESS_EVERY_NS = 5_000_000  # report progress every 5 ms of sim time written
@@ -101,7 +101,7 @@ class Recorder(Node):
         v = NodeParameters(self, PARAMETERS)
         out, self.until_done, self.quiet_s = v["out"], v["until_done"], v["quiet_s"]
         topics = [t for t in v["topics"] if t] or list(GRAPH_TOPICS)
-        self.writer = Writer(Path(out), version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer = BagWriter(Path(out))
         self.writer.open()
         self.out = out
         self.connections: dict[str, object] = {}
@@ -149,7 +149,7 @@ class Recorder(Node):
     def _on_message(self, topic: str, raw: bytes) -> None:
         if self.closed:
             return
-        stamp = header_stamp_ns(raw) if topic != "/run_info" else None
+        stamp = message_stamp_ns(topic, raw)
         if topic == "/clock":
             self.clock_ns = stamp if self.clock_ns is None else self.clock_ns
         self.writer.write(self._connection(topic), (self.clock_ns or 0) if stamp is None else stamp, raw)

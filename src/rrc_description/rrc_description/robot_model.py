@@ -14,6 +14,7 @@ from .urdf_builder import URDF_PATH
 
 FLANGE_FRAME = "flange"
 TOOL_FRAME = "tool0"
+DESIRED_TOOL_FRAME = "tool0_desired"  # on /tf: the commanded tool pose (/desired_pose) in base_link
 
 
 def build_model(payload: Payload | None = None) -> pin.Model:

@@ -21,4 +21,7 @@ COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, livel
                          liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))
 PROGRESS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, liveliness=LivelinessPolicy.AUTOMATIC,
                           liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))
+# as tf2_ros's DynamicBroadcasterQoS and StaticBroadcasterQoS (and robot_state_publisher)
+TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+TF_STATIC_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 COMMAND_TOPICS = ("/velocity_command", "/torque_command", "/torque_demand")

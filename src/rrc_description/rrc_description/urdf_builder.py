@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from . import k1607_reference as ref
+from .urdf_visuals import base_visuals, flange_visuals, link_visuals, material_lines
 
 URDF_PATH = Path(__file__).parent / "data" / "rrc_k1607.urdf"
 
@@ -48,6 +49,12 @@ def _fmt(values) -> str:
     return " ".join(f"{v:.9g}" for v in values)
 
 
+def joint_origin_m(i: int) -> tuple[float, float, float]:
+    """Origin (m) of joint i + 1 (0-based i) in its parent link's frame: Rx(alpha) Tx(a) Tz(d)."""
+    a, alpha, d = ref.DH_A_M[i], ref.DH_ALPHA_RAD[i], ref.DH_D_M[i]
+    return (a, -d * math.sin(alpha), d * math.cos(alpha))
+
+
 def build_urdf() -> str:
     """URDF text of the arm: base_link, link_1..link_7, flange, tool0; joints joint_1..joint_7.
 
@@ -61,12 +68,13 @@ def build_urdf() -> str:
         "     Kinematics and mass data: S. Leake, SAL 1.70 (sal-math_float_rrc_k1607_nominal.adb),",
         '     citing "RRC K-1607 Mass, CG & Inertia Data", 15 Jan 1990. See ../shared/reference/RRC_K1607.md. -->',
         '<robot name="rrc_k1607">',
-        '  <link name="base_link"/>',
+        *material_lines(),
+        '  <link name="base_link">', *base_visuals(), "  </link>",
     ]
     parent = "base_link"
     for i in range(ref.N_JOINTS):
-        a, alpha, d = ref.DH_A_M[i], ref.DH_ALPHA_RAD[i], ref.DH_D_M[i]
-        xyz = (a, -d * math.sin(alpha), d * math.cos(alpha))
+        alpha, xyz = ref.DH_ALPHA_RAD[i], joint_origin_m(i)
+        segment_end = joint_origin_m(i + 1) if i + 1 < ref.N_JOINTS else (0.0, 0.0, ref.FLANGE_Z_M)
         mass, cm, inertia = body_inertia(ref.BODIES[i])
         link, joint = ref.LINK_NAMES[i], ref.JOINT_NAMES[i]
         lines += [
@@ -84,6 +92,7 @@ def build_urdf() -> str:
             f'      <inertia ixx="{inertia[0, 0]:.9g}" ixy="{inertia[0, 1]:.9g}" ixz="{inertia[0, 2]:.9g}"'
             f' iyy="{inertia[1, 1]:.9g}" iyz="{inertia[1, 2]:.9g}" izz="{inertia[2, 2]:.9g}"/>',
             "    </inertial>",
+            *link_visuals(i, segment_end),
             "  </link>",
         ]
         parent = link
@@ -94,7 +103,7 @@ def build_urdf() -> str:
             f'    <child link="{name}"/>',
             f'    <origin xyz="0 0 {z:.9g}" rpy="0 0 0"/>',
             "  </joint>",
-            f'  <link name="{name}"/>',
+            *([f'  <link name="{name}">', *flange_visuals(), "  </link>"] if name == "flange" else [f'  <link name="{name}"/>']),
         ]
     lines.append("</robot>")
     return "\n".join(lines) + "\n"

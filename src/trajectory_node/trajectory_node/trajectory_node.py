@@ -1,7 +1,9 @@
 """ROS 2 node: the ISO path (a thin wrapper over ``joint_path``). Publishes the latched
 /run_info (YAML: q_start, rates, repetitions, segments) once, then on each /clock tick that is a
-control instant /desired_joint_states (position = q_d) and /desired_pose, stamped with that tick;
-"done" on /diagnostics when the last repetition is over (q_d is then held at the path's end).
+control instant /desired_joint_states (position = q_d) and /desired_pose, stamped with that tick,
+and the same pose as frame base_link -> tool0_desired on /tf (once per instant, so Foxglove and
+RViz show the commanded tool beside the arm's own frames); "done" on /diagnostics when the last
+repetition is over (q_d is then held at the path's end).
 """
 from __future__ import annotations
 
@@ -9,15 +11,17 @@ import sys
 
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, TransformStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
 
 from rclpy.node import Node
 
 from rrc_description.drive_params import load_drives
-from rrc_description.ros_qos import STATE_QOS, CLOCK_QOS, LATCHED_QOS
+from rrc_description.ros_qos import STATE_QOS, CLOCK_QOS, LATCHED_QOS, TF_QOS
+from rrc_description.robot_model import DESIRED_TOOL_FRAME
 from rrc_description.ros_main import graph_subscribers, run_node
 from rrc_description.ros_parameters import NodeParameters, Param
 from rrc_description.messages import joint_state, to_ns, to_time
@@ -56,6 +60,8 @@ class TrajectoryNode(Node):
             raise ValueError(f"trajectory_node: no path for hc_s = {hc!r}, repetitions = {reps!r}, speed_m_s = {speed!r}: {exc}") from None
         self.period_ns = int(round(hc * NS))
         self.pub_q = self.create_publisher(JointState, "/desired_joint_states", STATE_QOS)
+        self.pub_tf = self.create_publisher(TFMessage, "/tf", TF_QOS)
+        self.tf_sent_k = -1  # the last instant whose frame went out (a re-sent point is not re-sent on /tf)
         self.pub_p = self.create_publisher(PoseStamped, "/desired_pose", STATE_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS)
         self.done_sent = False
@@ -110,6 +116,13 @@ class TrajectoryNode(Node):
         pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in self.path.p_m[idx])
         pose.pose.orientation.w = 1.0
         self.pub_p.publish(pose)
+        if k > self.tf_sent_k:
+            self.tf_sent_k = k
+            frame = TransformStamped(header=pose.header, child_frame_id=DESIRED_TOOL_FRAME)
+            frame.transform.translation.x, frame.transform.translation.y, frame.transform.translation.z = (
+                pose.pose.position.x, pose.pose.position.y, pose.pose.position.z)
+            frame.transform.rotation = pose.pose.orientation
+            self.pub_tf.publish(TFMessage(transforms=[frame]))
 
 
 def main(argv=None) -> int:

@@ -3,7 +3,16 @@
      Kinematics and mass data: S. Leake, SAL 1.70 (sal-math_float_rrc_k1607_nominal.adb),
      citing "RRC K-1607 Mass, CG & Inertia Data", 15 Jan 1990. See ../shared/reference/RRC_K1607.md. -->
 <robot name="rrc_k1607">
-  <link name="base_link"/>
+  <material name="rrc_grey"><color rgba="0.62 0.64 0.68 1"/></material>
+  <material name="rrc_orange"><color rgba="0.93 0.47 0.13 1"/></material>
+  <material name="rrc_dark"><color rgba="0.2 0.2 0.22 1"/></material>
+  <link name="base_link">
+    <visual>
+      <origin xyz="0 0 -0.3" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.12" length="0.4"/></geometry>
+      <material name="rrc_grey"/>
+    </visual>
+  </link>
   <joint name="joint_1" type="revolute">
     <parent link="base_link"/>
     <child link="link_1"/>
@@ -17,6 +26,11 @@
       <mass value="24.040376"/>
       <inertia ixx="0.64401336" ixy="0" ixz="0" iyy="0.40674528" iyz="-4.15099421e-17" izz="1.08465408"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.095" length="0.2"/></geometry>
+      <material name="rrc_grey"/>
+    </visual>
   </link>
   <joint name="joint_2" type="revolute">
     <parent link="link_1"/>
@@ -31,6 +45,16 @@
       <mass value="59.647348"/>
       <inertia ixx="2.5729521" ixy="0.608415369" ixz="-0.0568169994" iyy="0.642476971" iyz="0.148243339" izz="2.72450392"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.095" length="0.2"/></geometry>
+      <material name="rrc_grey"/>
+    </visual>
+    <visual>
+      <origin xyz="-0.0714375 0.3429 2.09965694e-17" rpy="0 1.57079633 1.77619172"/>
+      <geometry><cylinder radius="0.07" length="0.700524736"/></geometry>
+      <material name="rrc_orange"/>
+    </visual>
   </link>
   <joint name="joint_3" type="revolute">
     <parent link="link_2"/>
@@ -45,6 +69,16 @@
       <mass value="8.618248"/>
       <inertia ixx="0.12428328" ixy="0" ixz="0" iyy="0.106205712" iyz="-8.02525547e-18" izz="0.23726808"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.075" length="0.16"/></geometry>
+      <material name="rrc_grey"/>
+    </visual>
+    <visual>
+      <origin xyz="-0.053975 -0 0" rpy="0 1.57079633 -3.14159265"/>
+      <geometry><cylinder radius="0.055" length="0.10795"/></geometry>
+      <material name="rrc_orange"/>
+    </visual>
   </link>
   <joint name="joint_4" type="revolute">
     <parent link="link_3"/>
@@ -59,6 +93,16 @@
       <mass value="22.906396"/>
       <inertia ixx="0.775853523" ixy="-0.119138286" ixz="0.00831197348" iyy="0.187855367" iyz="0.0297845716" izz="0.797984639"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.075" length="0.16"/></geometry>
+      <material name="rrc_grey"/>
+    </visual>
+    <visual>
+      <origin xyz="0.053975 0.3429 2.09965694e-17" rpy="0 1.57079633 1.41466996"/>
+      <geometry><cylinder radius="0.055" length="0.69424408"/></geometry>
+      <material name="rrc_orange"/>
+    </visual>
   </link>
   <joint name="joint_5" type="revolute">
     <parent link="link_4"/>
@@ -73,6 +117,16 @@
       <mass value="3.40194"/>
       <inertia ixx="0.037284984" ixy="0" ixz="0" iyy="0.031635744" iyz="-6.29567455e-18" izz="0.134451912"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.06" length="0.13"/></geometry>
+      <material name="rrc_grey"/>
+    </visual>
+    <visual>
+      <origin xyz="-0.0396875 -0 0" rpy="0 1.57079633 -3.14159265"/>
+      <geometry><cylinder radius="0.045" length="0.079375"/></geometry>
+      <material name="rrc_orange"/>
+    </visual>
   </link>
   <joint name="joint_6" type="revolute">
     <parent link="link_5"/>
@@ -87,6 +141,16 @@
       <mass value="6.530676"/>
       <inertia ixx="0.065531184" ixy="0" ixz="0" iyy="0.049713312" iyz="0" izz="0.070050576"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.06" length="0.13"/></geometry>
+      <material name="rrc_grey"/>
+    </visual>
+    <visual>
+      <origin xyz="0.0396875 0 0" rpy="0 1.57079633 0"/>
+      <geometry><cylinder radius="0.045" length="0.079375"/></geometry>
+      <material name="rrc_orange"/>
+    </visual>
   </link>
   <joint name="joint_7" type="revolute">
     <parent link="link_6"/>
@@ -101,13 +165,29 @@
       <mass value="0.5"/>
       <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0.0015817872"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.045" length="0.1"/></geometry>
+      <material name="rrc_grey"/>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0.08382" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.035" length="0.16764"/></geometry>
+      <material name="rrc_orange"/>
+    </visual>
   </link>
   <joint name="link_7-flange" type="fixed">
     <parent link="link_7"/>
     <child link="flange"/>
     <origin xyz="0 0 0.16764" rpy="0 0 0"/>
   </joint>
-  <link name="flange"/>
+  <link name="flange">
+    <visual>
+      <origin xyz="0 0 -0.006" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.05" length="0.012"/></geometry>
+      <material name="rrc_dark"/>
+    </visual>
+  </link>
   <joint name="flange-tool0" type="fixed">
     <parent link="flange"/>
     <child link="tool0"/>
