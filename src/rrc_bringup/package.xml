@@ -15,6 +15,8 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-control</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>launch_xml</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

@@ -12,6 +12,8 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", [str(p) for p in Path("config").glob("*.yaml")]),
+        (f"share/{PACKAGE}/config/launch", [str(p) for p in sorted(Path("config/launch").glob("*.yaml"))]),
+        (f"share/{PACKAGE}/launch", [str(p) for p in sorted(Path("launch").glob("*.launch.xml"))]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
