@@ -10,7 +10,8 @@ import pytest
 import yaml
 
 from rrc_bringup.bringup import GRAPH_CASES
-from rrc_bringup.launch_files import LAUNCH_DIR, METRICS_JSON, REPETITIONS, generated, node_parameters, param_value
+from rrc_bringup.launch_files import LAUNCH_DIR, METRICS_JSON, REPETITIONS, generated, node_parameters
+from rrc_bringup.param_values import param_value
 from rrc_bringup.schemes import SCHEMES
 
 ROOT = Path(__file__).resolve().parents[1]

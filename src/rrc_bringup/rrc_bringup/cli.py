@@ -288,6 +288,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("replay", help="publish a bag again (rrcsim replay BAG [--topics] [--rate X] [--clock] [--follow-clock]); "
                        "see rrcsim replay -h", add_help=False)
     p.add_argument("args", nargs=argparse.REMAINDER)
+    for name, what in (("param", "list, get, describe or set a running node's parameters (standard parameter services); "
+                                 "see rrcsim param -h"),
+                       ("lifecycle", "a controller's lifecycle state and transitions (standard lifecycle services); "
+                                     "see rrcsim lifecycle -h")):
+        p = sub.add_parser(name, help=what, add_help=False)
+        p.add_argument("args", nargs=argparse.REMAINDER)
     p = sub.add_parser("record", help="record the running graph's topics into a bag (Ctrl-C or SIGTERM closes it)")
     p.add_argument("--out", required=True, metavar="DIR", help="the bag directory (must not exist)")
     p.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics (default: every topic of the graph)")
@@ -325,6 +331,10 @@ def main(argv: list[str] | None = None) -> int:
         from .ros_replay import main as replay_main
 
         return replay_main(argv[1:])
+    if argv[:1] in (["param"], ["lifecycle"]):  # the standard parameter and lifecycle services
+        from .ros_introspect import main as introspect_main
+
+        return introspect_main(argv[0], argv[1:])
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

@@ -18,6 +18,7 @@ from xml.sax.saxutils import quoteattr
 import yaml
 
 from .bringup import GRAPH_CASES, graph_nodes
+from .param_values import param_value
 from .schemes import SCHEMES
 
 __all__ = ["LAUNCH_DIR", "PARAMS_DIR", "REPETITIONS", "launch_xml", "node_parameters", "param_value", "write_launch_files"]
@@ -29,18 +30,6 @@ REPETITIONS = 5  # the ISO test's (bring-up's default); the plant's duration_s f
 METRICS_JSON = "/tmp/rrcsim_metrics.json"  # launch argument metrics_json's default
 LAUNCH_ARGS = {"case": "baseline", "mode": "lockstep", "metrics_json": METRICS_JSON}
 RUNTIME = {"arm_sim_node": {"mode": "mode"}, "metrics_node": {"json_path": "metrics_json"}}  # node -> {parameter: launch arg}
-
-
-def param_value(text: str):
-    """A `-p name:=value` value as rcl reads it (YAML, and a number with an exponent but no dot,
-    which YAML 1.1 leaves a string, as a float)."""
-    value = yaml.safe_load(text)
-    if isinstance(value, str):
-        try:
-            return float(value) if value.strip().lower() not in ("nan", "inf", "-inf", "infinity") else value
-        except ValueError:
-            return value
-    return value
 
 
 def _node_name(module: str, params: list[str]) -> str:
