@@ -59,3 +59,14 @@ def test_executable_found_like_ros2_run_and_starts(install, pkg):
     finally:
         proc.terminate()
         proc.wait(timeout=10)
+
+
+def test_launch_files_layout_and_parameter_files_are_installed(install):
+    """ros2 launch finds a package's launch files in share/<pkg>/launch (issue 13)."""
+    from rrc_bringup.launch_files import generated
+
+    share = install / "rrc_bringup" / "share" / "rrc_bringup"
+    for path in generated():
+        installed = share / path.parent.relative_to(ROOT / "src" / "rrc_bringup") / path.name
+        assert installed.is_file() and installed.read_text() == path.read_text(), installed
+    assert (share / "foxglove" / "rrcsim.json").is_file()

@@ -34,6 +34,31 @@ def test_tf_tree_is_the_urdf_chain_and_gives_the_tool_pose(rng):
         assert np.allclose(np.linalg.norm(tree.dynamic(q)[:, 3:], axis=1), 1.0, atol=1e-15)
 
 
+def test_the_preallocated_tf_message_is_a_tfmessage(rng):
+    """robot_state.TfCdr writes what rosbags' and rclpy's TFMessage read, frames and values."""
+    from rclpy.serialization import deserialize_message
+    from rosbags.typesys import Stores, get_typestore
+    from tf2_msgs.msg import TFMessage
+
+    from arm_sim_node.robot_state import TfCdr
+
+    tree = RobotStateTree()
+    cdr = TfCdr(tree.moving + [("base_link", "a_much_longer_frame_name_to_shift_the_alignment")])
+    for q in rng.uniform(-3.0, 3.0, (3, 7)):
+        rows = np.vstack([tree.dynamic(q), rng.normal(size=7)])
+        raw = cdr.write(21, 600_000_000, rows)
+        for msg in (get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(raw, "tf2_msgs/msg/TFMessage"), deserialize_message(raw, TFMessage)):
+            got = [[t.transform.translation.x, t.transform.translation.y, t.transform.translation.z, t.transform.rotation.x,
+                    t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w] for t in msg.transforms]
+            assert np.array_equal(np.array(got), rows)
+            assert [(t.header.frame_id, t.child_frame_id) for t in msg.transforms] == cdr_frames(tree)
+            assert {(t.header.stamp.sec, t.header.stamp.nanosec) for t in msg.transforms} == {(21, 600_000_000)}
+
+
+def cdr_frames(tree):
+    return tree.moving + [("base_link", "a_much_longer_frame_name_to_shift_the_alignment")]
+
+
 def test_the_urdf_shows_every_link():
     root = ET.fromstring(URDF_PATH.read_text())
     visuals = {link.get("name"): len(link.findall("visual")) for link in root.iter("link")}

@@ -7,18 +7,21 @@ from trajectory_node, with each /desired_pose.
 
 QoS as tf2_ros and robot_state_publisher: /tf RELIABLE, VOLATILE, depth 100; /tf_static and
 /robot_description RELIABLE, TRANSIENT_LOCAL, depth 1. Stamps: sim time, /tf_static at 0.
-Cost in the 1 kHz loop: one integer test per tick; at a /tf instant, one FK and one message
-written in place (allocated once).
+Cost in the 1 kHz loop: one integer test per tick; at a /tf instant, the seven joint transforms
+(numpy) written into a serialized message allocated once (robot_state.TfCdr), published raw (no
+Python message is built or converted; its layout is checked against rclpy's at start).
 """
 from __future__ import annotations
 
+import numpy as np
 from geometry_msgs.msg import TransformStamped
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from rrc_description.ros_qos import LATCHED_QOS, TF_QOS, TF_STATIC_QOS
 
-from .robot_state import RobotStateTree
+from .robot_state import RobotStateTree, TfCdr
 
 NS = 1_000_000_000
 TOPICS = ("/robot_description", "/tf_static", "/tf")
@@ -66,7 +69,8 @@ class RobotStatePublishers:
         self.pub_static.publish(static)
         sent["/robot_description"] += 1
         sent["/tf_static"] += 1
-        self._msg = TFMessage(transforms=[_transform(p, c) for p, c in self.tree.moving])
+        self._cdr = TfCdr(self.tree.moving)
+        _check_layout(self._cdr, self.tree)
 
     @property
     def publishers(self) -> tuple:
@@ -78,9 +82,17 @@ class RobotStatePublishers:
         if not self.period_ns or ns % self.period_ns or ns <= self.last_ns:
             return
         self.last_ns = ns
-        sec, nanosec = ns // NS, ns % NS
-        for t, row in zip(self._msg.transforms, self.tree.dynamic(q)):
-            t.header.stamp.sec, t.header.stamp.nanosec = sec, nanosec
-            _fill(t, row)
-        self.pub_tf.publish(self._msg)
+        self.pub_tf.publish(self._cdr.write(ns // NS, ns % NS, self.tree.dynamic(q)))
         self.sent["/tf"] += 1
+
+
+def _check_layout(cdr: TfCdr, tree: RobotStateTree) -> None:
+    """The serialized message TfCdr writes is the one rclpy reads (frames, stamps, values)."""
+    rows = np.arange(7.0 * len(tree.moving)).reshape(-1, 7) + 0.5
+    msg = deserialize_message(cdr.write(7, 123, rows), TFMessage)
+    got = [(t.header.stamp.sec, t.header.stamp.nanosec, t.header.frame_id, t.child_frame_id,
+            t.transform.translation.x, t.transform.translation.y, t.transform.translation.z,
+            t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w) for t in msg.transforms]
+    want = [(7, 123, p, c, *row) for (p, c), row in zip(tree.moving, rows.tolist())]
+    if got != want:
+        raise RuntimeError(f"robot_state.TfCdr's TFMessage layout is not rclpy's: {got[:1]} != {want[:1]}")
