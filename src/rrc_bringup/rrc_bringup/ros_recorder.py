@@ -43,6 +43,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
 from rrc_description.ros_main import run_node
 from rrc_description.ros_parameters import NodeParameters, Param
 from rrc_description.ros_qos import PROGRESS_QOS
