@@ -149,7 +149,9 @@ def test_recorded_bag_offers_robot_state_qos_and_names_jazzy(recorded):
     sent, written = record["bag"]["sent"], record["bag"]["written"]
     for topic in ("/robot_description", "/tf_static"):
         assert written[topic] == sent[topic] == 1, topic
-    assert written["/tf"] == sent["/tf"] + 865  # the plant's frames and trajectory_node's commanded tool frame
+    # the plant's frames (each once) and trajectory_node's commanded tool frame (with each /desired_pose)
+    plant_frames = [m for _, m in _decoded(bag, ["/tf"])["/tf"] if m.transforms[0].child_frame_id == "link_1"]
+    assert len(plant_frames) == sent["/tf"] == 1081 and written["/tf"] >= sent["/tf"] + 865
     from mcap.reader import make_reader
 
     with open(next(bag.glob("*.mcap")), "rb") as f:  # the MCAP file's own copy of the metadata too

@@ -1,8 +1,8 @@
 """ROS 2 node: the ISO path (a thin wrapper over ``joint_path``). Publishes the latched
 /run_info (YAML: q_start, rates, repetitions, segments) once, then on each /clock tick that is a
 control instant /desired_joint_states (position = q_d) and /desired_pose, stamped with that tick,
-and the same pose as frame base_link -> tool0_desired on /tf (once per instant, so Foxglove and
-RViz show the commanded tool beside the arm's own frames); "done" on /diagnostics when the last
+and the same pose as frame base_link -> tool0_desired on /tf (with each /desired_pose, a re-sent
+one too, so Foxglove and RViz show the commanded tool beside the arm's own frames); "done" on /diagnostics when the last
 repetition is over (q_d is then held at the path's end).
 """
 from __future__ import annotations
@@ -61,7 +61,6 @@ class TrajectoryNode(Node):
         self.period_ns = int(round(hc * NS))
         self.pub_q = self.create_publisher(JointState, "/desired_joint_states", STATE_QOS)
         self.pub_tf = self.create_publisher(TFMessage, "/tf", TF_QOS)
-        self.tf_sent_k = -1  # the last instant whose frame went out (a re-sent point is not re-sent on /tf)
         self.pub_p = self.create_publisher(PoseStamped, "/desired_pose", STATE_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS)
         self.done_sent = False
@@ -116,13 +115,11 @@ class TrajectoryNode(Node):
         pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in self.path.p_m[idx])
         pose.pose.orientation.w = 1.0
         self.pub_p.publish(pose)
-        if k > self.tf_sent_k:
-            self.tf_sent_k = k
-            frame = TransformStamped(header=pose.header, child_frame_id=DESIRED_TOOL_FRAME)
-            frame.transform.translation.x, frame.transform.translation.y, frame.transform.translation.z = (
-                pose.pose.position.x, pose.pose.position.y, pose.pose.position.z)
-            frame.transform.rotation = pose.pose.orientation
-            self.pub_tf.publish(TFMessage(transforms=[frame]))
+        frame = TransformStamped(header=pose.header, child_frame_id=DESIRED_TOOL_FRAME)
+        frame.transform.translation.x, frame.transform.translation.y, frame.transform.translation.z = (
+            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z)
+        frame.transform.rotation = pose.pose.orientation
+        self.pub_tf.publish(TFMessage(transforms=[frame]))
 
 
 def main(argv=None) -> int:
