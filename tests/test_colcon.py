@@ -69,4 +69,4 @@ def test_launch_files_layout_and_parameter_files_are_installed(install):
     for path in generated():
         installed = share / path.parent.relative_to(ROOT / "src" / "rrc_bringup") / path.name
         assert installed.is_file() and installed.read_text() == path.read_text(), installed
-    assert (share / "foxglove" / "rrcsim.json").is_file()
+    assert (share / "foxglove" / "rrcsim.json").is_file() and (share / "rviz" / "rrcsim.rviz").is_file()

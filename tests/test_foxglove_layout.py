@@ -1,5 +1,6 @@
 """The shipped Foxglove layout (issue 13) is the generated one, its panel tree is whole, and every
-topic and message path it reads is one the graph publishes with that field, so it shows a bag."""
+topic and message path it reads is one the graph publishes with that field, so it shows a bag;
+the RViz 2 configuration reads the graph's topics with the QoS they are offered with."""
 import json
 import re
 
@@ -67,3 +68,22 @@ def test_the_3d_panel_shows_the_arm_from_the_graphs_topics():
     assert data["configById"]["DiagnosticSummary!diagnostics"]["topicToRender"] == "/diagnostics"
     script = data["userNodes"]["path_error"]["sourceCode"]
     assert 'inputs = ["/desired_pose", "/tool_pose"]' in script
+
+
+def test_the_rviz_config_reads_the_graphs_topics():
+    import yaml
+
+    from rrc_bringup.foxglove_layout import LAYOUT_PATH as layout_path
+
+    rviz = yaml.safe_load((layout_path.parents[1] / "rviz" / "rrcsim.rviz").read_text())
+    manager = rviz["Visualization Manager"]
+    assert manager["Global Options"]["Fixed Frame"] == "base_link"
+    displays = {d["Class"]: d for d in manager["Displays"]}
+    assert {"rviz_default_plugins/RobotModel", "rviz_default_plugins/TF", "rviz_default_plugins/Pose"} <= set(displays)
+    for d in manager["Displays"]:
+        topic = d.get("Topic") or d.get("Description Topic")
+        if topic is None:
+            continue
+        offered = GRAPH_TOPICS[topic["Value"]][1]
+        assert topic["Durability Policy"].lower().replace(" ", "_") == offered.durability.name.lower(), d["Name"]
+        assert topic["Reliability Policy"].lower() == offered.reliability.name.lower(), d["Name"]

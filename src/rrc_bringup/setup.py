@@ -15,6 +15,7 @@ setup(
         (f"share/{PACKAGE}/config/launch", [str(p) for p in sorted(Path("config/launch").glob("*.yaml"))]),
         (f"share/{PACKAGE}/launch", [str(p) for p in sorted(Path("launch").glob("*.launch.xml"))]),
         (f"share/{PACKAGE}/foxglove", ["foxglove/rrcsim.json"]),
+        (f"share/{PACKAGE}/rviz", ["rviz/rrcsim.rviz"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
