@@ -45,6 +45,7 @@ from .plant import FlexibleArmPlant, arm_of_case
 from .plant_parameters import PARAMETERS
 from .ros_controller_manager import ControllerManager
 from .ros_pacers import run_lockstep, run_realtime
+from .ros_robot_state import RobotStatePublishers
 from .safety import Fault
 
 __all__ = ["ArmSimNode", "PARAMETERS", "main"]
@@ -63,7 +64,7 @@ class ArmSimNode(Node):
         self.startup_s, self.duration_s = v["startup_timeout_s"], v["duration_s"]
         self.hang_guard_s, self.loop_answer_wait_s = v["hang_guard_s"], v["loop_answer_wait_ticks"] * v["tick_s"]
         self.require_pose_subscriber, self.recorder_lag_s = v["require_pose_subscriber"], v["recorder_lag_s"]
-        self.summary_path = v["summary_path"]
+        self.summary_path, self.tf_rate_hz = v["summary_path"], v["tf_rate_hz"]
         # the arm of the case (rrc_control.case), built as the headless runner builds it
         nominal = load_drives(v["limits_file"] or load_drives.__defaults__[0])
         self.plant = FlexibleArmPlant(**arm_of_case(v, nominal, start_scheme.plant_loop, self.tick_s))
@@ -108,6 +109,7 @@ class ArmSimNode(Node):
         self.pub_pose = self.create_publisher(PoseStamped, "/tool_pose", STATE_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS, qos_overriding_options=deep)
         self.sent = {"/clock": 0, "/joint_states": 0, "/tool_pose": 0, "/diagnostics": 0}
+        self.robot_state = RobotStatePublishers(self, self.tf_rate_hz, self.sent)  # /robot_description, /tf_static, /tf
         # the 1 kHz messages, allocated once: each tick writes its values into them in place
         self._clock_msg = Clock()
         self._state_msg = joint_state(0.0, np.zeros(7), np.zeros(7), np.zeros(7))
@@ -273,6 +275,7 @@ class ArmSimNode(Node):
         self.pub_state.publish(self._state_msg)
         self.sent["/clock"] += 1
         self.sent["/joint_states"] += 1
+        self.robot_state.tick(ns, m.q)
 
     def publish_pose(self) -> None:
         pose = self.plant.tool_pose()
@@ -330,7 +333,7 @@ class ArmSimNode(Node):
         if self.q_start is None or (self.require_pose_subscriber and graph_subscribers(self, "/tool_pose") == 0):
             return False
         if self.recorder_lag_s > 0:
-            for pub in (self.pub_clock, self.pub_state, self.pub_pose, self.pub_diag):
+            for pub in (self.pub_clock, self.pub_state, self.pub_pose, self.pub_diag, *self.robot_state.publishers):
                 infos = self.get_subscriptions_info_by_topic(pub.topic_name)
                 if "recorder" not in {i.node_name for i in infos} or pub.get_subscription_count() < len(infos):
                     return False
@@ -373,7 +376,7 @@ def simulate(node: ArmSimNode) -> int:
     # recorded: as long as the recorder needs (a hang guard; it is behind under load); else briefly
     wait_s = node.hang_guard_s if node.recorder_lag_s > 0 else 5.0
     lost = []
-    for pub in (node.pub_clock, node.pub_state, node.pub_pose, node.pub_diag):
+    for pub in (node.pub_clock, node.pub_state, node.pub_pose, node.pub_diag, *node.robot_state.publishers):
         if not pub.wait_for_all_acked(Duration(seconds=wait_s)) and node.recorder_lag_s > 0:
             lost.append(pub.topic_name)
             node.get_logger().error(f"messages lost: {pub.topic_name} not acknowledged by every reader within {wait_s:g} s "

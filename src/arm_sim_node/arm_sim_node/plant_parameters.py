@@ -21,6 +21,11 @@ def _divides_periods(value: float, values: dict) -> None:
     whole_ticks(values["hc_s"], value)
 
 
+def _tf_period(value: float, values: dict) -> None:
+    if value:
+        whole_ticks(1.0 / value, values["tick_s"], "1/tf_rate_hz")
+
+
 def _swap_items(value, values: dict) -> None:
     for item in (x for x in value if x):
         at, sep, to = item.partition(":")
@@ -71,5 +76,7 @@ PARAMETERS = (
     Param("friction_scale", 0.0, "0: no Coulomb friction (Ch. 4); 1: the drive file's (Ch. 5)", low=0.0),
     Param("resolver_lsb_rad", 0.0, "resolver quantum (0: ideal)", "rad", low=0.0),
     Param("summary_path", "", "where to write the run's summary (JSON, rrc_ros.summary; empty: none)"),
+    Param("tf_rate_hz", 50.0, "rate of /tf (the link frames from the resolver angles) in sim time, as robot_state_publisher's "
+          "publish_frequency (0: no /tf)", "Hz", low=0.0, check=_tf_period, constraint="0 or 1/tf_rate_hz a multiple of tick_s"),
     Param("dac_bits", 0, "DAC resolution over +/- the command limit (0: ideal)", "bit", low=0, high=24),
 )
