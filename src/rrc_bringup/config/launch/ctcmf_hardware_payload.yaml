@@ -8,39 +8,54 @@ trajectory_node:
     require_pose_subscriber: true
 ct_controller_node:
   ros__parameters:
-    law: ct
+    scheme: ctcmf
     kp: 200.0
     kd: 20.0
     hc_s: 0.025
-    autostart: true
     use_acceleration: true
     use_velocity: true
-    payload_estimate: beam
-    torque_loop: cmf
+    payload_estimate_scale: 1.0
+    model_kc_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    model_coulomb_nm:
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    autostart: true
 arm_sim_node:
   ros__parameters:
-    command: torque
-    torque_loop: cmf
-    command_period_s: 0.025
-    duration_s: 71.9
-    payload: beam
-    require_pose_subscriber: true
+    case: hardware_payload
+    scheme: ctcmf
     hc_s: 0.025
+    payload_scale: 1.0
     kc_scale:
     - 1.15
     - 0.85
     - 1.1
     - 0.9
     - 1.15
-    - 0.8499999999999999
+    - 0.85
     - 1.1
     friction_scale: 1.0
     resolver_lsb_rad: 9.587379924285257e-05
-    dac_lsb:
-    - 0.9765625
-    - 0.9765625
-    - 0.5859375
-    - 0.5859375
-    - 0.1220703125
-    - 0.1220703125
-    - 0.05859375
+    dac_bits: 12
+    model_kc_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    duration_s: 71.9
+    require_pose_subscriber: true

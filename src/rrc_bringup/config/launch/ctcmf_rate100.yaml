@@ -8,21 +8,54 @@ trajectory_node:
     require_pose_subscriber: true
 ct_controller_node:
   ros__parameters:
-    law: ct
+    scheme: ctcmf
     kp: 200.0
     kd: 20.0
     hc_s: 0.01
-    autostart: true
     use_acceleration: true
     use_velocity: true
-    payload_estimate: none
-    torque_loop: cmf
+    payload_estimate_scale: 0.0
+    model_kc_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    model_coulomb_nm:
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    autostart: true
 arm_sim_node:
   ros__parameters:
-    command: torque
-    torque_loop: cmf
-    command_period_s: 0.01
-    duration_s: 71.86000000000001
-    payload: none
-    require_pose_subscriber: true
+    case: rate100
+    scheme: ctcmf
     hc_s: 0.01
+    payload_scale: 0.0
+    kc_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    friction_scale: 0.0
+    resolver_lsb_rad: 0.0
+    dac_bits: 0
+    model_kc_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    duration_s: 71.86000000000001
+    require_pose_subscriber: true

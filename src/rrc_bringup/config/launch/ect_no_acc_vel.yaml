@@ -8,21 +8,54 @@ trajectory_node:
     require_pose_subscriber: true
 ct_controller_node:
   ros__parameters:
-    law: ect
+    scheme: ect
     kp: 200.0
     kd: 20.0
     hc_s: 0.025
-    autostart: true
     use_acceleration: false
     use_velocity: false
-    payload_estimate: none
-    torque_loop: rrc
+    payload_estimate_scale: 0.0
+    model_kc_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    model_coulomb_nm:
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    autostart: true
 arm_sim_node:
   ros__parameters:
-    command: torque
-    torque_loop: rrc
-    command_period_s: 0.025
-    duration_s: 71.9
-    payload: none
-    require_pose_subscriber: true
+    case: no_acc_vel
+    scheme: ect
     hc_s: 0.025
+    payload_scale: 0.0
+    kc_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    friction_scale: 0.0
+    resolver_lsb_rad: 0.0
+    dac_bits: 0
+    model_kc_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    duration_s: 71.9
+    require_pose_subscriber: true

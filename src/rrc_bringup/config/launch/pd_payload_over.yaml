@@ -8,21 +8,54 @@ trajectory_node:
     require_pose_subscriber: true
 ct_controller_node:
   ros__parameters:
-    law: pd
+    scheme: pd
     kp: 6.0
     kd: 0.0
     hc_s: 0.025
-    autostart: true
     use_acceleration: true
     use_velocity: true
-    payload_estimate: beam_x1.25
-    torque_loop: rrc
+    payload_estimate_scale: 1.25
+    model_kc_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    model_coulomb_nm:
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    - 0.0
+    autostart: true
 arm_sim_node:
   ros__parameters:
-    command: velocity
-    torque_loop: rrc
-    command_period_s: 0.025
-    duration_s: 71.9
-    payload: beam
-    require_pose_subscriber: true
+    case: payload_over
+    scheme: pd
     hc_s: 0.025
+    payload_scale: 1.0
+    kc_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    friction_scale: 0.0
+    resolver_lsb_rad: 0.0
+    dac_bits: 0
+    model_kc_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    duration_s: 71.9
+    require_pose_subscriber: true
