@@ -104,7 +104,7 @@ def test_package_xml_states_every_project_package_it_imports(pkg):
     imported = set()
     for path in (base / pkg).glob("*.py"):
         for other in PACKAGES:
-            if other != pkg and re.search(rf"^\s*(from|import)\s+{other}\b", path.read_text(), re.M):
+            if other != pkg and re.search(rf"^\s*(from\s+{other}(\.\w+)*\s+import\b|import\s+{other}\b)", path.read_text(), re.M):
                 imported.add(other)
     declared = set(re.findall(r"<(?:exec_)?depend>([a-z_0-9]+)</(?:exec_)?depend>", (base / "package.xml").read_text()))
     assert imported <= declared, f"{pkg} imports {sorted(imported - declared)} without declaring them"

@@ -93,7 +93,7 @@ def test_node_parameters_are_what_bringup_passes():
         setup = (ROOT / "src" / node["package"] / "setup.py").read_text()
         assert f"{node['executable']} = {module}:main" in setup
     plant = ours[-1]["parameters"]
-    assert plant["duration_s"] > 60 and plant["kc_scale"][0] == pytest.approx(1.15) and plant["payload"] == "beam"
+    assert plant["duration_s"] > 60 and plant["kc_scale"][0] == pytest.approx(1.15) and plant["payload_scale"] == 1.0
     assert ours[0]["parameters"]["repetitions"] == REPETITIONS
 
 
