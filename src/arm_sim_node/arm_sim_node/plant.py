@@ -32,6 +32,24 @@ from .safety import Fault, SafetyLimits
 COMMAND_KIND = {"torque": "torque", "rigid": "torque_demand", "cmf": "torque_demand", "velocity": "velocity"}
 
 
+# The per-tick formulas of `FlexibleArmPlant.step`, written once for any leading lane axes: the
+# single plant calls them on (7,) vectors, `lanes.PlantLanes` on (lanes, 7) arrays.
+def quantise(value: np.ndarray, lsb: np.ndarray | float) -> np.ndarray:
+    """A DAC's or resolver's output for `value`, steps of `lsb` (same unit)."""
+    return np.round(value / lsb) * lsb
+
+
+def bias_input(h: np.ndarray, h_prev: np.ndarray, disturbance: np.ndarray) -> np.ndarray:
+    """Link bias input of one tick (N m): -h held at its extrapolated mid-tick value (second
+    order in dt), the tick-average of h_k + (t - t_k)(h_k - h_{k-1})/dt, plus the disturbance."""
+    return disturbance - 1.5 * h + 0.5 * h_prev
+
+
+def coulomb_input(coulomb: np.ndarray, gd: np.ndarray, smoothing_rad_s: float) -> np.ndarray:
+    """Gear-side Coulomb friction (N m), smoothed as tanh(gd / w) and held over the tick."""
+    return -coulomb * np.tanh(gd / smoothing_rad_s)
+
+
 @dataclass(frozen=True)
 class PlantConfig:
     """How the plant is simulated. Times in s."""
@@ -248,20 +266,18 @@ class FlexibleArmPlant:
         if cmd.shape != (7,) or not (np.abs(cmd) <= self._cmd_bound).all():
             return self._trip(self.limits.check_command(self.t, cmd, self._kind))
         if self._dac_lsb is not None:
-            cmd = np.round(cmd / self._dac_lsb) * self._dac_lsb
+            cmd = quantise(cmd, self._dac_lsb)
         if self._tick % self._refresh_every == 0:
             self._discretise()
         x, z = self.x, self._z
         n = x.shape[0]
         z[:n] = x
         z[n:n + 7] = cmd
-        # -h held over the tick at its extrapolated mid-tick value (second order in dt):
-        # the tick-average of h_k + (t - t_k)(h_k - h_{k-1})/dt.
         h = pin.nonLinearEffects(self.model, self.data, x[:7], x[7:14])
-        z[n + 7:n + 14] = self.link_disturbance - 1.5 * h + 0.5 * self._h_prev
+        z[n + 7:n + 14] = bias_input(h, self._h_prev, self.link_disturbance)
         self._h_prev = h.copy()
         if self._friction_on:
-            z[n + 14:] = -self._coulomb * np.tanh(x[21:28] / self.config.coulomb_smoothing_rad_s)
+            z[n + 14:] = coulomb_input(self._coulomb, x[21:28], self.config.coulomb_smoothing_rad_s)
         out = self._step_matrix @ z          # [x_{k+1}; Ts_{k+1}] in one product
         self.x = out[:n]
         self._ts = out[n:]
@@ -307,7 +323,7 @@ class FlexibleArmPlant:
         q = self.x[:7].copy()
         lsb = self.config.resolver_lsb_rad
         if lsb > 0.0:
-            q = np.round(q / lsb) * lsb
+            q = quantise(q, lsb)
         return Measurement(self.t, q, self.x[7:14].copy(), self.transducer_torque())
 
     def tool_pose(self) -> pin.SE3:

@@ -87,20 +87,9 @@ def simulate(
     """Run the closed loop for duration_s (s) from rest at q_start (rad; default desired(0)),
     the controller handed over at desired(0)."""
     scheme = SCHEMES[scheme] if isinstance(scheme, str) else scheme
-    plant, controller, loop = build(scheme, setup, gains)
-    dt = plant.config.dt_s
-    ticks_per_control = int(round(controller.period_s / dt))
-    if abs(ticks_per_control * dt - controller.period_s) > 1e-12:
-        raise ValueError(f"hc = {controller.period_s} s is not a multiple of the plant tick {dt} s")
-    n_ticks = int(round(duration_s / dt))
-    q0 = np.asarray(desired(0.0), dtype=float)
-    hold = plant.reset(q0 if q_start is None else np.asarray(q_start, dtype=float))
-    controller.activate(q0)
+    plant, controller, loop, hold, ticks_per_control, n_ticks = start(scheme, setup, desired, duration_s, gains, q_start)
     cmd = hold
     demand = None
-    if loop is not None:
-        loop.schedule(np.diag(_inertia(controller, q0)))
-        loop.activate(hold, plant.transducer_torque())
     log = RunLog()
     wall0 = time.perf_counter()
     for k in range(n_ticks):
@@ -123,6 +112,25 @@ def simulate(
         if plant.fault is not None:
             break
     return RunResult(scheme.name, log.arrays(), plant.fault, plant.t, time.perf_counter() - wall0)
+
+
+def start(scheme: Scheme, setup: ArmSetup, desired: DesiredSource, duration_s: float,
+          gains: ControllerGains | None = None, q_start: np.ndarray | None = None):
+    """The blocks of one run at t = 0, as `simulate` starts them (the lane batch too):
+    (plant, controller, loop or None, the plant's hold command, ticks per control period, ticks)."""
+    plant, controller, loop = build(scheme, setup, gains)
+    dt = plant.config.dt_s
+    ticks_per_control = int(round(controller.period_s / dt))
+    if abs(ticks_per_control * dt - controller.period_s) > 1e-12:
+        raise ValueError(f"hc = {controller.period_s} s is not a multiple of the plant tick {dt} s")
+    n_ticks = int(round(duration_s / dt))
+    q0 = np.asarray(desired(0.0), dtype=float)
+    hold = plant.reset(q0 if q_start is None else np.asarray(q_start, dtype=float))
+    controller.activate(q0)
+    if loop is not None:
+        loop.schedule(np.diag(_inertia(controller, q0)))
+        loop.activate(hold, plant.transducer_torque())
+    return plant, controller, loop, hold, ticks_per_control, n_ticks
 
 
 def _inertia(controller: MotionController, q: np.ndarray) -> np.ndarray:

@@ -58,6 +58,11 @@ def run_iso(controller: str, case: str = "baseline", repetitions: int = 5, drive
     path = plan(spec, drives)
     wall0 = time.perf_counter()
     result = simulate(controller, spec_case.setup, path.desired, path.duration_s, spec_case.gains, progress)
+    return iso_result(controller, case, spec_case, path, result, repetitions, wall0)
+
+
+def iso_result(controller: str, case: str, spec_case, path: JointPath, result: RunResult, repetitions: int, wall0: float) -> IsoRun:
+    """Score a finished run of `spec_case` (a cases.Case) on `path` (the lane batch uses it too)."""
     metrics = None
     if result.fault is None:
         metrics = score(path, result.log["q"][: len(path.q)])

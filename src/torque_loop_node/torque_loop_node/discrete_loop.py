@@ -106,12 +106,20 @@ class DiscreteModelFollowingLoop:
 
     def update(self, td: np.ndarray, ts: np.ndarray) -> np.ndarray:
         """One 1 kHz tick: new Td and sampled Ts (N m) in, Tc (N m) out."""
-        h = self._hist  # columns: Td[k..k-3], Ts[k..k-3], Tc[k..k-3]
-        h[:, 1:4] = h[:, 0:3]
-        h[:, 5:8] = h[:, 4:7]
-        h[:, 9:12] = h[:, 8:11]
-        h[:, 0] = td
-        h[:, 4] = ts
-        tc = (self._coef * h).sum(axis=1)
-        h[:, 8] = tc
-        return tc
+        return loop_tick(self._hist, self._coef, td, ts)
+
+
+def loop_tick(hist: np.ndarray, coef: np.ndarray, td: np.ndarray, ts: np.ndarray) -> np.ndarray:
+    """R Tc[k] = T Td[k] - S Ts[k] for one 1 kHz tick, any leading lane axes: `hist` (..., 7, 12)
+    (columns Td[k..k-3], Ts[k..k-3], Tc[k..k-3]) is shifted in place, `coef` as
+    `DiscreteModelFollowingLoop.coefficients`; Td, Ts (..., 7) N m in, Tc (..., 7) N m out.
+    The single loop and the lane batch (rrc_bringup.batch_run) both step through here."""
+    h = hist
+    h[..., 1:4] = h[..., 0:3]
+    h[..., 5:8] = h[..., 4:7]
+    h[..., 9:12] = h[..., 8:11]
+    h[..., 0] = td
+    h[..., 4] = ts
+    tc = (coef * h).sum(axis=-1)
+    h[..., 8] = tc
+    return tc
