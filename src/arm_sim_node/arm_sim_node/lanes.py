@@ -1,0 +1,230 @@
+"""K simulated arms stepped together in one process: the lane-vectorised `FlexibleArmPlant.step`.
+
+What it is (issue 12): lanes, each a `FlexibleArmPlant` built and reset exactly as a single run
+builds it, sharing the plant mode (so the state layout), the tick dt_s, the inertia refresh and
+the start time (so the refresh instants). Per tick, the work whose Python overhead sets a single
+run's pace runs once for all active lanes:
+- the linear step [x; Ts] = Phi_Gamma z as one stacked matrix-vector product (numpy's matmul
+  calls one BLAS gemv per lane: the single plant's numbers, bit for bit);
+- the DAC, friction, bias formulas (plant.py's `quantise`, `coulomb_input`, `bias_input`) and the
+  safety screen as whole-array operations.
+Each lane equals its single run bit for bit (tests/test_lanes.py), so a sweep's numbers do not
+depend on how its runs were batched. The bias h(q, q') stays one Pinocchio call per lane (see
+`_bias`).
+What it is not: a second model. Each lane's matrices, its exact discretisation (its own
+`_discretise`, every inertia_refresh_s: the matrix exponential, which does not batch below
+BLAS's per-lane cost), reset, limits and fault texts are its plant's. A lane whose command or
+state leaves the screen is written back into its plant and handed to it (`step`,
+`limits.check_state`), so it latches the fault the single run latches, at the same time; it
+then leaves the batch and the others go on. Rows of every array are the active lanes, in
+`lanes` order.
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from .analog_model import N_INPUTS
+from .plant import FlexibleArmPlant, bias_input, coulomb_input, quantise
+from .safety import Fault
+
+__all__ = ["PlantLanes"]
+
+
+class PlantLanes:
+    """Active lanes of `plants` (all reset, same mode, tick, refresh and time), stepped together.
+
+    State: one row per active lane of x, the last input u, Ts and h (the plants' own state while
+    in the batch; `plant(lane)` writes a lane's row back). Input per tick: the command rows
+    (active lanes x 7, each in its plant's unit). Outputs: `measure()` (resolver angles, rates,
+    transducer torques of the active lanes) and the faults `step` returns."""
+
+    def __init__(self, plants: Sequence[FlexibleArmPlant]):
+        if not plants:
+            raise ValueError("a batch needs at least one lane")
+        p0 = plants[0]
+        for p in plants:
+            same = (p.mode, p.config.dt_s, p._refresh_every, p._tick, p.t) == (p0.mode, p0.config.dt_s, p0._refresh_every, p0._tick, p0.t)
+            if not same:
+                raise ValueError("lanes must share plant mode, tick, inertia refresh and start time; group them")
+            if p.fault is not None:
+                raise ValueError("a faulted plant cannot join a batch")
+        self.plants = list(plants)
+        self.lanes = np.arange(len(plants))
+        self._n = p0.layout.size
+        self._dt, self._t0, self._tick, self.t = p0._dt, p0._t0, p0._tick, p0.t
+        self._refresh_every = p0._refresh_every
+        self._check_index = p0._check_index
+        self._friction = any(p._friction_on for p in plants)
+        no_dac = np.ones(7)
+        self._rows: dict[str, np.ndarray] = {
+            "x": np.array([p.x for p in plants]),
+            "u": np.array([p._u for p in plants]),
+            "ts": np.array([p._ts for p in plants]),
+            "h_prev": np.array([p._h_prev for p in plants]),
+            "disturbance": np.array([p.link_disturbance for p in plants]),
+            "coulomb": np.array([p._coulomb * np.ones(7) for p in plants]),
+            "smoothing": np.array([[p.config.coulomb_smoothing_rad_s] for p in plants]),
+            "has_dac": np.array([p._dac_lsb is not None for p in plants]),
+            "dac_lsb": np.array([no_dac if p._dac_lsb is None else p._dac_lsb for p in plants]),
+            "resolver_lsb": np.array([[p.config.resolver_lsb_rad] for p in plants]),
+            "bound": np.array([p._cmd_bound for p in plants]),
+            "mid": np.array([p._state_mid for p in plants]),
+            "half": np.array([p._state_half for p in plants]),
+            "step": np.array([p._step_matrix for p in plants]),
+        }
+        self._active_plants = list(self.plants)
+
+    # ----------------------------------------------------------------- lanes
+    def __len__(self) -> int:
+        return len(self.lanes)
+
+    def plant(self, lane: int) -> FlexibleArmPlant:
+        """Lane `lane`'s plant with its state up to date (written back from the batch if active)."""
+        rows = np.flatnonzero(self.lanes == lane)
+        if rows.size:
+            self._write_back(int(rows[0]))
+        return self.plants[lane]
+
+    def retire(self, lanes: Sequence[int]) -> None:
+        """Take lanes out of the batch (a finished run): their plants keep their last state."""
+        rows = [int(r) for r in np.flatnonzero(np.isin(self.lanes, lanes))]
+        for r in rows:
+            self._write_back(r)
+        self._drop(rows)
+
+    def measure(self) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """t (s) and, per active lane, what `FlexibleArmPlant.measurement` reads: resolver
+        angles (rad, quantised where the lane's resolvers are), rates (rad/s), Ts (N m)."""
+        rows = self._rows
+        q = rows["x"][:, :7].copy()
+        lsb = rows["resolver_lsb"]
+        quantised = lsb[:, 0] > 0.0
+        if quantised.any():
+            q[quantised] = quantise(q[quantised], lsb[quantised])
+        return self.t, q, rows["x"][:, 7:14].copy(), rows["ts"].copy()
+
+    def transducer_torque(self) -> np.ndarray:
+        """Ts (N m) of the active lanes at the current instant."""
+        return self._rows["ts"].copy()
+
+    def check_targets(self, q_target: np.ndarray) -> list[tuple[int, Fault]]:
+        """`FlexibleArmPlant.check_targets` for every active lane (rows of q_target, rad): a lane
+        whose target leaves its joint range latches its plant's fault; like a single plant it
+        then only counts ticks, and leaves the batch at the next `step`."""
+        q_target = np.asarray(q_target, dtype=float)
+        lo = np.array([self.plants[lane].limits.q_min for lane in self.lanes])
+        hi = np.array([self.plants[lane].limits.q_max for lane in self.lanes])
+        ok = ((q_target >= lo) & (q_target <= hi)).all(axis=1)  # NaN fails
+        out = []
+        for r in np.flatnonzero(~ok):
+            lane = int(self.lanes[r])
+            self._write_back(int(r))
+            fault = self.plants[lane].check_targets(q_target[r])
+            if fault is not None:
+                out.append((lane, fault))
+        return out
+
+    # ----------------------------------------------------------------- stepping
+    def step(self, cmd: np.ndarray) -> list[tuple[int, Fault]]:
+        """Advance every active lane one tick with its row of `cmd` held (DAC + ZOH). Returns
+        (lane, fault) for the lanes that stopped at this tick (they have left the batch)."""
+        rows = self._rows
+        cmd = np.asarray(cmd, dtype=float)
+        if cmd.shape != (len(self.lanes), 7):
+            raise ValueError(f"commands must be {len(self.lanes)} x 7, got {cmd.shape}")
+        ok = (np.abs(cmd) <= rows["bound"]).all(axis=1)  # NaN fails
+        latched = np.array([self.plants[lane].fault is not None for lane in self.lanes])
+        stopped = []
+        if not ok.all() or latched.any():
+            # handed to the plant itself: a bad command trips it (the single run's fault and
+            # time), a lane that latched a fault between ticks only advances its clock
+            handed = [int(r) for r in np.flatnonzero(~ok | latched)]
+            for r in handed:
+                lane = int(self.lanes[r])
+                self._write_back(r)
+                self.plants[lane].step(cmd[r])
+                stopped.append((lane, self.plants[lane].fault))
+            keep = np.ones(len(self.lanes), dtype=bool)
+            keep[handed] = False
+            cmd = cmd[keep]
+            self._drop(handed)
+        if rows is not self._rows:
+            rows = self._rows
+        if not len(self.lanes):
+            self._advance()
+            return stopped
+        if rows["has_dac"].any():
+            cmd = np.where(rows["has_dac"][:, None], quantise(cmd, rows["dac_lsb"]), cmd)
+        if self._tick % self._refresh_every == 0:
+            self._refresh()
+        n = self._n
+        x = rows["x"]
+        z = np.zeros((len(self.lanes), n + N_INPUTS))
+        z[:, :n] = x
+        z[:, n:n + 7] = cmd
+        h = self._bias(x)
+        z[:, n + 7:n + 14] = bias_input(h, rows["h_prev"], rows["disturbance"])
+        rows["h_prev"] = h
+        if self._friction:
+            z[:, n + 14:] = coulomb_input(rows["coulomb"], x[:, 21:28], rows["smoothing"])
+        out = np.matmul(rows["step"], z[:, :, None])[:, :, 0]  # [x_{k+1}; Ts_{k+1}] per lane
+        rows["x"] = out[:, :n]
+        rows["ts"] = out[:, n:]
+        rows["u"] = z[:, n:]
+        self._advance()
+        good = (np.abs(out[:, self._check_index] - rows["mid"]) <= rows["half"]).all(axis=1)
+        if not good.all():
+            bad = [int(r) for r in np.flatnonzero(~good)]
+            for r in bad:
+                lane = int(self.lanes[r])
+                self._write_back(r)
+                p = self.plants[lane]
+                stopped.append((lane, p._trip(p.limits.check_state(p.t, p.x[:7], p.x[7:14], p._ts))))
+            self._drop(bad)
+        return stopped
+
+    # ----------------------------------------------------------------- internals
+    def _advance(self) -> None:
+        self._tick += 1
+        self.t = self._t0 + self._tick * self._dt  # the single plant's clock, same expression
+
+    def _refresh(self) -> None:
+        """Each lane's own exact discretisation at its present state (FlexibleArmPlant._discretise)."""
+        step = self._rows["step"]
+        for r, lane in enumerate(self.lanes):
+            p = self.plants[lane]
+            p.x = self._rows["x"][r].copy()
+            p._discretise()
+            step[r] = p._step_matrix
+
+    def _bias(self, x: np.ndarray) -> np.ndarray:
+        """h(q, q') (N m) of every active lane, by its own plant's model and call.
+
+        Per lane, not `pin.rneaInParallel` (0.9 us a lane against ~2 us here): that RNEA sums in
+        another order (~1e-13 N m apart), and a quantised lane (DAC, resolvers) turns such a
+        difference into a different rounding step and a run apart by up to 4 mm (tried); per
+        lane, every lane equals its single run bit for bit, whatever the batch it runs in."""
+        h = np.empty((x.shape[0], 7))
+        for r, p in enumerate(self._active_plants):
+            h[r] = pin.nonLinearEffects(p.model, p.data, x[r, :7], x[r, 7:14])
+        return h
+
+    def _write_back(self, r: int) -> None:
+        rows, p = self._rows, self.plants[int(self.lanes[r])]
+        p.x = rows["x"][r].copy()
+        p._u[:] = rows["u"][r]
+        p._ts = rows["ts"][r].copy()
+        p._h_prev = rows["h_prev"][r].copy()
+        p._tick, p.t = self._tick, self.t
+
+    def _drop(self, rows: Sequence[int]) -> None:
+        if not len(rows):
+            return
+        keep = np.ones(len(self.lanes), dtype=bool)
+        keep[list(rows)] = False
+        self.lanes = self.lanes[keep]
+        self._rows = {k: v[keep] for k, v in self._rows.items()}
+        self._active_plants = [self.plants[lane] for lane in self.lanes]

@@ -1,0 +1,183 @@
+"""Many closed loops in one process (issue 12): K (case, controller) runs as the lanes of one
+`arm_sim_node.lanes.PlantLanes`, each lane's result equal to its single `closed_loop.simulate`
+run bit for bit (tests/test_lanes.py: logs, fault and ISO metrics), whatever the batch.
+
+What it is: the tick schedule of `closed_loop.simulate` (at a control instant read the
+resolvers, take q_d, check the targets, update the motion law and, for CTDMF, reschedule the
+1 kHz loop; every tick the 1 kHz loop, then the plant) with the plant's tick and the 1 kHz
+loop's tick (`discrete_loop.loop_tick`) done once for all lanes. Each lane's blocks are built
+and started by `closed_loop.start`, as a single run's; the motion laws stay per lane (one
+Pinocchio CRBA and RNEA per lane at 1/hc). What it is not: a new schedule or a new model.
+
+API (`sweep` runs it inside each worker):
+- `Lane(scheme, setup, desired, duration_s, gains=None, q_start=None)`: `simulate`'s arguments.
+- `simulate_lanes(lanes)`: one batch. Its lanes must share `group_key`: plant mode (so the
+  state layout: pd = velocity; ect and ctdmf = torque, they may share a batch; ctcmf = cmf),
+  plant tick, inertia refresh and control period hc; durations may differ.
+- `simulate_batch(lanes, max_lanes=128)`: any lanes, grouped by `group_key` and cut into
+  batches of at most max_lanes; results in the order given.
+- `run_iso_batch(items, repetitions=5)`: `iso_run.run_iso` for every (controller, case).
+A lane that faults stops there (its RunResult holds the fault and the log up to it, like a
+single run's); the others go on. `wall_time_s` of every result is its batch's wall time.
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from arm_sim_node.lanes import PlantLanes
+from arm_sim_node.plant import Measurement
+from ct_controller_node.control_laws import ControllerGains
+from rrc_description.drive_params import DriveSet, load_drives
+from torque_loop_node.discrete_loop import loop_tick
+from trajectory_node.iso_path import PathSpec
+from trajectory_node.joint_path import plan
+
+from .cases import build_case
+from .closed_loop import ArmSetup, DesiredSource, RunLog, RunResult, _record, start
+from .iso_run import IsoRun, iso_result
+from .schemes import SCHEMES, Scheme
+
+__all__ = ["Lane", "group_key", "simulate_lanes", "simulate_batch", "run_iso_batch"]
+
+MAX_LANES = 128  # the largest batch `rrcsim bench` measures
+
+
+@dataclass(frozen=True)
+class Lane:
+    """One run of `closed_loop.simulate`: scheme, arm set-up, desired path q_d(t) (rad),
+    duration (s), gains (default the scheme's), start posture (rad; default q_d(0))."""
+
+    scheme: Scheme | str
+    setup: ArmSetup
+    desired: DesiredSource
+    duration_s: float
+    gains: ControllerGains | None = None
+    q_start: np.ndarray | None = None
+
+    @property
+    def scheme_record(self) -> Scheme:
+        return SCHEMES[self.scheme] if isinstance(self.scheme, str) else self.scheme
+
+
+def group_key(lane: Lane) -> tuple:
+    """What lanes of one batch share: plant mode, plant tick (s), inertia refresh (s), hc (s)."""
+    scheme = lane.scheme_record
+    cfg = lane.setup.plant_config
+    return (scheme.plant_mode, cfg.dt_s, cfg.inertia_refresh_s, (lane.gains or scheme.gains).hc_s)
+
+
+def simulate_lanes(lanes: Sequence[Lane], progress: Callable[[float], None] | None = None) -> list[RunResult]:
+    """Run one batch of lanes sharing `group_key`; one RunResult per lane, in order."""
+    if not lanes:
+        return []
+    keys = {group_key(lane) for lane in lanes}
+    if len(keys) != 1:
+        raise ValueError(f"lanes of one batch must share plant mode, tick, refresh and hc; got {sorted(keys)}; use simulate_batch")
+    schemes = [lane.scheme_record for lane in lanes]
+    blocks = [start(s, lane.setup, lane.desired, lane.duration_s, lane.gains, lane.q_start) for s, lane in zip(schemes, lanes)]
+    plants = [b[0] for b in blocks]
+    controllers = [b[1] for b in blocks]
+    loops = [b[2] for b in blocks]
+    ticks_per_control = blocks[0][4]
+    n_ticks = np.array([b[5] for b in blocks])
+    batch = PlantLanes(plants)
+    # per-row arrays, rows = batch.lanes (compressed with it when lanes leave)
+    cmd = np.array([b[3] for b in blocks], dtype=float)
+    demand = np.zeros_like(cmd)
+    has_loop = np.array([loop is not None for loop in loops])
+    hist = np.array([loop._hist if loop is not None else np.zeros((7, 12)) for loop in loops])
+    coef = np.array([loop.coefficients if loop is not None else np.zeros((7, 12)) for loop in loops])
+    logs = [RunLog() for _ in lanes]
+    results: list[RunResult | None] = [None] * len(lanes)
+    wall0 = time.perf_counter()
+
+    def finish(lane: int, fault) -> None:
+        results[lane] = RunResult(schemes[lane].name, logs[lane].arrays(), fault, plants[lane].t, time.perf_counter() - wall0)
+
+    for k in range(int(n_ticks.max())):
+        done = batch.lanes[n_ticks[batch.lanes] <= k]
+        if done.size:
+            before = batch.lanes
+            batch.retire(done)
+            for lane in done:
+                finish(int(lane), None)
+            keep = np.isin(before, batch.lanes)
+            cmd, demand, has_loop, hist, coef = cmd[keep], demand[keep], has_loop[keep], hist[keep], coef[keep]
+        if not len(batch):
+            break
+        if k % ticks_per_control == 0:
+            t, q, qd, ts = batch.measure()
+            q_d = np.array([np.asarray(lanes[lane].desired(t), dtype=float) for lane in batch.lanes])
+            batch.check_targets(q_d)  # latches a fault for a target beyond the joint limits
+            for r, lane in enumerate(batch.lanes):
+                out = controllers[lane].update(q_d[r], q[r], qd[r])
+                if has_loop[r]:
+                    demand[r] = out
+                    loops[lane].schedule(controllers[lane].last_inertia_diag)
+                    coef[r] = loops[lane].coefficients
+                else:
+                    cmd[r] = out
+                _record(logs[lane], Measurement(t, q[r], qd[r], ts[r]), q_d[r], out)
+            if progress is not None and k % (ticks_per_control * 40) == 0:
+                progress(k / n_ticks.max())
+        if has_loop.any():
+            ts_now = batch.transducer_torque()
+            if has_loop.all():
+                cmd = loop_tick(hist, coef, demand, ts_now)
+            else:
+                sub = hist[has_loop]
+                cmd[has_loop] = loop_tick(sub, coef[has_loop], demand[has_loop], ts_now[has_loop])
+                hist[has_loop] = sub
+        before = batch.lanes
+        stopped = batch.step(cmd)
+        if stopped:
+            for lane, fault in stopped:
+                finish(lane, fault)
+            keep = np.isin(before, batch.lanes)
+            cmd, demand, has_loop, hist, coef = cmd[keep], demand[keep], has_loop[keep], hist[keep], coef[keep]
+    if len(batch):
+        rest = batch.lanes.copy()
+        batch.retire(rest)
+        for lane in rest:
+            finish(int(lane), None)
+    return results  # type: ignore[return-value]
+
+
+def simulate_batch(lanes: Sequence[Lane], max_lanes: int = MAX_LANES) -> list[RunResult]:
+    """Any lanes: grouped by `group_key`, batches of at most max_lanes; results in input order."""
+    if max_lanes < 1:
+        raise ValueError(f"max_lanes must be >= 1, got {max_lanes}")
+    groups: dict[tuple, list[int]] = {}
+    for i, lane in enumerate(lanes):
+        groups.setdefault(group_key(lane), []).append(i)
+    results: list[RunResult | None] = [None] * len(lanes)
+    for indices in groups.values():
+        for lo in range(0, len(indices), max_lanes):
+            chunk = indices[lo:lo + max_lanes]
+            for i, result in zip(chunk, simulate_lanes([lanes[i] for i in chunk])):
+                results[i] = result
+    return results  # type: ignore[return-value]
+
+
+def run_iso_batch(items: Sequence[tuple[str, str]], repetitions: int = 5, drives: DriveSet | None = None,
+                  max_lanes: int = MAX_LANES) -> list[IsoRun]:
+    """`iso_run.run_iso(controller, case, repetitions)` for every (controller, case), run as lanes."""
+    drives = drives or load_drives()
+    paths: dict[float, object] = {}
+    cases, lanes = [], []
+    for controller, case in items:
+        spec_case = build_case(case, controller, drives)
+        hc = spec_case.gains.hc_s
+        if hc not in paths:
+            paths[hc] = plan(PathSpec(hc_s=hc, repetitions=repetitions), drives)
+        path = paths[hc]
+        cases.append((controller, case, spec_case, path))
+        lanes.append(Lane(controller, spec_case.setup, path.desired, path.duration_s, spec_case.gains))
+    wall0 = time.perf_counter()
+    results = simulate_batch(lanes, max_lanes)
+    return [iso_result(controller, case, spec_case, path, result, repetitions, wall0)
+            for (controller, case, spec_case, path), result in zip(cases, results)]
