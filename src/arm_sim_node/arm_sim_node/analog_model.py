@@ -147,10 +147,7 @@ class AnalogStack:
 
     def matrices(self, minv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A and B with the link inertia frozen at M^-1 = minv (7x7, 1/(kg m^2))."""
-        a_mat, b_mat = self.a_const.copy(), self.b_const.copy()
-        a_mat[self._qd_rows] += minv @ self.link_x
-        b_mat[self._qd_rows] += minv @ self.link_u
-        return a_mat, b_mat
+        return frozen_matrices(self.a_const, self.b_const, self.link_x, self.link_u, self._qd_rows, minv)
 
     def transducer_torque(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Ts (N m) of state x under input u (u matters only in mode rigid, where Ts = Tc)."""
@@ -159,3 +156,14 @@ class AnalogStack:
     def torque_command(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Tc (N m) entering the RRC loops: the command itself, or what the analog loop makes of it."""
         return self.tc_x @ x + self.tc_u @ u
+
+
+def frozen_matrices(a_const, b_const, link_x, link_u, qd_rows, minv) -> tuple[np.ndarray, np.ndarray]:
+    """A and B of `AnalogStack` with M^-1 = minv frozen, for any leading lane axes (the lanes'
+    stacked constants and minv (..., 7, 7)); `AnalogStack.matrices` is the one-lane case."""
+    lead = np.shape(minv)[:-2]
+    a_mat = np.broadcast_to(a_const, lead + a_const.shape[-2:]).copy()
+    b_mat = np.broadcast_to(b_const, lead + b_const.shape[-2:]).copy()
+    a_mat[..., qd_rows, :] += minv @ link_x
+    b_mat[..., qd_rows, :] += minv @ link_u
+    return a_mat, b_mat

@@ -11,9 +11,10 @@ run's pace runs once for all active lanes:
 Each lane equals its single run bit for bit (tests/test_lanes.py), so a sweep's numbers do not
 depend on how its runs were batched. The bias h(q, q') stays one Pinocchio call per lane (see
 `_bias`).
-What it is not: a second model. Each lane's matrices, its exact discretisation (its own
-`_discretise`, every inertia_refresh_s: the matrix exponential, which does not batch below
-BLAS's per-lane cost), reset, limits and fault texts are its plant's. A lane whose command or
+What it is not: a second model. Each lane's matrices and exact discretisation (plant.py's and
+analog_model.py's functions on stacked arrays, each lane's own matrix exponential every
+inertia_refresh_s: it does not batch below BLAS's per-lane cost), reset, limits and fault texts
+are its plant's. A lane whose command or
 state leaves the screen is written back into its plant and handed to it (`step`,
 `limits.check_state`), so it latches the fault the single run latches, at the same time; it
 then leaves the batch and the others go on. Rows of every array are the active lanes, in
@@ -26,8 +27,8 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from .analog_model import N_INPUTS
-from .plant import FlexibleArmPlant, bias_input, coulomb_input, quantise
+from .analog_model import N_INPUTS, frozen_matrices
+from .plant import FlexibleArmPlant, bias_input, coulomb_input, quantise, refresh_configuration, step_matrix, symmetric
 from .safety import Fault
 
 __all__ = ["PlantLanes"]
@@ -74,7 +75,14 @@ class PlantLanes:
             "mid": np.array([p._state_mid for p in plants]),
             "half": np.array([p._state_half for p in plants]),
             "step": np.array([p._step_matrix for p in plants]),
+            "a_const": np.array([p.stack.a_const for p in plants]),
+            "b_const": np.array([p.stack.b_const for p in plants]),
+            "link_x": np.array([p.stack.link_x for p in plants]),
+            "link_u": np.array([p.stack.link_u for p in plants]),
+            "ts_x": np.array([p.stack.ts_x for p in plants]),
+            "ts_u": np.array([p.stack.ts_u for p in plants]),
         }
+        self._qd_rows = p0.stack._qd_rows
         self._active_plants = list(self.plants)
 
     # ----------------------------------------------------------------- lanes
@@ -192,13 +200,18 @@ class PlantLanes:
         self.t = self._t0 + self._tick * self._dt  # the single plant's clock, same expression
 
     def _refresh(self) -> None:
-        """Each lane's own exact discretisation at its present state (FlexibleArmPlant._discretise)."""
-        step = self._rows["step"]
-        for r, lane in enumerate(self.lanes):
-            p = self.plants[lane]
-            p.x = self._rows["x"][r].copy()
-            p._discretise()
-            step[r] = p._step_matrix
+        """Every lane's exact discretisation at its present state, the single plant's
+        `_discretise` on stacked arrays (plant.py's functions; each lane's own BalancedExpm)."""
+        rows = self._rows
+        q = refresh_configuration(rows["x"], self._refresh_every * self._dt)
+        minv = symmetric(np.array([pin.computeMinverse(p.model, p.data, q[r]) for r, p in enumerate(self._active_plants)]))
+        a_mat, b_mat = frozen_matrices(rows["a_const"], rows["b_const"], rows["link_x"], rows["link_u"], self._qd_rows, minv)
+        rows["step"] = step_matrix(a_mat, b_mat, rows["ts_x"], rows["ts_u"], self._dt, self._exp)
+
+    def _exp(self, blocks: np.ndarray) -> np.ndarray:
+        # lane by lane: a stacked evaluation of the same polynomial (bit-identical, tried) was
+        # within 15% of this loop, inside this host's noise; BLAS's per-lane products dominate
+        return np.array([p._expm(b) for p, b in zip(self._active_plants, blocks)])
 
     def _bias(self, x: np.ndarray) -> np.ndarray:
         """h(q, q') (N m) of every active lane, by its own plant's model and call.

@@ -45,6 +45,31 @@ def bias_input(h: np.ndarray, h_prev: np.ndarray, disturbance: np.ndarray) -> np
     return disturbance - 1.5 * h + 0.5 * h_prev
 
 
+def refresh_configuration(x: np.ndarray, window_s: float) -> np.ndarray:
+    """q (rad) at which M(q) is frozen for the next window: the configuration predicted for its
+    middle (second order in the window length instead of first); x (..., n) plant states."""
+    return x[..., 0:7] + 0.5 * window_s * x[..., 7:14]
+
+
+def symmetric(upper: np.ndarray) -> np.ndarray:
+    """The full symmetric matrix of Pinocchio's upper-triangle result (..., 7, 7)."""
+    return np.triu(upper) + np.swapaxes(np.triu(upper, 1), -1, -2)
+
+
+def step_matrix(a_mat, b_mat, ts_x, ts_u, dt_s: float, expm) -> np.ndarray:
+    """The tick's [x_{k+1}; Ts_{k+1}] = S [x_k; u_k] by exact discretisation, any leading lane
+    axes: S = [Phi Gamma; ts_x [Phi Gamma] + [0 ts_u]], [Phi Gamma] the first n rows of
+    expm([[A dt, B dt], [0, 0]]) (`expm` maps the blocks, lane by lane, to their exponentials)."""
+    n = a_mat.shape[-1]
+    block = np.zeros(a_mat.shape[:-2] + (n + N_INPUTS, n + N_INPUTS))
+    block[..., :n, :n] = a_mat * dt_s
+    block[..., :n, n:] = b_mat * dt_s
+    transition = expm(block)[..., :n, :]  # [Phi, Gamma]
+    ts_rows = ts_x @ transition
+    ts_rows[..., n:] += ts_u
+    return np.concatenate([transition, ts_rows], axis=-2)
+
+
 def coulomb_input(coulomb: np.ndarray, gd: np.ndarray, smoothing_rad_s: float) -> np.ndarray:
     """Gear-side Coulomb friction (N m), smoothed as tanh(gd / w) and held over the tick."""
     return -coulomb * np.tanh(gd / smoothing_rad_s)
@@ -236,24 +261,15 @@ class FlexibleArmPlant:
         return cmd
 
     def _discretise(self) -> None:
-        # M(q) frozen at the configuration predicted for the middle of the refresh window
-        # (second order in the window length instead of first).
-        window = self._refresh_every * self.config.dt_s
-        q = self.x[self.layout.q] + 0.5 * window * self.x[self.layout.qd]
-        minv = pin.computeMinverse(self.model, self.data, q)
-        minv = np.triu(minv) + np.triu(minv, 1).T
+        q = refresh_configuration(self.x, self._refresh_every * self.config.dt_s)
+        minv = symmetric(pin.computeMinverse(self.model, self.data, q))
         a_mat, b_mat = self.stack.matrices(minv)
-        n = a_mat.shape[0]
-        block = np.zeros((n + N_INPUTS, n + N_INPUTS))
-        block[:n, :n] = a_mat * self.config.dt_s
-        block[:n, n:] = b_mat * self.config.dt_s
+        self._step_matrix = step_matrix(a_mat, b_mat, self.stack.ts_x, self.stack.ts_u, self.config.dt_s, self._exp)
+
+    def _exp(self, block: np.ndarray) -> np.ndarray:
         if self._expm is None:
             self._expm = BalancedExpm(block)
-        e = self._expm(block)
-        transition = e[:n, :]  # [Phi, Gamma]
-        ts_rows = self.stack.ts_x @ transition
-        ts_rows[:, n:] += self.stack.ts_u
-        self._step_matrix = np.vstack([transition, ts_rows])
+        return self._expm(block)
 
     # ----------------------------------------------------------------- stepping
     def step(self, cmd: np.ndarray) -> Fault | None:
