@@ -53,12 +53,13 @@ def test_analyze_writes_every_figure_and_an_index(tmp_path):
 
 
 def test_bench_json_keys():
-    run = _rrcsim("bench", "--duration", "0.3", "--json", "-")
+    run = _rrcsim("bench", "--duration", "0.3", "--lanes", "1", "3", "--json", "-")
     assert run.returncode == 0, run.stderr
     out = json.loads(run.stdout)
     assert out["plant_rtf"] > 0 and out["rhs_us"] > 0
     assert set(out["closed_loop_rtf"]) == {"pd", "ect", "ctcmf", "ctdmf"}
     assert all(v > 0 for v in out["closed_loop_rtf"].values())
+    assert set(out["batch_rtf"]) == {"1", "3"} and all(v > 0 for v in out["batch_rtf"].values())
 
 
 def test_bad_parameter_file_is_a_clear_error_not_a_traceback(tmp_path, monkeypatch):

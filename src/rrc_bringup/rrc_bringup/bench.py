@@ -3,11 +3,16 @@
 plant_rtf: simulated seconds per wall second of the plant holding its hold command;
 closed_loop_rtf: the same for each scheme holding the reference's nominal pose (where every
 scheme, the model-following ones included, holds without a fault); rhs_us: one evaluation of
-the continuous model's right-hand side (``plant_reference.continuous_rhs``), microseconds.
+the continuous model's right-hand side (``plant_reference.continuous_rhs``), microseconds;
+batch_rtf: {lanes: aggregate real-time factor} of K lanes of one scheme in one process
+(``batch_run.simulate_lanes``: K x simulated seconds per wall second of the tick loop, build and
+start excluded as in closed_loop_rtf), with batch_cpu_share (process CPU / wall time of each
+batch: below 1 means the host's other load took the core) and the load average.
 One process, one core (BLAS single-threaded).
 """
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -48,8 +53,32 @@ def rhs_us(n: int = 2000) -> float:
     return (time.perf_counter() - t0) / n * 1e6
 
 
-def run_bench(duration_s: float = 5.0, progress=None) -> dict:
+BATCH_LANES = (1, 8, 32, 128)
+
+
+def batch_rtf(lane_counts=BATCH_LANES, duration_s: float = 5.0, scheme: str = "ect", progress=None) -> dict:
+    """Aggregate real-time factor of K identical-cost lanes holding BENCH_POSE, per K."""
+    from .batch_run import Lane, simulate_lanes
+
+    drives = load_drives()
+    rtf, share = {}, {}
+    for k in lane_counts:
+        if progress:
+            progress(f"batch {scheme} x {k}")
+        lanes = [Lane(scheme, ArmSetup(drives), lambda t: BENCH_POSE, duration_s) for _ in range(k)]
+        cpu0, wall0 = time.process_time(), time.perf_counter()
+        results = simulate_lanes(lanes)
+        loop_wall = max(r.wall_time_s for r in results)
+        rtf[str(k)] = sum(r.sim_time_s for r in results) / loop_wall
+        share[str(k)] = (time.process_time() - cpu0) / (time.perf_counter() - wall0)
+    return {"batch_rtf": rtf, "batch_cpu_share": share, "batch_scheme": scheme}
+
+
+def run_bench(duration_s: float = 5.0, progress=None, lane_counts=None, batch_scheme: str = "ect") -> dict:
+    """All figures; lane_counts None: BATCH_LANES, () : no batch."""
+    lane_counts = BATCH_LANES if lane_counts is None else lane_counts
     out = {"plant_rtf": plant_rtf(duration_s), "closed_loop_rtf": {}, "closed_loop_faults": {}}
+    out["load_average"] = list(os.getloadavg())
     for scheme in CONTROLLERS:
         if progress:
             progress(f"closed loop {scheme}")
@@ -57,5 +86,8 @@ def run_bench(duration_s: float = 5.0, progress=None) -> dict:
         out["closed_loop_rtf"][scheme] = r["rtf"]
         out["closed_loop_faults"][scheme] = r["fault"]
     out["rhs_us"] = rhs_us()
+    if lane_counts:
+        out.update(batch_rtf(lane_counts, duration_s, batch_scheme, progress))
     out["duration_s"] = duration_s
+    out["load_average_end"] = list(os.getloadavg())
     return out

@@ -60,13 +60,16 @@ def cmd_analyze(args) -> int:
 def cmd_bench(args) -> int:
     from .bench import run_bench
 
-    result = run_bench(args.duration, progress=_say(args.json == "-"))
+    result = run_bench(args.duration, progress=_say(args.json == "-"), lane_counts=None if args.lanes is None else tuple(args.lanes), batch_scheme=args.batch_scheme)
     if args.json != "-":
         print(f"plant_rtf            {result['plant_rtf']:8.1f} x real time (hold command, torque mode)")
         for k, v in result["closed_loop_rtf"].items():
             fault = result["closed_loop_faults"][k]
             print(f"closed_loop_rtf.{k:<5}{v:8.1f} x real time" + (f"  FAULT: {fault}" if fault else ""))
         print(f"rhs_us               {result['rhs_us']:8.1f} us per continuous right-hand side")
+        for k, v in result.get("batch_rtf", {}).items():
+            share = result["batch_cpu_share"][k]
+            print(f"batch_rtf.{k:<11}{v:8.1f} x real time, {k} {result['batch_scheme']} lanes in one process (cpu share {share:.2f})")
     _emit_json(result, args.json)
     return 0
 
@@ -250,9 +253,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="speed: real-time factors and right-hand-side cost")
     p.add_argument("--json", metavar="FILE|-", help="write the figures as JSON to FILE or stdout")
     p.add_argument("--duration", type=float, default=5.0, help="simulated seconds per measurement (default 5)")
+    from .schemes import CONTROLLERS
+
+    p.add_argument("--lanes", type=int, nargs="*", metavar="K",
+                   help="lane counts of the batched closed loop (batch_rtf; default 1 8 32 128; none given: skip)")
+    p.add_argument("--batch-scheme", default="ect", choices=CONTROLLERS, help="scheme of the batch lanes (default ect)")
     p.set_defaults(func=cmd_bench)
     from .cases import CASES
-    from .schemes import CONTROLLERS
 
     p = sub.add_parser("run", help="one controller on one case of the ISO 9283 test, headless, scored")
     p.add_argument("--controller", required=True, choices=CONTROLLERS)
