@@ -140,3 +140,31 @@ def test_the_1khz_loop_tick_on_stacked_lanes_equals_each_loop(rng):
     for k in range(5):
         assert np.array_equal(loop_tick(singles[k], coef[k], td[k], ts[k]), tc[k])
         assert np.array_equal(singles[k], hist[k])
+
+
+@pytest.mark.parametrize("mode", ["torque", "velocity", "cmf"])
+def test_top_rows_exponential_equals_the_full_one_bit_for_bit(drives, rng, mode):
+    """The plant's exact discretisation forms only the top rows (`BalancedExpm.top_rows`, one
+    lane or stacked with each lane's own squaring count); it must be the full algorithm's rows."""
+    import pinocchio as pin
+
+    from arm_sim_node.analog_model import N_INPUTS
+    from arm_sim_node.balanced_expm import expm_top_rows
+    from arm_sim_node.plant import symmetric
+
+    plant = FlexibleArmPlant(drives, PlantConfig(mode=mode))
+    plant.reset(POSE)
+    blocks = []
+    for _ in range(6):
+        minv = symmetric(pin.computeMinverse(plant.model, plant.data, POSE + rng.normal(size=7) * 0.5))
+        a_mat, b_mat = plant.stack.matrices(minv * 10 ** rng.uniform(-2, 1))
+        n = a_mat.shape[0]
+        block = np.zeros((n + N_INPUTS, n + N_INPUTS))
+        block[:n, :n], block[:n, n:] = a_mat * 1e-3 * 10 ** rng.uniform(-1, 1.5), b_mat * 1e-3
+        blocks.append(block)
+    blocks = np.array(blocks)
+    expm = plant._expm
+    stacked = expm_top_rows(blocks, n, np.broadcast_to(expm._outer, blocks.shape), np.broadcast_to(expm._unscale, blocks.shape))
+    for block, top in zip(blocks, stacked):
+        assert np.array_equal(expm.top_rows(block, n), expm(block)[:n])
+        assert np.array_equal(top, expm(block)[:n])

@@ -5,6 +5,14 @@ Why not scipy.linalg.expm: the drive matrices are badly scaled (1-norm ~2e5 at d
 from Kf / Jl of the tool roll) though their eigenvalues are modest; balanced once with a
 fixed diagonal similarity their norm is ~30-90, and a solve-free polynomial avoids this
 machine's slow small LU. The result agrees with scipy to ~1e-13 relative (tests).
+
+`top_rows` / `expm_top_rows`: the same algorithm, bit for bit, for the plant's block matrices
+[[A dt, B dt], [0, 0]] (rows n: zero), any leading lane axes. Every power of such a matrix has
+zero bottom rows and each polynomial part c [0 I] ones, so only the top n rows are formed:
+top(X Y) = top(X) @ full(Y), the same dot products as the full product's first n rows (BLAS
+sums each element over the same k in the same order; tests/test_lanes.py checks bit equality
+on plant matrices). Each product and elementwise pass costs n/N of the full one (5/8 in torque
+mode). The plant (`plant.step_matrix`) and the lane batch both use it.
 """
 from __future__ import annotations
 
@@ -17,6 +25,10 @@ _TAYLOR = [1.0 / math.factorial(k) for k in range(13)]
 _SCALED_NORM = 0.5  # after scaling; the degree-12 remainder is below 0.5^13 / 13! ~ 2e-14
 
 
+def _squarings(norm: float) -> int:
+    return max(0, int(math.ceil(math.log2(norm / _SCALED_NORM)))) if norm > _SCALED_NORM else 0
+
+
 class BalancedExpm:
     """exp(M) for matrices with the sparsity and scale of `template` (balanced once, reused)."""
 
@@ -26,6 +38,7 @@ class BalancedExpm:
         self._outer = np.outer(1.0 / scale, scale)   # D^-1 M D, elementwise
         self._unscale = np.outer(scale, 1.0 / scale)
         self._eye = np.eye(template.shape[0])
+        self._work: dict = {}
 
     def __call__(self, m: np.ndarray) -> np.ndarray:
         a = m * self._outer
@@ -45,3 +58,56 @@ class BalancedExpm:
         for _ in range(s):
             r = r @ r
         return r * self._unscale
+
+    def top_rows(self, m: np.ndarray, n: int) -> np.ndarray:
+        """exp(m)[:n] for m whose rows n: are zero; equals ``self(m)[:n]`` bit for bit."""
+        return expm_top_rows(m, n, self._outer, self._unscale, self._work)
+
+
+def expm_top_rows(m: np.ndarray, n: int, outer: np.ndarray, unscale: np.ndarray, work: dict | None = None) -> np.ndarray:
+    """exp(m)[..., :n, :] for m (..., N, N) with m[..., n:, :] = 0, balanced by `outer` and
+    `unscale` (each lane's BalancedExpm scaling, broadcast to m's shape), each lane with its own
+    squaring count: `BalancedExpm.__call__` lane by lane, top rows only. `work` caches buffers."""
+    lead, size = m.shape[:-2], m.shape[-1]
+    key = (lead, n, size)
+    bufs = None if work is None else work.get(key)
+    if bufs is None:
+        eye_bottom = np.zeros((size - n, size))
+        eye_bottom[:, n:] = np.eye(size - n)
+        # full() operands: [top; bottom] with the bottom rows every power / polynomial part has
+        bufs = {name: np.zeros(lead + (size, size)) for name in ("a", "a2", "b2", "inner", "r")}
+        bufs["b2"][..., n:, :] = _TAYLOR[8] * eye_bottom
+        bufs["inner"][..., n:, :] = _TAYLOR[4] * eye_bottom
+        bufs["r"][..., n:, :] = eye_bottom
+        bufs["ident"] = np.eye(n, size)
+        if work is not None:
+            work[key] = bufs
+    a = m[..., :n, :] * outer[..., :n, :]
+    norm = np.abs(a).sum(axis=-2).max(axis=-1)
+    s = np.array([_squarings(x) for x in np.ravel(norm)], dtype=int).reshape(np.shape(norm))
+    if lead == ():
+        if s:
+            a = a * (0.5**int(s))
+    elif s.any():
+        a = a * (0.5**s)[..., None, None]
+    c = _TAYLOR
+    ident = bufs["ident"]
+    a_full, a2_full, b2_full, inner_full, r_full = (bufs[k] for k in ("a", "a2", "b2", "inner", "r"))
+    a_full[..., :n, :] = a
+    a2 = a @ a_full
+    a2_full[..., :n, :] = a2
+    a3 = a2 @ a_full
+    a4 = a2 @ a2_full
+    b0 = c[0] * ident + c[1] * a + c[2] * a2 + c[3] * a3
+    b1 = c[4] * ident + c[5] * a + c[6] * a2 + c[7] * a3
+    b2_full[..., :n, :] = c[8] * ident + c[9] * a + c[10] * a2 + c[11] * a3 + c[12] * a4
+    inner_full[..., :n, :] = b1 + a4 @ b2_full
+    r = b0 + a4 @ inner_full
+    for k in range(int(np.max(s)) if np.size(s) else 0):
+        r_full[..., :n, :] = r
+        if lead == () or bool((s > k).all()):
+            r = r @ r_full
+        else:
+            idx = s > k
+            r[idx] = r[idx] @ r_full[idx]
+    return r * unscale[..., :n, :]

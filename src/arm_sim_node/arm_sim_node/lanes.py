@@ -28,10 +28,15 @@ import numpy as np
 import pinocchio as pin
 
 from .analog_model import N_INPUTS, frozen_matrices
+from .balanced_expm import expm_top_rows
 from .plant import FlexibleArmPlant, bias_input, coulomb_input, quantise, refresh_configuration, step_matrix, symmetric
 from .safety import Fault
 
 __all__ = ["PlantLanes"]
+
+# Lanes per stacked matrix exponential: 8 lanes of 56 x 56 blocks stay in this host's L2 cache;
+# against one lane at a time 8 took 0.70x the CPU time, 4 and 16 0.71-0.73x, 64 1.05x (torque mode).
+EXPM_CHUNK = 8
 
 
 class PlantLanes:
@@ -81,7 +86,10 @@ class PlantLanes:
             "link_u": np.array([p.stack.link_u for p in plants]),
             "ts_x": np.array([p.stack.ts_x for p in plants]),
             "ts_u": np.array([p.stack.ts_u for p in plants]),
+            "expm_outer": np.array([p._expm._outer for p in plants]),
+            "expm_unscale": np.array([p._expm._unscale for p in plants]),
         }
+        self._expm_work: dict = {}
         self._qd_rows = p0.stack._qd_rows
         self._active_plants = list(self.plants)
 
@@ -208,10 +216,14 @@ class PlantLanes:
         a_mat, b_mat = frozen_matrices(rows["a_const"], rows["b_const"], rows["link_x"], rows["link_u"], self._qd_rows, minv)
         rows["step"] = step_matrix(a_mat, b_mat, rows["ts_x"], rows["ts_u"], self._dt, self._exp)
 
-    def _exp(self, blocks: np.ndarray) -> np.ndarray:
-        # lane by lane: a stacked evaluation of the same polynomial (bit-identical, tried) was
-        # within 15% of this loop, inside this host's noise; BLAS's per-lane products dominate
-        return np.array([p._expm(b) for p, b in zip(self._active_plants, blocks)])
+    def _exp(self, blocks: np.ndarray, n: int) -> np.ndarray:
+        """[Phi Gamma] of every lane: `expm_top_rows` (each lane's own balancing and squarings,
+        bit for bit its plant's) over chunks of EXPM_CHUNK lanes."""
+        rows, out = self._rows, np.empty(blocks.shape[:-2] + (n, blocks.shape[-1]))
+        for lo in range(0, blocks.shape[0], EXPM_CHUNK):
+            hi = lo + EXPM_CHUNK
+            out[lo:hi] = expm_top_rows(blocks[lo:hi], n, rows["expm_outer"][lo:hi], rows["expm_unscale"][lo:hi], self._expm_work)
+        return out
 
     def _bias(self, x: np.ndarray) -> np.ndarray:
         """h(q, q') (N m) of every active lane, by its own plant's model and call.
