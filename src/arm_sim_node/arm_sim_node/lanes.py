@@ -232,10 +232,7 @@ class PlantLanes:
         another order (~1e-13 N m apart), and a quantised lane (DAC, resolvers) turns such a
         difference into a different rounding step and a run apart by up to 4 mm (tried); per
         lane, every lane equals its single run bit for bit, whatever the batch it runs in."""
-        h = np.empty((x.shape[0], 7))
-        for r, p in enumerate(self._active_plants):
-            h[r] = pin.nonLinearEffects(p.model, p.data, x[r, :7], x[r, 7:14])
-        return h
+        return np.array([pin.nonLinearEffects(p.model, p.data, q, v) for p, q, v in zip(self._active_plants, x[:, :7], x[:, 7:14])])
 
     def _write_back(self, r: int) -> None:
         rows, p = self._rows, self.plants[int(self.lanes[r])]

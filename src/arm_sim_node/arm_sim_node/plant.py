@@ -22,7 +22,7 @@ import pinocchio as pin
 
 from rrc_description.drive_params import DriveSet
 from rrc_description.payload import Payload
-from rrc_description.robot_model import build_model, inertia_matrix, tool_pose
+from rrc_description.robot_model import build_model, inertia_matrix, symmetric_from_upper, tool_pose
 from torque_loop_node.model_following import CTCMF_BASELINE, ModelFollowingSpec, continuous_design
 
 from .balanced_expm import BalancedExpm
@@ -51,9 +51,7 @@ def refresh_configuration(x: np.ndarray, window_s: float) -> np.ndarray:
     return x[..., 0:7] + 0.5 * window_s * x[..., 7:14]
 
 
-def symmetric(upper: np.ndarray) -> np.ndarray:
-    """The full symmetric matrix of Pinocchio's upper-triangle result (..., 7, 7)."""
-    return np.triu(upper) + np.swapaxes(np.triu(upper, 1), -1, -2)
+symmetric = symmetric_from_upper  # M^-1 from computeMinverse's upper triangle, (..., 7, 7)
 
 
 def step_matrix(a_mat, b_mat, ts_x, ts_u, dt_s: float, expm) -> np.ndarray:
