@@ -80,6 +80,7 @@ def expm_top_rows(m: np.ndarray, n: int, outer: np.ndarray, unscale: np.ndarray,
         bufs["inner"][..., n:, :] = _TAYLOR[4] * eye_bottom
         bufs["r"][..., n:, :] = eye_bottom
         bufs["ident"] = np.eye(n, size)
+        bufs["c4I"], bufs["c8I"] = _TAYLOR[4] * bufs["ident"], _TAYLOR[8] * bufs["ident"]
         if work is not None:
             work[key] = bufs
     a = m[..., :n, :] * outer[..., :n, :]
@@ -98,10 +99,22 @@ def expm_top_rows(m: np.ndarray, n: int, outer: np.ndarray, unscale: np.ndarray,
     a2_full[..., :n, :] = a2
     a3 = a2 @ a_full
     a4 = a2 @ a2_full
-    b0 = c[0] * ident + c[1] * a + c[2] * a2 + c[3] * a3
-    b1 = c[4] * ident + c[5] * a + c[6] * a2 + c[7] * a3
-    b2_full[..., :n, :] = c[8] * ident + c[9] * a + c[10] * a2 + c[11] * a3 + c[12] * a4
-    inner_full[..., :n, :] = b1 + a4 @ b2_full
+    # The three sums of __call__, left to right as there, accumulated in place: c[0] = c[1] = 1
+    # (1 x = x exactly), c I precomputed, a + b = b + a in IEEE arithmetic: the same roundings.
+    tmp = np.empty_like(a)
+    b0 = ident + a
+    for coef, power in ((c[2], a2), (c[3], a3)):
+        b0 += np.multiply(power, coef, out=tmp)
+    b1 = np.multiply(a, c[5])
+    b1 += bufs["c4I"]
+    for coef, power in ((c[6], a2), (c[7], a3)):
+        b1 += np.multiply(power, coef, out=tmp)
+    b2 = b2_full[..., :n, :]
+    np.multiply(a, c[9], out=b2)
+    b2 += bufs["c8I"]
+    for coef, power in ((c[10], a2), (c[11], a3), (c[12], a4)):
+        b2 += np.multiply(power, coef, out=tmp)
+    np.add(b1, np.matmul(a4, b2_full, out=tmp), out=inner_full[..., :n, :])
     r = b0 + a4 @ inner_full
     for k in range(int(np.max(s)) if np.size(s) else 0):
         r_full[..., :n, :] = r
