@@ -92,6 +92,8 @@ class PlantLanes:
         self._expm_work: dict = {}
         self._qd_rows = p0.stack._qd_rows
         self._active_plants = list(self.plants)
+        self._maybe_latched = False
+        self._z = np.zeros((0, self._n + N_INPUTS))
 
     # ----------------------------------------------------------------- lanes
     def __len__(self) -> int:
@@ -102,6 +104,7 @@ class PlantLanes:
         rows = np.flatnonzero(self.lanes == lane)
         if rows.size:
             self._write_back(int(rows[0]))
+            self._maybe_latched = True  # the caller may disable it
         return self.plants[lane]
 
     def retire(self, lanes: Sequence[int]) -> None:
@@ -140,6 +143,7 @@ class PlantLanes:
             self._write_back(int(r))
             fault = self.plants[lane].check_targets(q_target[r])
             if fault is not None:
+                self._maybe_latched = True
                 out.append((lane, fault))
         return out
 
@@ -152,7 +156,11 @@ class PlantLanes:
         if cmd.shape != (len(self.lanes), 7):
             raise ValueError(f"commands must be {len(self.lanes)} x 7, got {cmd.shape}")
         ok = (np.abs(cmd) <= rows["bound"]).all(axis=1)  # NaN fails
-        latched = np.array([self.plants[lane].fault is not None for lane in self.lanes])
+        if self._maybe_latched:  # check_targets tripped, or a caller held a plant (plant(lane))
+            latched = np.array([p.fault is not None for p in self._active_plants])
+            self._maybe_latched = False
+        else:
+            latched = np.zeros(len(self.lanes), dtype=bool)
         stopped = []
         if not ok.all() or latched.any():
             # handed to the plant itself: a bad command trips it (the single run's fault and
@@ -178,7 +186,9 @@ class PlantLanes:
             self._refresh()
         n = self._n
         x = rows["x"]
-        z = np.zeros((len(self.lanes), n + N_INPUTS))
+        if self._z.shape[0] != len(self.lanes):
+            self._z = np.zeros((len(self.lanes), n + N_INPUTS))  # friction inputs stay 0 without friction
+        z = self._z
         z[:, :n] = x
         z[:, n:n + 7] = cmd
         h = self._bias(x)
@@ -189,7 +199,7 @@ class PlantLanes:
         out = np.matmul(rows["step"], z[:, :, None])[:, :, 0]  # [x_{k+1}; Ts_{k+1}] per lane
         rows["x"] = out[:, :n]
         rows["ts"] = out[:, n:]
-        rows["u"] = z[:, n:]
+        rows["u"] = z[:, n:].copy()
         self._advance()
         good = (np.abs(out[:, self._check_index] - rows["mid"]) <= rows["half"]).all(axis=1)
         if not good.all():
