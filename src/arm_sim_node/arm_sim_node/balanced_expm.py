@@ -75,7 +75,7 @@ def expm_top_rows(m: np.ndarray, n: int, outer: np.ndarray, unscale: np.ndarray,
         eye_bottom = np.zeros((size - n, size))
         eye_bottom[:, n:] = np.eye(size - n)
         # full() operands: [top; bottom] with the bottom rows every power / polynomial part has
-        bufs = {name: np.zeros(lead + (size, size)) for name in ("a", "a2", "b2", "inner", "r")}
+        bufs = {name: np.zeros(lead + (size, size)) for name in ("b2", "inner", "r")}
         bufs["b2"][..., n:, :] = _TAYLOR[8] * eye_bottom
         bufs["inner"][..., n:, :] = _TAYLOR[4] * eye_bottom
         bufs["r"][..., n:, :] = eye_bottom
@@ -93,12 +93,12 @@ def expm_top_rows(m: np.ndarray, n: int, outer: np.ndarray, unscale: np.ndarray,
         a = a * (0.5**s)[..., None, None]
     c = _TAYLOR
     ident = bufs["ident"]
-    a_full, a2_full, b2_full, inner_full, r_full = (bufs[k] for k in ("a", "a2", "b2", "inner", "r"))
-    a_full[..., :n, :] = a
-    a2 = a @ a_full
-    a2_full[..., :n, :] = a2
-    a3 = a2 @ a_full
-    a4 = a2 @ a2_full
+    b2_full, inner_full, r_full = (bufs[k] for k in ("b2", "inner", "r"))
+    # powers: full(X) has zero bottom rows, so top(X Y) = X[:, :n] @ top(Y) (the same sums
+    # without the trailing zero terms; bit for bit here, tested)
+    a2 = a[..., :n] @ a
+    a3 = a2[..., :n] @ a
+    a4 = a2[..., :n] @ a2
     # The three sums of __call__, left to right as there, accumulated in place: c[0] = c[1] = 1
     # (1 x = x exactly), c I precomputed, a + b = b + a in IEEE arithmetic: the same roundings.
     tmp = np.empty_like(a)

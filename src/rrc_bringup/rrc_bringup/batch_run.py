@@ -14,7 +14,7 @@ API (`sweep` runs it inside each worker):
 - `simulate_lanes(lanes)`: one batch. Its lanes must share `group_key`: plant mode (so the
   state layout: pd = velocity; ect and ctdmf = torque, they may share a batch; ctcmf = cmf),
   plant tick, inertia refresh and control period hc; durations may differ.
-- `simulate_batch(lanes, max_lanes=128)`: any lanes, grouped by `group_key` and cut into
+- `simulate_batch(lanes, max_lanes=MAX_LANES)`: any lanes, grouped by `group_key` and cut into
   batches of at most max_lanes; results in the order given.
 - `run_iso_batch(items, repetitions=5)`: `iso_run.run_iso` for every (controller, case).
 A lane that faults stops there (its RunResult holds the fault and the log up to it, like a
@@ -43,7 +43,10 @@ from .schemes import SCHEMES, Scheme
 
 __all__ = ["Lane", "group_key", "simulate_lanes", "simulate_batch", "run_iso_batch"]
 
-MAX_LANES = 128  # the largest batch `rrcsim bench` measures
+# Lanes per batch: 32 torque-mode lanes keep their step matrices (42 x 56 each, 0.6 MB) and
+# Pinocchio workspaces in one core's 2 MB L2 cache; at 128 (2.4 MB of step matrices read every
+# tick) the plant tick cost 1.25x more per lane and the aggregate fell below the 32-lane one.
+MAX_LANES = 32
 
 
 @dataclass(frozen=True)
