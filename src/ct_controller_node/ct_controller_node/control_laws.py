@@ -95,10 +95,24 @@ class MotionController:
             acc_d = np.zeros(7)
         if not g.use_velocity:
             vel_d = np.zeros(7)
-        v = acc_d + g.kd * (vel_d - qd) + g.kp * (q_d - q)
+        v = servo_acceleration(acc_d, vel_d, q_d, q, qd, g.kp, g.kd)
         m_hat = inertia_matrix(self.model, self.data, q)
         self.last_inertia_diag = np.diag(m_hat).copy()
         q_hat = pin.nonLinearEffects(self.model, self.data, q, qd) + self._bl * qd
-        if self.law == "ct":
-            return m_hat @ v + q_hat                                           # Eq. 2.2
-        return self._scale * (m_hat @ v + q_hat) + self._motor_inertia * v + self._motor_damping * qd  # Eq. 3.57
+        return model_based_command(self.law, m_hat, v, q_hat, self._scale, self._motor_inertia, self._motor_damping, qd)
+
+
+# The laws' arithmetic, written once for any leading lane axes: MotionController.update calls
+# them on (7,) vectors, ct_controller_node.lanes.ControllerLanes on (lanes, 7) arrays.
+def servo_acceleration(acc_d, vel_d, q_d, q, qd, kp, kd) -> np.ndarray:
+    """v = q_d'' + Kd (q_d' - q') + Kp (q_d - q) (rad/s^2) of Eqs. 2.2 and 3.57."""
+    return acc_d + kd * (vel_d - qd) + kp * (q_d - q)
+
+
+def model_based_command(law: str, m_hat, v, q_hat, scale, motor_inertia, motor_damping, qd) -> np.ndarray:
+    """Td = M^ v + Q^ (law ct, Eq. 2.2) or Tc = S (M^ v + Q^) + (N Jm/Kc) v + (N Bm/Kc) q' (law
+    ect, Eq. 3.57), N m. M^ v as a stacked product: per lane the same BLAS gemv as M^ @ v."""
+    m_v = np.matmul(m_hat, v[..., None])[..., 0]
+    if law == "ct":
+        return m_v + q_hat                                                     # Eq. 2.2
+    return scale * (m_v + q_hat) + motor_inertia * v + motor_damping * qd       # Eq. 3.57

@@ -5,9 +5,10 @@ run bit for bit (tests/test_lanes.py: logs, fault and ISO metrics), whatever the
 What it is: the tick schedule of `closed_loop.simulate` (at a control instant read the
 resolvers, take q_d, check the targets, update the motion law and, for CTDMF, reschedule the
 1 kHz loop; every tick the 1 kHz loop, then the plant) with the plant's tick and the 1 kHz
-loop's tick (`discrete_loop.loop_tick`) done once for all lanes. Each lane's blocks are built
-and started by `closed_loop.start`, as a single run's; the motion laws stay per lane (one
-Pinocchio CRBA and RNEA per lane at 1/hc). What it is not: a new schedule or a new model.
+loop's tick (`discrete_loop.loop_tick`) and the motion laws (`ct_controller_node.lanes`: one
+Pinocchio CRBA and RNEA per lane at 1/hc, the arithmetic for all) done once for all lanes. Each
+lane's blocks are built and started by `closed_loop.start`, as a single run's. What it is not: a
+new schedule or a new model.
 
 API (`sweep` runs it inside each worker):
 - `Lane(scheme, setup, desired, duration_s, gains=None, q_start=None)`: `simulate`'s arguments.
@@ -30,6 +31,7 @@ import numpy as np
 
 from arm_sim_node.lanes import PlantLanes
 from arm_sim_node.plant import Measurement
+from ct_controller_node.lanes import ControllerLanes
 from ct_controller_node.control_laws import ControllerGains
 from rrc_description.drive_params import DriveSet, load_drives
 from torque_loop_node.discrete_loop import loop_tick
@@ -88,6 +90,7 @@ def simulate_lanes(lanes: Sequence[Lane], progress: Callable[[float], None] | No
     ticks_per_control = blocks[0][4]
     n_ticks = np.array([b[5] for b in blocks])
     batch = PlantLanes(plants)
+    laws = ControllerLanes(controllers)
     # per-row arrays, rows = batch.lanes (compressed with it when lanes leave)
     cmd = np.array([b[3] for b in blocks], dtype=float)
     demand = np.zeros_like(cmd)
@@ -110,17 +113,19 @@ def simulate_lanes(lanes: Sequence[Lane], progress: Callable[[float], None] | No
                 finish(int(lane), None)
             keep = np.isin(before, batch.lanes)
             cmd, demand, has_loop, hist, coef = cmd[keep], demand[keep], has_loop[keep], hist[keep], coef[keep]
+            laws.drop(keep)
         if not len(batch):
             break
         if k % ticks_per_control == 0:
             t, q, qd, ts = batch.measure()
             q_d = np.array([np.asarray(lanes[lane].desired(t), dtype=float) for lane in batch.lanes])
             batch.check_targets(q_d)  # latches a fault for a target beyond the joint limits
+            outs = laws.update(q_d, q, qd)
             for r, lane in enumerate(batch.lanes):
-                out = controllers[lane].update(q_d[r], q[r], qd[r])
+                out = outs[r]
                 if has_loop[r]:
                     demand[r] = out
-                    loops[lane].schedule(controllers[lane].last_inertia_diag)
+                    loops[lane].schedule(laws.last_inertia_diag(r))
                     coef[r] = loops[lane].coefficients
                 else:
                     cmd[r] = out
@@ -142,6 +147,7 @@ def simulate_lanes(lanes: Sequence[Lane], progress: Callable[[float], None] | No
                 finish(lane, fault)
             keep = np.isin(before, batch.lanes)
             cmd, demand, has_loop, hist, coef = cmd[keep], demand[keep], has_loop[keep], hist[keep], coef[keep]
+            laws.drop(keep)
     if len(batch):
         rest = batch.lanes.copy()
         batch.retire(rest)
