@@ -9,10 +9,13 @@ machine's slow small LU. The result agrees with scipy to ~1e-13 relative (tests)
 `top_rows` / `expm_top_rows`: the same algorithm, bit for bit, for the plant's block matrices
 [[A dt, B dt], [0, 0]] (rows n: zero), any leading lane axes. Every power of such a matrix has
 zero bottom rows and each polynomial part c [0 I] ones, so only the top n rows are formed:
-top(X Y) = top(X) @ full(Y), the same dot products as the full product's first n rows (BLAS
-sums each element over the same k in the same order; tests/test_lanes.py checks bit equality
-on plant matrices). Each product and elementwise pass costs n/N of the full one (5/8 in torque
-mode). The plant (`plant.step_matrix`) and the lane batch both use it.
+top(X Y) = top(X) @ full(Y), the full product's first n rows; for a power (zero bottom rows)
+X[:, :n] @ top(Y), and for a squaring X[:, :n] @ X plus X's right block (the identity's term).
+Each drops only terms that are exactly zero or, added last, exactly the same: OpenBLAS sums
+each element over k in order, so the results are the full algorithm's bit for bit
+(tests/test_lanes.py checks it on plant matrices; a BLAS that reorders sums would fail it).
+Products cost 5/8 (powers, squarings: 25/64) of the full ones in torque mode, elementwise passes
+5/8. The plant (`plant.step_matrix`) and the lane batch both use it.
 """
 from __future__ import annotations
 
@@ -75,10 +78,9 @@ def expm_top_rows(m: np.ndarray, n: int, outer: np.ndarray, unscale: np.ndarray,
         eye_bottom = np.zeros((size - n, size))
         eye_bottom[:, n:] = np.eye(size - n)
         # full() operands: [top; bottom] with the bottom rows every power / polynomial part has
-        bufs = {name: np.zeros(lead + (size, size)) for name in ("b2", "inner", "r")}
+        bufs = {name: np.zeros(lead + (size, size)) for name in ("b2", "inner")}
         bufs["b2"][..., n:, :] = _TAYLOR[8] * eye_bottom
         bufs["inner"][..., n:, :] = _TAYLOR[4] * eye_bottom
-        bufs["r"][..., n:, :] = eye_bottom
         bufs["ident"] = np.eye(n, size)
         bufs["c4I"], bufs["c8I"] = _TAYLOR[4] * bufs["ident"], _TAYLOR[8] * bufs["ident"]
         if work is not None:
@@ -93,7 +95,7 @@ def expm_top_rows(m: np.ndarray, n: int, outer: np.ndarray, unscale: np.ndarray,
         a = a * (0.5**s)[..., None, None]
     c = _TAYLOR
     ident = bufs["ident"]
-    b2_full, inner_full, r_full = (bufs[k] for k in ("b2", "inner", "r"))
+    b2_full, inner_full = bufs["b2"], bufs["inner"]
     # powers: full(X) has zero bottom rows, so top(X Y) = X[:, :n] @ top(Y) (the same sums
     # without the trailing zero terms; bit for bit here, tested)
     a2 = a[..., :n] @ a
@@ -117,10 +119,17 @@ def expm_top_rows(m: np.ndarray, n: int, outer: np.ndarray, unscale: np.ndarray,
     np.add(b1, np.matmul(a4, b2_full, out=tmp), out=inner_full[..., :n, :])
     r = b0 + a4 @ inner_full
     for k in range(int(np.max(s)) if np.size(s) else 0):
-        r_full[..., :n, :] = r
         if lead == () or bool((s > k).all()):
-            r = r @ r_full
+            r = _square_top(r, n)
         else:
             idx = s > k
-            r[idx] = r[idx] @ r_full[idx]
+            r[idx] = _square_top(r[idx], n)
     return r * unscale[..., :n, :]
+
+
+def _square_top(r: np.ndarray, n: int) -> np.ndarray:
+    """top(R R) for R = [r; 0 I]: r[:, :n] @ r, plus r's own right block (the identity's term,
+    added last with the exact factor 1 as the full product's sum adds it: bit for bit, tested)."""
+    out = r[..., :n] @ r
+    out[..., n:] += r[..., n:]
+    return out
