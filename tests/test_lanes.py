@@ -164,7 +164,7 @@ def test_top_rows_exponential_equals_the_full_one_bit_for_bit(drives, rng, mode)
         blocks.append(block)
     blocks = np.array(blocks)
     expm = plant._expm
-    stacked = expm_top_rows(blocks, n, np.broadcast_to(expm._outer, blocks.shape), np.broadcast_to(expm._unscale, blocks.shape))
+    stacked = expm_top_rows(blocks[:, :n], np.broadcast_to(expm._outer, blocks.shape), np.broadcast_to(expm._unscale, blocks.shape))
     for block, top in zip(blocks, stacked):
-        assert np.array_equal(expm.top_rows(block, n), expm(block)[:n])
+        assert np.array_equal(expm.top_rows(block[:n]), expm(block)[:n])
         assert np.array_equal(top, expm(block)[:n])

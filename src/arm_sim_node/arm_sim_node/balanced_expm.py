@@ -62,16 +62,16 @@ class BalancedExpm:
             r = r @ r
         return r * self._unscale
 
-    def top_rows(self, m: np.ndarray, n: int) -> np.ndarray:
-        """exp(m)[:n] for m whose rows n: are zero; equals ``self(m)[:n]`` bit for bit."""
-        return expm_top_rows(m, n, self._outer, self._unscale, self._work)
+    def top_rows(self, top: np.ndarray) -> np.ndarray:
+        """exp(m)[:n] for m = [top; 0] (top n x N): ``self(m)[:n]`` bit for bit."""
+        return expm_top_rows(top, self._outer, self._unscale, self._work)
 
 
-def expm_top_rows(m: np.ndarray, n: int, outer: np.ndarray, unscale: np.ndarray, work: dict | None = None) -> np.ndarray:
-    """exp(m)[..., :n, :] for m (..., N, N) with m[..., n:, :] = 0, balanced by `outer` and
-    `unscale` (each lane's BalancedExpm scaling, broadcast to m's shape), each lane with its own
+def expm_top_rows(top: np.ndarray, outer: np.ndarray, unscale: np.ndarray, work: dict | None = None) -> np.ndarray:
+    """exp(m)[..., :n, :] for m = [top; 0], top (..., n, N), balanced by `outer` and `unscale`
+    (each lane's BalancedExpm scaling, N x N, broadcast over the lanes), each lane with its own
     squaring count: `BalancedExpm.__call__` lane by lane, top rows only. `work` caches buffers."""
-    lead, size = m.shape[:-2], m.shape[-1]
+    lead, (n, size) = top.shape[:-2], top.shape[-2:]
     key = (lead, n, size)
     bufs = None if work is None else work.get(key)
     if bufs is None:
@@ -85,7 +85,7 @@ def expm_top_rows(m: np.ndarray, n: int, outer: np.ndarray, unscale: np.ndarray,
         bufs["c4I"], bufs["c8I"] = _TAYLOR[4] * bufs["ident"], _TAYLOR[8] * bufs["ident"]
         if work is not None:
             work[key] = bufs
-    a = m[..., :n, :] * outer[..., :n, :]
+    a = top * outer[..., :n, :]
     norm = np.abs(a).sum(axis=-2).max(axis=-1)
     s = np.array([_squarings(x) for x in np.ravel(norm)], dtype=int).reshape(np.shape(norm))
     if lead == ():

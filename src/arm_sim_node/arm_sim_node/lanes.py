@@ -77,6 +77,8 @@ class PlantLanes:
             "dac_lsb": np.array([no_dac if p._dac_lsb is None else p._dac_lsb for p in plants]),
             "resolver_lsb": np.array([[p.config.resolver_lsb_rad] for p in plants]),
             "bound": np.array([p._cmd_bound for p in plants]),
+            "q_min": np.array([p.limits.q_min for p in plants]),
+            "q_max": np.array([p.limits.q_max for p in plants]),
             "mid": np.array([p._state_mid for p in plants]),
             "half": np.array([p._state_half for p in plants]),
             "step": np.array([p._step_matrix for p in plants]),
@@ -134,9 +136,8 @@ class PlantLanes:
         whose target leaves its joint range latches its plant's fault; like a single plant it
         then only counts ticks, and leaves the batch at the next `step`."""
         q_target = np.asarray(q_target, dtype=float)
-        lo = np.array([self.plants[lane].limits.q_min for lane in self.lanes])
-        hi = np.array([self.plants[lane].limits.q_max for lane in self.lanes])
-        ok = ((q_target >= lo) & (q_target <= hi)).all(axis=1)  # NaN fails
+        rows = self._rows
+        ok = ((q_target >= rows["q_min"]) & (q_target <= rows["q_max"])).all(axis=1)  # NaN fails
         out = []
         for r in np.flatnonzero(~ok):
             lane = int(self.lanes[r])
@@ -226,13 +227,13 @@ class PlantLanes:
         a_mat, b_mat = frozen_matrices(rows["a_const"], rows["b_const"], rows["link_x"], rows["link_u"], self._qd_rows, minv)
         rows["step"] = step_matrix(a_mat, b_mat, rows["ts_x"], rows["ts_u"], self._dt, self._exp)
 
-    def _exp(self, blocks: np.ndarray, n: int) -> np.ndarray:
+    def _exp(self, tops: np.ndarray) -> np.ndarray:
         """[Phi Gamma] of every lane: `expm_top_rows` (each lane's own balancing and squarings,
         bit for bit its plant's) over chunks of EXPM_CHUNK lanes."""
-        rows, out = self._rows, np.empty(blocks.shape[:-2] + (n, blocks.shape[-1]))
-        for lo in range(0, blocks.shape[0], EXPM_CHUNK):
+        rows, out = self._rows, np.empty_like(tops)
+        for lo in range(0, tops.shape[0], EXPM_CHUNK):
             hi = lo + EXPM_CHUNK
-            out[lo:hi] = expm_top_rows(blocks[lo:hi], n, rows["expm_outer"][lo:hi], rows["expm_unscale"][lo:hi], self._expm_work)
+            out[lo:hi] = expm_top_rows(tops[lo:hi], rows["expm_outer"][lo:hi], rows["expm_unscale"][lo:hi], self._expm_work)
         return out
 
     def _bias(self, x: np.ndarray) -> np.ndarray:

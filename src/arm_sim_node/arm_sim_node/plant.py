@@ -57,12 +57,11 @@ symmetric = symmetric_from_upper  # M^-1 from computeMinverse's upper triangle, 
 def step_matrix(a_mat, b_mat, ts_x, ts_u, dt_s: float, expm) -> np.ndarray:
     """The tick's [x_{k+1}; Ts_{k+1}] = S [x_k; u_k] by exact discretisation, any leading lane
     axes: S = [Phi Gamma; ts_x [Phi Gamma] + [0 ts_u]], [Phi Gamma] the first n rows of
-    expm([[A dt, B dt], [0, 0]]) (`expm(blocks, n)` gives them lane by lane, BalancedExpm.top_rows)."""
+    expm([[A dt, B dt], [0, 0]]) (`expm(top)` gives them from the top rows [A dt, B dt], lane by
+    lane: BalancedExpm.top_rows)."""
     n = a_mat.shape[-1]
-    block = np.zeros(a_mat.shape[:-2] + (n + N_INPUTS, n + N_INPUTS))
-    block[..., :n, :n] = a_mat * dt_s
-    block[..., :n, n:] = b_mat * dt_s
-    transition = expm(block, n)  # [Phi, Gamma]: the exponential's first n rows
+    top = np.concatenate([a_mat * dt_s, b_mat * dt_s], axis=-1)  # the block's nonzero rows
+    transition = expm(top)  # [Phi, Gamma]: the exponential's first n rows
     ts_rows = ts_x @ transition
     ts_rows[..., n:] += ts_u
     return np.concatenate([transition, ts_rows], axis=-2)
@@ -264,10 +263,11 @@ class FlexibleArmPlant:
         a_mat, b_mat = self.stack.matrices(minv)
         self._step_matrix = step_matrix(a_mat, b_mat, self.stack.ts_x, self.stack.ts_u, self.config.dt_s, self._exp)
 
-    def _exp(self, block: np.ndarray, n: int) -> np.ndarray:
-        if self._expm is None:
-            self._expm = BalancedExpm(block)
-        return self._expm.top_rows(block, n)
+    def _exp(self, top: np.ndarray) -> np.ndarray:
+        if self._expm is None:  # balanced once, on the first block of this mode
+            n, size = top.shape
+            self._expm = BalancedExpm(np.vstack([top, np.zeros((size - n, size))]))
+        return self._expm.top_rows(top)
 
     # ----------------------------------------------------------------- stepping
     def step(self, cmd: np.ndarray) -> Fault | None:
