@@ -77,9 +77,10 @@ class ControllerLanes:
                                          rows["motor_damping"][r], qd[r])
         return out
 
-    def last_inertia_diag(self, row: int) -> np.ndarray:
-        """diag M^(q) (kg m^2) of the row's last update, as MotionController.last_inertia_diag."""
-        return self._rows["inertia_diag"][row].copy()
+    @property
+    def inertia_diag(self) -> np.ndarray:
+        """diag M^(q) (kg m^2) of every row's last update, as MotionController.last_inertia_diag."""
+        return self._rows["inertia_diag"].copy()
 
     def write_back(self, row: int) -> MotionController:
         """The row's controller with the lanes' state (its differences, last inertia diagonal)."""

@@ -34,7 +34,7 @@ from arm_sim_node.plant import Measurement
 from ct_controller_node.lanes import ControllerLanes
 from ct_controller_node.control_laws import ControllerGains
 from rrc_description.drive_params import DriveSet, load_drives
-from torque_loop_node.discrete_loop import loop_tick
+from torque_loop_node.discrete_loop import loop_tick, schedule_design
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 
@@ -97,6 +97,10 @@ def simulate_lanes(lanes: Sequence[Lane], progress: Callable[[float], None] | No
     has_loop = np.array([loop is not None for loop in loops])
     hist = np.array([loop._hist if loop is not None else np.zeros((7, 12)) for loop in loops])
     coef = np.array([loop.coefficients if loop is not None else np.zeros((7, 12)) for loop in loops])
+    # the 1 kHz loops' design polynomials, one row per lane (a0, a1, b0, b1 (7, 5), A0 Am, A0 Bm')
+    unit = next((loop.design_polynomials for loop in loops if loop is not None), None)
+    # (rows without a loop carry a copy of one that exists; they are never scheduled)
+    design = [np.array([(unit if loop is None else loop.design_polynomials)[k] for loop in loops]) for k in range(6)] if unit else []
     logs = [RunLog() for _ in lanes]
     results: list[RunResult | None] = [None] * len(lanes)
     wall0 = time.perf_counter()
@@ -113,6 +117,7 @@ def simulate_lanes(lanes: Sequence[Lane], progress: Callable[[float], None] | No
                 finish(int(lane), None)
             keep = np.isin(before, batch.lanes)
             cmd, demand, has_loop, hist, coef = cmd[keep], demand[keep], has_loop[keep], hist[keep], coef[keep]
+            design = [d[keep] for d in design]
             laws.drop(keep)
         if not len(batch):
             break
@@ -121,15 +126,13 @@ def simulate_lanes(lanes: Sequence[Lane], progress: Callable[[float], None] | No
             q_d = np.array([np.asarray(lanes[lane].desired(t), dtype=float) for lane in batch.lanes])
             batch.check_targets(q_d)  # latches a fault for a target beyond the joint limits
             outs = laws.update(q_d, q, qd)
+            if has_loop.any():
+                rows = np.flatnonzero(has_loop)
+                demand[rows] = outs[rows]
+                coef[rows] = _schedule(laws.inertia_diag[rows], [design[k][rows] for k in range(6)], [loops[lane] for lane in batch.lanes[rows]])
+            cmd[~has_loop] = outs[~has_loop]
             for r, lane in enumerate(batch.lanes):
-                out = outs[r]
-                if has_loop[r]:
-                    demand[r] = out
-                    loops[lane].schedule(laws.last_inertia_diag(r))
-                    coef[r] = loops[lane].coefficients
-                else:
-                    cmd[r] = out
-                _record(logs[lane], Measurement(t, q[r], qd[r], ts[r]), q_d[r], out)
+                _record(logs[lane], Measurement(t, q[r], qd[r], ts[r]), q_d[r], outs[r])
             if progress is not None and k % (ticks_per_control * 40) == 0:
                 progress(k / n_ticks.max())
         if has_loop.any():
@@ -147,6 +150,7 @@ def simulate_lanes(lanes: Sequence[Lane], progress: Callable[[float], None] | No
                 finish(lane, fault)
             keep = np.isin(before, batch.lanes)
             cmd, demand, has_loop, hist, coef = cmd[keep], demand[keep], has_loop[keep], hist[keep], coef[keep]
+            design = [d[keep] for d in design]
             laws.drop(keep)
     if len(batch):
         rest = batch.lanes.copy()
@@ -154,6 +158,17 @@ def simulate_lanes(lanes: Sequence[Lane], progress: Callable[[float], None] | No
         for lane in rest:
             finish(int(lane), None)
     return results  # type: ignore[return-value]
+
+
+def _schedule(jl: np.ndarray, design: list, loops: list) -> np.ndarray:
+    """`DiscreteModelFollowingLoop.schedule` of every 1 kHz-loop lane at once (discrete_loop.
+    schedule_design on stacked rows); a lane it would refuse raises its own loop's DesignError."""
+    a0, a1, b0, b1, target, t_unit = design
+    _, _, _, coef, cond = schedule_design(a0, a1, b0, b1, target[:, None, :], t_unit[:, None, :], jl)
+    good = (np.isfinite(jl) & (jl > 0.0) & np.isfinite(cond) & (cond < 1e13)).all(axis=1)
+    for r in np.flatnonzero(~good):
+        loops[r].schedule(jl[r])  # raises, naming the joint, as the single run does
+    return coef
 
 
 def simulate_batch(lanes: Sequence[Lane], max_lanes: int = MAX_LANES) -> list[RunResult]:

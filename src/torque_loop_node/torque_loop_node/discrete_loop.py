@@ -56,36 +56,17 @@ class DiscreteModelFollowingLoop:
         jl = np.asarray(jl, dtype=float)
         if jl.shape != (NJ,) or not np.all(np.isfinite(jl)) or np.any(jl <= 0.0):
             raise DesignError(f"link inertias must be 7 positive finite values, got {jl!r}")
-        az = self._a0 + jl[:, None] * self._a1
-        bz = self._b0 + jl[:, None] * self._b1
-        # B = b_lead (z + 1) B+: synthetic division by (z + 1), all joints at once
-        quotient = np.empty((NJ, 4))
-        quotient[:, 0] = bz[:, 0]
-        for k in range(1, 4):
-            quotient[:, k] = bz[:, k] - quotient[:, k - 1]
-        b_lead = quotient[:, 0]
-        b_plus = quotient / b_lead[:, None]
-        # Sylvester matrices of A R' + b_lead (z + 1) S = A0 Am, deg R' = 0, deg S = 3
-        # (the batched form of pole_placement.sylvester_matrix(az, b_lead (z + 1), 0, 3)).
-        syl = np.zeros((NJ, 5, 5))
-        syl[:, :, 0] = az
-        for k in range(4):
-            syl[:, k, 1 + k] = b_lead
-            syl[:, k + 1, 1 + k] = b_lead
-        scale = np.linalg.norm(syl, axis=1, keepdims=True)
-        scaled = syl / scale
-        cond = np.linalg.cond(scaled)
+        r, s, t, coef, cond = schedule_design(self._a0, self._a1, self._b0, self._b1, self._target, self._t_unit, jl)
         if not np.all(np.isfinite(cond) & (cond < 1e13)):
             j = int(np.argmax(np.where(np.isfinite(cond), cond, np.inf)))
             raise DesignError(f"{self.drives[j].name}: Sylvester matrix singular at Jl={jl[j]:g} kg m^2 (condition {cond[j]:.3g})")
-        sol = np.linalg.solve(scaled, np.broadcast_to(self._target, (NJ, 5))[..., None])[..., 0] / scale[:, 0, :]
-        r_prime, s = sol[:, 0], sol[:, 1:]
-        self.R = r_prime[:, None] * b_plus
-        self.S = s
-        self.T = self._t_unit[None, :] / b_lead[:, None]
+        self.R, self.S, self.T, self._coef = r, s, t, coef
         self.jl = jl
-        r0 = self.R[:, :1]
-        self._coef = np.hstack([self.T, -self.S, np.zeros((NJ, 1)), -self.R[:, 1:]]) / r0
+
+    @property
+    def design_polynomials(self) -> tuple[np.ndarray, ...]:
+        """(a0, a1, b0, b1, A0 Am, A0 Bm') of `schedule_design`: what a lane batch stacks."""
+        return self._a0, self._a1, self._b0, self._b1, self._target, self._t_unit
 
     @property
     def coefficients(self) -> np.ndarray:
@@ -107,6 +88,39 @@ class DiscreteModelFollowingLoop:
     def update(self, td: np.ndarray, ts: np.ndarray) -> np.ndarray:
         """One 1 kHz tick: new Td and sampled Ts (N m) in, Tc (N m) out."""
         return loop_tick(self._hist, self._coef, td, ts)
+
+
+def schedule_design(a0, a1, b0, b1, target, t_unit, jl):
+    """R, S, T (..., 7, 4), the loop's coefficients (..., 7, 12) and each Sylvester matrix's
+    condition (..., 7) for link inertias jl (..., 7) kg m^2, any leading lane axes (a0..b1
+    (..., 7, 5) the Tustin images of A and B as a0 + Jl a1, b0 + Jl b1; target A0 Am, t_unit
+    A0 Bm'). `DiscreteModelFollowingLoop.schedule` is the one-lane case and checks cond."""
+    az = a0 + jl[..., None] * a1
+    bz = b0 + jl[..., None] * b1
+    # B = b_lead (z + 1) B+: synthetic division by (z + 1), all joints at once
+    quotient = np.empty(bz.shape[:-1] + (4,))
+    quotient[..., 0] = bz[..., 0]
+    for k in range(1, 4):
+        quotient[..., k] = bz[..., k] - quotient[..., k - 1]
+    b_lead = quotient[..., 0]
+    b_plus = quotient / b_lead[..., None]
+    # Sylvester matrices of A R' + b_lead (z + 1) S = A0 Am, deg R' = 0, deg S = 3
+    # (the batched form of pole_placement.sylvester_matrix(az, b_lead (z + 1), 0, 3)).
+    syl = np.zeros(az.shape[:-1] + (5, 5))
+    syl[..., :, 0] = az
+    for k in range(4):
+        syl[..., k, 1 + k] = b_lead
+        syl[..., k + 1, 1 + k] = b_lead
+    scale = np.linalg.norm(syl, axis=-2, keepdims=True)
+    scaled = syl / scale
+    cond = np.linalg.cond(scaled)
+    sol = np.linalg.solve(scaled, np.broadcast_to(target, az.shape[:-1] + (5,))[..., None])[..., 0] / scale[..., 0, :]
+    r_prime, s = sol[..., 0], sol[..., 1:]
+    r = r_prime[..., None] * b_plus
+    t = t_unit / b_lead[..., None]
+    r0 = r[..., :1]
+    coef = np.concatenate([t, -s, np.zeros(r.shape[:-1] + (1,)), -r[..., 1:]], axis=-1) / r0
+    return r, s, t, coef, cond
 
 
 def loop_tick(hist: np.ndarray, coef: np.ndarray, td: np.ndarray, ts: np.ndarray) -> np.ndarray:
