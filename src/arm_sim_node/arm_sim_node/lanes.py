@@ -239,9 +239,9 @@ class PlantLanes:
     def _bias(self, x: np.ndarray) -> np.ndarray:
         """h(q, q') (N m) of every active lane, by its own plant's model and call.
 
-        Per lane, not `pin.rneaInParallel` (0.9 us a lane against ~2 us here): that RNEA sums in
+        Per lane, not `pin.rneaInParallel` (0.9 us a lane against 1.5 us here): that RNEA sums in
         another order (~1e-13 N m apart), and a quantised lane (DAC, resolvers) turns such a
-        difference into a different rounding step and a run apart by up to 4 mm (tried); per
+        difference into a different rounding step (tried: commands 3.9 N m apart, L2(T) 0.1%); per
         lane, every lane equals its single run bit for bit, whatever the batch it runs in."""
         return np.array([pin.nonLinearEffects(p.model, p.data, q, v) for p, q, v in zip(self._active_plants, x[:, :7], x[:, 7:14])])
 
