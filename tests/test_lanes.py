@@ -84,9 +84,9 @@ def test_simulate_batch_groups_by_mode_and_rate_and_keeps_the_order(drives):
 
 
 def test_a_faulted_lane_stops_with_its_fault_and_the_others_go_on(drives):
-    """A target beyond joint 7's limit at 0.2 s, a command beyond its bound at 0.1 s (absurd
-    gains on a step), an arm that starts far from its target (trips in its state or command),
-    and a healthy lane: each ends as its single run does, the healthy one at its full duration."""
+    """A target beyond joint 7's limit at 0.2 s (the target check), absurd gains (a command
+    beyond its bound, 75 ms), an arm started past joint 6's limit (its state, first tick) and a
+    healthy lane: each ends as its single run does, the healthy one at its full duration."""
     beyond = lambda t: POSE + (t >= 0.2) * np.array([0, 0, 0, 0, 0, 0, JOINT_7_BEYOND - POSE[6]])  # noqa: E731
     step = lambda t: POSE + (t >= 0.1) * 0.2  # noqa: E731
     ect = SCHEMES["ect"].gains
@@ -102,6 +102,7 @@ def test_a_faulted_lane_stops_with_its_fault_and_the_others_go_on(drives):
     assert [r.fault is not None for r in batched] == [True, True, True, False]
     assert batched[0].fault.limit == "desired joint angle"
     assert batched[1].fault.limit.startswith("commanded")
+    assert batched[2].fault.limit == "joint angle"
     assert batched[3].sim_time_s == pytest.approx(0.5)
 
 
