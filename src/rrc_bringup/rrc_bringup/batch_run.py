@@ -75,8 +75,11 @@ def group_key(lane: Lane) -> tuple:
     return (scheme.plant_mode, cfg.dt_s, cfg.inertia_refresh_s, (lane.gains or scheme.gains).hc_s)
 
 
-def simulate_lanes(lanes: Sequence[Lane], progress: Callable[[float], None] | None = None) -> list[RunResult]:
-    """Run one batch of lanes sharing `group_key`; one RunResult per lane, in order."""
+def simulate_lanes(lanes: Sequence[Lane], progress: Callable[[float], None] | None = None,
+                   clock: Callable[[], float] = time.perf_counter) -> list[RunResult]:
+    """Run one batch of lanes sharing `group_key`; one RunResult per lane, in order.
+    `clock` times the tick loop for wall_time_s (time.process_time: this process's CPU time,
+    the figure that holds on a shared host)."""
     if not lanes:
         return []
     keys = {group_key(lane) for lane in lanes}
@@ -103,10 +106,10 @@ def simulate_lanes(lanes: Sequence[Lane], progress: Callable[[float], None] | No
     design = [np.array([(unit if loop is None else loop.design_polynomials)[k] for loop in loops]) for k in range(6)] if unit else []
     logs = [RunLog() for _ in lanes]
     results: list[RunResult | None] = [None] * len(lanes)
-    wall0 = time.perf_counter()
+    wall0 = clock()
 
     def finish(lane: int, fault) -> None:
-        results[lane] = RunResult(schemes[lane].name, logs[lane].arrays(), fault, plants[lane].t, time.perf_counter() - wall0)
+        results[lane] = RunResult(schemes[lane].name, logs[lane].arrays(), fault, plants[lane].t, clock() - wall0)
 
     for k in range(int(n_ticks.max())):
         done = batch.lanes[n_ticks[batch.lanes] <= k]

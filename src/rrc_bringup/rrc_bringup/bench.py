@@ -6,8 +6,9 @@ scheme, the model-following ones included, holds without a fault); rhs_us: one e
 the continuous model's right-hand side (``plant_reference.continuous_rhs``), microseconds;
 batch_rtf: {lanes: aggregate real-time factor} of K lanes of one scheme in one process
 (``batch_run.simulate_lanes``: K x simulated seconds per wall second of the tick loop, build and
-start excluded as in closed_loop_rtf), with batch_cpu_share (process CPU / wall time of each
-batch: below 1 means the host's other load took the core) and the load average.
+start excluded as in closed_loop_rtf); batch_cpu_rtf: the same per second of this process's CPU
+time (a second run; what holds on a shared host), batch_cpu_share (process CPU / wall time of
+the wall-timed batch: below 1 means the host's other load took the core) and the load average.
 One process, one core (BLAS single-threaded).
 """
 from __future__ import annotations
@@ -61,17 +62,18 @@ def batch_rtf(lane_counts=BATCH_LANES, duration_s: float = 5.0, scheme: str = "e
     from .batch_run import Lane, simulate_lanes
 
     drives = load_drives()
-    rtf, share = {}, {}
+    rtf, cpu_rtf, share = {}, {}, {}
     for k in lane_counts:
         if progress:
             progress(f"batch {scheme} x {k}")
-        lanes = [Lane(scheme, ArmSetup(drives), lambda t: BENCH_POSE, duration_s) for _ in range(k)]
-        cpu0, wall0 = time.process_time(), time.perf_counter()
-        results = simulate_lanes(lanes)
-        loop_wall = max(r.wall_time_s for r in results)
-        rtf[str(k)] = sum(r.sim_time_s for r in results) / loop_wall
-        share[str(k)] = (time.process_time() - cpu0) / (time.perf_counter() - wall0)
-    return {"batch_rtf": rtf, "batch_cpu_share": share, "batch_scheme": scheme}
+        for clock, table in ((time.perf_counter, rtf), (time.process_time, cpu_rtf)):
+            lanes = [Lane(scheme, ArmSetup(drives), lambda t: BENCH_POSE, duration_s) for _ in range(k)]
+            cpu0, wall0 = time.process_time(), time.perf_counter()
+            results = simulate_lanes(lanes, clock=clock)
+            table[str(k)] = sum(r.sim_time_s for r in results) / max(r.wall_time_s for r in results)
+            if clock is time.perf_counter:
+                share[str(k)] = (time.process_time() - cpu0) / (time.perf_counter() - wall0)
+    return {"batch_rtf": rtf, "batch_cpu_rtf": cpu_rtf, "batch_cpu_share": share, "batch_scheme": scheme}
 
 
 def run_bench(duration_s: float = 5.0, progress=None, lane_counts=None, batch_scheme: str = "ect") -> dict:

@@ -69,7 +69,8 @@ def cmd_bench(args) -> int:
         print(f"rhs_us               {result['rhs_us']:8.1f} us per continuous right-hand side")
         for k, v in result.get("batch_rtf", {}).items():
             share = result["batch_cpu_share"][k]
-            print(f"batch_rtf.{k:<11}{v:8.1f} x real time, {k} {result['batch_scheme']} lanes in one process (cpu share {share:.2f})")
+            print(f"batch_rtf.{k:<11}{v:8.1f} x real time, {k} {result['batch_scheme']} lanes in one process (cpu share {share:.2f}; "
+                  f"{result['batch_cpu_rtf'][k]:.1f} x per CPU second)")
     _emit_json(result, args.json)
     return 0
 
