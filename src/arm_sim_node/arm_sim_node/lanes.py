@@ -94,6 +94,7 @@ class PlantLanes:
         self._expm_work: dict = {}
         self._qd_rows = p0.stack._qd_rows
         self._active_plants = list(self.plants)
+        self._any_dac = bool(self._rows["has_dac"].any())
         self._maybe_latched = False
         self._z = np.zeros((0, self._n + N_INPUTS))
 
@@ -157,13 +158,11 @@ class PlantLanes:
         if cmd.shape != (len(self.lanes), 7):
             raise ValueError(f"commands must be {len(self.lanes)} x 7, got {cmd.shape}")
         ok = (np.abs(cmd) <= rows["bound"]).all(axis=1)  # NaN fails
-        if self._maybe_latched:  # check_targets tripped, or a caller held a plant (plant(lane))
+        stopped = []
+        if self._maybe_latched or not ok.all():
+            # check_targets tripped, a caller held a plant (plant(lane)), or a command is bad
             latched = np.array([p.fault is not None for p in self._active_plants])
             self._maybe_latched = False
-        else:
-            latched = np.zeros(len(self.lanes), dtype=bool)
-        stopped = []
-        if not ok.all() or latched.any():
             # handed to the plant itself: a bad command trips it (the single run's fault and
             # time), a lane that latched a fault between ticks only advances its clock
             handed = [int(r) for r in np.flatnonzero(~ok | latched)]
@@ -176,12 +175,11 @@ class PlantLanes:
             keep[handed] = False
             cmd = cmd[keep]
             self._drop(handed)
-        if rows is not self._rows:
             rows = self._rows
         if not len(self.lanes):
             self._advance()
             return stopped
-        if rows["has_dac"].any():
+        if self._any_dac:
             cmd = np.where(rows["has_dac"][:, None], quantise(cmd, rows["dac_lsb"]), cmd)
         if self._tick % self._refresh_every == 0:
             self._refresh()
@@ -261,3 +259,4 @@ class PlantLanes:
         self.lanes = self.lanes[keep]
         self._rows = {k: v[keep] for k, v in self._rows.items()}
         self._active_plants = [self.plants[lane] for lane in self.lanes]
+        self._any_dac = bool(self._rows["has_dac"].any())
