@@ -19,7 +19,8 @@ API (`sweep` runs it inside each worker):
   batches of at most max_lanes; results in the order given.
 - `run_iso_batch(items, repetitions=5)`: `iso_run.run_iso` for every (controller, case).
 A lane that faults stops there (its RunResult holds the fault and the log up to it, like a
-single run's); the others go on. `wall_time_s` of every result is its batch's wall time.
+single run's); the others go on. `wall_time_s` of a result is its batch's tick-loop time up to
+that lane's end (`clock`, default wall time).
 """
 from __future__ import annotations
 
@@ -132,7 +133,7 @@ def simulate_lanes(lanes: Sequence[Lane], progress: Callable[[float], None] | No
             if has_loop.any():
                 rows = np.flatnonzero(has_loop)
                 demand[rows] = outs[rows]
-                coef[rows] = _schedule(laws.inertia_diag[rows], [design[k][rows] for k in range(6)], [loops[lane] for lane in batch.lanes[rows]])
+                coef[rows] = _schedule(laws.inertia_diag[rows], [d[rows] for d in design], [loops[lane] for lane in batch.lanes[rows]])
             cmd[~has_loop] = outs[~has_loop]
             for r, lane in enumerate(batch.lanes):
                 _record(logs[lane], Measurement(t, q[r], qd[r], ts[r]), q_d[r], outs[r])
