@@ -22,7 +22,7 @@ import pinocchio as pin
 
 from rrc_description.drive_params import DriveSet
 from rrc_description.payload import Payload
-from rrc_description.robot_model import build_model, inertia_matrix, tool_pose
+from rrc_description.robot_model import build_model, inertia_matrix, symmetric_from_upper, tool_pose
 from rrc_control.case import model_drives, payload_of, real_drives
 from rrc_control.drive_tf import disturbance_scale
 from rrc_control.model_following import CTCMF_BASELINE, ModelFollowingSpec, continuous_design
@@ -32,6 +32,46 @@ from .balanced_expm import BalancedExpm
 from .analog_model import BIAS_LINK, CMD, N_INPUTS, AnalogStack, miso_realisation
 from .safety import Fault, SafetyLimits
 
+
+
+# The per-tick formulas of `FlexibleArmPlant.step`, written once for any leading lane axes: the
+# single plant calls them on (7,) vectors, `lanes.PlantLanes` on (lanes, 7) arrays.
+def quantise(value: np.ndarray, lsb: np.ndarray | float) -> np.ndarray:
+    """A DAC's or resolver's output for `value`, steps of `lsb` (same unit)."""
+    return np.round(value / lsb) * lsb
+
+
+def bias_input(h: np.ndarray, h_prev: np.ndarray, disturbance: np.ndarray) -> np.ndarray:
+    """Link bias input of one tick (N m): -h held at its extrapolated mid-tick value (second
+    order in dt), the tick-average of h_k + (t - t_k)(h_k - h_{k-1})/dt, plus the disturbance."""
+    return disturbance - 1.5 * h + 0.5 * h_prev
+
+
+def refresh_configuration(x: np.ndarray, window_s: float) -> np.ndarray:
+    """q (rad) at which M(q) is frozen for the next window: the configuration predicted for its
+    middle (second order in the window length instead of first); x (..., n) plant states."""
+    return x[..., 0:7] + 0.5 * window_s * x[..., 7:14]
+
+
+symmetric = symmetric_from_upper  # M^-1 from computeMinverse's upper triangle, (..., 7, 7)
+
+
+def step_matrix(a_mat, b_mat, ts_x, ts_u, dt_s: float, expm) -> np.ndarray:
+    """The tick's [x_{k+1}; Ts_{k+1}] = S [x_k; u_k] by exact discretisation, any leading lane
+    axes: S = [Phi Gamma; ts_x [Phi Gamma] + [0 ts_u]], [Phi Gamma] the first n rows of
+    expm([[A dt, B dt], [0, 0]]) (`expm(top)` gives them from the top rows [A dt, B dt], lane by
+    lane: BalancedExpm.top_rows)."""
+    n = a_mat.shape[-1]
+    top = np.concatenate([a_mat * dt_s, b_mat * dt_s], axis=-1)  # the block's nonzero rows
+    transition = expm(top)  # [Phi, Gamma]: the exponential's first n rows
+    ts_rows = ts_x @ transition
+    ts_rows[..., n:] += ts_u
+    return np.concatenate([transition, ts_rows], axis=-2)
+
+
+def coulomb_input(coulomb: np.ndarray, gd: np.ndarray, smoothing_rad_s: float) -> np.ndarray:
+    """Gear-side Coulomb friction (N m), smoothed as tanh(gd / w) and held over the tick."""
+    return -coulomb * np.tanh(gd / smoothing_rad_s)
 
 
 @dataclass(frozen=True)
@@ -220,24 +260,16 @@ class FlexibleArmPlant:
         return cmd
 
     def _discretise(self) -> None:
-        # M(q) frozen at the configuration predicted for the middle of the refresh window
-        # (second order in the window length instead of first).
-        window = self._refresh_every * self.config.dt_s
-        q = self.x[self.layout.q] + 0.5 * window * self.x[self.layout.qd]
-        minv = pin.computeMinverse(self.model, self.data, q)
-        minv = np.triu(minv) + np.triu(minv, 1).T
+        q = refresh_configuration(self.x, self._refresh_every * self.config.dt_s)
+        minv = symmetric(pin.computeMinverse(self.model, self.data, q))
         a_mat, b_mat = self.stack.matrices(minv)
-        n = a_mat.shape[0]
-        block = np.zeros((n + N_INPUTS, n + N_INPUTS))
-        block[:n, :n] = a_mat * self.config.dt_s
-        block[:n, n:] = b_mat * self.config.dt_s
-        if self._expm is None:
-            self._expm = BalancedExpm(block)
-        e = self._expm(block)
-        transition = e[:n, :]  # [Phi, Gamma]
-        ts_rows = self.stack.ts_x @ transition
-        ts_rows[:, n:] += self.stack.ts_u
-        self._step_matrix = np.vstack([transition, ts_rows])
+        self._step_matrix = step_matrix(a_mat, b_mat, self.stack.ts_x, self.stack.ts_u, self.config.dt_s, self._exp)
+
+    def _exp(self, top: np.ndarray) -> np.ndarray:
+        if self._expm is None:  # balanced once, on the first block of this mode
+            n, size = top.shape
+            self._expm = BalancedExpm(np.vstack([top, np.zeros((size - n, size))]))
+        return self._expm.top_rows(top)
 
     # ----------------------------------------------------------------- stepping
     def step(self, cmd: np.ndarray) -> Fault | None:
@@ -250,20 +282,18 @@ class FlexibleArmPlant:
         if cmd.shape != (7,) or not (np.abs(cmd) <= self._cmd_bound).all():
             return self.trip(self.limits.check_command(self.t, cmd, self._kind))
         if self._dac_lsb is not None:
-            cmd = np.round(cmd / self._dac_lsb) * self._dac_lsb
+            cmd = quantise(cmd, self._dac_lsb)
         if self._tick % self._refresh_every == 0:
             self._discretise()
         x, z = self.x, self._z
         n = x.shape[0]
         z[:n] = x
         z[n:n + 7] = cmd
-        # -h held over the tick at its extrapolated mid-tick value (second order in dt):
-        # the tick-average of h_k + (t - t_k)(h_k - h_{k-1})/dt.
         h = pin.nonLinearEffects(self.model, self.data, x[:7], x[7:14])
-        z[n + 7:n + 14] = self.link_disturbance - 1.5 * h + 0.5 * self._h_prev
+        z[n + 7:n + 14] = bias_input(h, self._h_prev, self.link_disturbance)
         self._h_prev = h.copy()
         if self._friction_on:
-            z[n + 14:] = -self._coulomb * np.tanh(x[21:28] / self.config.coulomb_smoothing_rad_s)
+            z[n + 14:] = coulomb_input(self._coulomb, x[21:28], self.config.coulomb_smoothing_rad_s)
         out = self._step_matrix @ z          # [x_{k+1}; Ts_{k+1}] in one product
         self.x = out[:n]
         self._ts = out[n:]
@@ -309,7 +339,7 @@ class FlexibleArmPlant:
         q = self.x[:7].copy()
         lsb = self.config.resolver_lsb_rad
         if lsb > 0.0:
-            q = np.round(q / lsb) * lsb
+            q = quantise(q, lsb)
         return Measurement(self.t, q, self.x[7:14].copy(), self.transducer_torque())
 
     def tool_pose(self) -> pin.SE3:

@@ -93,16 +93,8 @@ def simulate(
     1 ms tick: the measurement at its start and the command held over it (what /joint_states
     and the command topic carry; rrc_control.identification reads them)."""
     scheme = SCHEMES[scheme] if isinstance(scheme, str) else scheme
-    plant, controller, loop = build(scheme, setup, gains)
-    schedule = TickSchedule.of(scheme, controller.period_s, plant.config.dt_s)  # the graph's pacers step the same
-    n_ticks = schedule.ticks(duration_s)
-    q0 = np.asarray(desired(0.0), dtype=float)
-    cmd = plant.reset(q0 if q_start is None else np.asarray(q_start, dtype=float))
-    controller.hand_over(0, q0)  # nothing heard before the run: at rest at q_d(0)
+    plant, controller, loop, cmd, schedule, n_ticks = start(scheme, setup, desired, duration_s, gains, q_start)
     demand = None
-    if loop is not None:
-        loop.schedule(np.diag(_inertia(controller, q0)))
-        cmd = loop.hand_over(plant.transducer_torque())
     log = RunLog()
     wall0 = time.perf_counter()
     for k in range(n_ticks):
@@ -127,6 +119,21 @@ def simulate(
         if plant.fault is not None:
             break
     return RunResult(scheme.name, log.arrays(), plant.fault, plant.t, time.perf_counter() - wall0)
+
+
+def start(scheme: Scheme, setup: ArmSetup, desired: DesiredSource, duration_s: float,
+          gains: ControllerGains | None = None, q_start: np.ndarray | None = None):
+    """The blocks of one run at t = 0, as `simulate` starts them (the lane batch too):
+    (plant, controller, loop or None, the command held at t = 0, the tick schedule, ticks)."""
+    plant, controller, loop = build(scheme, setup, gains)
+    schedule = TickSchedule.of(scheme, controller.period_s, plant.config.dt_s)  # the graph's pacers step the same
+    q0 = np.asarray(desired(0.0), dtype=float)
+    cmd = plant.reset(q0 if q_start is None else np.asarray(q_start, dtype=float))
+    controller.hand_over(0, q0)  # nothing heard before the run: at rest at q_d(0)
+    if loop is not None:
+        loop.schedule(np.diag(_inertia(controller, q0)))
+        cmd = loop.hand_over(plant.transducer_torque())
+    return plant, controller, loop, cmd, schedule, schedule.ticks(duration_s)
 
 
 def _inertia(controller: MotionController, q: np.ndarray) -> np.ndarray:

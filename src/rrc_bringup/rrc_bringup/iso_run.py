@@ -51,17 +51,26 @@ def score(path: JointPath, q_actual: np.ndarray) -> dict:
     return score_path(path.p_m[: len(p_act)], p_act, r_cmd, r_act, path.segment_ranges, path.spec.circle_points, path.spec.repetitions)
 
 
+def as_case(controller: str | Case, case: str = "baseline") -> Case:
+    """A Case value as is, or the named case under a controller."""
+    return controller if isinstance(controller, Case) else named_case(case, controller)
+
+
 def run_iso(controller: str | Case, case: str = "baseline", repetitions: int = 5, drives: DriveSet | None = None,
             progress=None) -> IsoRun:
     """The ISO path under `controller` on the named `case`, or under a Case value (any case a
     user writes; `case` is then ignored)."""
     drives = drives or load_drives()
-    c = controller if isinstance(controller, Case) else named_case(case, controller)
+    c = as_case(controller, case)
     setup = arm_setup(c, drives)
-    spec = PathSpec(hc_s=c.hc_s, repetitions=repetitions)
-    path = plan(spec, drives)
+    path = plan(PathSpec(hc_s=c.hc_s, repetitions=repetitions), drives)
     wall0 = time.perf_counter()
     result = simulate(c.scheme, setup, path.desired, path.duration_s, c.gains, progress)
+    return iso_result(c, setup, drives, path, result, repetitions, wall0)
+
+
+def iso_result(c: Case, setup, drives: DriveSet, path: JointPath, result: RunResult, repetitions: int, wall0: float) -> IsoRun:
+    """Score a finished run of case `c` (its set-up `setup`) on `path` (the lane batch uses it too)."""
     metrics = None
     if result.fault is None:
         metrics = score(path, result.log["q"][: len(path.q)])
