@@ -34,6 +34,11 @@ PARAMETERS = (  # read once at start
     Param("autostart", "true", "true (configure + activate), configure (standby) or false", dynamic_typing=True,
           choices=("true", "false", "configure")),
     Param("hc_s", 0.025, "the motion controller's period: Td arrives at its multiples", "s", low=0.0, low_open=True),
+    # rclpy declares a publisher's QoS override parameters only when the publisher is made (at
+    # configure here); declared at start instead, so bring-up's keep_all (a recorded run) is a
+    # known parameter when the node starts, and the publisher made at configure takes it
+    Param("qos_overrides./torque_command.publisher.history", "keep_last", "the 1 kHz command publisher's history (keep_all "
+          "when recorded: no sample dropped)", choices=("keep_last", "keep_all")),
     Param("payload_estimate_scale", 0.0, "the controllers' model of the payload (M_ii(q) for R, S, T): the 12.2 kg beam's "
           "mass and inertia x this (0: none)", low=0.0),
     Param("model_kc_scale", [1.0] * 7, "the controllers' model of each torque loop's Kc, x the drive file's", low=0.0,
