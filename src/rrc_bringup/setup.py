@@ -12,6 +12,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", [str(p) for p in Path("config").glob("*.yaml")]),
+        (f"share/{PACKAGE}/config/sweeps", [str(p) for p in Path("config/sweeps").glob("*.yaml")]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

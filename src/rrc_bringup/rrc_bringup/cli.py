@@ -76,8 +76,17 @@ def cmd_run(args) -> int:
 
     from .iso_run import run_iso
 
+    from dataclasses import replace
+
+    from rrc_control.case import case, with_settings
+
     say = _say(args.json == "-")
-    say(f"running {args.controller} on {args.case} ({args.repetitions} repetitions)")
+    settings = _settings(args.set or [])
+    the_case = with_settings(case(args.case, args.controller), settings)
+    if settings:
+        the_case = replace(the_case, description=f"{the_case.description}; set: {', '.join(settings)}")
+    say(f"running {args.controller} on {args.case}{' with ' + ', '.join(settings) + ' set' if settings else ''} "
+        f"({args.repetitions} repetitions)")
     last = [-1]
 
     def progress(frac: float) -> None:
@@ -86,7 +95,7 @@ def cmd_run(args) -> int:
             last[0] = pct
             say(f"  {pct:3d}%")
 
-    run = run_iso(args.controller, args.case, args.repetitions, progress=progress)
+    run = run_iso(the_case, repetitions=args.repetitions, progress=progress)
     record = run.record()
     if args.json != "-":
         print(f"{args.controller.upper()} / {args.case}: {run.description}")
@@ -103,6 +112,19 @@ def cmd_run(args) -> int:
             say(f"wrote {path}")
     _emit_json(record, args.json)
     return 0 if run.metrics else 1
+
+
+def _settings(items: list[str]) -> dict[str, str]:
+    """`--set KEY=VALUE ...` as {key: text}; a key given twice is an error."""
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--set {item!r}: expected KEY=VALUE")
+        if key in out:
+            raise ValueError(f"--set {key}: given twice")
+        out[key] = value
+    return out
 
 
 def cmd_demo(args) -> int:
@@ -237,6 +259,33 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from metrics_node.iso_metrics import KEYS
+
+    from .plots import LABELS
+    from .sweep import run_sweep
+    from .sweep_spec import load_spec
+
+    spec = load_spec(args.spec)
+    if args.samples is not None:
+        spec = spec.with_samples(args.samples)
+    say = _say(args.json == "-")
+    say(f"sweep {spec.name}: {spec.n_samples} samples x {len(spec.controllers)} controllers, "
+        f"{spec.repetitions} repetitions, on {args.scheduler or str(args.workers or 'one per core') + ' local workers'}")
+    summary = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+                        chunk_size=args.chunk_size, progress=not args.no_progress)
+    if args.json != "-":
+        print(f"{summary['runs']} runs in {args.out}/runs.parquet: {summary['completed']} completed, {summary['faulted']} faulted, "
+              f"{summary['lost']} lost; {summary['executed']} run now in {summary['wall_s']:.1f} s "
+              f"({summary['aggregate_rtf']:.1f}x real time in all), {summary['skipped']} already there")
+        for c, entry in summary["per_controller"].items():
+            cells = ", ".join(f"{LABELS[k]} {entry['measures'][k]['median']:.3g} [{entry['measures'][k]['p5']:.3g}, "
+                              f"{entry['measures'][k]['p95']:.3g}]" for k in KEYS if k in entry["measures"])
+            print(f"  {c.upper():<6} median [5%, 95%]: {cells}" + (f"; {entry['faulted']} faulted" if entry["faulted"] else ""))
+    _emit_json(summary, args.json)
+    return 0 if summary["lost"] == 0 else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="rrcsim", description="Emulation of the RRC K-1607 arm and its computed-torque controllers.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -260,7 +309,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repetitions", type=int, default=5, help="circle repetitions (default 5)")
     p.add_argument("--json", metavar="FILE|-", help="write the run record as JSON to FILE or stdout")
     p.add_argument("--plot", metavar="DIR", help="write path and error plots (PNG) into DIR")
+    p.add_argument("--set", nargs="+", action="extend", metavar="KEY=VALUE",
+                   help="change fields of the case (e.g. friction_scale=0.5 kc_scale=1.1,0.9,1,1,1,1,1); a sweep's "
+                        "row gives the exact command in its `command` column")
     p.set_defaults(func=cmd_run)
+    p = sub.add_parser("sweep", help="many runs with parameters drawn from a spec (YAML), on Dask, into a Parquet table")
+    p.add_argument("spec", help="the sweep's YAML (see src/rrc_bringup/config/sweeps/)")
+    p.add_argument("--out", required=True, metavar="DIR", help="DIR/runs.parquet, DIR/summary.json, plots")
+    p.add_argument("--samples", type=int, help="random draws (overrides the spec's samples)")
+    p.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786) instead")
+    p.add_argument("--resume", action="store_true", help="continue the sweep in DIR: skip the runs its table holds")
+    p.add_argument("--chunk-size", type=int, help="runs per task (default: up to 4, at least two tasks per worker): "
+                   "a killed worker costs at most this many")
+    p.add_argument("--json", metavar="FILE|-", help="write the summary as JSON to FILE or stdout")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
     p = sub.add_parser("bringup", help="the node graph, one process per node, run to the end and scored")
     p.add_argument("--controller", required=True, choices=CONTROLLERS)
     p.add_argument("--case", default="baseline", choices=CASES)

@@ -1,4 +1,4 @@
-"""PNG plots of runs and of the test matrix, in the thesis's units (mm, 10^-3 rad)."""
+"""PNG plots of runs, of the test matrix and of sweeps, in the thesis's units (mm, 10^-3 rad)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -92,3 +92,49 @@ def case_bar_chart(case: str, rows: dict, path: Path, title: str) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def sweep_plots(rows: list[dict], spec, stats: dict, out_dir: Path | str) -> list[Path]:
+    """A sweep's figures: distributions.png (per measure a box per controller over its completed
+    runs, the faulted counted in the label) and per controller influence_<c>.png (each measure
+    against its most influential sampled parameter, Spearman's rho in the title)."""
+    out = Path(out_dir)
+    controllers = [c for c in spec.controllers if any(r["controller"] == c for r in rows)]
+    ok = {c: [r for r in rows if r["controller"] == c and r["fault"] is None] for c in controllers}
+    fig, axes = plt.subplots(1, len(KEYS), figsize=(3.2 * len(KEYS), 4.2))
+    for ax, k in zip(axes, KEYS):
+        data = [[r[k] for r in ok[c]] for c in controllers]
+        shown = [i for i, d in enumerate(data) if d]
+        if shown:
+            ax.boxplot([data[i] for i in shown], positions=[i + 1 for i in shown], whis=(5, 95), showfliers=True,
+                       flierprops={"markersize": 3})
+            ax.set_yscale("log")
+        ax.set_xticks(range(1, len(controllers) + 1),
+                      [f"{c.upper()}\n{len(ok[c])} ok" + (f"\n{stats[c]['faulted']} faulted" if stats[c]["faulted"] else "")
+                       for c in controllers], fontsize=7)
+        ax.set_title(LABELS[k], fontsize=9)
+        ax.grid(True, axis="y", alpha=0.3)
+    fig.suptitle(f"sweep {spec.name}: {spec.n_samples} samples x {len(spec.controllers)} controllers "
+                 f"(boxes: quartiles, whiskers 5-95%)", fontsize=10)
+    fig.tight_layout()
+    paths = [out / "distributions.png"]
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    for c in controllers:
+        fig, axes = plt.subplots(1, len(KEYS), figsize=(3.2 * len(KEYS), 3.6))
+        for ax, k in zip(axes, KEYS):
+            best = stats[c]["measures"].get(k, {}).get("influence")
+            if not best:
+                ax.text(0.5, 0.5, "no sampled parameter varies", transform=ax.transAxes, ha="center", fontsize=8)
+            else:
+                x = [r[f"sampled.{best['parameter']}"] for r in ok[c]]
+                ax.scatter(x, [r[k] for r in ok[c]], s=8, alpha=0.6)
+                ax.set_xlabel(best["parameter"], fontsize=8)
+                ax.set_title(f"{LABELS[k]}  (rho {best['spearman']:+.2f})", fontsize=9)
+            ax.grid(True, alpha=0.3)
+        fig.suptitle(f"{c.upper()}: each measure against its most influential parameter (sweep {spec.name})", fontsize=10)
+        fig.tight_layout()
+        paths.append(out / f"influence_{c}.png")
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+    return paths

@@ -11,6 +11,7 @@ runs in both.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 
 from rrc_description.drive_params import DriveSet
@@ -20,7 +21,7 @@ from .gains import ControllerGains
 from .schemes import SCHEMES, scheme
 
 __all__ = ["Case", "CASES", "KC_HARDWARE_FACTOR", "RESOLVER_LSB_RAD", "DAC_BITS", "case", "for_scheme", "real_drives", "model_drives",
-           "payload_of", "NODE_FIELDS"]
+           "payload_of", "NODE_FIELDS", "SETTABLE", "with_settings", "setting_text", "settings_of"]
 
 ONES = (1.0,) * 7
 # Chapter 5: the real arm's torque-loop gains differ from the nominal RRC values ("tuned by
@@ -193,3 +194,53 @@ def case(name: str, scheme_name: str) -> Case:
     scheme(scheme_name)
     description, change = CASES[name]
     return change(_base(name, scheme_name, description))
+
+
+# The fields `rrcsim run --set KEY=VALUE` (and a sweep's rows) may change on a named case.
+SETTABLE = tuple(f.name for f in fields(Case) if f.name not in ("name", "scheme", "description"))
+_VECTORS = ("kc_scale", "model_kc_scale")
+_FLAGS = ("use_acceleration", "use_velocity")
+
+
+def _value_of(key: str, raw):
+    """A settable field's value from its text (as `setting_text` writes it) or from a plain value."""
+    if key not in SETTABLE:
+        raise ValueError(f"--set {key}: not a case field; choose one of {', '.join(SETTABLE)}")
+    try:
+        if key in _VECTORS:
+            items = raw.split(",") if isinstance(raw, str) else list(raw)
+            return tuple(float(v) for v in items)
+        if key in _FLAGS:
+            if isinstance(raw, bool):
+                return raw
+            if str(raw).lower() in ("true", "false"):
+                return str(raw).lower() == "true"
+            raise ValueError("expected true or false")
+        if key == "dac_bits":
+            if isinstance(raw, float) or (isinstance(raw, str) and not raw.strip().lstrip("-").isdigit()):
+                raise ValueError("expected an integer")
+            return int(raw)
+        return float(raw)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"--set {key}={raw!r}: {exc}") from None
+
+
+def with_settings(c: Case, settings: Mapping[str, object]) -> Case:
+    """Case `c` with the settable fields in `settings` replaced ({key: text or value}); the case
+    checks the result as any Case (an error names the field)."""
+    return replace(c, **{k: _value_of(k, v) for k, v in settings.items()})
+
+
+def setting_text(key: str, value) -> str:
+    """`value` of field `key` as `--set` reads it back exactly (floats by repr: they round-trip)."""
+    value = _value_of(key, value)
+    if key in _VECTORS:
+        return ",".join(repr(float(v)) for v in value)
+    if key in _FLAGS:
+        return "true" if value else "false"
+    return str(value) if key == "dac_bits" else repr(float(value))
+
+
+def settings_of(c: Case, base: Case) -> dict[str, str]:
+    """The `--set` texts that turn `base` into `c` (the fields where they differ)."""
+    return {k: setting_text(k, getattr(c, k)) for k in SETTABLE if getattr(c, k) != getattr(base, k)}

@@ -1,0 +1,297 @@
+"""`rrcsim sweep SPEC.yaml --out DIR`: many ISO runs with parameters drawn from a spec
+(`sweep_spec.py`), on Dask distributed (a LocalCluster here, or `--scheduler` an existing one),
+into one Parquet table, a summary and plots (issue 12).
+
+The unit of work is `run_chunk(cases, repetitions)`: a list of Case values -> a list of rows, run
+one by one with `run_iso` (batched lanes plug in here, and only here). The driver plans the runs
+(run id = sample index / controller), skips those already in the table (`--resume`), submits
+chunks, and writes each finished chunk at once as a part file DIR/parts/*.parquet, so a killed
+worker costs only its chunk (Dask reschedules it on another worker; a nanny restarts the dead
+one) and a stopped driver costs nothing written; the parts are merged into DIR/runs.parquet at
+the end (and on Ctrl-C). A run that trips is a row with its fault. Every row carries the exact
+`rrcsim run ... --set ...` command that reproduces its measures.
+
+Not a job system of its own: scheduling, retries and worker restarts are Dask's.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import shlex
+import socket
+import sys
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from metrics_node.iso_metrics import KEYS
+from rrc_control.case import SETTABLE, Case, case, settings_of
+
+from .sweep_spec import SweepSpec
+
+__all__ = ["run_chunk", "run_sweep", "plan", "read_table", "influence", "SweepError", "TABLE", "SUMMARY"]
+
+TABLE = "runs.parquet"
+SUMMARY = "summary.json"
+PARTS = "parts"
+META_KEY = b"rrcsim.sweep"
+_VECTORS = ("kc_scale", "model_kc_scale")
+MAX_CHUNK = 4  # default runs per task: a killed worker loses at most ~4 runs (~20 s of CPU at 5 repetitions)
+_FLAGS = ("use_acceleration", "use_velocity")
+
+
+class SweepError(RuntimeError):
+    """A sweep that cannot start or go on (an output directory of another sweep, ...)."""
+
+
+def run_chunk(cases: list[Case], repetitions: int) -> list[dict]:
+    """Run each Case on the ISO path (`run_iso`) and return one row per case, in order: the five
+    measures (None with a fault), the fault message (None without), simulated and wall seconds,
+    the worker (host:pid). An exception in a run is that run's fault, never the chunk's."""
+    from rrc_description.drive_params import load_drives
+
+    from .iso_run import run_iso
+
+    drives = load_drives()
+    worker = f"{socket.gethostname()}:{os.getpid()}"
+    rows = []
+    for c in cases:
+        wall0 = time.perf_counter()
+        try:
+            run = run_iso(c, repetitions=repetitions, drives=drives)
+            metrics, fault, sim_s = run.metrics, (run.fault["message"] if run.fault else None), run.sim_time_s
+        except Exception as exc:  # noqa: BLE001  a run that cannot run is a row with its reason
+            metrics, fault, sim_s = None, f"error: {type(exc).__name__}: {exc}", 0.0
+        rows.append({"metrics": metrics, "fault": fault, "sim_time_s": float(sim_s),
+                     "wall_s": time.perf_counter() - wall0, "worker": worker})
+    return rows
+
+
+def run_id(sample: int, controller: str) -> str:
+    return f"{sample:06d}/{controller}"
+
+
+def plan(spec: SweepSpec) -> list[tuple[str, int, str]]:
+    """Every run (id, sample, controller), sample-major: the controllers of one sample side by side."""
+    return [(run_id(k, c), k, c) for k in range(spec.n_samples) for c in spec.controllers]
+
+
+def command(spec: SweepSpec, c: Case) -> str:
+    """The `rrcsim run` command that reruns Case `c` (its fields set on the spec's named base case)."""
+    words = ["rrcsim", "run", "--controller", c.scheme, "--case", spec.base_case, "--repetitions", str(spec.repetitions)]
+    sets = [f"{k}={v}" for k, v in settings_of(c, case(spec.base_case, c.scheme)).items()]
+    if sets:
+        words += ["--set", *sets]
+    return " ".join(shlex.quote(w) for w in words)
+
+
+def schema(spec: SweepSpec) -> pa.Schema:
+    cols = [("run_id", pa.string()), ("sample", pa.int64()), ("controller", pa.string())]
+    cols += [(f"sampled.{label}", pa.float64()) for label in spec.sampled_labels()]
+    for k in SETTABLE:
+        kind = pa.list_(pa.float64()) if k in _VECTORS else pa.bool_() if k in _FLAGS else pa.int64() if k == "dac_bits" else pa.float64()
+        cols.append((f"case.{k}", kind))
+    cols += [(k, pa.float64()) for k in KEYS]
+    cols += [("fault", pa.string()), ("sim_time_s", pa.float64()), ("wall_s", pa.float64()), ("worker", pa.string()),
+             ("command", pa.string())]
+    meta = {META_KEY: json.dumps({"name": spec.name, "fingerprint": spec.fingerprint(), "spec": spec.text}).encode()}
+    return pa.schema(cols, metadata=meta)
+
+
+def full_row(spec: SweepSpec, rid: str, k: int, c: Case, row: dict) -> dict:
+    out = {"run_id": rid, "sample": k, "controller": c.scheme}
+    out.update({f"sampled.{label}": v for label, v in spec.sampled_columns(k, c.scheme).items()})
+    out.update({f"case.{f}": (list(getattr(c, f)) if f in _VECTORS else getattr(c, f)) for f in SETTABLE})
+    metrics = row["metrics"] or {}
+    out.update({m: (float(metrics[m]) if m in metrics else None) for m in KEYS})
+    out.update(fault=row["fault"], sim_time_s=row["sim_time_s"], wall_s=row["wall_s"], worker=row["worker"],
+               command=command(spec, c))
+    return out
+
+
+def read_table(out_dir: Path | str, spec: SweepSpec | None = None) -> pa.Table | None:
+    """Every row written in `out_dir` (runs.parquet and unmerged parts), each run once (the first
+    written wins); None if there is none. With `spec`, refuses rows of another sweep."""
+    out = Path(out_dir)
+    files = ([out / TABLE] if (out / TABLE).exists() else []) + sorted((out / PARTS).glob("*.parquet"))
+    tables = []
+    for f in files:
+        t = pq.read_table(f)
+        meta = json.loads((t.schema.metadata or {}).get(META_KEY, b"{}"))
+        if spec is not None and meta.get("fingerprint") != spec.fingerprint():
+            raise SweepError(f"{f} holds runs of another sweep ({meta.get('name')!r}, fingerprint {meta.get('fingerprint')}); "
+                             f"this spec's is {spec.fingerprint()}: choose another --out")
+        tables.append(t)
+    if not tables:
+        return None
+    table = pa.concat_tables(tables) if len(tables) > 1 else tables[0]
+    ids = table.column("run_id").to_pylist()
+    seen: set[str] = set()
+    keep = [i for i, r in enumerate(ids) if not (r in seen or seen.add(r))]
+    return table.take(keep) if len(keep) < len(ids) else table
+
+
+def _merge(out: Path, spec: SweepSpec) -> pa.Table | None:
+    """Parts + table -> one runs.parquet in plan order (written atomically), parts removed."""
+    table = read_table(out, spec)
+    if table is None:
+        return None
+    order = table.column("sample").to_numpy() * len(spec.controllers) + np.array(
+        [spec.controllers.index(c) for c in table.column("controller").to_pylist()])
+    table = table.take(np.argsort(order, kind="stable")).replace_schema_metadata(schema(spec).metadata)
+    tmp = out / (TABLE + ".tmp")
+    pq.write_table(table, tmp)
+    os.replace(tmp, out / TABLE)
+    for f in (out / PARTS).glob("*.parquet"):
+        f.unlink()
+    return table
+
+
+def _client(workers: int | None, scheduler: str | None):
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler:
+        return Client(scheduler), None
+    # one single-threaded process per worker (the runs are numpy-bound and hold the GIL); Dask's
+    # nanny sets OPENBLAS/OMP threads to 1 in each (as the Makefile does), no dashboard (no port);
+    # its shutdown logs a heartbeat error of a worker racing the closed scheduler: silenced (a lost
+    # chunk is reported by the driver)
+    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                           dashboard_address=None, scheduler_port=0, silence_logs=logging.CRITICAL)
+    return Client(cluster), cluster
+
+
+def run_sweep(spec: SweepSpec, out_dir: Path | str, workers: int | None = None, scheduler: str | None = None,
+              resume: bool = False, chunk_size: int | None = None, progress: bool = True, worker_plugins=(),
+              plots: bool = True) -> dict:
+    """Run every run of `spec` not yet in `out_dir` and write the table, summary.json and plots;
+    return the summary."""
+    from dask.distributed import as_completed
+
+    wall0 = time.perf_counter()
+    out = Path(out_dir)
+    if chunk_size is not None and chunk_size < 1:
+        raise SweepError(f"--chunk-size must be >= 1, got {chunk_size}")
+    done = read_table(out, spec) if out.exists() else None
+    if done is not None and not resume:
+        raise SweepError(f"{out} already holds {done.num_rows} runs of this sweep: --resume continues it, or choose another --out")
+    (out / PARTS).mkdir(parents=True, exist_ok=True)
+    done_ids = set(done.column("run_id").to_pylist()) if done is not None else set()
+    todo = [r for r in plan(spec) if r[0] not in done_ids]
+    token = uuid.uuid4().hex[:8]
+    executed = lost = 0
+    sim_s = 0.0
+    lost_ids: list[str] = []
+    bar = None
+    client = cluster = None
+    try:
+        if todo:
+            from tqdm import tqdm
+
+            client, cluster = _client(workers, scheduler)
+            slots = sum(client.nthreads().values()) or 1
+            # small tasks: a lost worker costs little, and every worker gets at least two
+            size = chunk_size or max(1, min(MAX_CHUNK, len(todo) // (2 * slots)))
+            chunks = [todo[i:i + size] for i in range(0, len(todo), size)]
+            for plugin in worker_plugins:
+                client.register_plugin(plugin)
+            futures = {}
+            for i, chunk in enumerate(chunks):
+                cases = [spec.case_of(k, c) for _, k, c in chunk]
+                fut = client.submit(run_chunk, cases, spec.repetitions, key=f"{spec.name}-chunk-{i:05d}-{token}", pure=False)
+                futures[fut] = (chunk, cases)
+            bar = tqdm(total=len(todo), unit="run", desc=f"sweep {spec.name}", file=sys.stderr, disable=not progress,
+                       dynamic_ncols=True)
+            for fut in as_completed(futures):
+                chunk, cases = futures.pop(fut)
+                try:
+                    rows = fut.result()
+                except Exception as exc:  # noqa: BLE001  e.g. KilledWorker: Dask gave up on the chunk
+                    lost += len(chunk)
+                    lost_ids += [rid for rid, _, _ in chunk]
+                    bar.write(f"lost {len(chunk)} runs ({chunk[0][0]} ...): {type(exc).__name__}: {exc}; --resume retries them")
+                    bar.update(len(chunk))
+                    continue
+                table = pa.Table.from_pylist([full_row(spec, rid, k, c, row) for (rid, k, _), c, row in zip(chunk, cases, rows)],
+                                             schema=schema(spec))
+                part = out / PARTS / f"part-{chunk[0][0].replace('/', '-')}-{token}.parquet"
+                pq.write_table(table, part.with_suffix(".tmp"))
+                os.replace(part.with_suffix(".tmp"), part)
+                executed += len(rows)
+                sim_s += sum(r["sim_time_s"] for r in rows)
+                bar.update(len(rows))
+                failed = sum(r["fault"] is not None for r in rows)
+                if failed:
+                    bar.set_postfix(faulted=failed, refresh=False)
+    finally:
+        if bar is not None:
+            bar.close()
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+        table = _merge(out, spec)
+    wall_s = time.perf_counter() - wall0
+    rows = table.to_pylist() if table is not None else []
+    summary = {"spec": spec.name, "fingerprint": spec.fingerprint(), "samples": spec.n_samples,
+               "controllers": list(spec.controllers), "repetitions": spec.repetitions,
+               "runs": len(rows), "planned": len(spec.controllers) * spec.n_samples,
+               "completed": sum(r["fault"] is None for r in rows), "faulted": sum(r["fault"] is not None for r in rows),
+               "executed": executed, "skipped": len(done_ids), "lost": lost, "lost_runs": lost_ids,
+               "wall_s": wall_s, "simulated_s": sim_s, "aggregate_rtf": sim_s / wall_s if wall_s > 0 else 0.0,
+               "workers": (scheduler or workers or os.cpu_count()),
+               "per_controller": statistics(rows, spec), "table": str(out / TABLE)}
+    if plots and rows:
+        from .plots import sweep_plots
+
+        summary["plots"] = [str(p) for p in sweep_plots(rows, spec, summary["per_controller"], out)]
+    (out / SUMMARY).write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def _values(rows: list[dict], key: str) -> np.ndarray:
+    return np.array([math.nan if r[key] is None else r[key] for r in rows], dtype=float)
+
+
+def influence(rows: list[dict], labels: list[str], measure: str) -> dict | None:
+    """The sampled parameter whose rank correlation (Spearman) with `measure` is largest in size
+    over `rows` (completed runs of one controller): {parameter, spearman}; None if none varies."""
+    from scipy.stats import spearmanr
+
+    y = _values(rows, measure)
+    best = None
+    for label in labels:
+        x = _values(rows, f"sampled.{label}")
+        ok = np.isfinite(x) & np.isfinite(y)
+        if ok.sum() < 3 or np.ptp(x[ok]) == 0 or np.ptp(y[ok]) == 0:
+            continue
+        rho = float(spearmanr(x[ok], y[ok]).statistic)
+        if math.isfinite(rho) and (best is None or abs(rho) > abs(best["spearman"])):
+            best = {"parameter": label, "spearman": rho}
+    return best
+
+
+def statistics(rows: list[dict], spec: SweepSpec) -> dict:
+    """Per controller: runs, faulted, and per measure n, median, 5th/95th percentile, min, max,
+    and its most influential parameter."""
+    labels = spec.sampled_labels()
+    out = {}
+    for c in spec.controllers:
+        mine = [r for r in rows if r["controller"] == c]
+        ok = [r for r in mine if r["fault"] is None]
+        entry = {"runs": len(mine), "faulted": len(mine) - len(ok), "measures": {}}
+        for m in KEYS:
+            v = _values(ok, m)
+            if len(v) == 0:
+                continue
+            p5, p50, p95 = np.percentile(v, [5, 50, 95])
+            entry["measures"][m] = {"n": len(v), "median": float(p50), "p5": float(p5), "p95": float(p95),
+                                    "min": float(v.min()), "max": float(v.max()), "influence": influence(ok, labels, m)}
+        out[c] = entry
+    return out
