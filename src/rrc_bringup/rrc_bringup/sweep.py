@@ -159,11 +159,12 @@ def _client(workers: int | None, scheduler: str | None):
     if scheduler:
         return Client(scheduler), None
     # one single-threaded process per worker (the runs are numpy-bound and hold the GIL); Dask's
-    # nanny sets OPENBLAS/OMP threads to 1 in each (as the Makefile does), no dashboard (no port);
+    # nanny sets OPENBLAS/OMP threads to 1 in each (as the Makefile does); its HTTP server on a free port
+    # (8787 may be another sweep's);
     # its shutdown logs a heartbeat error of a worker racing the closed scheduler: silenced (a lost
     # chunk is reported by the driver)
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                           dashboard_address=None, scheduler_port=0, silence_logs=logging.CRITICAL)
+                           dashboard_address=":0", scheduler_port=0, silence_logs=logging.CRITICAL)
     return Client(cluster), cluster
 
 
