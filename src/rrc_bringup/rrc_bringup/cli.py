@@ -275,7 +275,7 @@ def cmd_sweep(args) -> int:
     summary = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
                         chunk_size=args.chunk_size, progress=not args.no_progress)
     if args.json != "-":
-        print(f"{summary['runs']} runs in {args.out}/runs.parquet: {summary['completed']} completed, {summary['faulted']} faulted, "
+        print(("interrupted; " if summary["interrupted"] else "") + f"{summary['runs']} runs in {args.out}/runs.parquet: {summary['completed']} completed, {summary['faulted']} faulted, "
               f"{summary['lost']} lost; {summary['executed']} run now in {summary['wall_s']:.1f} s "
               f"({summary['aggregate_rtf']:.1f}x real time in all), {summary['skipped']} already there")
         for c, entry in summary["per_controller"].items():
@@ -283,6 +283,8 @@ def cmd_sweep(args) -> int:
                               f"{entry['measures'][k]['p95']:.3g}]" for k in KEYS if k in entry["measures"])
             print(f"  {c.upper():<6} median [5%, 95%]: {cells}" + (f"; {entry['faulted']} faulted" if entry["faulted"] else ""))
     _emit_json(summary, args.json)
+    if summary["interrupted"]:
+        return 130
     return 0 if summary["lost"] == 0 else 1
 
 

@@ -186,7 +186,8 @@ def run_sweep(spec: SweepSpec, out_dir: Path | str, workers: int | None = None, 
     done_ids = set(done.column("run_id").to_pylist()) if done is not None else set()
     todo = [r for r in plan(spec) if r[0] not in done_ids]
     token = uuid.uuid4().hex[:8]
-    executed = lost = 0
+    executed = lost = faulted = 0
+    interrupted = False
     sim_s = 0.0
     lost_ids: list[str] = []
     bar = None
@@ -209,27 +210,32 @@ def run_sweep(spec: SweepSpec, out_dir: Path | str, workers: int | None = None, 
                 futures[fut] = (chunk, cases)
             bar = tqdm(total=len(todo), unit="run", desc=f"sweep {spec.name}", file=sys.stderr, disable=not progress,
                        dynamic_ncols=True)
-            for fut in as_completed(futures):
-                chunk, cases = futures.pop(fut)
-                try:
-                    rows = fut.result()
-                except Exception as exc:  # noqa: BLE001  e.g. KilledWorker: Dask gave up on the chunk
-                    lost += len(chunk)
-                    lost_ids += [rid for rid, _, _ in chunk]
-                    bar.write(f"lost {len(chunk)} runs ({chunk[0][0]} ...): {type(exc).__name__}: {exc}; --resume retries them")
-                    bar.update(len(chunk))
-                    continue
-                table = pa.Table.from_pylist([full_row(spec, rid, k, c, row) for (rid, k, _), c, row in zip(chunk, cases, rows)],
-                                             schema=schema(spec))
-                part = out / PARTS / f"part-{chunk[0][0].replace('/', '-')}-{token}.parquet"
-                pq.write_table(table, part.with_suffix(".tmp"))
-                os.replace(part.with_suffix(".tmp"), part)
-                executed += len(rows)
-                sim_s += sum(r["sim_time_s"] for r in rows)
-                bar.update(len(rows))
-                failed = sum(r["fault"] is not None for r in rows)
-                if failed:
-                    bar.set_postfix(faulted=failed, refresh=False)
+            try:
+                for fut in as_completed(futures):
+                    chunk, cases = futures.pop(fut)
+                    try:
+                        rows = fut.result()
+                    except Exception as exc:  # noqa: BLE001  e.g. KilledWorker: Dask gave up on the chunk
+                        lost += len(chunk)
+                        lost_ids += [rid for rid, _, _ in chunk]
+                        bar.write(f"lost {len(chunk)} runs ({chunk[0][0]} ...): {type(exc).__name__}: {exc}; --resume retries them")
+                        bar.update(len(chunk))
+                        continue
+                    table = pa.Table.from_pylist([full_row(spec, rid, k, c, row) for (rid, k, _), c, row in zip(chunk, cases, rows)],
+                                                 schema=schema(spec))
+                    part = out / PARTS / f"part-{chunk[0][0].replace('/', '-')}-{token}.parquet"
+                    pq.write_table(table, part.with_suffix(".tmp"))
+                    os.replace(part.with_suffix(".tmp"), part)
+                    executed += len(rows)
+                    sim_s += sum(r["sim_time_s"] for r in rows)
+                    bar.update(len(rows))
+                    faulted += sum(r["fault"] is not None for r in rows)
+                    if faulted:
+                        bar.set_postfix(faulted=faulted, refresh=False)
+            except KeyboardInterrupt:  # stop: what is written stays (merged below), --resume goes on
+                interrupted = True
+                if bar is not None:
+                    bar.write(f"interrupted: {len(futures)} tasks not finished; --resume continues the sweep")
     finally:
         if bar is not None:
             bar.close()
@@ -242,7 +248,7 @@ def run_sweep(spec: SweepSpec, out_dir: Path | str, workers: int | None = None, 
     rows = table.to_pylist() if table is not None else []
     summary = {"spec": spec.name, "fingerprint": spec.fingerprint(), "samples": spec.n_samples,
                "controllers": list(spec.controllers), "repetitions": spec.repetitions,
-               "runs": len(rows), "planned": len(spec.controllers) * spec.n_samples,
+               "interrupted": interrupted, "runs": len(rows), "planned": len(spec.controllers) * spec.n_samples,
                "completed": sum(r["fault"] is None for r in rows), "faulted": sum(r["fault"] is not None for r in rows),
                "executed": executed, "skipped": len(done_ids), "lost": lost, "lost_runs": lost_ids,
                "wall_s": wall_s, "simulated_s": sim_s, "aggregate_rtf": sim_s / wall_s if wall_s > 0 else 0.0,
