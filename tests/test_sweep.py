@@ -236,6 +236,34 @@ def test_resume_runs_only_what_the_table_lacks(swept, tmp_path):
         run_sweep(other, out, workers=1, resume=True, progress=False)
 
 
+def test_a_driver_killed_mid_sweep_leaves_parts_that_resume_keeps(swept, tmp_path):
+    d, _, rows = swept
+    (tmp_path / "out" / "parts").mkdir(parents=True)  # what a killed driver leaves: parts, no runs.parquet
+    table = pq.read_table(d / "out" / TABLE)
+    pq.write_table(table.take([0, 1, 2]), tmp_path / "out" / "parts" / "part-a.parquet")
+    pq.write_table(table.take([2, 5, 6]), tmp_path / "out" / "parts" / "part-b.parquet")  # 2 twice: kept once
+    spec = load_spec(d / "tiny.yaml")
+    summary = run_sweep(spec, tmp_path / "out", workers=1, resume=True, progress=False, plots=False)
+    assert (summary["skipped"], summary["executed"], summary["runs"]) == (5, 3, 8)
+    again = pq.read_table(tmp_path / "out" / TABLE).to_pylist()
+    assert [r["run_id"] for r in again] == [r["run_id"] for r in rows]
+    assert all(_same(again[i], rows[i]) for i in (0, 1, 2, 5, 6))
+    assert not list((tmp_path / "out" / "parts").glob("*"))
+
+
+def test_the_same_sweep_runs_on_an_existing_cluster_given_by_its_address(tmp_path):
+    from dask.distributed import Client, LocalCluster
+
+    spec = parse_spec(BASE.replace("[ect, pd]", "[pd]")).with_samples(1)
+    with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=":0") as cluster, Client(cluster) as client:
+        pids = set(client.run(os.getpid).values())
+        summary = run_sweep(spec, tmp_path / "out", scheduler=cluster.scheduler_address, progress=False, plots=False)
+    rows = pq.read_table(tmp_path / "out" / TABLE).to_pylist()
+    assert summary["workers"] == cluster.scheduler_address and summary["completed"] == 1
+    assert int(rows[0]["worker"].split(":")[1]) in pids  # ran on that cluster's worker
+    assert rows[0]["L2_T_mm"] == pytest.approx(run_chunk([spec.case_of(0, "pd")], 1)[0]["metrics"]["L2_T_mm"], abs=1e-9)
+
+
 class KillOnce(WorkerPlugin):
     """A Dask worker plugin: the worker that starts the task whose key holds `target` kills its
     own process (SIGKILL, no clean-up), once: the marker file records it (and the pid)."""

@@ -25,8 +25,8 @@ on scheduling, nor on the other parameters). Each sample runs under every contro
 
 Mapping to Case fields: kc_factor -> kc_scale (7 independent draws; a grid value is a number for
 every joint or a list of 7); friction_scale -> friction_scale; payload_mass_kg -> payload_scale =
-mass / the beam's (its shape kept); payload_estimate_error e -> payload_estimate_scale =
-payload_scale (1 + e); kp, kd -> kp, kd of the controllers they name (PD's kp is in 1/s,
+mass / the beam's (its shape kept; the controllers know it unless payload_estimate_error is
+varied too); payload_estimate_error e -> payload_estimate_scale = payload_scale (1 + e); kp, kd -> kp, kd of the controllers they name (PD's kp is in 1/s,
 CT/ECT's in 1/s^2: one entry never mixes them; a list of entries gives each family its own);
 command_rate_hz -> hc_s = 1/rate (a grid of whole plant ticks).
 """
@@ -37,6 +37,7 @@ import json
 import math
 import zlib
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -44,7 +45,7 @@ import yaml
 from scipy.special import ndtr, ndtri
 
 from arm_sim_node.plant import PlantConfig
-from rrc_control.case import SETTABLE, Case, case, with_settings
+from rrc_control.case import CASES, SETTABLE, Case, case, with_settings
 from rrc_control.schemes import CONTROLLERS, SCHEMES
 from rrc_description.payload import load_payload
 
@@ -63,6 +64,11 @@ PARAMETERS = {
 }
 GAINS = ("kp", "kd")
 DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std", "low", "high")}
+
+
+@lru_cache(maxsize=1)
+def _beam_mass_kg() -> float:
+    return load_payload().mass_kg
 
 
 class SpecError(ValueError):
@@ -177,7 +183,7 @@ class SweepSpec:
             elif d.parameter == "friction_scale":
                 changes["friction_scale"] = float(v)
             elif d.parameter == "payload_mass_kg":
-                payload_scale = float(v) / load_payload().mass_kg
+                payload_scale = float(v) / _beam_mass_kg()
                 changes["payload_scale"] = payload_scale
                 changes.setdefault("payload_estimate_scale", payload_scale)
             elif d.parameter == "payload_estimate_error":
@@ -258,8 +264,6 @@ def parse_spec(text: str, default_name: str = "sweep", where: str = "spec") -> S
                 fail(f"base.{k}", f"not a case field; choose from case, {', '.join(SETTABLE)}")
     else:
         base_name = base
-    from rrc_control.case import CASES
-
     if base_name not in CASES:
         fail("base" if not isinstance(base, dict) else "base.case", f"unknown case {base_name!r}; choose from {', '.join(CASES)}")
     for c in controllers:
