@@ -139,13 +139,15 @@ def test_case_settings_round_trip_exactly_and_refuse_bad_input():
         with_settings(base, {"use_velocity": "yes"})
 
 
-def test_run_chunk_keeps_order_and_a_tripped_run_is_a_row_with_its_fault():
+def test_run_chunk_keeps_order_and_a_tripped_or_failed_run_is_a_row_with_its_fault():
     good = replace(case("baseline", "ect"), name="good")
     bad = replace(case("hardware", "ect"), kp=40000.0, name="bad")  # commanded torque beyond the limit at once
-    rows = run_chunk([bad, good], repetitions=1)
+    cannot = replace(case("baseline", "pd"), hc_s=0.0125, name="cannot")  # not whole plant ticks: the loop refuses it
+    rows = run_chunk([bad, good, cannot], repetitions=1)
     assert rows[0]["metrics"] is None and "commanded torque" in rows[0]["fault"]
     assert rows[1]["fault"] is None and 0.3 < rows[1]["metrics"]["L2_T_mm"] < 1.0  # ECT baseline, one turn
     assert rows[1]["sim_time_s"] > 10 > rows[0]["sim_time_s"]
+    assert rows[2]["metrics"] is None and rows[2]["fault"].startswith("error: ValueError: hc = 0.0125 s is not a multiple")
 
 
 # --- tiny sweeps on a local Dask cluster ------------------------------------------------------
