@@ -18,7 +18,7 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 from metrics_node.iso_metrics import KEYS
 from rrc_control.case import case, setting_text, settings_of, with_settings
-from rrc_bringup.sweep import SweepError, TABLE, plan, read_table, run_chunk, run_sweep
+from rrc_bringup.sweep import SweepError, TABLE, explained, influence, plan, read_table, run_chunk, run_sweep
 from rrc_bringup.sweep_spec import SpecError, load_spec, parse_spec
 
 pytestmark = pytest.mark.hang_guard(600, "tiny sweeps on a local Dask cluster")
@@ -121,6 +121,18 @@ def test_grid_points_times_draws_and_the_mapping_to_case_fields():
     assert c.payload_scale == 0.5 and c.payload_estimate_scale == 0.5 * (1 + e0)
     cols = spec.sampled_columns(0, "ect")
     assert math.isnan(cols["kp[pd]"]) and cols["kp[ect]"] == 100.0 and cols["command_rate_hz"] == 40.0
+
+
+def test_the_most_influential_parameter_is_found_when_its_effect_is_not_monotonic():
+    rng = np.random.default_rng(0)
+    x1, x2, x3 = rng.uniform(-1, 1, 200), rng.uniform(0, 1, 200), rng.uniform(0, 1, 200)
+    y = 10 * x1 ** 2 + 0.5 * x2  # a V in x1 (rank correlation ~0), a small slope in x2, nothing in x3
+    rows = [{"sampled.a": a, "sampled.b": b, "sampled.c": c, "sampled.fixed": 1.0, "m": v} for a, b, c, v in zip(x1, x2, x3, y)]
+    best = influence(rows, ["a", "b", "c", "fixed"], "m")
+    assert best["parameter"] == "a" and best["explained"] > 0.9 and abs(best["spearman"]) < 0.2
+    assert explained(x3, y) < 0.1 and explained(x2, y) < explained(x1, y)
+    assert explained(np.repeat([1.0, 2.0], 50), np.repeat([3.0, 5.0], 50)) == pytest.approx(1.0)  # a grid: by its values
+    assert influence(rows, ["fixed"], "m") is None
 
 
 def test_case_settings_round_trip_exactly_and_refuse_bad_input():

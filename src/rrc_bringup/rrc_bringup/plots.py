@@ -97,7 +97,7 @@ def case_bar_chart(case: str, rows: dict, path: Path, title: str) -> Path:
 def sweep_plots(rows: list[dict], spec, stats: dict, out_dir: Path | str) -> list[Path]:
     """A sweep's figures: distributions.png (per measure a box per controller over its completed
     runs, the faulted counted in the label) and per controller influence_<c>.png (each measure
-    against its most influential sampled parameter, Spearman's rho in the title)."""
+    against the sampled parameter that explains most of its variance, with Spearman's rho)."""
     out = Path(out_dir)
     controllers = [c for c in spec.controllers if any(r["controller"] == c for r in rows)]
     ok = {c: [r for r in rows if r["controller"] == c and r["fault"] is None] for c in controllers}
@@ -130,7 +130,7 @@ def sweep_plots(rows: list[dict], spec, stats: dict, out_dir: Path | str) -> lis
                 x = [r[f"sampled.{best['parameter']}"] for r in ok[c]]
                 ax.scatter(x, [r[k] for r in ok[c]], s=8, alpha=0.6)
                 ax.set_xlabel(best["parameter"], fontsize=8)
-                ax.set_title(f"{LABELS[k]}  (rho {best['spearman']:+.2f})", fontsize=9)
+                ax.set_title(f"{LABELS[k]}: explains {best['explained']:.0%} (rho {best['spearman']:+.2f})", fontsize=9)
             ax.grid(True, alpha=0.3)
         fig.suptitle(f"{c.upper()}: each measure against its most influential parameter (sweep {spec.name})", fontsize=10)
         fig.tight_layout()

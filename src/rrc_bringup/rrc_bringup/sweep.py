@@ -35,7 +35,7 @@ from rrc_control.case import SETTABLE, Case, case, settings_of
 
 from .sweep_spec import SweepSpec
 
-__all__ = ["run_chunk", "run_sweep", "plan", "read_table", "influence", "SweepError", "TABLE", "SUMMARY"]
+__all__ = ["run_chunk", "run_sweep", "plan", "read_table", "influence", "explained", "SweepError", "TABLE", "SUMMARY"]
 
 TABLE = "runs.parquet"
 SUMMARY = "summary.json"
@@ -266,9 +266,28 @@ def _values(rows: list[dict], key: str) -> np.ndarray:
     return np.array([math.nan if r[key] is None else r[key] for r in rows], dtype=float)
 
 
+def explained(x: np.ndarray, y: np.ndarray) -> float:
+    """The share of y's variance that E[y | x] explains (the correlation ratio eta^2), E[y | x]
+    taken over x's distinct values when few, else over up to 10 equal-count bins of x. Unlike a
+    rank correlation it sees a dependence that is not monotonic (an error least at an estimate
+    error of -10% and larger on both sides)."""
+    n = len(x)
+    if n < 3 or np.ptp(y) == 0:
+        return 0.0
+    bins = max(2, min(10, n // 10))
+    values = np.unique(x)
+    if len(values) <= bins:
+        groups = [y[x == v] for v in values]
+    else:
+        groups = np.array_split(y[np.argsort(x, kind="stable")], bins)
+    between = sum(len(g) * (g.mean() - y.mean()) ** 2 for g in groups)
+    return float(between / (n * y.var()))
+
+
 def influence(rows: list[dict], labels: list[str], measure: str) -> dict | None:
-    """The sampled parameter whose rank correlation (Spearman) with `measure` is largest in size
-    over `rows` (completed runs of one controller): {parameter, spearman}; None if none varies."""
+    """The sampled parameter that explains most of `measure`'s variance over `rows` (completed
+    runs of one controller; `explained`), with Spearman's rank correlation for its direction:
+    {parameter, explained, spearman}; None if no parameter varies."""
     from scipy.stats import spearmanr
 
     y = _values(rows, measure)
@@ -278,9 +297,9 @@ def influence(rows: list[dict], labels: list[str], measure: str) -> dict | None:
         ok = np.isfinite(x) & np.isfinite(y)
         if ok.sum() < 3 or np.ptp(x[ok]) == 0 or np.ptp(y[ok]) == 0:
             continue
-        rho = float(spearmanr(x[ok], y[ok]).statistic)
-        if math.isfinite(rho) and (best is None or abs(rho) > abs(best["spearman"])):
-            best = {"parameter": label, "spearman": rho}
+        share = explained(x[ok], y[ok])
+        if best is None or share > best["explained"]:
+            best = {"parameter": label, "explained": share, "spearman": float(spearmanr(x[ok], y[ok]).statistic)}
     return best
 
 
