@@ -265,6 +265,36 @@ def test_a_driver_killed_mid_sweep_leaves_parts_that_resume_keeps(swept, tmp_pat
     assert not list((tmp_path / "out" / "parts").glob("*"))
 
 
+def test_a_sweep_stopped_by_ctrl_c_keeps_its_rows_and_resume_finishes_it(tmp_path):
+    import time
+
+    (tmp_path / "s.yaml").write_text(BASE.replace("[ect, pd]", "[pd]").replace("samples: 2", "samples: 6"))
+    args = [str(BIN / "rrcsim"), "sweep", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "out"), "--workers", "1",
+            "--chunk-size", "1", "--no-progress", "--json", str(tmp_path / "first.json")]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        while not list((tmp_path / "out" / "parts").glob("*.parquet")):  # the first run is written: stop
+            assert proc.poll() is None, proc.stderr.read()
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=300) == 130
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    first = json.loads((tmp_path / "first.json").read_text())
+    kept = pq.read_table(tmp_path / "out" / TABLE).to_pylist()
+    assert first["interrupted"] and 1 <= first["runs"] == len(kept) < 6
+    run = _rrcsim("sweep", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "out"), "--workers", "1", "--resume",
+                  "--no-progress", "--json", "-")
+    assert run.returncode == 0, run.stderr
+    summary = json.loads(run.stdout)
+    assert (summary["skipped"], summary["executed"], summary["runs"]) == (len(kept), 6 - len(kept), 6)
+    rows = pq.read_table(tmp_path / "out" / TABLE).to_pylist()
+    assert [r["run_id"] for r in rows] == [f"{k:06d}/pd" for k in range(6)]
+    after = {r["run_id"]: r for r in rows}
+    assert all(_same(after[k["run_id"]], k) for k in kept)  # the rows written before the stop are kept, not rerun
+
+
 def test_the_same_sweep_runs_on_an_existing_cluster_given_by_its_address(tmp_path):
     from dask.distributed import Client, LocalCluster
 
