@@ -159,7 +159,7 @@ def test_run_chunk_keeps_order_and_a_tripped_or_failed_run_is_a_row_with_its_fau
     assert rows[0]["metrics"] is None and "commanded torque" in rows[0]["fault"]
     assert rows[1]["fault"] is None and 0.3 < rows[1]["metrics"]["L2_T_mm"] < 1.0  # ECT baseline, one turn
     assert rows[1]["sim_time_s"] > 10 > rows[0]["sim_time_s"]
-    assert rows[2]["metrics"] is None and rows[2]["fault"].startswith("error: ValueError: hc = 0.0125 s is not a multiple")
+    assert rows[2]["metrics"] is None and rows[2]["fault"].startswith("error: ValueError: hc_s = 0.0125 s must be a whole number of plant ticks")
 
 
 # --- tiny sweeps on a local Dask cluster ------------------------------------------------------

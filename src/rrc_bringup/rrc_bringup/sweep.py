@@ -3,7 +3,7 @@
 into one Parquet table, a summary and plots (issue 12).
 
 The unit of work is `run_chunk(cases, repetitions)`: a list of Case values -> a list of rows, run
-one by one with `run_iso` (batched lanes plug in here, and only here). The driver plans the runs
+as lanes of one process (batch_run.run_iso_batch, each lane bit for bit its `run_iso`). The driver plans the runs
 (run id = sample index / controller), skips those already in the table (`--resume`), submits
 chunks, and writes each finished chunk at once as a part file DIR/parts/*.parquet, so a killed
 worker costs only its chunk (Dask reschedules it on another worker; a nanny restarts the dead
@@ -31,7 +31,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from metrics_node.iso_metrics import KEYS
-from rrc_control.case import SETTABLE, Case, case, settings_of
+from rrc_control.case import SETTABLE, VECTOR_FIELDS, Case, case, settings_of
 
 from .sweep_spec import SweepSpec
 
@@ -41,8 +41,9 @@ TABLE = "runs.parquet"
 SUMMARY = "summary.json"
 PARTS = "parts"
 META_KEY = b"rrcsim.sweep"
-_VECTORS = ("kc_scale", "model_kc_scale")
-MAX_CHUNK = 4  # default runs per task: a killed worker loses at most ~4 runs (~20 s of CPU at 5 repetitions)
+# default runs per task: they run as lanes of one batch (16 ECT lanes: ~2x the aggregate speed of
+# one at a time, README "lanes"); a killed worker loses at most these (~1 min of CPU at 5 repetitions)
+MAX_CHUNK = 16
 _FLAGS = ("use_acceleration", "use_velocity")
 
 
@@ -51,15 +52,27 @@ class SweepError(RuntimeError):
 
 
 def run_chunk(cases: list[Case], repetitions: int) -> list[dict]:
-    """Run each Case on the ISO path (`run_iso`) and return one row per case, in order: the five
-    measures (None with a fault), the fault message (None without), simulated and wall seconds,
-    the worker (host:pid). An exception in a run is that run's fault, never the chunk's."""
+    """Run each Case on the ISO path and return one row per case, in order: the five measures
+    (None with a fault), the fault message (None without), simulated and wall seconds (a run's
+    share of its batch), the worker (host:pid). The chunk runs as lanes in one process
+    (batch_run.run_iso_batch: each lane bit for bit its `run_iso`); if the batch cannot run, the
+    cases run one by one, and an exception in a run is that run's fault, never the chunk's."""
     from rrc_description.drive_params import load_drives
 
+    from .batch_run import run_iso_batch
     from .iso_run import run_iso
 
     drives = load_drives()
     worker = f"{socket.gethostname()}:{os.getpid()}"
+    wall0 = time.perf_counter()
+    try:
+        runs = run_iso_batch(cases, repetitions=repetitions, drives=drives)
+    except Exception:  # noqa: BLE001  one case the batch cannot take: each alone, its own reason
+        runs = None
+    if runs is not None:
+        share = (time.perf_counter() - wall0) / max(1, len(cases))
+        return [{"metrics": r.metrics, "fault": r.fault["message"] if r.fault else None, "sim_time_s": float(r.sim_time_s),
+                 "wall_s": share, "worker": worker} for r in runs]
     rows = []
     for c in cases:
         wall0 = time.perf_counter()
@@ -95,7 +108,7 @@ def schema(spec: SweepSpec) -> pa.Schema:
     cols = [("run_id", pa.string()), ("sample", pa.int64()), ("controller", pa.string())]
     cols += [(f"sampled.{label}", pa.float64()) for label in spec.sampled_labels()]
     for k in SETTABLE:
-        kind = pa.list_(pa.float64()) if k in _VECTORS else pa.bool_() if k in _FLAGS else pa.int64() if k == "dac_bits" else pa.float64()
+        kind = pa.list_(pa.float64()) if k in VECTOR_FIELDS else pa.bool_() if k in _FLAGS else pa.int64() if k == "dac_bits" else pa.float64()
         cols.append((f"case.{k}", kind))
     cols += [(k, pa.float64()) for k in KEYS]
     cols += [("fault", pa.string()), ("sim_time_s", pa.float64()), ("wall_s", pa.float64()), ("worker", pa.string()),
@@ -107,7 +120,7 @@ def schema(spec: SweepSpec) -> pa.Schema:
 def full_row(spec: SweepSpec, rid: str, k: int, c: Case, row: dict) -> dict:
     out = {"run_id": rid, "sample": k, "controller": c.scheme}
     out.update({f"sampled.{label}": v for label, v in spec.sampled_columns(k, c.scheme).items()})
-    out.update({f"case.{f}": (list(getattr(c, f)) if f in _VECTORS else getattr(c, f)) for f in SETTABLE})
+    out.update({f"case.{f}": (list(getattr(c, f)) if f in VECTOR_FIELDS else getattr(c, f)) for f in SETTABLE})
     metrics = row["metrics"] or {}
     out.update({m: (float(metrics[m]) if m in metrics else None) for m in KEYS})
     out.update(fault=row["fault"], sim_time_s=row["sim_time_s"], wall_s=row["wall_s"], worker=row["worker"],
@@ -184,7 +197,10 @@ def run_sweep(spec: SweepSpec, out_dir: Path | str, workers: int | None = None, 
         raise SweepError(f"{out} already holds {done.num_rows} runs of this sweep: --resume continues it, or choose another --out")
     (out / PARTS).mkdir(parents=True, exist_ok=True)
     done_ids = set(done.column("run_id").to_pylist()) if done is not None else set()
-    todo = [r for r in plan(spec) if r[0] not in done_ids]
+    # a chunk's runs share one lane batch when they share a plant loop: chunks are cut from the
+    # runs ordered by controller (the run ids, and so the table, do not depend on it)
+    order = {c: i for i, c in enumerate(spec.controllers)}
+    todo = sorted((r for r in plan(spec) if r[0] not in done_ids), key=lambda r: (order[r[2]], r[1]))
     token = uuid.uuid4().hex[:8]
     executed = lost = faulted = 0
     interrupted = False

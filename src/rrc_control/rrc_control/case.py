@@ -21,7 +21,7 @@ from .gains import ControllerGains
 from .schemes import SCHEMES, scheme
 
 __all__ = ["Case", "CASES", "ZEROS", "KC_HARDWARE_FACTOR", "RESOLVER_LSB_RAD", "DAC_BITS", "case", "for_scheme", "real_drives",
-           "model_drives", "payload_of", "NODE_FIELDS", "SETTABLE", "with_settings", "setting_text", "settings_of"]
+           "model_drives", "payload_of", "NODE_FIELDS", "SETTABLE", "VECTOR_FIELDS", "with_settings", "setting_text", "settings_of"]
 
 ONES = (1.0,) * 7
 ZEROS = (0.0,) * 7
@@ -211,7 +211,7 @@ def case(name: str, scheme_name: str) -> Case:
 
 # The fields `rrcsim run --set KEY=VALUE` (and a sweep's rows) may change on a named case.
 SETTABLE = tuple(f.name for f in fields(Case) if f.name not in ("name", "scheme", "description"))
-_VECTORS = ("kc_scale", "model_kc_scale", "model_coulomb_nm")
+VECTOR_FIELDS = ("kc_scale", "model_kc_scale", "model_coulomb_nm")
 _FLAGS = ("use_acceleration", "use_velocity")
 
 
@@ -220,7 +220,7 @@ def _value_of(key: str, raw):
     if key not in SETTABLE:
         raise ValueError(f"--set {key}: not a case field; choose one of {', '.join(SETTABLE)}")
     try:
-        if key in _VECTORS:
+        if key in VECTOR_FIELDS:
             items = raw.split(",") if isinstance(raw, str) else list(raw)
             return tuple(float(v) for v in items)
         if key in _FLAGS:
@@ -247,7 +247,7 @@ def with_settings(c: Case, settings: Mapping[str, object]) -> Case:
 def setting_text(key: str, value) -> str:
     """`value` of field `key` as `--set` reads it back exactly (floats by repr: they round-trip)."""
     value = _value_of(key, value)
-    if key in _VECTORS:
+    if key in VECTOR_FIELDS:
         return ",".join(repr(float(v)) for v in value)
     if key in _FLAGS:
         return "true" if value else "false"
