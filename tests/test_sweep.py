@@ -74,6 +74,7 @@ def test_a_bad_spec_is_refused_naming_its_key(text, key):
 
 
 def test_the_shipped_specs_load_with_the_stated_uncertainties():
+    assert load_spec(SWEEPS / "chapter5_identified.yaml").identify and not load_spec(SWEEPS / "chapter5.yaml").identify
     c5 = load_spec(SWEEPS / "chapter5.yaml")
     assert c5.controllers == ("pd", "ect", "ctcmf", "ctdmf") and c5.n_samples == 500
     cases = [c5.case_of(k, "ect") for k in range(200)]
@@ -349,3 +350,32 @@ def test_a_worker_killed_mid_sweep_costs_only_its_runs_which_are_retried(tmp_pat
     assert (summary["lost"], summary["completed"], summary["executed"]) == (0, 4, 4)
     assert rows[1]["worker"].split(":")[1] != killed_pid  # chunk 1 ran again on a live worker
     assert read_table(tmp_path / "out").num_rows == 4
+
+
+def test_identify_then_rerun_gives_each_sampled_arm_its_own_model_and_reproduces(tmp_path):
+    """identify: true (issue 14 in the sweep): each sampled arm's controllers' model comes from
+    its own excitation run, so the row's model_kc_scale follows that arm's drawn Kc (within 3%, a
+    different draw per sample), and the row's command (with the identified model) reproduces it."""
+    spec = parse_spec("""
+name: ident
+controllers: [ect]
+base: hardware
+repetitions: 1
+samples: 2
+seed: 3
+identify: true
+parameters:
+  kc_factor: {uniform: {low: 0.85, high: 1.15}}
+""")
+    run_sweep(spec, tmp_path / "out", workers=1, progress=False, plots=False)
+    rows = sorted(pq.read_table(tmp_path / "out" / TABLE).to_pylist(), key=lambda r: r["sample"])
+    assert [r["fault"] for r in rows] == [None, None]
+    for r in rows:
+        np.testing.assert_allclose(r["case.model_kc_scale"], r["case.kc_scale"], rtol=0.03)
+    assert not np.allclose(rows[0]["case.kc_scale"], rows[1]["case.kc_scale"], rtol=0.01)
+    again = subprocess.run(shlex.split(rows[1]["command"]) + ["--json", "-"], capture_output=True, text=True, timeout=300,
+                           env=dict(os.environ, PATH=f"{BIN}:{os.environ['PATH']}"))
+    assert again.returncode == 0, again.stderr
+    metrics = json.loads(again.stdout)["metrics"]
+    for k in KEYS:
+        assert metrics[k] == pytest.approx(rows[1][k], rel=1e-9), k

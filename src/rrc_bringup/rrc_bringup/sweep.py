@@ -51,7 +51,7 @@ class SweepError(RuntimeError):
     """A sweep that cannot start or go on (an output directory of another sweep, ...)."""
 
 
-def run_chunk(cases: list[Case], repetitions: int) -> list[dict]:
+def run_chunk(cases: list[Case], repetitions: int, identify: bool = False) -> list[dict]:
     """Run each Case on the ISO path and return one row per case, in order: the five measures
     (None with a fault), the fault message (None without), simulated and wall seconds (a run's
     share of its batch), the worker (host:pid). The chunk runs as lanes in one process
@@ -65,6 +65,24 @@ def run_chunk(cases: list[Case], repetitions: int) -> list[dict]:
     drives = load_drives()
     worker = f"{socket.gethostname()}:{os.getpid()}"
     wall0 = time.perf_counter()
+    identified = {}
+    if identify:  # identify, then re-run (issue 14): each arm's model from its own excitation run
+        from .identify import identified_case
+
+        for i, c in enumerate(cases):
+            try:
+                identified[i] = identified_case(c, drives=drives)[0]
+            except Exception as exc:  # noqa: BLE001  a refused identification is that run's fault
+                identified[i] = f"error: identification refused: {exc}"
+        refused = {i: v for i, v in identified.items() if isinstance(v, str)}
+        cases = [identified.get(i, c) if i not in refused else c for i, c in enumerate(cases)]
+        if refused:
+            rows = run_chunk([c for i, c in enumerate(cases) if i not in refused], repetitions)
+            out, it = [], iter(rows)
+            for i, c in enumerate(cases):
+                out.append({"metrics": None, "fault": refused[i], "sim_time_s": 0.0, "wall_s": 0.0, "worker": worker,
+                            "case": c} if i in refused else dict(next(it), case=c))
+            return out
     try:
         runs = run_iso_batch(cases, repetitions=repetitions, drives=drives)
     except Exception:  # noqa: BLE001  one case the batch cannot take: each alone, its own reason
@@ -72,7 +90,7 @@ def run_chunk(cases: list[Case], repetitions: int) -> list[dict]:
     if runs is not None:
         share = (time.perf_counter() - wall0) / max(1, len(cases))
         return [{"metrics": r.metrics, "fault": r.fault["message"] if r.fault else None, "sim_time_s": float(r.sim_time_s),
-                 "wall_s": share, "worker": worker} for r in runs]
+                 "wall_s": share, "worker": worker, "case": c} for r, c in zip(runs, cases)]
     rows = []
     for c in cases:
         wall0 = time.perf_counter()
@@ -82,7 +100,7 @@ def run_chunk(cases: list[Case], repetitions: int) -> list[dict]:
         except Exception as exc:  # noqa: BLE001  a run that cannot run is a row with its reason
             metrics, fault, sim_s = None, f"error: {type(exc).__name__}: {exc}", 0.0
         rows.append({"metrics": metrics, "fault": fault, "sim_time_s": float(sim_s),
-                     "wall_s": time.perf_counter() - wall0, "worker": worker})
+                     "wall_s": time.perf_counter() - wall0, "worker": worker, "case": c})
     return rows
 
 
@@ -222,7 +240,7 @@ def run_sweep(spec: SweepSpec, out_dir: Path | str, workers: int | None = None, 
             futures = {}
             for i, chunk in enumerate(chunks):
                 cases = [spec.case_of(k, c) for _, k, c in chunk]
-                fut = client.submit(run_chunk, cases, spec.repetitions, key=f"{spec.name}-chunk-{i:05d}-{token}", pure=False)
+                fut = client.submit(run_chunk, cases, spec.repetitions, spec.identify, key=f"{spec.name}-chunk-{i:05d}-{token}", pure=False)
                 futures[fut] = (chunk, cases)
             bar = tqdm(total=len(todo), unit="run", desc=f"sweep {spec.name}", file=sys.stderr, disable=not progress,
                        dynamic_ncols=True)
@@ -237,7 +255,9 @@ def run_sweep(spec: SweepSpec, out_dir: Path | str, workers: int | None = None, 
                         bar.write(f"lost {len(chunk)} runs ({chunk[0][0]} ...): {type(exc).__name__}: {exc}; --resume retries them")
                         bar.update(len(chunk))
                         continue
-                    table = pa.Table.from_pylist([full_row(spec, rid, k, c, row) for (rid, k, _), c, row in zip(chunk, cases, rows)],
+                    # the case run (with identify: its identified model), so the row's command reproduces it
+                    table = pa.Table.from_pylist([full_row(spec, rid, k, row.pop("case", c), row)
+                                                  for (rid, k, _), c, row in zip(chunk, cases, rows)],
                                                  schema=schema(spec))
                     part = out / PARTS / f"part-{chunk[0][0].replace('/', '-')}-{token}.parquet"
                     pq.write_table(table, part.with_suffix(".tmp"))

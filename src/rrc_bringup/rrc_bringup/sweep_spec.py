@@ -51,7 +51,7 @@ from rrc_description.payload import load_payload
 
 __all__ = ["SpecError", "Dimension", "Parameter", "SweepSpec", "load_spec", "parse_spec", "PARAMETERS"]
 
-TOP_KEYS = ("name", "description", "controllers", "base", "repetitions", "samples", "seed", "parameters")
+TOP_KEYS = ("name", "description", "controllers", "base", "repetitions", "samples", "seed", "parameters", "identify")
 # name -> (lower bound, bound included, what it is); the domain every value and bound must lie in
 PARAMETERS = {
     "kc_factor": (0.0, False, "real Kc / the drive file's, per joint (-> kc_scale)"),
@@ -120,6 +120,9 @@ class SweepSpec:
     parameters: tuple[Parameter, ...]
     text: str = ""
     description: str = ""
+    # identify the controllers' model on each sampled arm first (issue 14): an ECT excitation
+    # run, identified from its signals, then the ISO run with the identified model
+    identify: bool = False
 
     @property
     def dimensions(self) -> tuple[Dimension, ...]:
@@ -147,7 +150,7 @@ class SweepSpec:
     def fingerprint(self) -> str:
         """What makes two sweeps' rows the same runs (everything but the number of samples)."""
         record = {"controllers": self.controllers, "base": [self.base_case, self.base_settings],
-                  "repetitions": self.repetitions, "seed": self.seed,
+                  "repetitions": self.repetitions, "seed": self.seed, "identify": self.identify,
                   "dimensions": [[d.label, d.values, d.kind, d.args, d.controllers] for d in self.dimensions]}
         return hashlib.sha256(json.dumps(record, sort_keys=True, default=list).encode()).hexdigest()[:16]
 
@@ -303,8 +306,11 @@ def parse_spec(text: str, default_name: str = "sweep", where: str = "spec") -> S
         scales = {case(base_name, c).payload_scale for c in controllers}
         if scales == {0.0} and settings.get("payload_scale", 0) == 0:
             fail("parameters.payload_estimate_error", "the base case has no payload: vary payload_mass_kg too, or base a case with one")
+    identify = raw.get("identify", False)
+    if not isinstance(identify, bool):
+        fail("identify", f"must be true or false, got {identify!r}")
     spec = SweepSpec(name, controllers, base_name, settings, repetitions, samples, seed, tuple(parameters), text,
-                     str(raw.get("description", "")))
+                     str(raw.get("description", "")), identify)
     for c in controllers:  # every value the spec can give makes a valid Case (grid points; a draw's bounds)
         for k in range(len(spec.grid)):
             try:
