@@ -14,7 +14,7 @@ export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
 export MPLBACKEND := Agg
 
-.PHONY: setup test demo bench analyze check reproduce clean
+.PHONY: setup lint test demo bench analyze check reproduce clean
 
 setup: $(STAMP)
 
@@ -34,8 +34,12 @@ $(STAMP): requirements.txt $(foreach p,$(PACKAGES),src/$(p)/setup.py src/$(p)/pa
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation $(foreach p,$(PACKAGES),-e src/$(p))
 	@touch $(STAMP)
 
-test: setup
+test: setup lint
 	$(BIN)/python -m pytest -q tests
+
+lint: setup
+	$(BIN)/ruff check src tests
+	$(BIN)/ruff format --check src tests
 
 demo: setup
 	$(BIN)/rrcsim model

@@ -1,4 +1,5 @@
 """Shared fixtures: the packaged drive set and inertia envelope (computed once per session)."""
+
 import collections
 import os
 import tempfile
@@ -8,10 +9,10 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from hypothesis import settings  # noqa: E402
 
 from rrc_description.drive_params import load_drives  # noqa: E402
 from rrc_description.inertia_range import inertia_envelope  # noqa: E402
-from hypothesis import settings  # noqa: E402
 
 # Property tests are deterministic: the same examples on every run and host (no example database,
 # derandomized), no deadline (a loaded 2-core host must not fail them); sizes are set per test.
@@ -33,9 +34,19 @@ def pytest_runtest_makereport(item, call):
     outcome = yield
     report = outcome.get_result()
     guard = item.get_closest_marker("hang_guard")
-    if report.failed and guard is not None and "Timeout" in str(report.longrepr) and "pytest-timeout" in str(report.longrepr):
-        report.sections.append(("hang guard", f"{item.nodeid}: no result within its hang guard of {guard.args[0]:g} s of wall "
-                                              f"time; it was waiting for {guard.args[1]}"))
+    if (
+        report.failed
+        and guard is not None
+        and "Timeout" in str(report.longrepr)
+        and "pytest-timeout" in str(report.longrepr)
+    ):
+        report.sections.append(
+            (
+                "hang guard",
+                f"{item.nodeid}: no result within its hang guard of {guard.args[0]:g} s of wall "
+                f"time; it was waiting for {guard.args[1]}",
+            )
+        )
 
 
 @pytest.fixture(scope="session")
@@ -60,7 +71,7 @@ def rng():
 # one per ROS test (the suite has more ROS tests than there are domains). The free domain used
 # longest ago (lock file's mtime, across sessions) is taken first.
 COOL_DOWN_TESTS = 20
-_THIS_TEST: list = []                          # lock files claimed during the running test
+_THIS_TEST: list = []  # lock files claimed during the running test
 _COOLING: collections.deque = collections.deque()  # per ended test, its lock files, oldest first
 
 
@@ -69,7 +80,8 @@ def _lock_path(domain: int) -> str:
 
 
 def _claim_domain() -> int:
-    """A DDS domain no test of this or any concurrent pytest session holds (see COOL_DOWN_TESTS)."""
+    """A DDS domain no test of this or any concurrent pytest session holds (see
+    COOL_DOWN_TESTS)."""
     import fcntl
 
     def last_used(domain: int) -> float:
@@ -88,7 +100,10 @@ def _claim_domain() -> int:
         os.utime(_lock_path(domain))
         _THIS_TEST.append(handle)
         return domain
-    raise RuntimeError("all 100 ROS domains are held by running pytest sessions (files rrcsim-ros-domain-*.lock in the temp dir)")
+    raise RuntimeError(
+        "all 100 ROS domains are held by running pytest sessions (files rrcsim-ros-domain-*.lock "
+        "in the temp dir)"
+    )
 
 
 @pytest.fixture(autouse=True)
@@ -106,8 +121,13 @@ def ros_env() -> dict:
     localhost only, the venv as ament prefix."""
     import sys
 
-    return dict(os.environ, ROS_DOMAIN_ID=str(_claim_domain()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-                AMENT_PREFIX_PATH=sys.prefix, OPENBLAS_NUM_THREADS="1")
+    return dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(_claim_domain()),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        AMENT_PREFIX_PATH=sys.prefix,
+        OPENBLAS_NUM_THREADS="1",
+    )
 
 
 def stop_nodes(procs, grace_s: float = 10.0) -> None:
@@ -145,7 +165,8 @@ def stop_bringup(proc, grace_s: float = 60.0) -> None:
 
 def rclpy_in_test(env: dict):
     """rclpy initialised in this (the test's) process on the DDS domain of `env` (ros_env());
-    returns the function that shuts it down and restores the environment, for the test's finally."""
+    returns the function that shuts it down and restores the environment, for the test's finally.
+    """
     import rclpy
 
     keys = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")
@@ -172,8 +193,27 @@ def recorded(tmp_path_factory):
     import sys
 
     tmp = tmp_path_factory.mktemp("recorded")
-    run = subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "bringup", "--controller", "ect", "--repetitions", "1",
-                          "--record", str(tmp / "bag"), "--logs", str(tmp / "logs"), "--json", "-"],
-                         env=ros_env(), capture_output=True, text=True, timeout=300)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rrc_bringup.cli",
+            "bringup",
+            "--controller",
+            "ect",
+            "--repetitions",
+            "1",
+            "--record",
+            str(tmp / "bag"),
+            "--logs",
+            str(tmp / "logs"),
+            "--json",
+            "-",
+        ],
+        env=ros_env(),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert run.returncode == 0, run.stderr[-3000:]
     return json.loads(run.stdout), tmp / "bag"

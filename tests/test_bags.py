@@ -1,5 +1,6 @@
 """Bags of runs (issue 5, first part): written as Jazzy does (MCAP, metadata v9), read back by
 an independent MCAP reader, scored from the bag alone; bad bags are refused by name."""
+
 import json
 import shutil
 import subprocess
@@ -28,7 +29,9 @@ def test_bag_is_rosbag2_jazzy_mcap(bag):
     topics = {t["topic_metadata"]["name"]: t for t in meta["topics_with_message_count"]}
     latched = str(topics["/run_info"]["topic_metadata"]["offered_qos_profiles"]).lower()
     volatile = str(topics["/tool_pose"]["topic_metadata"]["offered_qos_profiles"]).lower()
-    assert "durability: 1" in latched or "transient_local" in latched   # each topic's offered QoS is recorded
+    assert (
+        "durability: 1" in latched or "transient_local" in latched
+    )  # each topic's offered QoS is recorded
     assert "durability: 2" in volatile or "volatile" in volatile
 
 
@@ -41,12 +44,18 @@ def test_an_independent_mcap_reader_reads_it(bag, run):
         reader = make_reader(f)
         summary = reader.get_summary()
         channels = {c.topic: c for c in summary.channels.values()}
-        counts = {channels_id: n for channels_id, n in summary.statistics.channel_message_counts.items()}
+        counts = {
+            channels_id: n for channels_id, n in summary.statistics.channel_message_counts.items()
+        }
         by_topic = {c.topic: counts[c.id] for c in summary.channels.values()}
         schemas = {s.name for s in summary.schemas.values()}
     assert by_topic["/tool_pose"] == by_topic["/desired_pose"] == len(run.result.log["t"])
     assert channels["/joint_states"].message_encoding == "cdr"
-    assert {"sensor_msgs/msg/JointState", "geometry_msgs/msg/PoseStamped", "std_msgs/msg/String"} <= schemas
+    assert {
+        "sensor_msgs/msg/JointState",
+        "geometry_msgs/msg/PoseStamped",
+        "std_msgs/msg/String",
+    } <= schemas
 
 
 def test_score_from_the_bag_alone_equals_the_run(bag, run):
@@ -70,11 +79,19 @@ def _copy_without(bag, tmp_path, topic):
     from rrc_bringup.bag_tools import GRAPH_TOPICS, TYPESTORE
 
     out = tmp_path / f"without{topic.replace('/', '_')}"
-    with AnyReader([bag], default_typestore=TYPESTORE) as reader, Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+    with (
+        AnyReader([bag], default_typestore=TYPESTORE) as reader,
+        Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as writer,
+    ):
         conns = {}
         for c in reader.connections:
             if c.topic != topic:
-                conns[c.id] = writer.add_connection(c.topic, c.msgtype, typestore=TYPESTORE, offered_qos_profiles=[GRAPH_TOPICS[c.topic][1]])
+                conns[c.id] = writer.add_connection(
+                    c.topic,
+                    c.msgtype,
+                    typestore=TYPESTORE,
+                    offered_qos_profiles=[GRAPH_TOPICS[c.topic][1]],
+                )
         for c, t, raw in reader.messages():
             if c.id in conns:
                 writer.write(conns[c.id], t, raw)
@@ -92,12 +109,21 @@ def test_bad_bags_are_refused_by_name(bag, tmp_path):
     shutil.copytree(bag, truncated)
     mcap = next(truncated.glob("*.mcap"))
     mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
-    with pytest.raises(BagError, match=r"recording was cut short .*without the MCAP end magic.*`rrcsim recover .* --out NEW`"):
+    with pytest.raises(
+        BagError,
+        match=r"recording was cut short .*without the MCAP end magic.*`rrcsim recover .* --out "
+        r"NEW`",
+    ):
         score(truncated)
     from rrc_bringup.bag_tools import recover
 
-    fixed = recover(truncated, tmp_path / "recovered")  # what the message points to runs on it (this bag is one
-    assert fixed["stopped"].endswith("at the cut") and (tmp_path / "recovered" / "metadata.yaml").exists()  # chunk: none complete)
+    fixed = recover(
+        truncated, tmp_path / "recovered"
+    )  # what the message points to runs on it (this bag is one
+    assert (
+        fixed["stopped"].endswith("at the cut")
+        and (tmp_path / "recovered" / "metadata.yaml").exists()
+    )  # chunk: none complete)
 
 
 def test_other_robot_is_refused(run, tmp_path, monkeypatch):
@@ -111,9 +137,32 @@ def test_other_robot_is_refused(run, tmp_path, monkeypatch):
 
 
 def test_rrcsim_score_and_info_cli(bag, tmp_path):
-    ok = subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "score", str(bag), "--json", "-"], capture_output=True, text=True, timeout=60)
-    assert ok.returncode == 0 and set(json.loads(ok.stdout)) == {"L2_T_mm", "Linf_T_mm", "L2_O_mrad", "Linf_O_mrad", "CO_mm"}
-    bad = subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "score", str(tmp_path / "none")], capture_output=True, text=True, timeout=60)
+    ok = subprocess.run(
+        [sys.executable, "-m", "rrc_bringup.cli", "score", str(bag), "--json", "-"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert ok.returncode == 0 and set(json.loads(ok.stdout)) == {
+        "L2_T_mm",
+        "Linf_T_mm",
+        "L2_O_mrad",
+        "Linf_O_mrad",
+        "CO_mm",
+    }
+    bad = subprocess.run(
+        [sys.executable, "-m", "rrc_bringup.cli", "score", str(tmp_path / "none")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert bad.returncode == 2 and "no such bag" in bad.stderr and "Traceback" not in bad.stderr
-    shown = subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "info", str(bag)], capture_output=True, text=True, timeout=60)
-    assert shown.returncode == 0 and "/tool_pose" in shown.stdout and "controller=ect" in shown.stdout
+    shown = subprocess.run(
+        [sys.executable, "-m", "rrc_bringup.cli", "info", str(bag)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert (
+        shown.returncode == 0 and "/tool_pose" in shown.stdout and "controller=ect" in shown.stdout
+    )

@@ -1,5 +1,6 @@
 """`rrcsim bringup`: the five-node lockstep graph gives the headless run's numbers, and is torn
 down completely when it is told to stop."""
+
 import os
 import signal
 import subprocess
@@ -8,21 +9,40 @@ import time
 
 import pytest
 
+from conftest import ros_env as _env  # noqa: E402  every test its own DDS domain
 from rrc_bringup.iso_run import run_iso
 
-from conftest import ros_env as _env  # noqa: E402  every test its own DDS domain
-
-pytestmark = pytest.mark.hang_guard(600, "rrcsim bringup's processes to end (a full graph run, or the teardown after a signal)")
+pytestmark = pytest.mark.hang_guard(
+    600, "rrcsim bringup's processes to end (a full graph run, or the teardown after a signal)"
+)
 
 
 def _bringup(env, *args, timeout=240):
-    return subprocess.run([sys.executable, "-m", "rrc_bringup.cli", "bringup", *args], env=env, capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "rrc_bringup.cli", "bringup", *args],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 # every controller on the baseline, and every other case of the matrix under a controller in turn
-GRAPH_RUNS = [("pd", "baseline"), ("ect", "baseline"), ("ctcmf", "baseline"), ("ctdmf", "baseline"), ("pd", "rate100"),
-              ("ctcmf", "payload"), ("ctdmf", "payload_under"), ("ect", "payload_over"), ("ctcmf", "no_acc"),
-              ("ctdmf", "no_acc_vel"), ("ect", "hardware"), ("ctdmf", "hardware_payload"), ("ect", "hardware_payload")]
+GRAPH_RUNS = [
+    ("pd", "baseline"),
+    ("ect", "baseline"),
+    ("ctcmf", "baseline"),
+    ("ctdmf", "baseline"),
+    ("pd", "rate100"),
+    ("ctcmf", "payload"),
+    ("ctdmf", "payload_under"),
+    ("ect", "payload_over"),
+    ("ctcmf", "no_acc"),
+    ("ctdmf", "no_acc_vel"),
+    ("ect", "hardware"),
+    ("ctdmf", "hardware_payload"),
+    ("ect", "hardware_payload"),
+]
 
 
 def test_the_graph_runs_cover_every_case_and_controller():
@@ -36,7 +56,19 @@ def test_the_graph_runs_cover_every_case_and_controller():
 def test_lockstep_graph_matches_headless_run(controller, case, tmp_path):
     import json
 
-    run = _bringup(_env(), "--controller", controller, "--case", case, "--repetitions", "1", "--json", "-", "--logs", str(tmp_path))
+    run = _bringup(
+        _env(),
+        "--controller",
+        controller,
+        "--case",
+        case,
+        "--repetitions",
+        "1",
+        "--json",
+        "-",
+        "--logs",
+        str(tmp_path),
+    )
     graph = json.loads(run.stdout)
     ref = run_iso(controller, case, repetitions=1).record()
     assert ref["faults"] == [] and graph["faults"] == [], (ref["faults"], graph["faults"])
@@ -56,7 +88,9 @@ def _alive(pid: int) -> bool:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    state = subprocess.run(["ps", "-o", "stat=", "-p", str(pid)], capture_output=True, text=True).stdout.strip()
+    state = subprocess.run(
+        ["ps", "-o", "stat=", "-p", str(pid)], capture_output=True, text=True
+    ).stdout.strip()
     return bool(state) and not state.startswith("Z")
 
 
@@ -64,8 +98,24 @@ def _alive(pid: int) -> bool:
 def test_bringup_leaves_no_orphans_on_signal(tmp_path, sig):
     env = _env()
     logs = tmp_path / f"graphtest{os.getpid()}"
-    proc = subprocess.Popen([sys.executable, "-m", "rrc_bringup.cli", "bringup", "--controller", "ect", "--repetitions", "1",
-                             "--logs", str(logs)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "rrc_bringup.cli",
+            "bringup",
+            "--controller",
+            "ect",
+            "--repetitions",
+            "1",
+            "--logs",
+            str(logs),
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not (logs / "arm_sim_node.log").exists():
         time.sleep(0.2)
@@ -97,10 +147,12 @@ def test_params_file_wins_and_graph_timing_is_refused(tmp_path):
     nodes = [("arm_sim_node.arm_sim_node", ["watchdog_timeout_s:=2.0", "payload_scale:=0.0"])]
     f = tmp_path / "p.yaml"
     f.write_text("arm_sim_node:\n  ros__parameters:\n    watchdog_timeout_s: 0.5\n")
-    (module, params), = apply_params_file(nodes, str(f))
+    ((module, params),) = apply_params_file(nodes, str(f))
     assert params == ["payload_scale:=0.0", f"__params_file:={f}"]
     f.write_text("trajectory_node:\n  ros__parameters:\n    hc_s: 0.01\n")
-    with pytest.raises(ValueError, match="trajectory_node sets hc_s: the graph's timing comes from --case"):
+    with pytest.raises(
+        ValueError, match="trajectory_node sets hc_s: the graph's timing comes from --case"
+    ):
         apply_params_file([("trajectory_node.trajectory_node", [])], str(f))
 
 
@@ -110,10 +162,24 @@ def test_params_file_reaches_the_nodes(tmp_path):
     f = tmp_path / "p.yaml"
     f.write_text("ct_controller_node:\n  ros__parameters:\n    kp: -5.0\n")
     logs = tmp_path / "logs"
-    run = _bringup(_env(), "--controller", "ect", "--repetitions", "1", "--params", str(f), "--logs", str(logs), timeout=120)
+    run = _bringup(
+        _env(),
+        "--controller",
+        "ect",
+        "--repetitions",
+        "1",
+        "--params",
+        str(f),
+        "--logs",
+        str(logs),
+        timeout=120,
+    )
     assert run.returncode == 2
     assert "node ct_controller_node exited" in run.stderr
-    assert "configure refused: ect: kp must be positive and finite, got -5.0" in (logs / "ct_controller_node.log").read_text()
+    assert (
+        "configure refused: ect: kp must be positive and finite, got -5.0"
+        in (logs / "ct_controller_node.log").read_text()
+    )
 
 
 def test_a_case_a_user_writes_runs_in_the_graph_as_headless(tmp_path, monkeypatch):
@@ -124,8 +190,15 @@ def test_a_case_a_user_writes_runs_in_the_graph_as_headless(tmp_path, monkeypatc
     from rrc_bringup.bringup import run_graph
     from rrc_control.case import case
 
-    mine = replace(case("baseline", "ctcmf"), name="mine", kc_scale=(1.1, 0.9, 1.05, 0.95, 1.1, 0.9, 1.0), payload_scale=0.5,
-                   payload_estimate_scale=0.6, friction_scale=0.5, model_kc_scale=(1.05,) * 7)
+    mine = replace(
+        case("baseline", "ctcmf"),
+        name="mine",
+        kc_scale=(1.1, 0.9, 1.05, 0.95, 1.1, 0.9, 1.0),
+        payload_scale=0.5,
+        payload_estimate_scale=0.6,
+        friction_scale=0.5,
+        model_kc_scale=(1.05,) * 7,
+    )
     for k, v in _env().items():
         monkeypatch.setenv(k, v)
     graph = run_graph("ctcmf", mine, repetitions=1, log_dir=str(tmp_path))

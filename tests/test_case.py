@@ -1,6 +1,7 @@
 """A case is one value (rrc_control.case.Case): it goes to the nodes' ROS parameters and comes
 back equal, through rcl's own parsing of the command lines bring-up writes, and every node's
 parameter table takes its part."""
+
 from dataclasses import replace
 
 import pytest
@@ -22,10 +23,25 @@ def test_every_named_case_round_trips_through_its_parameters(name, scheme):
 
 factors = st.lists(st.floats(0.5, 1.5), min_size=7, max_size=7).map(tuple)
 cases = st.builds(
-    lambda base, kc, mkc, pay, est, fr, hc, bits: replace(case(base, "ect"), kc_scale=kc, model_kc_scale=mkc, payload_scale=pay,
-                                                          payload_estimate_scale=est, friction_scale=fr, hc_s=hc, dac_bits=bits),
-    st.sampled_from(list(CASES)), factors, factors, st.floats(0, 2), st.floats(0, 2), st.floats(0, 3),
-    st.sampled_from([0.005, 0.01, 0.025, 0.05]), st.integers(0, 16))
+    lambda base, kc, mkc, pay, est, fr, hc, bits: replace(
+        case(base, "ect"),
+        kc_scale=kc,
+        model_kc_scale=mkc,
+        payload_scale=pay,
+        payload_estimate_scale=est,
+        friction_scale=fr,
+        hc_s=hc,
+        dac_bits=bits,
+    ),
+    st.sampled_from(list(CASES)),
+    factors,
+    factors,
+    st.floats(0, 2),
+    st.floats(0, 2),
+    st.floats(0, 3),
+    st.sampled_from([0.005, 0.01, 0.025, 0.05]),
+    st.integers(0, 16),
+)
 
 
 @settings(max_examples=60, derandomize=True, database=None)
@@ -50,10 +66,15 @@ def test_bad_case_values_are_refused_by_name():
 
 
 def test_a_thesis_case_under_another_scheme_is_that_schemes_own_case():
-    assert for_scheme(case("hardware_payload", "ect"), "ctdmf") == case("hardware_payload", "ctdmf")
+    assert for_scheme(case("hardware_payload", "ect"), "ctdmf") == case(
+        "hardware_payload", "ctdmf"
+    )
     user = replace(case("baseline", "ect"), name="mine", kc_scale=(1.2,) * 7)
     pd = for_scheme(user, "pd")
-    assert pd.kc_scale == (1.2,) * 7 and (pd.kp, pd.kd) == (SCHEMES["pd"].gains.kp, SCHEMES["pd"].gains.kd)
+    assert pd.kc_scale == (1.2,) * 7 and (pd.kp, pd.kd) == (
+        SCHEMES["pd"].gains.kp,
+        SCHEMES["pd"].gains.kd,
+    )
 
 
 @pytest.mark.parametrize("controller", list(SCHEMES))
@@ -72,9 +93,22 @@ def test_bringup_command_lines_parse_back_to_the_case(controller):
     from torque_loop_node.torque_loop_node import PARAMETERS as LOOP
     from trajectory_node.trajectory_node import PARAMETERS as TRAJECTORY
 
-    tables = {"arm_sim_node": PLANT, "ct_controller_node": CONTROLLER, "torque_loop_node": LOOP, "trajectory_node": TRAJECTORY}
-    for c in (case("hardware_payload", controller), replace(case("payload_under", controller), name="mine", kc_scale=(0.9,) * 7,
-                                                            model_kc_scale=(1.1,) * 7, payload_scale=0.5)):
+    tables = {
+        "arm_sim_node": PLANT,
+        "ct_controller_node": CONTROLLER,
+        "torque_loop_node": LOOP,
+        "trajectory_node": TRAJECTORY,
+    }
+    for c in (
+        case("hardware_payload", controller),
+        replace(
+            case("payload_under", controller),
+            name="mine",
+            kc_scale=(0.9,) * 7,
+            model_kc_scale=(1.1,) * 7,
+            payload_scale=0.5,
+        ),
+    ):
         nodes, _ = graph_nodes(controller, c, 1, "/tmp/unused.json")
         seen = {}
         for module, params in nodes:
@@ -85,12 +119,17 @@ def test_bringup_command_lines_parse_back_to_the_case(controller):
             rclpy.init(args=["x", *ros_args(params)], context=ctx, domain_id=0)
             try:
                 node = Node(name, context=ctx, start_parameter_services=False)
-                values = NodeParameters(node, tables[name]).values  # refuses what the table refuses
+                values = NodeParameters(
+                    node, tables[name]
+                ).values  # refuses what the table refuses
                 node.destroy_node()
             finally:
                 rclpy.try_shutdown(context=ctx)
-            seen[name] = {k: (tuple(v) if not isinstance(v, (str, bool, int, float)) else v) for k, v in values.items()
-                          if k in NODE_FIELDS[name]}
+            seen[name] = {
+                k: (tuple(v) if not isinstance(v, (str, bool, int, float)) else v)
+                for k, v in values.items()
+                if k in NODE_FIELDS[name]
+            }
         if not SCHEMES[controller].discrete_loop:
             assert "torque_loop_node" not in seen
         assert Case.from_parameters(seen) == c

@@ -1,4 +1,5 @@
 """The rrcsim command and the package layout."""
+
 import json
 import re
 import subprocess
@@ -8,11 +9,27 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("rrc_description", "rrc_control", "rrc_ros", "torque_loop_node", "arm_sim_node", "ct_controller_node", "trajectory_node", "metrics_node", "rrc_bringup")
+PACKAGES = (
+    "rrc_description",
+    "rrc_control",
+    "rrc_ros",
+    "torque_loop_node",
+    "arm_sim_node",
+    "ct_controller_node",
+    "trajectory_node",
+    "metrics_node",
+    "rrc_bringup",
+)
 
 
 def _rrcsim(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "rrc_bringup.cli", *args], capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+    return subprocess.run(
+        [sys.executable, "-m", "rrc_bringup.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=ROOT,
+    )
 
 
 def test_model_check_json_has_the_facts_and_exit_code_follows_them():
@@ -44,7 +61,23 @@ def test_analyze_writes_every_figure_and_an_index(tmp_path):
     assert run.returncode == 0, run.stderr
     index = (tmp_path / "index.md").read_text()
     pngs = sorted(p.name for p in tmp_path.glob("*.png"))
-    for fig in ("3_06", "3_07", "3_09", "3_10", "3_11", "3_15", "3_16", "3_18", "3_19", "3_20", "3_21", "3_22", "3_23", "4_08", "4_17"):
+    for fig in (
+        "3_06",
+        "3_07",
+        "3_09",
+        "3_10",
+        "3_11",
+        "3_15",
+        "3_16",
+        "3_18",
+        "3_19",
+        "3_20",
+        "3_21",
+        "3_22",
+        "3_23",
+        "4_08",
+        "4_17",
+    ):
         assert any(f"fig_{fig}" in name for name in pngs), fig
     for name in pngs:
         assert name in index
@@ -78,7 +111,11 @@ def test_bad_parameter_file_is_a_clear_error_not_a_traceback(tmp_path, monkeypat
 def test_each_package_is_ament_python(pkg):
     base = ROOT / "src" / pkg
     xml = (base / "package.xml").read_text()
-    assert f"<name>{pkg}</name>" in xml and "<build_type>ament_python</build_type>" in xml and 'format="3"' in xml
+    assert (
+        f"<name>{pkg}</name>" in xml
+        and "<build_type>ament_python</build_type>" in xml
+        and 'format="3"' in xml
+    )
     assert (base / "resource" / pkg).exists()
     cfg = (base / "setup.cfg").read_text()
     assert f"script_dir=$base/lib/{pkg}" in cfg and f"install_scripts=$base/lib/{pkg}" in cfg
@@ -89,7 +126,9 @@ def test_each_package_is_ament_python(pkg):
 def test_numerics_never_import_rclpy():
     offenders = []
     for path in (ROOT / "src").glob("*/*/*.py"):
-        if path.name.endswith("_node.py") or path.name.startswith("ros_"):  # the ROS wrappers, by name
+        if path.name.endswith("_node.py") or path.name.startswith(
+            "ros_"
+        ):  # the ROS wrappers, by name
             continue
         if re.search(r"^\s*(import|from)\s+rclpy", path.read_text(), re.M):
             offenders.append(str(path))
@@ -105,19 +144,42 @@ def test_package_xml_states_every_project_package_it_imports(pkg):
     imported = set()
     for path in (base / pkg).glob("*.py"):
         for other in PACKAGES:
-            if other != pkg and re.search(rf"^\s*(from\s+{other}(\.\w+)*\s+import\b|import\s+{other}\b)", path.read_text(), re.M):
+            if other != pkg and re.search(
+                rf"^\s*(from\s+{other}(\.\w+)*\s+import\b|import\s+{other}\b)",
+                path.read_text(),
+                re.M,
+            ):
                 imported.add(other)
-    declared = set(re.findall(r"<(?:exec_)?depend>([a-z_0-9]+)</(?:exec_)?depend>", (base / "package.xml").read_text()))
-    assert imported <= declared, f"{pkg} imports {sorted(imported - declared)} without declaring them"
-    if pkg != "rrc_bringup":  # bring-up starts every node by module name, so it depends on all of them
+    declared = set(
+        re.findall(
+            r"<(?:exec_)?depend>([a-z_0-9]+)</(?:exec_)?depend>",
+            (base / "package.xml").read_text(),
+        )
+    )
+    assert imported <= declared, (
+        f"{pkg} imports {sorted(imported - declared)} without declaring them"
+    )
+    if (
+        pkg != "rrc_bringup"
+    ):  # bring-up starts every node by module name, so it depends on all of them
         stale = (declared & set(PACKAGES)) - imported
         assert not stale, f"{pkg} declares {sorted(stale)} it does not use"
-    nodes = {"arm_sim_node", "torque_loop_node", "ct_controller_node", "trajectory_node", "metrics_node", "rrc_bringup"}
+    nodes = {
+        "arm_sim_node",
+        "torque_loop_node",
+        "ct_controller_node",
+        "trajectory_node",
+        "metrics_node",
+        "rrc_bringup",
+    }
     if pkg in ("rrc_description", "rrc_control", "rrc_ros", "arm_sim_node"):
         assert not imported & nodes, f"{pkg} imports node packages {sorted(imported & nodes)}"
 
 
 def test_every_test_file_a_source_comment_cites_exists():
-    cited = {(str(path.relative_to(ROOT)), name) for path in (ROOT / "src").glob("*/*/*.py")
-             for name in re.findall(r"tests/(test_[a-z0-9_]+\.py)", path.read_text())}
+    cited = {
+        (str(path.relative_to(ROOT)), name)
+        for path in (ROOT / "src").glob("*/*/*.py")
+        for name in re.findall(r"tests/(test_[a-z0-9_]+\.py)", path.read_text())
+    }
     assert cited and [c for c in cited if not (ROOT / "tests" / c[1]).exists()] == []

@@ -1,14 +1,15 @@
 """Control laws in closed loop: Eq. 2.3 on a stiff-drive plant, backward differences, PD
 stability with and without payload, the step-halving convergence of the simulator."""
+
 import numpy as np
 import pytest
 
 from arm_sim_node.plant import PlantConfig
 from ct_controller_node.backward_difference import BackwardDifference
 from ct_controller_node.control_laws import MotionController
-from rrc_control.gains import ControllerGains, GainError
 from metrics_node.iso_metrics import PathSamples, circle_metrics
 from rrc_bringup.closed_loop import ArmSetup, simulate
+from rrc_control.gains import ControllerGains, GainError
 from rrc_control.schemes import Scheme
 from rrc_description.payload import load_payload
 from rrc_description.robot_model import build_model, tool_pose
@@ -29,11 +30,17 @@ def test_backward_differences_and_seeding():
         BackwardDifference(0.0)
 
 
-@pytest.mark.parametrize("gains, message", [
-    (ControllerGains(kp=-1.0, kd=20.0), "kp must be positive"),
-    (ControllerGains(kp=200.0, kd=float("nan")), "kd must be positive"),
-    (ControllerGains(kp=200.0, kd=20.0, use_acceleration=True, use_velocity=False), "dropping q_d'"),
-])
+@pytest.mark.parametrize(
+    "gains, message",
+    [
+        (ControllerGains(kp=-1.0, kd=20.0), "kp must be positive"),
+        (ControllerGains(kp=200.0, kd=float("nan")), "kd must be positive"),
+        (
+            ControllerGains(kp=200.0, kd=20.0, use_acceleration=True, use_velocity=False),
+            "dropping q_d'",
+        ),
+    ],
+)
 def test_bad_gains_are_refused(drives, gains, message):
     with pytest.raises(GainError, match=message):
         MotionController("ct", gains, drives)
@@ -51,14 +58,17 @@ def test_computed_torque_on_a_stiff_drive_gives_eq_2_3(drives):
     best = None
     for sigma in np.linspace(8.0, 12.0, 81):
         for omega in np.linspace(8.0, 12.0, 81):
-            basis = np.stack([np.exp(-sigma * t) * np.cos(omega * t), np.exp(-sigma * t) * np.sin(omega * t)], axis=1)
+            basis = np.stack(
+                [np.exp(-sigma * t) * np.cos(omega * t), np.exp(-sigma * t) * np.sin(omega * t)],
+                axis=1,
+            )
             coef, res, *_ = np.linalg.lstsq(basis, e, rcond=None)
             err = np.sum((basis @ coef - e) ** 2)
             if best is None or err < best[0]:
                 best = (err, sigma, omega)
     _, sigma, omega = best
-    assert sigma == pytest.approx(10.0, abs=0.25)   # decay rate kd / 2
-    assert omega == pytest.approx(10.0, abs=0.25)   # sqrt(kp - kd^2 / 4)
+    assert sigma == pytest.approx(10.0, abs=0.25)  # decay rate kd / 2
+    assert omega == pytest.approx(10.0, abs=0.25)  # sqrt(kp - kd^2 / 4)
     zeta = sigma / np.hypot(sigma, omega)
     assert zeta == pytest.approx(0.707, abs=0.02)
     assert np.abs(e[-1]).max() < 1e-5
@@ -76,8 +86,8 @@ def test_pd_stack_is_stable_with_and_without_payload(drives, payload):
     result = simulate("pd", setup, lambda t: POSE if t < 0.5 else POSE + 0.05, 18.0)
     assert result.fault is None
     e = np.abs(result.log["q_d"] - result.log["q"])
-    early = e[20:160].max(axis=0)   # 0.5-4 s
-    late = e[560:].max(axis=0)      # 14-18 s
+    early = e[20:160].max(axis=0)  # 0.5-4 s
+    late = e[560:].max(axis=0)  # 14-18 s
     assert np.all(late < 0.1 * early)
     assert late.max() < (1e-4 if payload is None else 3e-3)
 
@@ -97,8 +107,12 @@ def _short_run_metrics(drives, dt_s, refresh_s):
     data = model.createData()
     cmd = [tool_pose(model, data, q) for q in result.log["q_d"]]
     act = [tool_pose(model, data, q) for q in result.log["q"]]
-    samples = PathSamples(np.array([p.translation for p in cmd]), np.array([p.translation for p in act]),
-                          np.array([p.rotation for p in cmd]), np.array([p.rotation for p in act]))
+    samples = PathSamples(
+        np.array([p.translation for p in cmd]),
+        np.array([p.translation for p in act]),
+        np.array([p.rotation for p in cmd]),
+        np.array([p.rotation for p in act]),
+    )
     return circle_metrics([samples])
 
 

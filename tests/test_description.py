@@ -1,4 +1,5 @@
 """The URDF reproduces the reference's check values (../shared/reference/RRC_K1607.md)."""
+
 import numpy as np
 import pytest
 
@@ -23,12 +24,20 @@ def test_frames_and_joints_are_named_as_conventions(model):
         assert model.existFrame(frame), frame
 
 
-@pytest.mark.parametrize("pose, expected", [(ref.CHECK_POSE_NOMINAL, ref.CHECK_INERTIA_DIAG_NOMINAL), ((0.0,) * 7, ref.CHECK_INERTIA_DIAG_ZERO)])
+@pytest.mark.parametrize(
+    "pose, expected",
+    [
+        (ref.CHECK_POSE_NOMINAL, ref.CHECK_INERTIA_DIAG_NOMINAL),
+        ((0.0,) * 7, ref.CHECK_INERTIA_DIAG_ZERO),
+    ],
+)
 def test_inertia_diagonal_matches_reference(model, pose, expected):
     m = inertia_matrix(model, model.createData(), np.array(pose, float))
     np.testing.assert_allclose(np.diag(m), expected, atol=ref.CHECK_INERTIA_TOL_KG_M2)
     wrist = list(ref.CHECK_WRIST_JOINTS)
-    np.testing.assert_allclose(np.diag(m)[wrist], np.array(expected)[wrist], rtol=ref.CHECK_WRIST_REL_TOL)
+    np.testing.assert_allclose(
+        np.diag(m)[wrist], np.array(expected)[wrist], rtol=ref.CHECK_WRIST_REL_TOL
+    )
     # the corrected unit (1 lb in s^2 = 0.1129848 kg m^2): SAL's g-divided constant gives 9.8x less
     assert np.diag(m)[6] == pytest.approx(0.014 * 0.1129848, rel=1e-6)
 
@@ -44,7 +53,11 @@ def test_inertia_off_diagonal_samples(model):
 def test_gravity_matches_reference_with_its_sign_convention(model, case):
     q, expected = ref.CHECK_GRAVITY[case]
     # The reference lists the torque gravity exerts: minus the holding torque g(q).
-    np.testing.assert_allclose(-holding_torque(model, model.createData(), np.array(q, float)), expected, atol=ref.CHECK_GRAVITY_TOL_NM)
+    np.testing.assert_allclose(
+        -holding_torque(model, model.createData(), np.array(q, float)),
+        expected,
+        atol=ref.CHECK_GRAVITY_TOL_NM,
+    )
 
 
 def test_zero_pose_is_straight_up(model):
@@ -58,7 +71,9 @@ def test_payload_adds_the_beam_at_the_tool(model):
     beam = load_payload()
     loaded = build_model(beam)
     q = np.array(ref.CHECK_POSE_NOMINAL)
-    assert sum(i.mass for i in loaded.inertias) - sum(i.mass for i in model.inertias) == pytest.approx(12.2)
+    assert sum(i.mass for i in loaded.inertias) - sum(
+        i.mass for i in model.inertias
+    ) == pytest.approx(12.2)
     m0 = inertia_matrix(model, model.createData(), q)
     m1 = inertia_matrix(loaded, loaded.createData(), q)
     # Joint 7 turns the beam about tool z: its 1.5 kg m^2 (CM on the axis) is all joint 7 gains.

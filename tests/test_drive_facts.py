@@ -1,4 +1,5 @@
 """The thesis's stated facts about the drives and the RRC torque loop hold with our parameters."""
+
 import dataclasses
 
 import numpy as np
@@ -81,11 +82,16 @@ def test_equivalent_inertia_is_the_low_frequency_term_without_damping(drives):
     for d in drives.joints:
         lossless = dataclasses.replace(d, Bm=0.0, Bl=0.0)
         for jl in (0.01, 1.0, 50.0):
-            # with Bl = 0 the loop has a pole-zero pair at s = 0; cancel it: divide num and den by s
+            # with Bl = 0 the loop has a pole-zero pair at s = 0; cancel it: divide num and den by
+            # s
             loop = drive_tf.rrc_loop(lossless, jl)
             num = np.polymul(loop.den, [jl, 0.0, 0.0])
             series_num = np.trim_zeros(num, "b")[::-1]
             series_den = np.trim_zeros(loop.num, "b")[::-1]
-            shift = (len(num) - len(np.trim_zeros(num, "b"))) - (len(loop.num) - len(np.trim_zeros(loop.num, "b")))
+            shift = (len(num) - len(np.trim_zeros(num, "b"))) - (
+                len(loop.num) - len(np.trim_zeros(loop.num, "b"))
+            )
             assert shift == 2  # Tc/theta_l starts at s^2: a pure inertia at low frequency
-            assert series_num[0] / series_den[0] == pytest.approx(drive_tf.equivalent_inertia(lossless, jl), rel=1e-9)
+            assert series_num[0] / series_den[0] == pytest.approx(
+                drive_tf.equivalent_inertia(lossless, jl), rel=1e-9
+            )

@@ -1,6 +1,7 @@
 """The shipped Foxglove layout (issue 13) is the generated one, its panel tree is whole, and every
 topic and message path it reads is one the graph publishes with that field, so it shows a bag;
 the RViz 2 configuration reads the graph's topics with the QoS they are offered with."""
+
 import json
 import re
 
@@ -55,14 +56,21 @@ def test_message_paths_name_fields_of_the_graph(path):
         return
     assert topic in GRAPH_TOPICS, topic
     kind, leaf = _field_type(GRAPH_TOPICS[topic][0], fields)
-    assert kind == "base" and (leaf == "string" if topic == "/run_info" else leaf == "float64"), (path, leaf)
+    assert kind == "base" and (leaf == "string" if topic == "/run_info" else leaf == "float64"), (
+        path,
+        leaf,
+    )
 
 
 def test_the_3d_panel_shows_the_arm_from_the_graphs_topics():
     data = layout()
     three_d = data["configById"]["3D!arm"]
-    (urdf,) = [layer for layer in three_d["layers"].values() if layer["layerId"] == "foxglove.Urdf"]
-    assert urdf["sourceType"] == "topic" and GRAPH_TOPICS[urdf["topic"]][0] == "std_msgs/msg/String"
+    (urdf,) = [
+        layer for layer in three_d["layers"].values() if layer["layerId"] == "foxglove.Urdf"
+    ]
+    assert (
+        urdf["sourceType"] == "topic" and GRAPH_TOPICS[urdf["topic"]][0] == "std_msgs/msg/String"
+    )
     assert three_d["followTf"] == "base_link"
     assert set(three_d["topics"]) <= set(GRAPH_TOPICS)
     assert data["configById"]["DiagnosticSummary!diagnostics"]["topicToRender"] == "/diagnostics"
@@ -79,11 +87,17 @@ def test_the_rviz_config_reads_the_graphs_topics():
     manager = rviz["Visualization Manager"]
     assert manager["Global Options"]["Fixed Frame"] == "base_link"
     displays = {d["Class"]: d for d in manager["Displays"]}
-    assert {"rviz_default_plugins/RobotModel", "rviz_default_plugins/TF", "rviz_default_plugins/Pose"} <= set(displays)
+    assert {
+        "rviz_default_plugins/RobotModel",
+        "rviz_default_plugins/TF",
+        "rviz_default_plugins/Pose",
+    } <= set(displays)
     for d in manager["Displays"]:
         topic = d.get("Topic") or d.get("Description Topic")
         if topic is None:
             continue
         offered = GRAPH_TOPICS[topic["Value"]][1]
-        assert topic["Durability Policy"].lower().replace(" ", "_") == offered.durability.name.lower(), d["Name"]
+        assert (
+            topic["Durability Policy"].lower().replace(" ", "_") == offered.durability.name.lower()
+        ), d["Name"]
         assert topic["Reliability Policy"].lower() == offered.reliability.name.lower(), d["Name"]

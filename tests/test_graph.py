@@ -3,6 +3,7 @@ separate processes in lockstep reproduce the headless run exactly; in lockstep a
 never comes (startup_timeout_s) or dies (its liveliness lease runs out) disables the arm with a
 message naming the command, and a slow one is only waited for (issue 10: no outcome depends on
 the host's speed; wall-clock waits are hang guards that name what they waited for)."""
+
 import subprocess
 import sys
 import time
@@ -10,21 +11,28 @@ import time
 import numpy as np
 import pytest
 
+# noqa: E402  every test its own DDS domain
+from conftest import rclpy_in_test, stop_nodes
+from conftest import ros_env as _env
 from rrc_bringup.closed_loop import ArmSetup, simulate
 from rrc_description.drive_params import load_drives
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 
-from conftest import rclpy_in_test, ros_env as _env, stop_nodes  # noqa: E402  every test its own DDS domain
-
-pytestmark = pytest.mark.hang_guard(300, "the node processes of a lockstep or real-time graph run to end (each plant run is bounded by its own named hang guard)")
+pytestmark = pytest.mark.hang_guard(
+    300,
+    "the node processes of a lockstep or real-time graph run to end (each plant run is bounded by "
+    "its own named hang guard)",
+)
 
 
 def _start(env, module, *params):
     args = [sys.executable, "-m", module, "--ros-args"]
     for p in params:
         args += ["-p", p]
-    return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return subprocess.Popen(
+        args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
 
 
 def _record_run(env, plant_params, others, duration_s):
@@ -47,26 +55,52 @@ def _record_run(env, plant_params, others, duration_s):
                 rec[ns] = np.array(msg.position)
 
         def on_desired(msg):
-            rec.setdefault("desired", []).append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
+            rec.setdefault("desired", []).append(
+                msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            )
 
-        node.create_subscription(JointState, "/desired_joint_states", on_desired, QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE))
+        node.create_subscription(
+            JointState,
+            "/desired_joint_states",
+            on_desired,
+            QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE),
+        )
 
         from geometry_msgs.msg import PoseStamped
 
-        node.create_subscription(JointState, "/joint_states", on_state, QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE))
-        # the plant starts only once this probe listens to /tool_pose: discovery is done, nothing is missed
-        node.create_subscription(PoseStamped, "/tool_pose", lambda m: None, QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE))
+        node.create_subscription(
+            JointState,
+            "/joint_states",
+            on_state,
+            QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE),
+        )
+        # the plant starts only once this probe listens to /tool_pose: discovery is done, nothing
+        # is missed
+        node.create_subscription(
+            PoseStamped,
+            "/tool_pose",
+            lambda m: None,
+            QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE),
+        )
         # and once the path's publisher is known to it (a late match would lose the first points)
         deadline = time.monotonic() + 30
         while node.count_publishers("/desired_joint_states") < 1 and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
         time.sleep(1.0)
-        plant = _start(env, "arm_sim_node.arm_sim_node", f"duration_s:={duration_s}", "require_pose_subscriber:=true", *plant_params)
+        plant = _start(
+            env,
+            "arm_sim_node.arm_sim_node",
+            f"duration_s:={duration_s}",
+            "require_pose_subscriber:=true",
+            *plant_params,
+        )
         procs.append(plant)
         deadline = time.monotonic() + 240  # hang guard
         while plant.poll() is None and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.01)
-        assert plant.poll() is not None, f"hang guard: the plant did not end its {duration_s} s run within 240 s of wall time"
+        assert plant.poll() is not None, (
+            f"hang guard: the plant did not end its {duration_s} s run within 240 s of wall time"
+        )
         for _ in range(20):
             rclpy.spin_once(node, timeout_sec=0.02)
         output = plant.stdout.read() if plant.poll() is not None else ""
@@ -80,22 +114,46 @@ def _record_run(env, plant_params, others, duration_s):
 def test_lockstep_graph_equals_headless_run(law):
     duration = 6.0  # the 5 s settle and the first second of the corner section
     env = _env()
-    code, output, rec = _record_run(env, [f"scheme:={law}"],
-                                    [("trajectory_node.trajectory_node", "repetitions:=1"),
-                                     ("ct_controller_node.ct_controller_node", f"scheme:={law}", "autostart:=true",
-                                      f"kp:={200.0 if law == 'ect' else 6.0}")], duration)
+    code, output, rec = _record_run(
+        env,
+        [f"scheme:={law}"],
+        [
+            ("trajectory_node.trajectory_node", "repetitions:=1"),
+            (
+                "ct_controller_node.ct_controller_node",
+                f"scheme:={law}",
+                "autostart:=true",
+                f"kp:={200.0 if law == 'ect' else 6.0}",
+            ),
+        ],
+        duration,
+    )
     assert code == 0, output
     drives = load_drives()
     path = plan(PathSpec(repetitions=1), drives)
     ref = simulate(law, ArmSetup(drives), path.desired, duration)
-    pairs = [(rec[int(round(t * 1e9))], q) for t, q in zip(ref.log["t"], ref.log["q"]) if int(round(t * 1e9)) in rec]
+    pairs = [
+        (rec[int(round(t * 1e9))], q)
+        for t, q in zip(ref.log["t"], ref.log["q"])
+        if int(round(t * 1e9)) in rec
+    ]
     assert len(pairs) > 200  # nearly every control instant was seen
-    # topic rates as specified (sim time): /joint_states every 1 ms tick, /desired_joint_states every hc
-    # (a Python probe may drop a few of the 1 kHz messages under load: count >= 95%, all on the grid)
+    # topic rates as specified (sim time): /joint_states every 1 ms tick, /desired_joint_states
+    # every hc
+    # (a Python probe may drop a few of the 1 kHz messages under load: count >= 95%, all on the
+    # grid)
     states = np.unique(rec["all_states"])
-    assert len(states) >= 0.95 * (duration * 1000 + 1) and np.all(states % 1_000_000 == 0) and np.diff(states).min() == 1_000_000
+    assert (
+        len(states) >= 0.95 * (duration * 1000 + 1)
+        and np.all(states % 1_000_000 == 0)
+        and np.diff(states).min() == 1_000_000
+    )
     desired = np.unique(rec["desired"])
-    assert len(desired) >= 0.95 * (duration / 0.025) and np.all(desired % 25_000_000 == 0) and np.diff(desired).min() == 25_000_000
+    assert (
+        len(desired) >= 0.95 * (duration / 0.025)
+        and np.all(desired % 25_000_000 == 0)
+        and np.diff(desired).min() == 25_000_000
+    )
     moved = np.abs(ref.log["q"][-1] - ref.log["q"][0]).max()
     assert moved > 1e-3  # the compared stretch includes motion
     worst = max(np.abs(a - b).max() for a, b in pairs)
@@ -106,18 +164,32 @@ def test_lockstep_without_a_controller_never_enables_the_arm():
     """No controller at all: the plant waits startup_timeout_s for a publisher of the command
     topic (a controller may still be loading its model), then says which command never came."""
     env = _env()
-    code, output, _ = _record_run(env, ["startup_timeout_s:=10.0", "watchdog_timeout_s:=0.1"],
-                                  [("trajectory_node.trajectory_node", "repetitions:=1")], 2.0)
+    code, output, _ = _record_run(
+        env,
+        ["startup_timeout_s:=10.0", "watchdog_timeout_s:=0.1"],
+        [("trajectory_node.trajectory_node", "repetitions:=1")],
+        2.0,
+    )
     assert code == 1, output
-    assert ("t=0.0000 s: all: lockstep: the effort command stamped t=0.000 s will not come: no controller published "
-            "/torque_command within 10 s (startup_timeout_s); arm disabled") in output, output
+    assert (
+        "t=0.0000 s: all: lockstep: the effort command stamped t=0.000 s will not come: no "
+        "controller published "
+        "/torque_command within 10 s (startup_timeout_s); arm disabled"
+    ) in output, output
 
 
 def _run_plant_realtime(env, others, params, timeout=120):
     procs = [_start(env, *o) for o in others]
     try:
         time.sleep(1.5)
-        args = [sys.executable, "-m", "arm_sim_node.arm_sim_node", "--ros-args", "-p", "mode:=realtime"]
+        args = [
+            sys.executable,
+            "-m",
+            "arm_sim_node.arm_sim_node",
+            "--ros-args",
+            "-p",
+            "mode:=realtime",
+        ]
         for p in params:
             args += ["-p", p]
         plant = subprocess.run(args, env=env, capture_output=True, text=True, timeout=timeout)
@@ -129,15 +201,27 @@ def _run_plant_realtime(env, others, params, timeout=120):
 def test_realtime_run_is_paced_by_the_wall_clock_and_reports_jitter():
     import json
 
-    code, log = _run_plant_realtime(_env(), [("trajectory_node.trajectory_node", "repetitions:=1"),
-                                             ("ct_controller_node.ct_controller_node", "scheme:=pd", "kp:=6.0", "autostart:=true")],
-                                    # the watchdog is tested elsewhere; here a host stall must not end the run
-                                    ["scheme:=pd", "duration_s:=10.0", "watchdog_timeout_s:=60.0"])
+    code, log = _run_plant_realtime(
+        _env(),
+        [
+            ("trajectory_node.trajectory_node", "repetitions:=1"),
+            ("ct_controller_node.ct_controller_node", "scheme:=pd", "kp:=6.0", "autostart:=true"),
+        ],
+        # the watchdog is tested elsewhere; here a host stall must not end the run
+        ["scheme:=pd", "duration_s:=10.0", "watchdog_timeout_s:=60.0"],
+    )
     assert code == 0, log
     summary = json.loads(log.split("realtime summary: ", 1)[1].splitlines()[0])
     assert summary["ticks"] == 10000
     assert summary["wall_s"] >= 9.99  # never faster than the wall clock
-    for key in ("jitter_p50_us", "jitter_p99_us", "jitter_max_us", "latency_p50_ms", "latency_p99_ms", "latency_max_ms"):
+    for key in (
+        "jitter_p50_us",
+        "jitter_p99_us",
+        "jitter_max_us",
+        "latency_p50_ms",
+        "latency_p99_ms",
+        "latency_max_ms",
+    ):
         assert np.isfinite(summary[key]) and summary[key] >= 0, key
     assert summary["jitter_p50_us"] <= summary["jitter_p99_us"] <= summary["jitter_max_us"]
     assert 0 <= summary["held_commands"] < 400 and summary["deadline_misses"] >= 0
@@ -145,11 +229,19 @@ def test_realtime_run_is_paced_by_the_wall_clock_and_reports_jitter():
 
 def test_realtime_watchdog_disables_the_arm_without_a_controller():
     t0 = time.monotonic()
-    code, log = _run_plant_realtime(_env(), [("trajectory_node.trajectory_node", "repetitions:=1")],
-                                    ["scheme:=ect", "duration_s:=20.0", "watchdog_timeout_s:=1.0", "startup_timeout_s:=6.0"])
+    code, log = _run_plant_realtime(
+        _env(),
+        [("trajectory_node.trajectory_node", "repetitions:=1")],
+        ["scheme:=ect", "duration_s:=20.0", "watchdog_timeout_s:=1.0", "startup_timeout_s:=6.0"],
+    )
     assert code == 1
-    assert "t=0.0000 s: all: no controller answered the first state within 6 s; arm not enabled" in log
-    assert 6.0 <= time.monotonic() - t0  # never enabled before its startup timeout (the run's own hang guard: 120 s)
+    assert (
+        "t=0.0000 s: all: no controller answered the first state within 6 s; arm not enabled"
+        in log
+    )
+    assert (
+        6.0 <= time.monotonic() - t0
+    )  # never enabled before its startup timeout (the run's own hang guard: 120 s)
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
@@ -158,35 +250,69 @@ def test_controller_killed_mid_run_disables_the_arm(mode):
     and names the command it waited for (a slow controller is waited for, hang_guard_s); real time
     trips the watchdog. The plant's log tells when the run is under way, not a sleep."""
     env = _env()
-    procs = [_start(env, "trajectory_node.trajectory_node", "repetitions:=1"),
-             _start(env, "ct_controller_node.ct_controller_node", "scheme:=pd", "kp:=6.0", "autostart:=true")]
+    procs = [
+        _start(env, "trajectory_node.trajectory_node", "repetitions:=1"),
+        _start(
+            env,
+            "ct_controller_node.ct_controller_node",
+            "scheme:=pd",
+            "kp:=6.0",
+            "autostart:=true",
+        ),
+    ]
     try:
-        args = [sys.executable, "-m", "arm_sim_node.arm_sim_node", "--ros-args", "-p", f"mode:={mode}", "-p", "scheme:=pd",
-                "-p", "duration_s:=600.0", "-p", "watchdog_timeout_s:=2.0", "-p", "hang_guard_s:=120.0"]
-        plant = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        args = [
+            sys.executable,
+            "-m",
+            "arm_sim_node.arm_sim_node",
+            "--ros-args",
+            "-p",
+            f"mode:={mode}",
+            "-p",
+            "scheme:=pd",
+            "-p",
+            "duration_s:=600.0",
+            "-p",
+            "watchdog_timeout_s:=2.0",
+            "-p",
+            "hang_guard_s:=120.0",
+        ]
+        plant = subprocess.Popen(
+            args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+        )
         procs.append(plant)
         # the plant reports "running" on /diagnostics each simulated second: wait for the first
         # (hang guard 120 s); by then the controller has answered 40 commands
-        assert _wait_for_sim_time(env, 1.0, 120.0), "hang guard: the plant's /clock did not reach 1 s within 120 s of wall time"
+        assert _wait_for_sim_time(env, 1.0, 120.0), (
+            "hang guard: the plant's /clock did not reach 1 s within 120 s of wall time"
+        )
         assert plant.poll() is None, plant.stdout.read()
         procs[1].kill()  # SIGKILL: no goodbye
         try:
             plant.wait(timeout=120)
         except subprocess.TimeoutExpired:
-            pytest.fail("hang guard: the plant did not disable the arm within 120 s of wall time after its controller was killed")
+            pytest.fail(
+                "hang guard: the plant did not disable the arm within 120 s of wall time after "
+                "its controller was killed"
+            )
         log = plant.stdout.read()
     finally:
         stop_nodes(procs)
     assert plant.returncode == 1, log
     if mode == "lockstep":
-        assert ("lockstep: the velocity command stamped t=" in log and " will not come: no live publisher on /velocity_command "
-                "(its controller is gone: liveliness lost); arm disabled" in log), log
+        assert (
+            "lockstep: the velocity command stamped t=" in log
+            and " will not come: no live publisher on /velocity_command "
+            "(its controller is gone: liveliness lost); arm disabled"
+            in log
+        ), log
     else:
         assert "watchdog: no valid command for 2 s; arm disabled" in log, log
 
 
 def _wait_for_sim_time(env, t_s: float, hang_guard_s: float) -> bool:
-    """Listen to /clock (in this test's domain) until it reaches t_s; False after hang_guard_s of wall time."""
+    """Listen to /clock (in this test's domain) until it reaches t_s; False after hang_guard_s of
+    wall time."""
     code = f"""
 import time, rclpy
 from rosgraph_msgs.msg import Clock
@@ -194,14 +320,20 @@ from rrc_ros.ros_qos import CLOCK_QOS
 rclpy.init()
 node = rclpy.create_node("sim_time_probe")
 seen = []
-node.create_subscription(Clock, "/clock", lambda m: seen.append(m.clock.sec + m.clock.nanosec * 1e-9), CLOCK_QOS)
+node.create_subscription(Clock, "/clock", lambda m: seen.append(m.clock.sec + m.clock.nanosec *
+1e-9), CLOCK_QOS)
 end = time.monotonic() + {hang_guard_s}
 while not (seen and max(seen) >= {t_s}) and time.monotonic() < end:
     rclpy.spin_once(node, timeout_sec=0.05)
 raise SystemExit(0 if seen and max(seen) >= {t_s} else 1)
 """
     try:
-        return subprocess.run([sys.executable, "-c", code], env=env, timeout=hang_guard_s + 30).returncode == 0
+        return (
+            subprocess.run(
+                [sys.executable, "-c", code], env=env, timeout=hang_guard_s + 30
+            ).returncode
+            == 0
+        )
     except subprocess.TimeoutExpired:
         return False
 
@@ -235,17 +367,32 @@ def test_lockstep_waits_for_a_slow_controller_however_slow():
             pub.publish(joint_state(stamp / 1e9, velocity=[0.0] * 7))
             answered.append(stamp)
 
-        node.create_subscription(JointState, "/joint_states", on_state, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
-        plant = _start(env, "arm_sim_node.arm_sim_node", "scheme:=pd", "duration_s:=0.2", "watchdog_timeout_s:=0.5")
+        node.create_subscription(
+            JointState,
+            "/joint_states",
+            on_state,
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
+        )
+        plant = _start(
+            env,
+            "arm_sim_node.arm_sim_node",
+            "scheme:=pd",
+            "duration_s:=0.2",
+            "watchdog_timeout_s:=0.5",
+        )
         procs.append(plant)
         deadline = time.monotonic() + 120  # hang guard
         while plant.poll() is None and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.01)
-        assert plant.poll() is not None, "hang guard: the plant did not end its 0.2 s run within 120 s of wall time"
+        assert plant.poll() is not None, (
+            "hang guard: the plant did not end its 0.2 s run within 120 s of wall time"
+        )
         log = plant.stdout.read()
     finally:
         done()
         stop_nodes(procs)
     assert plant.returncode == 0, log
-    assert slow_ns in answered and set(range(0, 200_000_000, 25_000_000)) <= set(answered), answered  # every instant, the slow one too
+    assert slow_ns in answered and set(range(0, 200_000_000, 25_000_000)) <= set(answered), (
+        answered
+    )  # every instant, the slow one too
     assert "arm disabled" not in log and "refused" not in log, log

@@ -1,22 +1,27 @@
 """Bad commands on the wire are refused at the plant's boundary, counted on /diagnostics, and
 never reach the plant's state (issue 4)."""
+
 import subprocess
 import sys
 import time
 
 import numpy as np
+import pytest
 
 from ct_controller_node.control_laws import MotionController
-from rrc_control.gains import CT_BASELINE
 from rrc_bringup.closed_loop import ArmSetup, simulate
+from rrc_control.gains import CT_BASELINE
 from rrc_description.drive_params import load_drives
 from rrc_ros.messages import joint_state, joint_vector, to_ns
 from rrc_ros.ros_qos import COMMAND_QOS
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
-import pytest
 
-pytestmark = pytest.mark.hang_guard(300, "the plant and trajectory processes while the test publishes bad commands, and the plant's 'done'")
+pytestmark = pytest.mark.hang_guard(
+    300,
+    "the plant and trajectory processes while the test publishes bad commands, and the plant's "
+    "'done'",
+)
 
 
 def test_bad_commands_are_refused_counted_and_harmless():
@@ -30,7 +35,9 @@ def test_bad_commands_are_refused_counted_and_harmless():
 
     env = ros_env()
     duration = 1.0
-    args = lambda m, *p: [sys.executable, "-m", m, "--ros-args"] + [x for q in p for x in ("-p", q)]  # noqa: E731
+    args = lambda m, *p: (
+        [sys.executable, "-m", m, "--ros-args"] + [x for q in p for x in ("-p", q)]
+    )  # noqa: E731
     procs = [subprocess.Popen(args("trajectory_node.trajectory_node", "repetitions:=1"), env=env)]
     done = rclpy_in_test(env)
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -39,20 +46,41 @@ def test_bad_commands_are_refused_counted_and_harmless():
     seen = {"states": {}, "desired": {}, "done": None, "answered": set(), "q": {}}
     try:
         node = Node("bad_input_tester")
-        pub = node.create_publisher(JointState, "/torque_command", QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, liveliness=COMMAND_QOS.liveliness,
-                                                                         liveliness_lease_duration=COMMAND_QOS.liveliness_lease_duration))  # the plant requests a lease
+        pub = node.create_publisher(
+            JointState,
+            "/torque_command",
+            QoSProfile(
+                depth=100,
+                reliability=ReliabilityPolicy.RELIABLE,
+                liveliness=COMMAND_QOS.liveliness,
+                liveliness_lease_duration=COMMAND_QOS.liveliness_lease_duration,
+            ),
+        )  # the plant requests a lease
 
         def answer(stamp):
-            if stamp in seen["answered"] or stamp not in seen["states"] or stamp not in seen["desired"]:
+            if (
+                stamp in seen["answered"]
+                or stamp not in seen["states"]
+                or stamp not in seen["desired"]
+            ):
                 return
             state, desired = seen["states"][stamp], seen["desired"][stamp]
-            q, qd, q_d = joint_vector(state, "position"), joint_vector(state, "velocity"), joint_vector(desired, "position")
+            q, qd, q_d = (
+                joint_vector(state, "position"),
+                joint_vector(state, "velocity"),
+                joint_vector(desired, "position"),
+            )
             if not seen["answered"]:
                 controller.activate(q_d)
             good = controller.update(q_d, q, qd)
             t = stamp / 1e9
-            bad = [joint_state(t, effort=good), joint_state(t, effort=good[:6]), joint_state(t, effort=np.where(np.arange(7) == 2, np.nan, good)),
-                   joint_state(t, effort=np.where(np.arange(7) == 5, np.inf, good)), joint_state(t + 0.001, effort=good)]
+            bad = [
+                joint_state(t, effort=good),
+                joint_state(t, effort=good[:6]),
+                joint_state(t, effort=np.where(np.arange(7) == 2, np.nan, good)),
+                joint_state(t, effort=np.where(np.arange(7) == 5, np.inf, good)),
+                joint_state(t + 0.001, effort=good),
+            ]
             bad[0].name = [f"j{i}" for i in range(7)]
             if t > 0:
                 bad.append(joint_state(t - 0.025, effort=good))
@@ -82,8 +110,13 @@ def test_bad_commands_are_refused_counted_and_harmless():
         node.create_subscription(JointState, "/desired_joint_states", on_desired, qos)
         node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, qos)
         time.sleep(1.0)
-        plant = subprocess.Popen(args("arm_sim_node.arm_sim_node", f"duration_s:={duration}"), env=env,
-                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        plant = subprocess.Popen(
+            args("arm_sim_node.arm_sim_node", f"duration_s:={duration}"),
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
         procs.append(plant)
         deadline = time.monotonic() + 90
         while plant.poll() is None and time.monotonic() < deadline:
@@ -95,12 +128,25 @@ def test_bad_commands_are_refused_counted_and_harmless():
         done()
         stop_nodes(procs)
     assert plant.returncode == 0, log
-    n = len([s for s in seen["answered"] if s < duration * 1e9])  # the final state at t = duration is not stepped
+    n = len(
+        [s for s in seen["answered"] if s < duration * 1e9]
+    )  # the final state at t = duration is not stepped
     assert n == 40
-    assert seen["done"] is not None and int(seen["done"]["rejected"]) == 6 * n - 1  # 5 bad per instant, plus a past one after t = 0
-    for reason in ("joint names", "effort has 6 values", "not finite at joint_3", "not finite at joint_6", "in the future", "in the past"):
+    assert (
+        seen["done"] is not None and int(seen["done"]["rejected"]) == 6 * n - 1
+    )  # 5 bad per instant, plus a past one after t = 0
+    for reason in (
+        "joint names",
+        "effort has 6 values",
+        "not finite at joint_3",
+        "not finite at joint_6",
+        "in the future",
+        "in the past",
+    ):
         assert reason in log, reason
     path = plan(PathSpec(repetitions=1), drives)
     ref = simulate("ect", ArmSetup(drives), path.desired, duration)
     for t, q in zip(ref.log["t"], ref.log["q"]):
-        np.testing.assert_array_equal(seen["q"][int(round(t * 1e9))], q)  # the bad commands never reached the state
+        np.testing.assert_array_equal(
+            seen["q"][int(round(t * 1e9))], q
+        )  # the bad commands never reached the state

@@ -3,14 +3,15 @@ it answers nothing; activated, states from before its first control instant are 
 answers that instant as soon as both its state and its Td are in, then every tick."""
 
 import numpy as np
+import pytest
 
+from conftest import rclpy_in_test, ros_env
 from rrc_ros.messages import joint_state, to_ns
 from trajectory_node.joint_path import START_POSTURE
 
-from conftest import rclpy_in_test, ros_env
-import pytest
-
-pytestmark = pytest.mark.hang_guard(120, "the torque_loop_node process to answer the states and demands this test sends")
+pytestmark = pytest.mark.hang_guard(
+    120, "the torque_loop_node process to answer the states and demands this test sends"
+)
 
 
 def test_torque_loop_answers_its_first_instant_at_once_after_stale_states():
@@ -30,7 +31,9 @@ def test_torque_loop_answers_its_first_instant_at_once_after_stale_states():
         node._on_demand(joint_state(1.975, effort=np.full(7, 5.0)))
         assert sent == []  # inactive: silent
         node.trigger_activate()
-        for k in range(1775, 2000):  # delivered after activation, from before the swap instant (seen in a swap run)
+        for k in range(
+            1775, 2000
+        ):  # delivered after activation, from before the swap instant (seen in a swap run)
             node._on_state(joint_state(k * 1e-3, q, np.zeros(7), ts))
         assert sent == []
         node._on_state(joint_state(2.0, q, np.zeros(7), ts))

@@ -1,6 +1,7 @@
 """Issue 14, headless: identification of the torque-loop gains Kc and the gear friction from a
 run's signals alone, its refusals, the excitation path, and the identified model in the loop.
 (The graph-recorded bag of the hardware case is in test_identify_graph.py.)"""
+
 from dataclasses import replace
 
 import numpy as np
@@ -20,17 +21,24 @@ SHORT = ExcitationSpec(duration_s=10.0)
 
 def _errors(ident, c: Case, drives):
     kc = [abs(e.kc_scale / k - 1) for e, k in zip(ident.joints, c.kc_scale)]
-    fc = [abs(e.coulomb_nm / (c.friction_scale * j.coulomb) - 1) for e, j in zip(ident.joints, drives.joints)]
+    fc = [
+        abs(e.coulomb_nm / (c.friction_scale * j.coulomb) - 1)
+        for e, j in zip(ident.joints, drives.joints)
+    ]
     return max(kc), max(fc)
 
 
 def test_excitation_path_moves_every_joint_within_its_limits(drives):
     path = plan_excitation(SHORT, drives)
     q = path.q
-    assert np.allclose(q[0], q[-1]) and np.allclose(path.desired(0.0), q[0])  # starts and ends at rest at q_start
+    assert np.allclose(q[0], q[-1]) and np.allclose(
+        path.desired(0.0), q[0]
+    )  # starts and ends at rest at q_start
     span = q.max(axis=0) - q.min(axis=0)
     assert np.all(span > 0.05), span
-    assert np.all(q.min(axis=0) > drives.vector("q_min")) and np.all(q.max(axis=0) < drives.vector("q_max"))
+    assert np.all(q.min(axis=0) > drives.vector("q_min")) and np.all(
+        q.max(axis=0) < drives.vector("q_max")
+    )
     with pytest.raises(ExcitationError, match=r"joint_\d would reach .* rad at t="):
         plan_excitation(replace(SHORT, rate_scale=8.0), drives)
     with pytest.raises(ExcitationError, match="duration_s"):
@@ -44,16 +52,22 @@ def test_a_different_hidden_pattern_is_recovered_not_a_constant(drives):
     assert kc_err < 0.03 and fc_err < 0.10, (ident.kc_scale, ident.coulomb_nm)
     # it is this pattern, not the hardware case's: every joint sits on the other side of nominal
     assert all((e - 1) * (k - 1) < 0 for e, k in zip(ident.kc_scale, KC_HARDWARE_FACTOR))
-    for e in ident.joints:  # each interval is narrow and the viscous term is the drive file's N^2 Bm
+    for (
+        e
+    ) in ident.joints:  # each interval is narrow and the viscous term is the drive file's N^2 Bm
         assert e.kc_scale_ci95[0] < e.kc_scale < e.kc_scale_ci95[1]
-    assert np.allclose([e.viscous_nm_s for e in ident.joints], [j.N**2 * j.Bm for j in drives.joints], rtol=0.10)
+    assert np.allclose(
+        [e.viscous_nm_s for e in ident.joints], [j.N**2 * j.Bm for j in drives.joints], rtol=0.10
+    )
 
 
 def test_the_1khz_loop_run_identifies_too_and_the_payload_mass_when_carried(drives):
     ident = identify_case(case("hardware_payload", "ctdmf"), SHORT, drives)
     kc_err, fc_err = _errors(ident, case("hardware_payload", "ctdmf"), drives)
     assert kc_err < 0.03 and fc_err < 0.10
-    assert ident.payload["identified"] and ident.payload["mass_kg"] == pytest.approx(12.2, rel=0.02)
+    assert ident.payload["identified"] and ident.payload["mass_kg"] == pytest.approx(
+        12.2, rel=0.02
+    )
 
 
 def test_a_run_that_does_not_excite_is_refused_naming_joint_and_parameter(drives):
@@ -77,12 +91,19 @@ def test_identification_reads_only_the_signals(drives):
     b = identify(RunSignals(sig.t_s, sig.q, sig.qd, sig.ts, sig.tc), drives, payload=False)
     assert a.kc_scale == b.kc_scale
     with pytest.raises(IdentificationError, match="not uniform"):
-        keep = np.r_[0:500, 600:len(sig.t_s)]
-        identify(RunSignals(sig.t_s[keep], sig.q[keep], sig.qd[keep], sig.ts[keep], sig.tc[keep]), drives)
+        keep = np.r_[0:500, 600 : len(sig.t_s)]
+        identify(
+            RunSignals(sig.t_s[keep], sig.q[keep], sig.qd[keep], sig.ts[keep], sig.tc[keep]),
+            drives,
+        )
 
 
 def test_case_carries_the_model_friction_to_the_controller_node_and_back():
-    c = replace(case("hardware", "ect"), model_kc_scale=OTHER_KC, model_coulomb_nm=(1.0, 2.0, 3.0, 4.0, 0.5, 0.25, 0.1))
+    c = replace(
+        case("hardware", "ect"),
+        model_kc_scale=OTHER_KC,
+        model_coulomb_nm=(1.0, 2.0, 3.0, 4.0, 0.5, 0.25, 0.1),
+    )
     assert "model_coulomb_nm" in NODE_FIELDS["ct_controller_node"]
     assert Case.from_parameters(c.to_parameters(), c.description) == c
     with pytest.raises(ValueError, match="model_coulomb_nm must be 7 finite torques >= 0"):
@@ -108,16 +129,22 @@ def test_the_identified_model_closes_the_ect_hardware_gap(drives):
         recovered = (nominal[k] - identified[k]) / (nominal[k] - base[k])
         assert recovered > 0.8, (k, nominal[k], identified[k], base[k])
     rec = model_from(hw, ident.record())
-    assert rec.model_kc_scale == pytest.approx(ident.kc_scale) and rec.kc_scale == hw.kc_scale  # the arm unchanged
+    assert (
+        rec.model_kc_scale == pytest.approx(ident.kc_scale) and rec.kc_scale == hw.kc_scale
+    )  # the arm unchanged
 
 
 def test_identify_and_rerun_is_what_a_sweep_calls_per_sampled_arm(drives):
     arm = replace(case("hardware", "ect"), kc_scale=OTHER_KC, friction_scale=0.5)
     out = identify_and_rerun(arm, controllers=("ect",), repetitions=1, spec=SHORT, drives=drives)
     est = [out["identification"][f"joint_{j + 1}"]["kc_scale"] for j in range(7)]
-    assert est == pytest.approx(list(OTHER_KC), rel=0.03) and out["truth"]["kc_scale"] == list(OTHER_KC)
+    assert est == pytest.approx(list(OTHER_KC), rel=0.03) and out["truth"]["kc_scale"] == list(
+        OTHER_KC
+    )
     ect = out["runs"]["ect"]
-    assert ect["faults"] == [] and ect["identified"]["L2_O_mrad"] < 0.5 * ect["nominal"]["L2_O_mrad"]
+    assert (
+        ect["faults"] == [] and ect["identified"]["L2_O_mrad"] < 0.5 * ect["nominal"]["L2_O_mrad"]
+    )
 
 
 def test_the_graph_runs_the_excitation_without_a_metrics_node():
@@ -125,18 +152,27 @@ def test_the_graph_runs_the_excitation_without_a_metrics_node():
 
     nodes, duration = graph_nodes("ect", "hardware", 1, "unused.json", excitation=SHORT)
     modules = [m for m, _ in nodes]
-    assert "metrics_node.metrics_node" not in modules and modules[-1] == "arm_sim_node.arm_sim_node"
-    assert "path:=excitation" in nodes[0][1] and "require_pose_subscriber:=true" not in nodes[-1][1]
-    assert duration == pytest.approx(SHORT.hold_s + SHORT.duration_s + 0.5 + SHORT.hc_s, abs=SHORT.hc_s)
+    assert (
+        "metrics_node.metrics_node" not in modules and modules[-1] == "arm_sim_node.arm_sim_node"
+    )
+    assert (
+        "path:=excitation" in nodes[0][1] and "require_pose_subscriber:=true" not in nodes[-1][1]
+    )
+    assert duration == pytest.approx(
+        SHORT.hold_s + SHORT.duration_s + 0.5 + SHORT.hc_s, abs=SHORT.hc_s
+    )
 
 
-def test_the_motor_inertia_fits_too_except_at_the_tool_roll_where_only_kc_over_jm_is_identifiable(drives):
+def test_the_motor_inertia_fits_too_except_at_the_tool_roll_where_only_kc_over_jm_is_identifiable(
+    drives,
+):
     sig, _ = run_excitation(case("hardware", "ect"), SHORT, drives)
     with pytest.raises(IdentificationError) as err:
         identify(sig, drives, payload=False, fit_motor_inertia=True)
     text = str(err.value)
     assert "joint_7: Kc not excited enough" in text and "only Kc/Jm is identifiable" in text
-    # joints 1-4 and 6 keep their Kc interval within 1% with Jm free (joint 5's widens to ~1.1% in 10 s)
+    # joints 1-4 and 6 keep their Kc interval within 1% with Jm free (joint 5's widens to ~1.1% in
+    # 10 s)
     assert not any(f"joint_{j}: Kc" in text for j in (1, 2, 3, 4, 6))
     known = identify(sig, drives, payload=False)
     assert known.joints[6].ts_share < 0.1 < min(e.ts_share for e in known.joints[:6])

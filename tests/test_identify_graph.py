@@ -3,6 +3,7 @@
 case's hidden Kc pattern (within 3%) and Coulomb friction (within 10%) as `rrcsim run --json`
 lists them; a run whose plant was given another hidden pattern (a parameter file) gives that
 pattern; a bag without the torque command is refused with the reason."""
+
 import json
 import subprocess
 import sys
@@ -12,25 +13,53 @@ import yaml
 
 from conftest import ros_env
 
-pytestmark = pytest.mark.hang_guard(600, "two recorded lockstep excitation runs of the graph (module fixture) and rrcsim identify")
+pytestmark = pytest.mark.hang_guard(
+    600, "two recorded lockstep excitation runs of the graph (module fixture) and rrcsim identify"
+)
 
 OTHER_KC = [0.9, 1.12, 0.88, 1.08, 0.92, 1.12, 0.9]
 DURATION = "10"  # s of multi-sine: 11.5 s simulated per run
 
 
 def _rrcsim(*args, env=None, timeout=300):
-    return subprocess.run([sys.executable, "-m", "rrc_bringup.cli", *args], env=env, capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "rrc_bringup.cli", *args],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 @pytest.fixture(scope="module")
 def bags(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("identify")
     params = tmp / "other.yaml"
-    params.write_text(yaml.safe_dump({"arm_sim_node": {"ros__parameters": {"kc_scale": OTHER_KC, "friction_scale": 1.5}}}))
+    params.write_text(
+        yaml.safe_dump(
+            {"arm_sim_node": {"ros__parameters": {"kc_scale": OTHER_KC, "friction_scale": 1.5}}}
+        )
+    )
     out = {}
     for name, extra in (("hardware", []), ("other", ["--params", str(params)])):
-        run = _rrcsim("bringup", "--controller", "ect", "--case", "hardware", "--excitation", "--excitation-duration", DURATION,
-                      "--record", str(tmp / name), "--logs", str(tmp / f"logs_{name}"), "--json", "-", *extra, env=ros_env())
+        run = _rrcsim(
+            "bringup",
+            "--controller",
+            "ect",
+            "--case",
+            "hardware",
+            "--excitation",
+            "--excitation-duration",
+            DURATION,
+            "--record",
+            str(tmp / name),
+            "--logs",
+            str(tmp / f"logs_{name}"),
+            "--json",
+            "-",
+            *extra,
+            env=ros_env(),
+        )
         assert run.returncode == 0, run.stderr[-3000:]
         record = json.loads(run.stdout)
         assert record["faults"] == [] and record["bag"]["written"]["/joint_states"] > 11000
@@ -39,7 +68,9 @@ def bags(tmp_path_factory):
 
 
 def _truth(case="hardware"):
-    run = _rrcsim("run", "--controller", "ect", "--case", case, "--repetitions", "1", "--json", "-")
+    run = _rrcsim(
+        "run", "--controller", "ect", "--case", case, "--repetitions", "1", "--json", "-"
+    )
     assert run.returncode == 0, run.stderr[-2000:]
     return json.loads(run.stdout)["parameters"]
 
@@ -74,34 +105,68 @@ def test_another_hidden_pattern_in_the_plant_gives_that_pattern(bags, tmp_path):
 
 
 def _rewrite(bag, out, drop=(), fault_at_ns=None):
-    """The bag without the topics `drop`, and with an arm_sim_node ERROR on /diagnostics at fault_at_ns."""
+    """The bag without the topics `drop`, and with an arm_sim_node ERROR on /diagnostics at
+    fault_at_ns."""
     from rosbags.highlevel import AnyReader
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     from rrc_bringup.bag_tools import GRAPH_TOPICS, TYPESTORE
 
     ts = TYPESTORE
-    with AnyReader([bag], default_typestore=ts) as reader, Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        conns = {c.id: writer.add_connection(c.topic, c.msgtype, typestore=ts, offered_qos_profiles=[GRAPH_TOPICS[c.topic][1]])
-                 for c in reader.connections if c.topic not in drop}
+    with (
+        AnyReader([bag], default_typestore=ts) as reader,
+        Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as writer,
+    ):
+        conns = {
+            c.id: writer.add_connection(
+                c.topic, c.msgtype, typestore=ts, offered_qos_profiles=[GRAPH_TOPICS[c.topic][1]]
+            )
+            for c in reader.connections
+            if c.topic not in drop
+        }
         for c, t, raw in reader.messages():
             if c.id in conns:
                 writer.write(conns[c.id], t, raw)
         if fault_at_ns is not None:
             diag = next(c.id for c in reader.connections if c.topic == "/diagnostics")
             Time, Header = ts.types["builtin_interfaces/msg/Time"], ts.types["std_msgs/msg/Header"]
-            Status, Array = ts.types["diagnostic_msgs/msg/DiagnosticStatus"], ts.types["diagnostic_msgs/msg/DiagnosticArray"]
-            status = Status(level=2, name="arm_sim_node", message="joint_7: rate limit", hardware_id="", values=[])
-            msg = Array(header=Header(stamp=Time(sec=fault_at_ns // 10**9, nanosec=fault_at_ns % 10**9), frame_id=""), status=[status])
-            writer.write(conns[diag], fault_at_ns, ts.serialize_cdr(msg, "diagnostic_msgs/msg/DiagnosticArray"))
+            Status, Array = (
+                ts.types["diagnostic_msgs/msg/DiagnosticStatus"],
+                ts.types["diagnostic_msgs/msg/DiagnosticArray"],
+            )
+            status = Status(
+                level=2,
+                name="arm_sim_node",
+                message="joint_7: rate limit",
+                hardware_id="",
+                values=[],
+            )
+            msg = Array(
+                header=Header(
+                    stamp=Time(sec=fault_at_ns // 10**9, nanosec=fault_at_ns % 10**9), frame_id=""
+                ),
+                status=[status],
+            )
+            writer.write(
+                conns[diag],
+                fault_at_ns,
+                ts.serialize_cdr(msg, "diagnostic_msgs/msg/DiagnosticArray"),
+            )
     return out
 
 
-def test_a_bag_without_the_torque_command_or_that_tripped_is_refused_with_the_reason(bags, tmp_path):
-    run = _rrcsim("identify", str(_rewrite(bags["hardware"], tmp_path / "no_command", drop=("/torque_command",))))
+def test_a_bag_without_the_torque_command_or_that_tripped_is_refused_with_the_reason(
+    bags, tmp_path
+):
+    run = _rrcsim(
+        "identify",
+        str(_rewrite(bags["hardware"], tmp_path / "no_command", drop=("/torque_command",))),
+    )
     assert run.returncode == 1
     assert "identification needs the torque command Tc into the RRC loops" in run.stderr
-    run = _rrcsim("identify", str(_rewrite(bags["hardware"], tmp_path / "tripped", fault_at_ns=6 * 10**9)))
+    run = _rrcsim(
+        "identify", str(_rewrite(bags["hardware"], tmp_path / "tripped", fault_at_ns=6 * 10**9))
+    )
     assert run.returncode == 1
     assert "the run tripped (joint_7: rate limit): identify a run that completed" in run.stderr
 
@@ -121,4 +186,5 @@ def test_bringup_with_the_identified_model_runs_as_the_headless_run_does(bags, t
     assert g == pytest.approx(h, rel=1e-9)
     assert h["L2_O_mrad"] < 0.1 * n["L2_O_mrad"]
     assert json.loads(headless.stdout)["parameters"]["model_coulomb_nm"] == pytest.approx(
-        [json.loads(ident.read_text())[f"joint_{j + 1}"]["coulomb_nm"] for j in range(7)])
+        [json.loads(ident.read_text())[f"joint_{j + 1}"]["coulomb_nm"] for j in range(7)]
+    )

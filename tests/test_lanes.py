@@ -5,6 +5,7 @@ payload and its estimate, gains) and scheme, must give the log, fault, end time 
 of `closed_loop.simulate` / `iso_run.run_iso` run alone. The batch is built to be exact (each lane
 takes the single plant's arithmetic), so the tests compare to 1e-9 and also count exact equality.
 Durations are short; speed is measured by `rrcsim bench`, never here."""
+
 from dataclasses import replace
 
 import numpy as np
@@ -13,7 +14,8 @@ import pytest
 from arm_sim_node.lanes import PlantLanes
 from arm_sim_node.plant import FlexibleArmPlant, PlantConfig
 from rrc_bringup.batch_run import Lane, group_key, run_iso_batch, simulate_batch, simulate_lanes
-from rrc_bringup.cases import arm_setup, case as named_case
+from rrc_bringup.cases import arm_setup
+from rrc_bringup.cases import case as named_case
 from rrc_bringup.closed_loop import simulate
 from rrc_bringup.iso_run import run_iso
 from rrc_control.schemes import SCHEMES
@@ -26,7 +28,9 @@ JOINT_7_BEYOND = 3.2  # rad, past q_max = 2.9
 def _wave(amplitude: float, freq_hz: float):
     """A smooth desired motion about POSE on every joint (rad)."""
     phase = np.arange(7) * 0.7
-    return lambda t: POSE + amplitude * np.sin(2 * np.pi * freq_hz * t + phase) * np.minimum(t / 0.2, 1.0)
+    return lambda t: (
+        POSE + amplitude * np.sin(2 * np.pi * freq_hz * t + phase) * np.minimum(t / 0.2, 1.0)
+    )
 
 
 def _lane(scheme: str, case: str, drives, desired, duration_s: float, **kw) -> Lane:
@@ -49,7 +53,9 @@ def _assert_same(batched, single):
 
 
 def _single(lane: Lane):
-    return simulate(lane.scheme, lane.setup, lane.desired, lane.duration_s, lane.gains, q_start=lane.q_start)
+    return simulate(
+        lane.scheme, lane.setup, lane.desired, lane.duration_s, lane.gains, q_start=lane.q_start
+    )
 
 
 def test_lanes_of_different_cases_and_schemes_equal_their_single_runs(drives):
@@ -87,13 +93,21 @@ def test_a_faulted_lane_stops_with_its_fault_and_the_others_go_on(drives):
     """A target beyond joint 7's limit at 0.2 s (the target check), absurd gains (a command
     beyond its bound, 75 ms), an arm started past joint 6's limit (its state, first tick) and a
     healthy lane: each ends as its single run does, the healthy one at its full duration."""
-    beyond = lambda t: POSE + (t >= 0.2) * np.array([0, 0, 0, 0, 0, 0, JOINT_7_BEYOND - POSE[6]])  # noqa: E731
+    # noqa: E731
+    beyond = lambda t: POSE + (t >= 0.2) * np.array([0, 0, 0, 0, 0, 0, JOINT_7_BEYOND - POSE[6]])
     step = lambda t: POSE + (t >= 0.1) * 0.2  # noqa: E731
     ect = SCHEMES["ect"].gains
     lanes = [
         _lane("ect", "baseline", drives, beyond, 0.5),
         _lane("ect", "baseline", drives, step, 0.5, gains=replace(ect, kp=1e7, kd=1e4)),
-        _lane("ect", "hardware", drives, lambda t: POSE, 0.5, q_start=POSE + np.array([0, 0, 0, 0, 0, 0.9, 0])),
+        _lane(
+            "ect",
+            "hardware",
+            drives,
+            lambda t: POSE,
+            0.5,
+            q_start=POSE + np.array([0, 0, 0, 0, 0, 0.9, 0]),
+        ),
         _lane("ect", "baseline", drives, _wave(0.05, 1.0), 0.5),
     ]
     batched = simulate_lanes(lanes)
@@ -157,7 +171,9 @@ def test_top_rows_exponential_equals_the_full_one_bit_for_bit(drives, rng, mode)
     plant.reset(POSE)
     blocks = []
     for _ in range(6):
-        minv = symmetric(pin.computeMinverse(plant.model, plant.data, POSE + rng.normal(size=7) * 0.5))
+        minv = symmetric(
+            pin.computeMinverse(plant.model, plant.data, POSE + rng.normal(size=7) * 0.5)
+        )
         a_mat, b_mat = plant.stack.matrices(minv * 10 ** rng.uniform(-2, 1))
         n = a_mat.shape[0]
         block = np.zeros((n + N_INPUTS, n + N_INPUTS))
@@ -165,7 +181,11 @@ def test_top_rows_exponential_equals_the_full_one_bit_for_bit(drives, rng, mode)
         blocks.append(block)
     blocks = np.array(blocks)
     expm = plant._expm
-    stacked = expm_top_rows(blocks[:, :n], np.broadcast_to(expm._outer, blocks.shape), np.broadcast_to(expm._unscale, blocks.shape))
+    stacked = expm_top_rows(
+        blocks[:, :n],
+        np.broadcast_to(expm._outer, blocks.shape),
+        np.broadcast_to(expm._unscale, blocks.shape),
+    )
     for block, top in zip(blocks, stacked):
         assert np.array_equal(expm.top_rows(block[:n]), expm(block)[:n])
         assert np.array_equal(top, expm(block)[:n])

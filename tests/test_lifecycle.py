@@ -1,6 +1,7 @@
 """Lifecycle hygiene of the two lifecycle nodes (the motion controller and the 1 kHz loop):
 cleanup releases what configure made, so configure -> cleanup -> configure leaves exactly one
 publisher, and the 1 kHz state is subscribed only while active."""
+
 import pytest
 
 from conftest import rclpy_in_test, ros_env
@@ -12,8 +13,13 @@ def _count(node, topic: str, kind: str) -> int:
     return sum(1 for e in getattr(node, kind) if e.topic_name == topic)
 
 
-@pytest.mark.parametrize("module, cls, command", [("ct_controller_node.ct_controller_node", "CtControllerNode", "/torque_command"),
-                                                  ("torque_loop_node.torque_loop_node", "TorqueLoopNode", "/torque_command")])
+@pytest.mark.parametrize(
+    "module, cls, command",
+    [
+        ("ct_controller_node.ct_controller_node", "CtControllerNode", "/torque_command"),
+        ("torque_loop_node.torque_loop_node", "TorqueLoopNode", "/torque_command"),
+    ],
+)
 def test_configure_cleanup_configure_makes_one_publisher(module, cls, command):
     import importlib
 
@@ -27,9 +33,15 @@ def test_configure_cleanup_configure_makes_one_publisher(module, cls, command):
         assert node.trigger_configure() == ok and _count(node, command, "publishers") == 1
         assert node.trigger_cleanup() == ok and _count(node, command, "publishers") == 0
         assert node.trigger_configure() == ok and _count(node, command, "publishers") == 1
-        assert _count(node, "/joint_states", "subscriptions") == 0  # the 1 kHz state only while active
-        assert node.trigger_activate() == ok and _count(node, "/joint_states", "subscriptions") == 1
-        assert node.trigger_deactivate() == ok and _count(node, "/joint_states", "subscriptions") == 0
+        assert (
+            _count(node, "/joint_states", "subscriptions") == 0
+        )  # the 1 kHz state only while active
+        assert (
+            node.trigger_activate() == ok and _count(node, "/joint_states", "subscriptions") == 1
+        )
+        assert (
+            node.trigger_deactivate() == ok and _count(node, "/joint_states", "subscriptions") == 0
+        )
         assert node.trigger_cleanup() == ok and _count(node, command, "publishers") == 0
         node.destroy_node()
     finally:

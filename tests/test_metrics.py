@@ -1,4 +1,5 @@
 """ISO metrics on synthetic paths whose answers are worked out by hand."""
+
 import numpy as np
 import pytest
 
@@ -19,7 +20,14 @@ def _rot_z(a):
 
 def _circle(m=100):
     th = np.linspace(0, 2 * np.pi, m, endpoint=False)
-    return np.stack([0.5 * np.cos(th), -0.2 + 0.5 * np.sin(th) / np.sqrt(2), 1.2 + 0.5 * np.sin(th) / np.sqrt(2)], axis=1)
+    return np.stack(
+        [
+            0.5 * np.cos(th),
+            -0.2 + 0.5 * np.sin(th) / np.sqrt(2),
+            1.2 + 0.5 * np.sin(th) / np.sqrt(2),
+        ],
+        axis=1,
+    )
 
 
 def _eye(m):
@@ -30,7 +38,9 @@ def test_constant_offset():
     c = _circle()
     rep = PathSamples(c, c + np.array([0.003, 0.0, 0.004]), _eye(len(c)), _eye(len(c)))
     out = circle_metrics([rep])
-    assert out["L2_T_mm"] == pytest.approx(5.0) and out["Linf_T_mm"] == pytest.approx(5.0)  # 3-4-5 mm
+    assert out["L2_T_mm"] == pytest.approx(5.0) and out["Linf_T_mm"] == pytest.approx(
+        5.0
+    )  # 3-4-5 mm
     assert out["L2_O_mrad"] == pytest.approx(0.0) and out["Linf_O_mrad"] == pytest.approx(0.0)
 
 
@@ -57,7 +67,9 @@ def test_constant_rotation_and_angles_near_pi():
     c = _circle(50)
     act = np.repeat(_rot_z(0.002)[None], 50, axis=0)
     out = circle_metrics([PathSamples(c, c, _eye(50), act)])
-    assert out["L2_O_mrad"] == pytest.approx(2.0, rel=1e-9) and out["Linf_O_mrad"] == pytest.approx(2.0, rel=1e-9)
+    assert out["L2_O_mrad"] == pytest.approx(2.0, rel=1e-9) and out[
+        "Linf_O_mrad"
+    ] == pytest.approx(2.0, rel=1e-9)
     assert rotation_angle(_rot_z(np.pi - 1e-7)) == pytest.approx(np.pi - 1e-7, abs=1e-12)
     assert rotation_angle(_rot_z(1e-9)) == pytest.approx(1e-9, rel=1e-6)
 
@@ -68,15 +80,22 @@ def test_cornering_overshoot():
     c = np.stack([np.linspace(0, 0.1, n), np.zeros(n), np.zeros(n)], axis=1)
     x = c.copy()
     x[5:15, 1] = 0.006 * np.sin(np.linspace(0, np.pi, 10))
-    assert cornering_overshoot_mm(PathSamples(c, x, _eye(n), _eye(n))) == pytest.approx(6.0 * np.sin(4 * np.pi / 9), rel=1e-9)  # samples at k pi / 9: the peak sample is k = 4
-    out = iso_metrics(PathSamples(c, x, _eye(n), _eye(n)), [PathSamples(_circle(), _circle(), _eye(100), _eye(100))])
+    assert cornering_overshoot_mm(PathSamples(c, x, _eye(n), _eye(n))) == pytest.approx(
+        6.0 * np.sin(4 * np.pi / 9), rel=1e-9
+    )  # samples at k pi / 9: the peak sample is k = 4
+    out = iso_metrics(
+        PathSamples(c, x, _eye(n), _eye(n)),
+        [PathSamples(_circle(), _circle(), _eye(100), _eye(100))],
+    )
     assert list(out) == ["L2_T_mm", "Linf_T_mm", "L2_O_mrad", "Linf_O_mrad", "CO_mm"]
 
 
 def test_bad_inputs_are_refused():
     c = _circle(10)
     with pytest.raises(MetricsError, match="repetition 2 has 9 points"):
-        circle_metrics([PathSamples(c, c, _eye(10), _eye(10)), PathSamples(c[:9], c[:9], _eye(9), _eye(9))])
+        circle_metrics(
+            [PathSamples(c, c, _eye(10), _eye(10)), PathSamples(c[:9], c[:9], _eye(9), _eye(9))]
+        )
     bad = c.copy()
     bad[3, 0] = np.nan
     with pytest.raises(MetricsError, match="p_act holds NaN"):

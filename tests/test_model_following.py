@@ -1,4 +1,5 @@
 """Pole-placement designs: exact model following, robustness, refusals, gain scheduling."""
+
 import dataclasses
 
 import numpy as np
@@ -6,7 +7,6 @@ import pytest
 
 from rrc_bringup.model_facts import disturbance_inertias
 from rrc_control import drive_tf
-from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
 from rrc_control.disturbance import discrete_disturbance_step
 from rrc_control.model_following import (
     CTDMF_BASELINE,
@@ -16,6 +16,7 @@ from rrc_control.model_following import (
     robustness_M,
 )
 from rrc_control.pole_placement import DesignError, solve_diophantine
+from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
 
 W = np.geomspace(1.0, 1e5, 3000)
 
@@ -28,7 +29,9 @@ def test_continuous_design_follows_the_model(drives, envelope, joint):
     got = drive_tf.frequency_response(num, den, W)
     want = drive_tf.frequency_response(design.model_num, design.model_den, W)
     assert np.max(np.abs(got / want - 1.0)) < 1e-6
-    assert len(design.R) == 4 and len(design.S) == 4 and len(design.T) == 3  # deg R = S = 3, deg T = 2
+    assert (
+        len(design.R) == 4 and len(design.S) == 4 and len(design.T) == 3
+    )  # deg R = S = 3, deg T = 2
 
 
 @pytest.mark.parametrize("joint", range(7))
@@ -40,7 +43,9 @@ def test_discrete_design_follows_the_model(drives, envelope, joint):
     got = np.polyval(num, z) / np.polyval(den, z)
     want = np.polyval(design.model_num, z) / np.polyval(design.model_den, z)
     assert np.max(np.abs(got / want - 1.0)) < 1e-6
-    assert np.polyval(design.model_num, 1.0) / np.polyval(design.model_den, 1.0) == pytest.approx(1.0)
+    assert np.polyval(design.model_num, 1.0) / np.polyval(design.model_den, 1.0) == pytest.approx(
+        1.0
+    )
     assert len(design.R) == len(design.S) == len(design.T) == 4
 
 
@@ -53,7 +58,9 @@ def test_small_gain_holds_at_joints_1_and_7(drives, envelope, joint):
     design = continuous_design(d, envelope.minimum[joint])
     assert (1.0 / np.abs(robustness_M(d, design, W))).min() > 1.0
     stiff = dataclasses.replace(d, Kf=6000.0, Bf=2.4, T1=drives[0].T1, T2=drives[0].T2)
-    assert (1.0 / np.abs(robustness_M(stiff, continuous_design(stiff, envelope.minimum[joint]), W))).min() < 1.0 or joint == 0
+    assert (
+        1.0 / np.abs(robustness_M(stiff, continuous_design(stiff, envelope.minimum[joint]), W))
+    ).min() < 1.0 or joint == 0
 
 
 @pytest.mark.parametrize("joint", range(7))
@@ -80,7 +87,9 @@ def test_bad_specs_and_unstable_designs_are_refused(drives):
     with pytest.raises(DesignError, match="wn must be positive"):
         continuous_design(drives[0], 1.0, ModelFollowingSpec(wn=-400.0, zeta=1.0, a=800.0))
     with pytest.raises(DesignError, match="unstable"):
-        bad = dataclasses.replace(drives[0], Bl=-0.5)  # zero -Bl/Jl > 0: CTCMF would cancel an unstable zero
+        bad = dataclasses.replace(
+            drives[0], Bl=-0.5
+        )  # zero -Bl/Jl > 0: CTCMF would cancel an unstable zero
         continuous_design(bad, 1.0)
     with pytest.raises(DesignError, match="period"):
         discrete_design(drives[0], 1.0, ModelFollowingSpec(wn=300.0, zeta=1.0, a=600.0, h_s=0.0))
@@ -95,7 +104,9 @@ def test_scheduled_loop_equals_joint_by_joint_design(drives, envelope, rng):
             ref = discrete_design(d, jl[j])
             scale = ref.R[0]
             for got, want in ((loop.R[j], ref.R), (loop.S[j], ref.S), (loop.T[j], ref.T)):
-                np.testing.assert_allclose(got / scale, want / scale, rtol=1e-7, atol=1e-9 * np.abs(want / scale).max())
+                np.testing.assert_allclose(
+                    got / scale, want / scale, rtol=1e-7, atol=1e-9 * np.abs(want / scale).max()
+                )
 
 
 def test_scheduled_loop_refuses_bad_inertia(drives):
@@ -118,7 +129,13 @@ def test_disturbance_rejection_matches_figs_4_8_and_4_17(drives, envelope):
     steady value many times joint 1's at joints 6 and 7 unloaded (the figure gives no absolute
     value). Fig. 4.17: with the beam on, 6 and 7 are robust."""
     jl = disturbance_inertias(envelope)
-    final = {case: {j: discrete_disturbance_step(drives[j], float(jl[case][j]), duration_s=1.0)[1][-1] for j in (0, 5, 6)} for case in jl}
+    final = {
+        case: {
+            j: discrete_disturbance_step(drives[j], float(jl[case][j]), duration_s=1.0)[1][-1]
+            for j in (0, 5, 6)
+        }
+        for case in jl
+    }
     assert abs(final["unloaded"][0]) < 0.05
     assert abs(final["unloaded"][5]) > 10 * abs(final["unloaded"][0])
     assert abs(final["unloaded"][6]) > 10 * abs(final["unloaded"][0])

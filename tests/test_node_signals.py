@@ -1,5 +1,6 @@
 """Every node ends on SIGTERM, whenever it comes (ros_main.shutdown_on_signals): before rclpy
 is up, while the node is being built and configured, and while it spins."""
+
 import os
 import signal
 import subprocess
@@ -29,8 +30,20 @@ def _blocked_signals(pid: int) -> int:
 
 def test_a_spinning_node_exits_on_sigterm_and_its_threads_leave_the_signal_to_sigwait():
     env = ros_env()
-    proc = subprocess.Popen([sys.executable, "-m", "torque_loop_node.torque_loop_node", "--ros-args", "-p", "use_sim_time:=false"],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "torque_loop_node.torque_loop_node",
+            "--ros-args",
+            "-p",
+            "use_sim_time:=false",
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     line = ""
     deadline = time.monotonic() + 120
     while "active" not in line and time.monotonic() < deadline:  # hang guard for its start-up
@@ -49,8 +62,20 @@ def test_a_node_exits_on_sigterm_at_any_moment_of_its_start(delay_s):
     """0.05 s: Python is still starting (the default action ends it, -15); later ones land in
     rclpy.init, the node's construction or its configuration: exit 130, never a traceback."""
     env = ros_env()
-    proc = subprocess.Popen([sys.executable, "-m", "torque_loop_node.torque_loop_node", "--ros-args", "-p", "use_sim_time:=false"],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "torque_loop_node.torque_loop_node",
+            "--ros-args",
+            "-p",
+            "use_sim_time:=false",
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     time.sleep(delay_s)
     proc.send_signal(signal.SIGTERM)
     code = _wait_exit(proc, f"torque_loop_node signalled {delay_s} s after its start")

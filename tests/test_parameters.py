@@ -1,4 +1,5 @@
 """The drive-parameter loader refuses bad files with messages that name the joint and key."""
+
 import re
 
 import pytest
@@ -32,7 +33,10 @@ def test_packaged_file_loads_seven_joints(drives):
         (lambda r: r["joint_4"].update(q_min=0.5), r"joint_4: q_min must be negative"),
         (lambda r: r["joint_6"].update(q_max=-0.1), r"joint_6: q_max must be positive"),
         (lambda r: r["joint_7"].update(v_max=-3.0), r"joint_7: v_max must be positive"),
-        (lambda r: r["joint_7"].update(tau_max="lots"), r"joint_7: tau_max must be a number, got 'lots'"),
+        (
+            lambda r: r["joint_7"].update(tau_max="lots"),
+            r"joint_7: tau_max must be a number, got 'lots'",
+        ),
         (lambda r: r["joint_1"].update(Kc=float("nan")), r"joint_1: Kc must be finite"),
         (lambda r: r["joint_1"].update(Kcc=1.0), r"joint_1: unknown key\(s\) Kcc"),
         (lambda r: r.pop("joint_6"), r"missing key\(s\) joint_6"),

@@ -1,5 +1,6 @@
 """The plant: its linear assembly against the thesis's equations, its fast integration against a
 plain RK4 of the full model, equilibrium, and the safety system."""
+
 import dataclasses
 
 import numpy as np
@@ -18,12 +19,16 @@ POSE = np.array([0.3, 0.7, 0.2, 1.3, 0.2, 0.9, 0.1])
 def _hand_rhs(drives, x, tc, bias_link, bias_gear, minv):
     """Eqs. 3.2, 3.5, 3.9, 3.13 written out per joint, torque mode."""
     v = drives.vector
-    q, qd, g, gd, c = (x[k * 7:(k + 1) * 7] for k in range(5))
-    ts = v("Kf") * (g - q) + v("Bf") * (gd - qd)                     # Eq. 3.9
+    q, qd, g, gd, c = (x[k * 7 : (k + 1) * 7] for k in range(5))
+    ts = v("Kf") * (g - q) + v("Bf") * (gd - qd)  # Eq. 3.9
     e = tc - ts
-    tm = v("Kc") * (v("T1") / v("T2") * e + (1 - v("T1") / v("T2")) * c)  # Gc = Kc (T1 s + 1)/(T2 s + 1)
-    qdd = minv @ (ts - v("Bl") * qd + bias_link)                      # Eq. 3.2, vector form
-    gdd = (-ts - v("N") ** 2 * v("Bm") * gd + v("N") * tm + bias_gear) / (v("N") ** 2 * v("Jm"))  # Eq. 3.5
+    tm = v("Kc") * (
+        v("T1") / v("T2") * e + (1 - v("T1") / v("T2")) * c
+    )  # Gc = Kc (T1 s + 1)/(T2 s + 1)
+    qdd = minv @ (ts - v("Bl") * qd + bias_link)  # Eq. 3.2, vector form
+    gdd = (-ts - v("N") ** 2 * v("Bm") * gd + v("N") * tm + bias_gear) / (
+        v("N") ** 2 * v("Jm")
+    )  # Eq. 3.5
     cd = (e - c) / v("T2")
     return np.concatenate([qd, qdd, gd, gdd, cd])
 
@@ -36,7 +41,12 @@ def test_linear_assembly_matches_the_equations(drives, rng):
     for _ in range(5):
         x = rng.normal(size=35)
         u = rng.normal(size=N_INPUTS) * 10
-        np.testing.assert_allclose(a_mat @ x + b_mat @ u, _hand_rhs(drives, x, u[CMD], u[BIAS_LINK], u[BIAS_GEAR], minv), rtol=1e-10, atol=1e-6)
+        np.testing.assert_allclose(
+            a_mat @ x + b_mat @ u,
+            _hand_rhs(drives, x, u[CMD], u[BIAS_LINK], u[BIAS_GEAR], minv),
+            rtol=1e-10,
+            atol=1e-6,
+        )
 
 
 @pytest.mark.parametrize("mode", ["torque", "velocity", "cmf", "rigid"])
@@ -56,7 +66,9 @@ def test_hold_command_of_rrc_loop_is_the_ect_scale(drives):
     plant = FlexibleArmPlant(drives, PlantConfig(mode="torque"))
     hold = plant.reset(POSE)
     n_kc = drives.vector("N") * drives.vector("Kc")
-    np.testing.assert_allclose(hold, (1 + n_kc) / n_kc * plant.transducer_torque(), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(
+        hold, (1 + n_kc) / n_kc * plant.transducer_torque(), rtol=1e-9, atol=1e-9
+    )
 
 
 @pytest.mark.parametrize("mode", ["torque", "velocity"])
@@ -67,7 +79,11 @@ def test_fast_integration_agrees_with_rk4_of_the_full_model(drives, mode):
     cfg = PlantConfig(mode=mode)
     fast = FlexibleArmPlant(drives, cfg)
     hold = fast.reset(POSE)
-    step = hold + (np.array([40.0, 60.0, 10.0, 15.0, 1.0, 1.0, 0.2]) if mode == "torque" else np.array([0.2, 0.1, 0.2, 0.2, 0.3, 0.3, 0.3]))
+    step = hold + (
+        np.array([40.0, 60.0, 10.0, 15.0, 1.0, 1.0, 0.2])
+        if mode == "torque"
+        else np.array([0.2, 0.1, 0.2, 0.2, 0.3, 0.3, 0.3])
+    )
     slow = FlexibleArmPlant(drives, cfg)
     slow.reset(POSE)
     for _ in range(400):
@@ -80,7 +96,11 @@ def test_fast_integration_agrees_with_rk4_of_the_full_model(drives, mode):
 
 
 def _tight(drives, **changes):
-    return DriveSet(tuple(dataclasses.replace(j, **changes) if j.name == "joint_2" else j for j in drives.joints))
+    return DriveSet(
+        tuple(
+            dataclasses.replace(j, **changes) if j.name == "joint_2" else j for j in drives.joints
+        )
+    )
 
 
 def test_position_limit_trips_and_brakes(drives):
@@ -113,7 +133,11 @@ def test_non_finite_command_is_a_fault_never_a_nan_state(drives, bad):
     cmd[3] = bad
     plant.step(hold)
     fault = plant.step(cmd)
-    assert fault is not None and fault.joint == "joint_4" and "non-finite commanded torque" in fault.limit
+    assert (
+        fault is not None
+        and fault.joint == "joint_4"
+        and "non-finite commanded torque" in fault.limit
+    )
     assert np.all(np.isfinite(plant.x))
     assert fault.time_s == pytest.approx(0.001)
 
@@ -122,7 +146,11 @@ def test_command_limits_wrong_length_and_velocity_limit(drives):
     plant = FlexibleArmPlant(drives, PlantConfig(mode="velocity"))
     plant.reset(POSE)
     f = plant.step(np.array([0, 0, 0, 0, 0, 5.0, 0]))
-    assert (f.joint, f.limit) == ("joint_6", "commanded velocity") and f.value == 5.0 and f.bound == 3.0
+    assert (
+        (f.joint, f.limit) == ("joint_6", "commanded velocity")
+        and f.value == 5.0
+        and f.bound == 3.0
+    )
     plant.reset(POSE)
     f = plant.step(np.zeros(6))
     assert "wrong length" in f.limit
@@ -134,7 +162,9 @@ def test_command_limits_wrong_length_and_velocity_limit(drives):
     assert torque.step(np.array([0, 0, 0, 0, 0, 0, tau + 1.0])) is None
     torque.reset(POSE)
     f = torque.step(np.array([0, 0, 0, 0, 0, 0, tc_max + 1.0]))
-    assert (f.joint, f.limit) == ("joint_7", "commanded torque") and f.bound == pytest.approx(tc_max)
+    assert (f.joint, f.limit) == ("joint_7", "commanded torque") and f.bound == pytest.approx(
+        tc_max
+    )
     ideal = FlexibleArmPlant(drives, PlantConfig(mode="rigid"))
     ideal.reset(POSE)
     f = ideal.step(np.array([0, 0, 0, 0, 0, 0, tau + 1.0]))
@@ -153,5 +183,8 @@ def test_actual_rate_limit(drives):
         plant.link_disturbance[1] = 200.0  # a shove on the link pushes the rate over
         if plant.fault:
             break
-    assert plant.fault is not None and (plant.fault.joint, plant.fault.limit) == ("joint_2", "joint rate")
+    assert plant.fault is not None and (plant.fault.joint, plant.fault.limit) == (
+        "joint_2",
+        "joint rate",
+    )
     assert abs(plant.fault.value) > 0.05

@@ -1,5 +1,6 @@
 """The plant's side of a runtime swap (issue 5): handing the drives from one analog loop to
 another between two ticks is bumpless, and the hold command keeps the arm where it is."""
+
 import numpy as np
 import pytest
 
@@ -16,13 +17,22 @@ def holding(drives):
     return plant
 
 
-@pytest.mark.parametrize("sequence", [("velocity", "torque"), ("cmf", "torque"), ("velocity", "cmf", "velocity", "torque")])
+@pytest.mark.parametrize(
+    "sequence",
+    [("velocity", "torque"), ("cmf", "torque"), ("velocity", "cmf", "velocity", "torque")],
+)
 def test_switching_loops_keeps_the_torque_command_and_the_arm_still(holding, sequence):
     tc0, q0 = holding.torque_command(), holding.x[:7].copy()
     for mode in sequence:
         cmd = holding.switch_mode(mode)
-        assert holding.mode == mode and holding.command_kind == {"velocity": "velocity", "cmf": "torque_demand", "torque": "torque"}[mode]
-        np.testing.assert_allclose(holding.torque_command(), tc0, atol=1e-6 * np.abs(tc0).max())  # bumpless
+        assert (
+            holding.mode == mode
+            and holding.command_kind
+            == {"velocity": "velocity", "cmf": "torque_demand", "torque": "torque"}[mode]
+        )
+        np.testing.assert_allclose(
+            holding.torque_command(), tc0, atol=1e-6 * np.abs(tc0).max()
+        )  # bumpless
         for _ in range(300):
             assert holding.step(cmd) is None
     assert np.abs(holding.x[:7] - q0).max() < 1e-6  # rad, after 0.3 s in each loop
@@ -35,7 +45,9 @@ def test_switching_carries_a_moving_arms_mechanical_state(drives):
         plant.step(cmd * 1.05)  # push it: the arm moves
     before = plant.x[:35].copy()
     plant.switch_mode("velocity")
-    np.testing.assert_array_equal(plant.x[:35], before)  # q, q', gear, gear rate, lead state unchanged
+    np.testing.assert_array_equal(
+        plant.x[:35], before
+    )  # q, q', gear, gear rate, lead state unchanged
     assert plant.x.size == 42
 
 

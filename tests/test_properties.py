@@ -5,6 +5,7 @@ but a named refusal, and a refused input leaves the plant's state untouched.
 
 Deterministic (tests/conftest.py: profile "ci", derandomized, no database); the node-level gates
 are called in-process (no DDS traffic), as the node's callbacks would be."""
+
 import math
 import os
 import re
@@ -19,13 +20,29 @@ from hypothesis import strategies as st
 from rrc_description.k1607_reference import JOINT_NAMES
 
 NAMES = list(JOINT_NAMES)
-floats = st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from([0.0, 1e308, -1e308, 5e-324, 1e6, -1e6])
-# the well-formed case is drawn often (one_of picks its branches about evenly), so both outcomes are exercised
-names = st.just(NAMES) | st.just(NAMES) | st.lists(st.sampled_from(NAMES + ["j1", "", "joint_0", "joint_8"]), max_size=9) | st.permutations(NAMES)
-values = st.lists(floats, min_size=0, max_size=9) | st.lists(st.floats(-50, 50), min_size=7, max_size=7)
-stamps = st.tuples(st.integers(-2**31, 2**31 - 1), st.integers(0, 2**32 - 1)) | st.sampled_from([(0, 0), (0, 25_000_000), (0, 1)]) \
+floats = st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from(
+    [0.0, 1e308, -1e308, 5e-324, 1e6, -1e6]
+)
+# the well-formed case is drawn often (one_of picks its branches about evenly), so both outcomes
+# are exercised
+names = (
+    st.just(NAMES)
+    | st.just(NAMES)
+    | st.lists(st.sampled_from(NAMES + ["j1", "", "joint_0", "joint_8"]), max_size=9)
+    | st.permutations(NAMES)
+)
+values = st.lists(floats, min_size=0, max_size=9) | st.lists(
+    st.floats(-50, 50), min_size=7, max_size=7
+)
+stamps = (
+    st.tuples(st.integers(-(2**31), 2**31 - 1), st.integers(0, 2**32 - 1))
+    | st.sampled_from([(0, 0), (0, 25_000_000), (0, 1)])
     | st.just((0, 0))
-FAST = settings(max_examples=60, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+)
+FAST = settings(
+    max_examples=60,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
 
 
 @pytest.fixture(scope="module")
@@ -33,8 +50,8 @@ def plant_node():
     """An arm_sim_node built in-process at rest at the start posture, lockstep, at t = 0."""
     import rclpy
 
-    from conftest import ros_env
     from arm_sim_node.arm_sim_node import ArmSimNode
+    from conftest import ros_env
     from trajectory_node.joint_path import START_POSTURE
 
     env = ros_env()
@@ -75,16 +92,28 @@ def _same(plant, snap):
 
 
 @FAST
-@given(name=names, vals=values, stamp=stamps, topic=st.sampled_from(["/torque_command", "/velocity_command"]))
-def test_command_gate_refuses_by_name_and_never_touches_the_plant(plant_node, name, vals, stamp, topic):
+@given(
+    name=names,
+    vals=values,
+    stamp=stamps,
+    topic=st.sampled_from(["/torque_command", "/velocity_command"]),
+)
+def test_command_gate_refuses_by_name_and_never_touches_the_plant(
+    plant_node, name, vals, stamp, topic
+):
     node = plant_node
     node.gate.pending.clear()
     before, snap = node.gate.rejected, _snapshot(node.plant)
     node._on_command(_msg(name, vals, stamp, "effort"), topic)  # never raises
     _same(node.plant, snap)
     stamp_ns = stamp[0] * 1_000_000_000 + stamp[1]
-    valid = (topic == "/torque_command" and list(name) == NAMES and len(vals) == 7 and all(math.isfinite(v) for v in vals)
-             and stamp_ns == 0)
+    valid = (
+        topic == "/torque_command"
+        and list(name) == NAMES
+        and len(vals) == 7
+        and all(math.isfinite(v) for v in vals)
+        and stamp_ns == 0
+    )
     event("taken" if valid else "refused")
     if valid:
         assert node.gate.rejected == before and list(node.gate.pending) == [0]
@@ -93,7 +122,10 @@ def test_command_gate_refuses_by_name_and_never_touches_the_plant(plant_node, na
         assert node.gate.rejected == before + 1 and not node.gate.pending
         why = node.gate.rejections[-1]
         assert why.startswith("command refused: ") and re.search(
-            r"/velocity_command while|joint names|effort has \d+ values|not finite at joint_\d|in the future|in the past", why), why
+            r"/velocity_command while|joint names|effort has \d+ values|not finite at joint_\d|in "
+            r"the future|in the past",
+            why,
+        ), why
 
 
 @FAST
@@ -106,17 +138,26 @@ def test_desired_gate_refuses_by_name_and_never_touches_the_plant(plant_node, na
     _same(node.plant, snap)
     stamp_ns = stamp[0] * 1_000_000_000 + stamp[1]
     if list(name) == NAMES and len(vals) == 7 and stamp_ns == -1:
-        assert node.gate.rejected == before and not node.gate.targets  # the instant last checked, re-sent: nothing new
-    elif list(name) == NAMES and len(vals) == 7 and stamp_ns == 0:  # kept for plant.check_targets, NaN/Inf included
+        assert (
+            node.gate.rejected == before and not node.gate.targets
+        )  # the instant last checked, re-sent: nothing new
+    elif (
+        list(name) == NAMES and len(vals) == 7 and stamp_ns == 0
+    ):  # kept for plant.check_targets, NaN/Inf included
         assert node.gate.rejected == before and list(node.gate.targets) == [0]
     else:
         assert node.gate.rejected == before + 1 and not node.gate.targets
-        assert re.match(r"desired joint angles refused: (joint names|position has \d+ values|stamp .* in the (future|past))",
-                        node.gate.rejections[-1]), node.gate.rejections[-1]
+        assert re.match(
+            r"desired joint angles refused: (joint names|position has \d+ values|stamp .* in the "
+            r"(future|past))",
+            node.gate.rejections[-1],
+        ), node.gate.rejections[-1]
 
 
 @FAST
-@given(cmd=st.lists(floats, min_size=7, max_size=7), target=st.lists(floats, min_size=7, max_size=7))
+@given(
+    cmd=st.lists(floats, min_size=7, max_size=7), target=st.lists(floats, min_size=7, max_size=7)
+)
 def test_plant_checks_refuse_with_a_named_fault(drives, cmd, target):
     """Past the gate: the plant's own checks (command bounds, targets) fault naming joint and
     limit, before the arm moves (a fault only brakes it)."""
@@ -128,17 +169,26 @@ def test_plant_checks_refuse_with_a_named_fault(drives, cmd, target):
     q0 = plant.x[:7].copy()
     fault = plant.check_targets(np.array(target))
     lim = plant.limits
-    inside = all(math.isfinite(v) for v in target) and np.all((np.array(target) >= lim.q_min) & (np.array(target) <= lim.q_max))
+    inside = all(math.isfinite(v) for v in target) and np.all(
+        (np.array(target) >= lim.q_min) & (np.array(target) <= lim.q_max)
+    )
     assert (fault is None) == bool(inside)
     if fault is not None:
-        assert re.match(r"t=0\.0000 s: joint_\d: (non-finite )?desired joint angle", fault.message) and plant.fault is fault
+        assert (
+            re.match(r"t=0\.0000 s: joint_\d: (non-finite )?desired joint angle", fault.message)
+            and plant.fault is fault
+        )
         np.testing.assert_array_equal(plant.x[:7], q0)
         return
     fault = plant.step(np.array(cmd))
     ok = all(math.isfinite(v) for v in cmd) and np.all(np.abs(cmd) <= lim.bound("torque"))
     if not ok:
-        assert fault is not None and re.match(r"t=0\.0000 s: joint_\d: (non-finite )?commanded torque", fault.message)
-        np.testing.assert_array_equal(plant.x[:7], q0)  # refused before the step: the arm did not move
+        assert fault is not None and re.match(
+            r"t=0\.0000 s: joint_\d: (non-finite )?commanded torque", fault.message
+        )
+        np.testing.assert_array_equal(
+            plant.x[:7], q0
+        )  # refused before the step: the arm did not move
 
 
 _PLANT: dict = {}
@@ -147,7 +197,8 @@ _PLANT: dict = {}
 # ------------------------------------------------------------------------------------- bags
 @pytest.fixture(scope="module")
 def small_bag(tmp_path_factory):
-    """A small rosbag2 MCAP bag of the graph's types: /run_info, /joint_states, /tool_pose, /desired_pose."""
+    """A small rosbag2 MCAP bag of the graph's types: /run_info, /joint_states, /tool_pose,
+    /desired_pose."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     from rrc_bringup.bag_tools import GRAPH_TOPICS, TYPESTORE
@@ -158,18 +209,44 @@ def small_bag(tmp_path_factory):
     Pose, PoseT = ts.types["geometry_msgs/msg/PoseStamped"], ts.types["geometry_msgs/msg/Pose"]
     Point, Quat = ts.types["geometry_msgs/msg/Point"], ts.types["geometry_msgs/msg/Quaternion"]
     out = tmp_path_factory.mktemp("small") / "bag"
-    info = {"hc_s": 0.025, "segments": {"edge1": [0, 1], "corner": [1, 2], "circle": [2, 4]}, "circle_points": 2, "repetitions": 1, "controller": "ect"}
+    info = {
+        "hc_s": 0.025,
+        "segments": {"edge1": [0, 1], "corner": [1, 2], "circle": [2, 4]},
+        "circle_points": 2,
+        "repetitions": 1,
+        "controller": "ect",
+    }
     with Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as w:
-        c = {t: w.add_connection(t, GRAPH_TOPICS[t][0], typestore=ts, offered_qos_profiles=[GRAPH_TOPICS[t][1]])
-             for t in ("/run_info", "/joint_states", "/tool_pose", "/desired_pose")}
-        w.write(c["/run_info"], 0, ts.serialize_cdr(String(data=yaml.safe_dump(info)), "std_msgs/msg/String"))
+        c = {
+            t: w.add_connection(
+                t, GRAPH_TOPICS[t][0], typestore=ts, offered_qos_profiles=[GRAPH_TOPICS[t][1]]
+            )
+            for t in ("/run_info", "/joint_states", "/tool_pose", "/desired_pose")
+        }
+        w.write(
+            c["/run_info"],
+            0,
+            ts.serialize_cdr(String(data=yaml.safe_dump(info)), "std_msgs/msg/String"),
+        )
         for k in range(4):
             ns = k * 25_000_000
             h = Header(stamp=Time(sec=0, nanosec=ns), frame_id="base_link")
-            js = JointState(header=h, name=NAMES, position=np.full(7, 0.1 * k), velocity=np.zeros(7), effort=np.zeros(7))
+            js = JointState(
+                header=h,
+                name=NAMES,
+                position=np.full(7, 0.1 * k),
+                velocity=np.zeros(7),
+                effort=np.zeros(7),
+            )
             w.write(c["/joint_states"], ns, ts.serialize_cdr(js, "sensor_msgs/msg/JointState"))
             for topic, dx in (("/tool_pose", 0.001), ("/desired_pose", 0.0)):
-                pose = Pose(header=h, pose=PoseT(position=Point(0.1 * k + dx, 0.0, 1.0), orientation=Quat(0.0, 0.0, 0.0, 1.0)))
+                pose = Pose(
+                    header=h,
+                    pose=PoseT(
+                        position=Point(0.1 * k + dx, 0.0, 1.0),
+                        orientation=Quat(0.0, 0.0, 0.0, 1.0),
+                    ),
+                )
                 w.write(c[topic], ns, ts.serialize_cdr(pose, "geometry_msgs/msg/PoseStamped"))
     return out
 
@@ -190,14 +267,23 @@ def test_small_bag_reads(small_bag, tmp_path):
     from rrc_bringup.bag_tools import info, score
 
     assert info(small_bag)["messages"] == 13
-    assert score(small_bag)["L2_T_mm"] == pytest.approx(1.0)  # the tool 1 mm off the path throughout
+    assert score(small_bag)["L2_T_mm"] == pytest.approx(
+        1.0
+    )  # the tool 1 mm off the path throughout
     # found by the property test: a /run_info without the ISO segments was a KeyError in the scorer
     assert "segments" in info(small_bag)["run_info"]
 
 
 @settings(max_examples=40, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(cut=st.integers(0, 100_000), edits=st.lists(st.tuples(st.integers(0, 100_000), st.binary(min_size=1, max_size=8)), max_size=4))
-def test_bag_reader_refuses_cut_and_corrupted_bags_by_name(small_bag, tmp_path_factory, cut, edits):
+@given(
+    cut=st.integers(0, 100_000),
+    edits=st.lists(
+        st.tuples(st.integers(0, 100_000), st.binary(min_size=1, max_size=8)), max_size=4
+    ),
+)
+def test_bag_reader_refuses_cut_and_corrupted_bags_by_name(
+    small_bag, tmp_path_factory, cut, edits
+):
     from rrc_bringup.bag_tools import BagError, score
 
     bag = tmp_path_factory.mktemp("damaged") / "bag"
@@ -206,21 +292,26 @@ def test_bag_reader_refuses_cut_and_corrupted_bags_by_name(small_bag, tmp_path_f
     data = bytearray(mcap.read_bytes())
     for at, blob in edits:
         at %= len(data)
-        data[at:at + len(blob)] = blob
+        data[at : at + len(blob)] = blob
     cut %= len(data) + 1
     if cut:
-        del data[len(data) - cut:]
+        del data[len(data) - cut :]
     mcap.write_bytes(bytes(data))
     from rrc_bringup.bag_tools import MCAP_MAGIC
 
-    if cut and data[:8] == MCAP_MAGIC:  # any cut loses the end magic: named as cut short, with the way out
+    if (
+        cut and data[:8] == MCAP_MAGIC
+    ):  # any cut loses the end magic: named as cut short, with the way out
         with pytest.raises(BagError, match=r"recording was cut short .*rrcsim recover"):
             score(bag)
     _read_all(bag)
 
 
 @settings(max_examples=30, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(text=st.text(max_size=200) | st.sampled_from(["", "rosbag2_bagfile_information: 3\n", "- a\n- b\n", "x: [unclosed\n"]))
+@given(
+    text=st.text(max_size=200)
+    | st.sampled_from(["", "rosbag2_bagfile_information: 3\n", "- a\n- b\n", "x: [unclosed\n"])
+)
 def test_bag_reader_refuses_a_bad_metadata_file_by_name(small_bag, tmp_path_factory, text):
     bag = tmp_path_factory.mktemp("meta") / "bag"
     shutil.copytree(small_bag, bag)
@@ -229,18 +320,50 @@ def test_bag_reader_refuses_a_bad_metadata_file_by_name(small_bag, tmp_path_fact
 
 
 # ------------------------------------------------------------------------------ parameters
-param_names = st.sampled_from(["watchdog_timeout_s", "tick_s", "mode", "kc_scale", "dac_bits", "duration_s", "swap_plan", "payload_scale",
-                               "limits_file", "switch_controllers", "recorder_lag_s", "no_such_param", "watchdog_timeot_s", "Mode"]) \
-    | st.from_regex(r"[a-z][a-z0-9_]{0,20}", fullmatch=True)
-param_values = (st.floats(allow_nan=True, allow_infinity=True) | st.integers(-2**63, 2**63 - 1) | st.booleans()
-                | st.text(max_size=12) | st.sampled_from(["lockstep", "realtime", "beam", "ect", "1.5:pd", "/nope.yaml"])
-                | st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=1, max_size=9)
-                | st.lists(st.sampled_from(["1.0:ect", "x:pd", "2.0:nope", ""]), min_size=1, max_size=3))
+param_names = st.sampled_from(
+    [
+        "watchdog_timeout_s",
+        "tick_s",
+        "mode",
+        "kc_scale",
+        "dac_bits",
+        "duration_s",
+        "swap_plan",
+        "payload_scale",
+        "limits_file",
+        "switch_controllers",
+        "recorder_lag_s",
+        "no_such_param",
+        "watchdog_timeot_s",
+        "Mode",
+    ]
+) | st.from_regex(r"[a-z][a-z0-9_]{0,20}", fullmatch=True)
+param_values = (
+    st.floats(allow_nan=True, allow_infinity=True)
+    | st.integers(-(2**63), 2**63 - 1)
+    | st.booleans()
+    | st.text(max_size=12)
+    | st.sampled_from(["lockstep", "realtime", "beam", "ect", "1.5:pd", "/nope.yaml"])
+    | st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=1, max_size=9)
+    | st.lists(st.sampled_from(["1.0:ect", "x:pd", "2.0:nope", ""]), min_size=1, max_size=3)
+)
 
 
-good_params = st.sampled_from([("watchdog_timeout_s", 1.5), ("mode", "realtime"), ("kc_scale", [1.1] * 7), ("dac_bits", 12),
-                                ("duration_s", 3.0), ("payload_scale", 1.0), ("swap_plan", ["1.0:ect"]), ("switch_controllers", True),
-                                ("recorder_lag_s", 0.1), ("tick_s", 0.0005), ("require_pose_subscriber", True)])
+good_params = st.sampled_from(
+    [
+        ("watchdog_timeout_s", 1.5),
+        ("mode", "realtime"),
+        ("kc_scale", [1.1] * 7),
+        ("dac_bits", 12),
+        ("duration_s", 3.0),
+        ("payload_scale", 1.0),
+        ("swap_plan", ["1.0:ect"]),
+        ("switch_controllers", True),
+        ("recorder_lag_s", 0.1),
+        ("tick_s", 0.0005),
+        ("require_pose_subscriber", True),
+    ]
+)
 
 
 def _yaml_value(v):
@@ -252,7 +375,11 @@ def _yaml_value(v):
 
 
 @settings(max_examples=50, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(params=st.lists(good_params | good_params | st.tuples(param_names, param_values), max_size=4).map(dict))
+@given(
+    params=st.lists(
+        good_params | good_params | st.tuples(param_names, param_values), max_size=4
+    ).map(dict)
+)
 def test_parameter_file_is_taken_or_refused_naming_node_and_parameter(tmp_path_factory, params):
     """arm_sim_node's table through rcl's own parameter-file parser: an unknown name, a wrong type,
     NaN/Inf, a value out of range or a bad file is refused in one line naming the node and the
@@ -262,8 +389,8 @@ def test_parameter_file_is_taken_or_refused_naming_node_and_parameter(tmp_path_f
     from rclpy.node import Node
 
     from arm_sim_node.arm_sim_node import PARAMETERS
-    from rrc_ros.ros_parameters import NodeParameters, refuse_unknown
     from rrc_description.validation import ParameterError
+    from rrc_ros.ros_parameters import NodeParameters, refuse_unknown
 
     path = tmp_path_factory.mktemp("params") / "p.yaml"
     body = "".join(f"    {k}: {_yaml_value(v)}\n" for k, v in params.items())
@@ -283,8 +410,14 @@ def test_parameter_file_is_taken_or_refused_naming_node_and_parameter(tmp_path_f
         except ParameterError as exc:
             text = str(exc)
             assert "\n" not in text and text.startswith("arm_sim_node: ")
-            event("refused: " + text.split(" refused: ")[-1].split(";")[0][:30] if " refused: " in text else "refused: unknown name")
-            named = re.match(r"arm_sim_node: (parameter (\S+) = |unknown parameters? ([^\s;,(]+))", text)
+            event(
+                "refused: " + text.split(" refused: ")[-1].split(";")[0][:30]
+                if " refused: " in text
+                else "refused: unknown name"
+            )
+            named = re.match(
+                r"arm_sim_node: (parameter (\S+) = |unknown parameters? ([^\s;,(]+))", text
+            )
             assert named and (named.group(2) or named.group(3)) in params, text
             return
         finally:
@@ -300,13 +433,27 @@ def test_parameter_file_is_taken_or_refused_naming_node_and_parameter(tmp_path_f
         rclpy.try_shutdown(context=ctx)
 
 
-drive_keys = st.sampled_from(["Kc", "Jm", "N", "q_min", "q_max", "v_max", "tau_max", "T1", "T2", "Kf", "Bl", "Kcc", "nope"])
-drive_values = (st.floats(allow_nan=True, allow_infinity=True) | st.integers() | st.text(max_size=8) | st.none()
-                | st.lists(st.integers(), max_size=3) | st.booleans())
+drive_keys = st.sampled_from(
+    ["Kc", "Jm", "N", "q_min", "q_max", "v_max", "tau_max", "T1", "T2", "Kf", "Bl", "Kcc", "nope"]
+)
+drive_values = (
+    st.floats(allow_nan=True, allow_infinity=True)
+    | st.integers()
+    | st.text(max_size=8)
+    | st.none()
+    | st.lists(st.integers(), max_size=3)
+    | st.booleans()
+)
 
 
 @settings(max_examples=80)
-@given(edits=st.lists(st.tuples(st.sampled_from([f"joint_{i}" for i in range(1, 9)]), drive_keys, drive_values), min_size=1, max_size=3))
+@given(
+    edits=st.lists(
+        st.tuples(st.sampled_from([f"joint_{i}" for i in range(1, 9)]), drive_keys, drive_values),
+        min_size=1,
+        max_size=3,
+    )
+)
 def test_drive_file_loader_refuses_by_joint_and_key(edits, tmp_path_factory):
     from rrc_description.drive_params import DRIVES_PATH, load_drives
     from rrc_description.validation import ParameterError
@@ -319,11 +466,16 @@ def test_drive_file_loader_refuses_by_joint_and_key(edits, tmp_path_factory):
     try:
         drives = load_drives(path)
     except ParameterError as exc:
-        assert re.match(r"(joint_\d: |.*(missing key|unknown key|unknown joint))", str(exc)), str(exc)
+        assert re.match(r"(joint_\d: |.*(missing key|unknown key|unknown joint))", str(exc)), str(
+            exc
+        )
         return
     assert len(drives) == 7  # taken: every value it holds is a finite number the loader accepts
     for j in drives.joints:
-        assert all(math.isfinite(getattr(j, k)) for k in ("Kc", "Jm", "N", "q_min", "q_max", "v_max", "tau_max"))
+        assert all(
+            math.isfinite(getattr(j, k))
+            for k in ("Kc", "Jm", "N", "q_min", "q_max", "v_max", "tau_max")
+        )
 
 
 @settings(max_examples=40)

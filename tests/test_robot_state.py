@@ -2,6 +2,7 @@
 /robot_description, the tf tree base_link -> link_1..link_7 -> flange -> tool0 on /tf and
 /tf_static from the forward kinematics of /tool_pose, the commanded tool frame, recorded by
 default and decoded by the independent mcap_ros2 decoder; the bag names its distribution."""
+
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -21,8 +22,12 @@ NS = 1_000_000_000
 
 def test_tf_tree_is_the_urdf_chain_and_gives_the_tool_pose(rng):
     tree = RobotStateTree()
-    assert [p for p, _ in tree.moving + tree.fixed] == CHAIN[:-1] and [c for _, c in tree.moving + tree.fixed] == CHAIN[1:]
-    assert [kind for _, kind, _, _ in urdf_joints(URDF_PATH.read_text())] == ["revolute"] * 7 + ["fixed"] * 2
+    assert [p for p, _ in tree.moving + tree.fixed] == CHAIN[:-1] and [
+        c for _, c in tree.moving + tree.fixed
+    ] == CHAIN[1:]
+    assert [kind for _, kind, _, _ in urdf_joints(URDF_PATH.read_text())] == ["revolute"] * 7 + [
+        "fixed"
+    ] * 2
     model = build_model()
     data = model.createData()
     for q in rng.uniform(-3.0, 3.0, (20, 7)):
@@ -46,12 +51,29 @@ def test_the_preallocated_tf_message_is_a_tfmessage(rng):
     for q in rng.uniform(-3.0, 3.0, (3, 7)):
         rows = np.vstack([tree.dynamic(q), rng.normal(size=7)])
         raw = cdr.write(21, 600_000_000, rows)
-        for msg in (get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(raw, "tf2_msgs/msg/TFMessage"), deserialize_message(raw, TFMessage)):
-            got = [[t.transform.translation.x, t.transform.translation.y, t.transform.translation.z, t.transform.rotation.x,
-                    t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w] for t in msg.transforms]
+        for msg in (
+            get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(raw, "tf2_msgs/msg/TFMessage"),
+            deserialize_message(raw, TFMessage),
+        ):
+            got = [
+                [
+                    t.transform.translation.x,
+                    t.transform.translation.y,
+                    t.transform.translation.z,
+                    t.transform.rotation.x,
+                    t.transform.rotation.y,
+                    t.transform.rotation.z,
+                    t.transform.rotation.w,
+                ]
+                for t in msg.transforms
+            ]
             assert np.array_equal(np.array(got), rows)
-            assert [(t.header.frame_id, t.child_frame_id) for t in msg.transforms] == cdr_frames(tree)
-            assert {(t.header.stamp.sec, t.header.stamp.nanosec) for t in msg.transforms} == {(21, 600_000_000)}
+            assert [(t.header.frame_id, t.child_frame_id) for t in msg.transforms] == cdr_frames(
+                tree
+            )
+            assert {(t.header.stamp.sec, t.header.stamp.nanosec) for t in msg.transforms} == {
+                (21, 600_000_000)
+            }
 
 
 def cdr_frames(tree):
@@ -61,7 +83,11 @@ def cdr_frames(tree):
 def test_the_urdf_shows_every_link():
     root = ET.fromstring(URDF_PATH.read_text())
     visuals = {link.get("name"): len(link.findall("visual")) for link in root.iter("link")}
-    assert all(visuals[f"link_{i}"] >= 1 for i in range(1, 8)) and visuals["base_link"] >= 1 and visuals["flange"] >= 1
+    assert (
+        all(visuals[f"link_{i}"] >= 1 for i in range(1, 8))
+        and visuals["base_link"] >= 1
+        and visuals["flange"] >= 1
+    )
     # every visual names a material the URDF defines (RViz and Foxglove colour them)
     defined = {m.get("name") for m in root.findall("material")}
     assert {m.get("name") for v in root.iter("visual") for m in v.findall("material")} <= defined
@@ -79,13 +105,16 @@ def test_tf_rate_must_be_whole_ticks():
 
 
 def _decoded(bag, topics):
-    """{topic: [(log_time ns, message)]} decoded by mcap_ros2 (independent of rosbags and rclpy)."""
+    """{topic: [(log_time ns, message)]} decoded by mcap_ros2 (independent of rosbags and
+    rclpy)."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
     out = {t: [] for t in topics}
     with open(next(bag.glob("*.mcap")), "rb") as f:
-        for _, channel, message, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=topics):
+        for _, channel, message, msg in make_reader(
+            f, decoder_factories=[DecoderFactory()]
+        ).iter_decoded_messages(topics=topics):
             out[channel.topic].append((message.log_time, msg))
     return out
 
@@ -103,9 +132,12 @@ def test_recorded_tf_chain_gives_the_tool_pose_of_the_same_instant(recorded):
     _, bag = recorded
     got = _decoded(bag, ["/tf", "/tf_static", "/tool_pose", "/desired_pose", "/robot_description"])
     assert [m.data for _, m in got["/robot_description"]] == [URDF_PATH.read_text()]
-    (static_time, static), = got["/tf_static"]
+    ((static_time, static),) = got["/tf_static"]
     fixed = {t.child_frame_id: t for t in static.transforms}
-    assert [(t.header.frame_id, t.child_frame_id) for t in static.transforms] == [("link_7", "flange"), ("flange", "tool0")]
+    assert [(t.header.frame_id, t.child_frame_id) for t in static.transforms] == [
+        ("link_7", "flange"),
+        ("flange", "tool0"),
+    ]
     links, desired = {}, {}
     for log_time, msg in got["/tf"]:
         stamps = {_stamp(t.header) for t in msg.transforms}
@@ -114,14 +146,18 @@ def test_recorded_tf_chain_gives_the_tool_pose_of_the_same_instant(recorded):
         if children == [DESIRED_TOOL_FRAME]:
             desired[log_time] = msg.transforms[0]
         else:
-            assert [(t.header.frame_id, t.child_frame_id) for t in msg.transforms] == list(zip(CHAIN[:7], CHAIN[1:8]))
+            assert [(t.header.frame_id, t.child_frame_id) for t in msg.transforms] == list(
+                zip(CHAIN[:7], CHAIN[1:8])
+            )
             assert log_time not in links  # once per instant, never re-sent
             links[log_time] = {t.child_frame_id: t for t in msg.transforms}
     # the plant's /tf every 20 ms of sim time (tf_rate_hz 50), t = 0 to the end of the 21.6 s run
     assert sorted(links) == [k * 20_000_000 for k in range(1081)]
     poses = {_stamp(m.header): m for _, m in got["/tool_pose"]}
     common = sorted(set(poses) & set(links))
-    assert len(common) == 216  # every 100 ms, where the 25 ms poses meet the 20 ms frames (no pose at the end, 21.6 s)
+    assert (
+        len(common) == 216
+    )  # every 100 ms, where the 25 ms poses meet the 20 ms frames (no pose at the end, 21.6 s)
     for ns in common:
         chain = pin.SE3.Identity()
         for child in CHAIN[1:8]:
@@ -129,29 +165,48 @@ def test_recorded_tf_chain_gives_the_tool_pose_of_the_same_instant(recorded):
         chain = chain * _se3(fixed["flange"]) * _se3(fixed["tool0"])
         p, o = poses[ns].pose.position, poses[ns].pose.orientation
         assert np.abs(chain.translation - [p.x, p.y, p.z]).max() < 1e-9, ns
-        assert np.abs(chain.rotation - pin.Quaternion(o.w, o.x, o.y, o.z).matrix()).max() < 1e-9, ns
+        assert np.abs(chain.rotation - pin.Quaternion(o.w, o.x, o.y, o.z).matrix()).max() < 1e-9, (
+            ns
+        )
     # the commanded tool frame is /desired_pose itself, at every control instant
     wanted = {_stamp(m.header): m for _, m in got["/desired_pose"]}
     assert sorted(desired) == sorted(wanted)
     for ns, t in desired.items():
         p = wanted[ns].pose.position
-        assert t.header.frame_id == "base_link" and (t.transform.translation.x, t.transform.translation.y,
-                                                     t.transform.translation.z) == (p.x, p.y, p.z)
+        assert t.header.frame_id == "base_link" and (
+            t.transform.translation.x,
+            t.transform.translation.y,
+            t.transform.translation.z,
+        ) == (p.x, p.y, p.z)
 
 
 def test_recorded_bag_offers_robot_state_qos_and_names_jazzy(recorded):
     record, bag = recorded
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["ros_distro"] == "jazzy"
-    topics = {t["topic_metadata"]["name"]: t["topic_metadata"] for t in meta["topics_with_message_count"]}
-    for topic, durability in (("/tf", "volatile"), ("/tf_static", "transient_local"), ("/robot_description", "transient_local")):
-        assert {(p["reliability"], p["durability"]) for p in topics[topic]["offered_qos_profiles"]} == {("reliable", durability)}, topic
-    assert topics["/tf"]["type_description_hash"] == "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
+    topics = {
+        t["topic_metadata"]["name"]: t["topic_metadata"] for t in meta["topics_with_message_count"]
+    }
+    for topic, durability in (
+        ("/tf", "volatile"),
+        ("/tf_static", "transient_local"),
+        ("/robot_description", "transient_local"),
+    ):
+        assert {
+            (p["reliability"], p["durability"]) for p in topics[topic]["offered_qos_profiles"]
+        } == {("reliable", durability)}, topic
+    assert (
+        topics["/tf"]["type_description_hash"]
+        == "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
+    )
     sent, written = record["bag"]["sent"], record["bag"]["written"]
     for topic in ("/robot_description", "/tf_static"):
         assert written[topic] == sent[topic] == 1, topic
-    # the plant's frames (each once) and trajectory_node's commanded tool frame (with each /desired_pose)
-    plant_frames = [m for _, m in _decoded(bag, ["/tf"])["/tf"] if m.transforms[0].child_frame_id == "link_1"]
+    # the plant's frames (each once) and trajectory_node's commanded tool frame (with each
+    # /desired_pose)
+    plant_frames = [
+        m for _, m in _decoded(bag, ["/tf"])["/tf"] if m.transforms[0].child_frame_id == "link_1"
+    ]
     assert len(plant_frames) == sent["/tf"] == 1081 and written["/tf"] >= sent["/tf"] + 865
     from mcap.reader import make_reader
 
@@ -164,7 +219,11 @@ def test_info_lists_the_robot_state_topics(recorded):
     from rrc_bringup.bag_tools import info
 
     out = info(recorded[1])
-    assert out["topics"]["/tf"]["type"] == out["topics"]["/tf_static"]["type"] == "tf2_msgs/msg/TFMessage"
+    assert (
+        out["topics"]["/tf"]["type"]
+        == out["topics"]["/tf_static"]["type"]
+        == "tf2_msgs/msg/TFMessage"
+    )
     assert out["topics"]["/robot_description"]["count"] == 1 and out["ros_distro"] == "jazzy"
 
 
@@ -174,4 +233,9 @@ def test_headless_bag_names_jazzy(tmp_path):
     assert ros_distro() == "jazzy"  # this machine's rclpy is the ros-jazzy wheel
     with BagWriter(tmp_path / "bag", distro="rolling"):
         pass
-    assert yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["ros_distro"] == "rolling"
+    assert (
+        yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())[
+            "rosbag2_bagfile_information"
+        ]["ros_distro"]
+        == "rolling"
+    )

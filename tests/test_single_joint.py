@@ -1,5 +1,6 @@
 """The single-joint sampled closed loops (rrc_bringup.single_joint) behind the stability map:
 checked against the full plant and against transfer functions computed another way."""
+
 import dataclasses
 
 import numpy as np
@@ -18,7 +19,9 @@ def test_disturbance_numerator_equals_the_state_space_transfer_function(drives):
             num, den = ss2tf(a, b, c, np.zeros((1, 2)), input=1)
             w = np.geomspace(0.1, 1e4, 50)
             want = np.polyval(num[0], 1j * w) / np.polyval(den, 1j * w)
-            got = drive_tf.frequency_response(drive_tf.rrc_disturbance_numerator(d, jl), drive_tf.rrc_loop(d, jl).den, w)
+            got = drive_tf.frequency_response(
+                drive_tf.rrc_disturbance_numerator(d, jl), drive_tf.rrc_loop(d, jl).den, w
+            )
             np.testing.assert_allclose(got, want, rtol=1e-6)
 
 
@@ -35,7 +38,9 @@ def test_every_scheme_is_stable_on_every_joint_over_its_inertia_range(drives, en
 def test_period_map_detects_the_old_stiff_wrist(drives, envelope):
     """The map can fail: joint 7 with joint 1's lead and a 6000 N m/rad drive, CTCMF designed
     unloaded, diverges with the rated payload (the trips the issue measured at 6-7 ms)."""
-    stiff = dataclasses.replace(drives[6], Kf=6000.0, Bf=2.4, T1=drives[0].T1, T2=drives[0].T2, Kc=0.0196)
+    stiff = dataclasses.replace(
+        drives[6], Kf=6000.0, Bf=2.4, T1=drives[0].T1, T2=drives[0].T2, Kc=0.0196
+    )
     ds = type(drives)(tuple(stiff if i == 6 else d for i, d in enumerate(drives.joints)))
     radius = period_map("ctcmf", ds, envelope.maximum, cmf_design_jl=envelope.minimum).radius
     assert radius[6] > 1.0 and np.all(radius[:6] < 1.0)

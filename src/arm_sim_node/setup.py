@@ -14,7 +14,8 @@ setup(
     zip_safe=True,
     maintainer="rrcsim team",
     maintainer_email="rrcsim@example.org",
-    description="The simulated arm: rigid-body dynamics, flexible drives, analog torque and velocity loops, safety.",
+    description="The simulated arm: rigid-body dynamics, flexible drives, analog torque and "
+    "velocity loops, safety.",
     license="Apache-2.0",
     entry_points={"console_scripts": ["arm_sim_node = arm_sim_node.arm_sim_node:main"]},
 )

@@ -14,7 +14,9 @@ setup(
     zip_safe=True,
     maintainer="rrcsim team",
     maintainer_email="rrcsim@example.org",
-    description="The 40 Hz motion controllers: PD, computed torque and Equivalent Computed Torque.",
+    description="The 40 Hz motion controllers: PD, computed torque, Equivalent Computed Torque.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["ct_controller_node = ct_controller_node.ct_controller_node:main"]},
+    entry_points={
+        "console_scripts": ["ct_controller_node = ct_controller_node.ct_controller_node:main"]
+    },
 )

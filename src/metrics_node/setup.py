@@ -14,7 +14,8 @@ setup(
     zip_safe=True,
     maintainer="rrcsim team",
     maintainer_email="rrcsim@example.org",
-    description="ISO 9283 path metrics: cornering overshoot, path accuracy, L2 and orientation errors.",
+    description="ISO 9283 path metrics: cornering overshoot, path accuracy, L2 and orientation "
+    "errors.",
     license="Apache-2.0",
     entry_points={"console_scripts": ["metrics_node = metrics_node.metrics_node:main"]},
 )

@@ -12,17 +12,24 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", [str(p) for p in Path("config").glob("*.yaml")]),
-        (f"share/{PACKAGE}/config/launch", [str(p) for p in sorted(Path("config/launch").glob("*.yaml"))]),
+        (
+            f"share/{PACKAGE}/config/launch",
+            [str(p) for p in sorted(Path("config/launch").glob("*.yaml"))],
+        ),
         (f"share/{PACKAGE}/launch", [str(p) for p in sorted(Path("launch").glob("*.launch.xml"))]),
         (f"share/{PACKAGE}/foxglove", ["foxglove/rrcsim.json"]),
         (f"share/{PACKAGE}/rviz", ["rviz/rrcsim.rviz"]),
-        (f"share/{PACKAGE}/config/sweeps", [str(p) for p in sorted(Path("config/sweeps").glob("*.yaml"))]),
+        (
+            f"share/{PACKAGE}/config/sweeps",
+            [str(p) for p in sorted(Path("config/sweeps").glob("*.yaml"))],
+        ),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="rrcsim team",
     maintainer_email="rrcsim@example.org",
-    description="The rrcsim command: model checks, Chapter 3 analysis, benchmarks, headless runs and graph bring-up.",
+    description="The rrcsim command: model checks, Chapter 3 analysis, benchmarks, headless runs "
+    "and graph bring-up.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ['rrcsim = rrc_bringup.cli:main']},
+    entry_points={"console_scripts": ["rrcsim = rrc_bringup.cli:main"]},
 )

@@ -14,6 +14,7 @@ setup(
     zip_safe=True,
     maintainer="rrcsim team",
     maintainer_email="rrcsim@example.org",
-    description="Drive and torque-loop theory (transfer functions, pole placement, RST designs), controller gains, the control schemes and the test cases, as plain data; no ROS.",
+    description="Drive and torque-loop theory (transfer functions, pole placement, RST designs), "
+    "controller gains, the control schemes and the test cases, as plain data; no ROS.",
     license="Apache-2.0",
 )

@@ -14,6 +14,7 @@ setup(
     zip_safe=True,
     maintainer="rrcsim team",
     maintainer_email="rrcsim@example.org",
-    description="The rclpy helpers every rrcsim node shares: process start and shutdown, executors, QoS profiles, parameter tables, message conversions, real-time scheduling.",
+    description="The rclpy helpers every rrcsim node shares: process start and shutdown, "
+    "executors, QoS profiles, parameter tables, message conversions, real-time scheduling.",
     license="Apache-2.0",
 )

@@ -14,7 +14,10 @@ setup(
     zip_safe=True,
     maintainer="rrcsim team",
     maintainer_email="rrcsim@example.org",
-    description="RRC torque-loop transfer functions, pole-placement designs and the 1 kHz discrete model-following loop (CTDMF).",
+    description="RRC torque-loop transfer functions, pole-placement designs and the 1 kHz "
+    "discrete model-following loop (CTDMF).",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["torque_loop_node = torque_loop_node.torque_loop_node:main"]},
+    entry_points={
+        "console_scripts": ["torque_loop_node = torque_loop_node.torque_loop_node:main"]
+    },
 )

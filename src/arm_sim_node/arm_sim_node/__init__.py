@@ -1,1 +1,2 @@
-"""The simulated arm: rigid-body dynamics, flexible drives, analog torque and velocity loops, safety."""
+"""The simulated arm: rigid-body dynamics, flexible drives, analog torque and velocity loops,
+safety."""

@@ -18,6 +18,7 @@ observable canonical form, fixed gains designed at each joint's minimum Jl.
 Mode rigid replaces each drive by an ideal torque source (Ts = Tc, drive states unused): the
 stiff-drive plant on which standard computed torque must give Eq. 2.3.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -77,7 +78,8 @@ def miso_realisation(r, s, t):
 
 
 class AnalogStack:
-    """Assembles A(minv) and B(minv) for one drive set and mode; the constant parts are built once."""
+    """Assembles A(minv) and B(minv) for one drive set and mode; the constant parts are built
+    once."""
 
     def __init__(self, drives, mode: str, cmf_designs=None):
         if mode not in MODES:
@@ -93,7 +95,8 @@ class AnalogStack:
         idx = np.arange(NJ)
         q_i, qd_i, g_i, gd_i, c_i = (idx + k * NJ for k in range(5))
 
-        # Row maps (7 x n state, 7 x m input) of the transducer torque Ts and the torque command Tc.
+        # Row maps (7 x n state, 7 x m input) of the transducer torque Ts and the torque command
+        # Tc.
         ts_x, ts_u = np.zeros((NJ, n)), np.zeros((NJ, m))
         tc_x, tc_u = np.zeros((NJ, n)), np.zeros((NJ, m))
         if mode == "rigid":
@@ -114,7 +117,7 @@ class AnalogStack:
                 ar, br, cr, dr = miso_realisation(design.R, design.S, design.T)
                 xr = lay.extra(0)[j] + np.arange(3)
                 a_mat[np.ix_(xr, xr)] = ar
-                b_mat[xr, j] += br[:, 0]                     # Td
+                b_mat[xr, j] += br[:, 0]  # Td
                 a_mat[xr, :] += np.outer(br[:, 1], ts_x[j])  # -S/R acting on Ts
                 tc_x[j, xr] = cr
                 tc_u[j, j] += dr[0]
@@ -147,18 +150,23 @@ class AnalogStack:
 
     def matrices(self, minv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A and B with the link inertia frozen at M^-1 = minv (7x7, 1/(kg m^2))."""
-        return frozen_matrices(self.a_const, self.b_const, self.link_x, self.link_u, self._qd_rows, minv)
+        return frozen_matrices(
+            self.a_const, self.b_const, self.link_x, self.link_u, self._qd_rows, minv
+        )
 
     def transducer_torque(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Ts (N m) of state x under input u (u matters only in mode rigid, where Ts = Tc)."""
         return self.ts_x @ x + self.ts_u @ u
 
     def torque_command(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Tc (N m) entering the RRC loops: the command itself, or what the analog loop makes of it."""
+        """Tc (N m) entering the RRC loops: the command itself, or what the analog loop makes of
+        it."""
         return self.tc_x @ x + self.tc_u @ u
 
 
-def frozen_matrices(a_const, b_const, link_x, link_u, qd_rows, minv) -> tuple[np.ndarray, np.ndarray]:
+def frozen_matrices(
+    a_const, b_const, link_x, link_u, qd_rows, minv
+) -> tuple[np.ndarray, np.ndarray]:
     """A and B of `AnalogStack` with M^-1 = minv frozen, for any leading lane axes (the lanes'
     stacked constants and minv (..., 7, 7)); `AnalogStack.matrices` is the one-lane case."""
     lead = np.shape(minv)[:-2]

@@ -12,6 +12,7 @@ hang_guard_s bounds every lockstep wait (a hang guard, named in the failure). Th
 posture comes from the latched /run_info (YAML, key q_start). At the end the node writes its
 summary (rrc_ros.summary) to summary_path, if given.
 """
+
 from __future__ import annotations
 
 import array
@@ -22,16 +23,16 @@ import numpy as np
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.node import Node
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.node import Node
-from rclpy.qos_overriding_options import QoSOverridingOptions
-
 from rrc_control.schedule import TickSchedule
-from rrc_control.schemes import PLANT_COMMAND_TOPICS, plant_command, scheme as scheme_record
+from rrc_control.schemes import PLANT_COMMAND_TOPICS, plant_command
+from rrc_control.schemes import scheme as scheme_record
 from rrc_description.drive_params import load_drives
 from rrc_description.k1607_reference import JOINT_NAMES
 from rrc_ros.messages import MessageError, joint_state, joint_vector, to_ns, to_time
@@ -54,7 +55,9 @@ NS = 1_000_000_000
 
 
 class ArmSimNode(Node):
-    def __init__(self, **node_kwargs):  # node_kwargs: e.g. cli_args of a composed process (rrc_bringup.ros_compose)
+    def __init__(
+        self, **node_kwargs
+    ):  # node_kwargs: e.g. cli_args of a composed process (rrc_bringup.ros_compose)
         super().__init__("arm_sim_node", **node_kwargs)
         v = NodeParameters(self, PARAMETERS)
         self.mode, self.case = v["mode"], v["case"]
@@ -62,18 +65,31 @@ class ArmSimNode(Node):
         self.tick_s, self.hc_s = v["tick_s"], v["hc_s"]
         self.schedule = TickSchedule.of(start_scheme, self.hc_s, self.tick_s)
         self.startup_s, self.duration_s = v["startup_timeout_s"], v["duration_s"]
-        self.hang_guard_s, self.loop_answer_wait_s = v["hang_guard_s"], v["loop_answer_wait_ticks"] * v["tick_s"]
-        self.require_pose_subscriber, self.recorder_lag_s = v["require_pose_subscriber"], v["recorder_lag_s"]
+        self.hang_guard_s, self.loop_answer_wait_s = (
+            v["hang_guard_s"],
+            v["loop_answer_wait_ticks"] * v["tick_s"],
+        )
+        self.require_pose_subscriber, self.recorder_lag_s = (
+            v["require_pose_subscriber"],
+            v["recorder_lag_s"],
+        )
         self.summary_path, self.tf_rate_hz = v["summary_path"], v["tf_rate_hz"]
         # the arm of the case (rrc_control.case), built as the headless runner builds it
         nominal = load_drives(v["limits_file"] or load_drives.__defaults__[0])
-        self.plant = FlexibleArmPlant(**arm_of_case(v, nominal, start_scheme.plant_loop, self.tick_s))
+        self.plant = FlexibleArmPlant(
+            **arm_of_case(v, nominal, start_scheme.plant_loop, self.tick_s)
+        )
         self.gate = CommandGate(self.mode, v["watchdog_timeout_s"])
-        self.summary: dict = {"node": "arm_sim_node", "case": self.case, "scheme": start_scheme.name, "mode": self.mode}
-        self.wait_failure = ""   # why the last wait ended without its event
+        self.summary: dict = {
+            "node": "arm_sim_node",
+            "case": self.case,
+            "scheme": start_scheme.name,
+            "mode": self.mode,
+        }
+        self.wait_failure = ""  # why the last wait ended without its event
         self.q_start = None
         self.target_fault: Fault | None = None  # real time: a desired angle refused as it arrived
-        self.latency = None      # real time: the pacer's latency tracker
+        self.latency = None  # real time: the pacer's latency tracker
         self.recorder_ns = -1
         self.seen_alive: set[str] = set()
         # alive: publishers of each topic whose liveliness lease holds (ros_qos.COMMAND_QOS)
@@ -84,16 +100,26 @@ class ArmSimNode(Node):
         self.manager = None
         if v["switch_controllers"]:
             # lockstep: the plant waits for the swap, its lifecycle calls are hang-guarded only
-            self.manager = ControllerManager(self, self, start_scheme.name, self.hc_s,
-                                             self.hang_guard_s if self.mode == "lockstep" else None)
+            self.manager = ControllerManager(
+                self,
+                self,
+                start_scheme.name,
+                self.hc_s,
+                self.hang_guard_s if self.mode == "lockstep" else None,
+            )
             for item in swap_plan:
                 at, _, to = item.partition(":")
                 try:
                     self.manager.request(to, float(at))
                 except ValueError as exc:
-                    raise ValueError(f"arm_sim_node: swap_plan item {item!r}: expected T_S:SCHEME ({exc})") from None
+                    raise ValueError(
+                        f"arm_sim_node: swap_plan item {item!r}: expected T_S:SCHEME ({exc})"
+                    ) from None
         elif swap_plan:
-            raise ValueError("arm_sim_node: swap_plan needs switch_controllers:=true (swaps between lifecycle controllers)")
+            raise ValueError(
+                "arm_sim_node: swap_plan needs switch_controllers:=true (swaps between lifecycle "
+                "controllers)"
+            )
         # every spin of the plant goes through its own executor (ros_main.make_executor)
         self.spinner = make_executor(self.context)
         self.spinner.add_node(self)
@@ -102,36 +128,62 @@ class ArmSimNode(Node):
         self.wait_slice_s = 1.0 if executor_kind() == "events" else 0.0005
 
     def _make_publishers(self) -> None:
-        # the 1 kHz topics keep every sample when recorded (qos_overrides.<topic>.publisher.history: keep_all)
+        # the 1 kHz topics keep every sample when recorded
+        # (qos_overrides.<topic>.publisher.history: keep_all)
         deep = QoSOverridingOptions.with_default_policies()
-        self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS, qos_overriding_options=deep)
-        self.pub_state = self.create_publisher(JointState, "/joint_states", STATE_QOS, qos_overriding_options=deep)
+        self.pub_clock = self.create_publisher(
+            Clock, "/clock", CLOCK_QOS, qos_overriding_options=deep
+        )
+        self.pub_state = self.create_publisher(
+            JointState, "/joint_states", STATE_QOS, qos_overriding_options=deep
+        )
         self.pub_pose = self.create_publisher(PoseStamped, "/tool_pose", STATE_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS, qos_overriding_options=deep)
+        self.pub_diag = self.create_publisher(
+            DiagnosticArray, "/diagnostics", STATE_QOS, qos_overriding_options=deep
+        )
         self.sent = {"/clock": 0, "/joint_states": 0, "/tool_pose": 0, "/diagnostics": 0}
-        self.robot_state = RobotStatePublishers(self, self.tf_rate_hz, self.sent)  # /robot_description, /tf_static, /tf
+        self.robot_state = RobotStatePublishers(
+            self, self.tf_rate_hz, self.sent
+        )  # /robot_description, /tf_static, /tf
         # the 1 kHz messages, allocated once: each tick writes its values into them in place
         self._clock_msg = Clock()
         self._state_msg = joint_state(0.0, np.zeros(7), np.zeros(7), np.zeros(7))
         for name in ("position", "velocity", "effort"):
             setattr(self._state_msg, name, array.array("d", bytes(8 * 7)))
-        self._state_views = tuple(np.frombuffer(getattr(self._state_msg, f), dtype=np.float64)
-                                  for f in ("position", "velocity", "effort"))
+        self._state_views = tuple(
+            np.frombuffer(getattr(self._state_msg, f), dtype=np.float64)
+            for f in ("position", "velocity", "effort")
+        )
 
     def _make_subscriptions(self) -> None:
         if self.recorder_lag_s > 0:
-            self.create_subscription(Clock, "/recorder/written", self._on_recorder, PROGRESS_QOS,
-                                     event_callbacks=SubscriptionEventCallbacks(liveliness=lambda i: self._on_liveliness("/recorder/written", i)))
+            self.create_subscription(
+                Clock,
+                "/recorder/written",
+                self._on_recorder,
+                PROGRESS_QOS,
+                event_callbacks=SubscriptionEventCallbacks(
+                    liveliness=lambda i: self._on_liveliness("/recorder/written", i)
+                ),
+            )
         # both command topics: the one the present loop takes is used, the other refused
         for topic in PLANT_COMMAND_TOPICS:
-            self.create_subscription(JointState, topic, lambda m, t=topic: self._on_command(m, t), COMMAND_QOS,
-                                     event_callbacks=SubscriptionEventCallbacks(liveliness=lambda i, t=topic: self._on_liveliness(t, i)))
+            self.create_subscription(
+                JointState,
+                topic,
+                lambda m, t=topic: self._on_command(m, t),
+                COMMAND_QOS,
+                event_callbacks=SubscriptionEventCallbacks(
+                    liveliness=lambda i, t=topic: self._on_liveliness(t, i)
+                ),
+            )
         self.create_subscription(String, "/run_info", self._on_run_info, LATCHED_QOS)
         # the desired joint angles, checked against the position limits at each control instant
         # before that instant's command is used (plant.check_targets, as in closed_loop.simulate)
         self.create_subscription(JointState, "/desired_joint_states", self._on_desired, STATE_QOS)
 
-    # ------------------------------------------------------------- the manager's hardware interface
+    # ------------------------------------------------------------- the manager's hardware
+    # interface
     @property
     def t_s(self) -> float:
         return self.plant.t
@@ -177,8 +229,20 @@ class ArmSimNode(Node):
         except MessageError as exc:
             error = str(exc)
         stamp = to_ns(msg.header.stamp)
-        self.gate.closed = "a controller swap is in progress" if self.manager is not None and self.manager.in_progress else None
-        taken, why = self.gate.command(topic, self.command.topic, self.plant.mode, stamp, to_ns(to_time(self.plant.t)), cmd, error)
+        self.gate.closed = (
+            "a controller swap is in progress"
+            if self.manager is not None and self.manager.in_progress
+            else None
+        )
+        taken, why = self.gate.command(
+            topic,
+            self.command.topic,
+            self.plant.mode,
+            stamp,
+            to_ns(to_time(self.plant.t)),
+            cmd,
+            error,
+        )
         if why is not None:
             self._reject(why)
         elif taken and self.latency is not None:
@@ -216,8 +280,11 @@ class ArmSimNode(Node):
     def check_target(self, due: int) -> bool:
         """Lockstep, at a control instant: wait for its desired joint angles and check them
         before the command is taken; False (the run is over) on a fault or a timeout."""
-        if self.wait(lambda: due in self.gate.targets, f"the desired joint angles stamped t={self.plant.t:.3f} s",
-                     republish=self.publish_state):
+        if self.wait(
+            lambda: due in self.gate.targets,
+            f"the desired joint angles stamped t={self.plant.t:.3f} s",
+            republish=self.publish_state,
+        ):
             fault = self.plant.check_targets(self.gate.target_checked(due))
             if fault is None:
                 return True
@@ -248,18 +315,29 @@ class ArmSimNode(Node):
         """A /diagnostics status (no log line)."""
         arr = DiagnosticArray()
         arr.header.stamp = to_time(self.plant.t)
-        status = DiagnosticStatus(level=level, name="arm_sim_node", message=message, hardware_id="rrc_k1607")
+        status = DiagnosticStatus(
+            level=level, name="arm_sim_node", message=message, hardware_id="rrc_k1607"
+        )
         status.values = [KeyValue(key=k, value=str(v)) for k, v in (values or {}).items()]
         arr.status = [status]
         self.pub_diag.publish(arr)
         self.sent["/diagnostics"] += 1
 
     def finish(self, level, message: str, values: dict) -> None:
-        """The last diagnostic, with what was sent on each topic (a recorder's count must match)."""
+        """The last diagnostic, with what was sent on each topic (a recorder's count must
+        match)."""
         self.sent["/diagnostics"] += 1  # this message itself
-        self.diagnose(level, message, dict(values, **{"sent" + t.replace("/", "_"): n for t, n in self.sent.items()}))
+        self.diagnose(
+            level,
+            message,
+            dict(values, **{"sent" + t.replace("/", "_"): n for t, n in self.sent.items()}),
+        )
         self.sent["/diagnostics"] -= 1
-        self.summary.update(status=LEVEL_NAMES[level_int(level)], message=message, sim_time_s=round(self.plant.t, 6))
+        self.summary.update(
+            status=LEVEL_NAMES[level_int(level)],
+            message=message,
+            sim_time_s=round(self.plant.t, 6),
+        )
 
     def publish_state(self) -> None:
         """/clock and /joint_states, written into the preallocated messages (the same values and
@@ -282,13 +360,22 @@ class ArmSimNode(Node):
         msg = PoseStamped()
         msg.header.stamp = to_time(self.plant.t)
         msg.header.frame_id = "base_link"
-        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in pose.translation)
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (
+            float(v) for v in pose.translation
+        )
         qx, qy, qz, qw = _quaternion(pose.rotation)
-        msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z, msg.pose.orientation.w = qx, qy, qz, qw
+        (
+            msg.pose.orientation.x,
+            msg.pose.orientation.y,
+            msg.pose.orientation.z,
+            msg.pose.orientation.w,
+        ) = qx, qy, qz, qw
         self.pub_pose.publish(msg)
         self.sent["/tool_pose"] += 1
 
-    def wait(self, predicate, what: str, timeout_s: float | None = None, republish=None, gone=None) -> bool:
+    def wait(
+        self, predicate, what: str, timeout_s: float | None = None, republish=None, gone=None
+    ) -> bool:
         """Spin until predicate(), or `gone()` names why it will never hold, or the hang guard
         (timeout_s, default hang_guard_s) ends it (why: self.wait_failure); `republish` re-sends
         the due state every 0.25 s (a late subscriber then still gets it; the controller ignores
@@ -316,8 +403,13 @@ class ArmSimNode(Node):
         it). A slow controller is no fault; none alive on the command topic is, once one was (or
         none has appeared within startup_timeout_s: a controller still loading its model is
         waited for that long)."""
-        return self._gone(self.command.topic, waited_s, "its controller is gone: liveliness lost",
-                          f"no controller published {self.command.topic} within {self.startup_s:g} s (startup_timeout_s)")
+        return self._gone(
+            self.command.topic,
+            waited_s,
+            "its controller is gone: liveliness lost",
+            f"no controller published {self.command.topic} within {self.startup_s:g} s "
+            f"(startup_timeout_s)",
+        )
 
     def _gone(self, topic: str, waited_s: float, lost: str, never: str) -> str | None:
         if self.alive[topic] > 0:
@@ -330,12 +422,22 @@ class ArmSimNode(Node):
     def ready_to_start(self) -> bool:
         """/run_info is in, the metrics node listens (if required), and a recorder (if any) is
         matched on every topic the plant publishes, so not even the first tick goes unrecorded."""
-        if self.q_start is None or (self.require_pose_subscriber and graph_subscribers(self, "/tool_pose") == 0):
+        if self.q_start is None or (
+            self.require_pose_subscriber and graph_subscribers(self, "/tool_pose") == 0
+        ):
             return False
         if self.recorder_lag_s > 0:
-            for pub in (self.pub_clock, self.pub_state, self.pub_pose, self.pub_diag, *self.robot_state.publishers):
+            for pub in (
+                self.pub_clock,
+                self.pub_state,
+                self.pub_pose,
+                self.pub_diag,
+                *self.robot_state.publishers,
+            ):
                 infos = self.get_subscriptions_info_by_topic(pub.topic_name)
-                if "recorder" not in {i.node_name for i in infos} or pub.get_subscription_count() < len(infos):
+                if "recorder" not in {
+                    i.node_name for i in infos
+                } or pub.get_subscription_count() < len(infos):
                     return False
         return True
 
@@ -348,10 +450,17 @@ class ArmSimNode(Node):
         def gone(waited_s):
             if self._gone("/recorder/written", waited_s, "the recorder", "none") is None:
                 return None
-            return f"the recorder is gone (no live publisher on /recorder/written; it has written up to {self.recorder_ns / 1e9:.3f} s)"
+            return (
+                f"the recorder is gone (no live publisher on /recorder/written; it has written "
+                f"up to {self.recorder_ns / 1e9:.3f} s)"
+            )
 
-        if self.wait(lambda: self.recorder_ns >= need, f"the recorder's progress to {need / 1e9:.3f} s",
-                     republish=self.publish_state if due_ns == 0 else None, gone=gone):
+        if self.wait(
+            lambda: self.recorder_ns >= need,
+            f"the recorder's progress to {need / 1e9:.3f} s",
+            republish=self.publish_state if due_ns == 0 else None,
+            gone=gone,
+        ):
             return True
         self.stop(self.plant.disable(self.wait_failure))
         return False
@@ -376,12 +485,23 @@ def simulate(node: ArmSimNode) -> int:
     # recorded: as long as the recorder needs (a hang guard; it is behind under load); else briefly
     wait_s = node.hang_guard_s if node.recorder_lag_s > 0 else 5.0
     lost = []
-    for pub in (node.pub_clock, node.pub_state, node.pub_pose, node.pub_diag, *node.robot_state.publishers):
+    for pub in (
+        node.pub_clock,
+        node.pub_state,
+        node.pub_pose,
+        node.pub_diag,
+        *node.robot_state.publishers,
+    ):
         if not pub.wait_for_all_acked(Duration(seconds=wait_s)) and node.recorder_lag_s > 0:
             lost.append(pub.topic_name)
-            node.get_logger().error(f"messages lost: {pub.topic_name} not acknowledged by every reader within {wait_s:g} s "
-                                    "(hang guard); the recorder may miss the last ticks")
-    node.summary.update(sent=dict(node.sent), rejected=node.gate.rejected, unacknowledged=lost, exit_code=code)
+            node.get_logger().error(
+                f"messages lost: {pub.topic_name} not acknowledged by every reader within "
+                f"{wait_s:g} s "
+                "(hang guard); the recorder may miss the last ticks"
+            )
+    node.summary.update(
+        sent=dict(node.sent), rejected=node.gate.rejected, unacknowledged=lost, exit_code=code
+    )
     if node.summary_path:
         write_summary(node.summary_path, node.summary)
     node.destroy_node()

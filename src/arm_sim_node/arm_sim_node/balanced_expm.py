@@ -17,6 +17,7 @@ each element over k in order, so the results are the full algorithm's bit for bi
 Products cost 5/8 (powers, squarings: 25/64) of the full ones in torque mode, elementwise passes
 5/8. The plant (`plant.step_matrix`) and the lane batch both use it.
 """
+
 from __future__ import annotations
 
 import math
@@ -38,7 +39,7 @@ class BalancedExpm:
     def __init__(self, template: np.ndarray):
         _, (scale, _) = matrix_balance(template, permute=False, separate=True)
         self.scale = scale
-        self._outer = np.outer(1.0 / scale, scale)   # D^-1 M D, elementwise
+        self._outer = np.outer(1.0 / scale, scale)  # D^-1 M D, elementwise
         self._unscale = np.outer(scale, 1.0 / scale)
         self._eye = np.eye(template.shape[0])
         self._work: dict = {}
@@ -67,7 +68,9 @@ class BalancedExpm:
         return expm_top_rows(top, self._outer, self._unscale, self._work)
 
 
-def expm_top_rows(top: np.ndarray, outer: np.ndarray, unscale: np.ndarray, work: dict | None = None) -> np.ndarray:
+def expm_top_rows(
+    top: np.ndarray, outer: np.ndarray, unscale: np.ndarray, work: dict | None = None
+) -> np.ndarray:
     """exp(m)[..., :n, :] for m = [top; 0], top (..., n, N), balanced by `outer` and `unscale`
     (each lane's BalancedExpm scaling, N x N, broadcast over the lanes), each lane with its own
     squaring count: `BalancedExpm.__call__` lane by lane, top rows only. `work` caches buffers."""
@@ -90,7 +93,7 @@ def expm_top_rows(top: np.ndarray, outer: np.ndarray, unscale: np.ndarray, work:
     s = np.array([_squarings(x) for x in np.ravel(norm)], dtype=int).reshape(np.shape(norm))
     if lead == ():
         if s:
-            a = a * (0.5**int(s))
+            a = a * (0.5 ** int(s))
     elif s.any():
         a = a * (0.5**s)[..., None, None]
     c = _TAYLOR

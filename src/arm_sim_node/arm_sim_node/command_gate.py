@@ -7,6 +7,7 @@ after the plant's present, is refused); real time: the newest command wins, one 
 plant, older than the one held, or older than the watchdog is refused. Desired joint angles:
 stamped at or before the plant's present and after the last instant checked.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -21,12 +22,14 @@ class CommandGate:
         self.mode, self.watchdog_ns = mode, int(watchdog_s * 1e9)
         self.watchdog_s = watchdog_s
         self.pending: dict[int, np.ndarray] = {}  # lockstep: commands by stamp (ns)
-        self.due_ns: int | None = None            # lockstep: the stamp the plant waits for
-        self.last_used_ns = -1                    # stamp of the command in the DAC
-        self.held: np.ndarray | None = None       # real time: the command in the DAC
-        self.targets: dict[int, np.ndarray] = {}  # lockstep: desired angles by stamp, checked when due
+        self.due_ns: int | None = None  # lockstep: the stamp the plant waits for
+        self.last_used_ns = -1  # stamp of the command in the DAC
+        self.held: np.ndarray | None = None  # real time: the command in the DAC
+        self.targets: dict[
+            int, np.ndarray
+        ] = {}  # lockstep: desired angles by stamp, checked when due
         self.last_target_ns = -1
-        self.closed: str | None = None            # why nothing is taken now (a swap in progress)
+        self.closed: str | None = None  # why nothing is taken now (a swap in progress)
         self.rejected = 0
         self.rejections: list[str] = []
 
@@ -35,22 +38,40 @@ class CommandGate:
         self.rejections.append(why)
         return why
 
-    def command(self, topic: str, wanted_topic: str, loop: str, stamp: int, now: int, cmd: np.ndarray | None,
-                decode_error: str | None = None) -> tuple[bool, str | None]:
+    def command(
+        self,
+        topic: str,
+        wanted_topic: str,
+        loop: str,
+        stamp: int,
+        now: int,
+        cmd: np.ndarray | None,
+        decode_error: str | None = None,
+    ) -> tuple[bool, str | None]:
         """(taken, refusal) for a command on `topic` stamped `stamp` (ns) with the plant at `now`
         (ns) and the drives taking `wanted_topic` (`loop`: the analog loop's name)."""
         if self.closed is not None:
-            return False, self.refuse(f"command refused: {self.closed} (stamp {stamp / 1e9:.6f} s)")
+            return False, self.refuse(
+                f"command refused: {self.closed} (stamp {stamp / 1e9:.6f} s)"
+            )
         if topic != wanted_topic:
-            return False, self.refuse(f"command refused: {topic} while the drives take {wanted_topic} ({loop} loop)")
+            return False, self.refuse(
+                f"command refused: {topic} while the drives take {wanted_topic} ({loop} loop)"
+            )
         if decode_error is not None:
             return False, self.refuse(f"command refused: {decode_error}")
         if self.mode == "realtime":
             return self._newest(stamp, now, cmd)
         if stamp > now:
-            return False, self.refuse(f"command refused: stamp {stamp / 1e9:.6f} s is in the future (plant at {now / 1e9:.6f} s)")
+            return False, self.refuse(
+                f"command refused: stamp {stamp / 1e9:.6f} s is in the future (plant at "
+                f"{now / 1e9:.6f} s)"
+            )
         if self.due_ns is not None and stamp < self.due_ns or stamp <= self.last_used_ns:
-            return False, self.refuse(f"command refused: stamp {stamp / 1e9:.6f} s is in the past (due {now / 1e9:.6f} s)")
+            return False, self.refuse(
+                f"command refused: stamp {stamp / 1e9:.6f} s is in the past (due {now / 1e9:.6f} "
+                f"s)"
+            )
         self.pending[stamp] = cmd
         return True, None
 
@@ -58,11 +79,19 @@ class CommandGate:
         if stamp == self.last_used_ns:
             return False, None  # the held command re-sent (its state was): nothing new
         if stamp > now:
-            return False, self.refuse(f"command refused: stamp {stamp / 1e9:.6f} s is in the future (plant at {now / 1e9:.6f} s)")
+            return False, self.refuse(
+                f"command refused: stamp {stamp / 1e9:.6f} s is in the future (plant at "
+                f"{now / 1e9:.6f} s)"
+            )
         if stamp < self.last_used_ns:
-            return False, self.refuse(f"command refused: stamp {stamp / 1e9:.6f} s is older than the command held")
+            return False, self.refuse(
+                f"command refused: stamp {stamp / 1e9:.6f} s is older than the command held"
+            )
         if now - stamp > self.watchdog_ns:
-            return False, self.refuse(f"command refused: stamp {stamp / 1e9:.6f} s is older than the watchdog ({self.watchdog_s:g} s)")
+            return False, self.refuse(
+                f"command refused: stamp {stamp / 1e9:.6f} s is older than the watchdog "
+                f"({self.watchdog_s:g} s)"
+            )
         self.held, self.last_used_ns = cmd, stamp
         return True, None
 
@@ -82,11 +111,15 @@ class CommandGate:
         """(new, refusal) for desired joint angles stamped `stamp` (ns), plant at `now` (ns): new
         is False for the angles of the instant just checked, re-sent while the plant waited."""
         if stamp > now:
-            return False, self.refuse(f"desired joint angles refused: stamp {stamp / 1e9:.6f} s is in the future "
-                                      f"(plant at {now / 1e9:.6f} s)")
+            return False, self.refuse(
+                f"desired joint angles refused: stamp {stamp / 1e9:.6f} s is in the future "
+                f"(plant at {now / 1e9:.6f} s)"
+            )
         if stamp < self.last_target_ns:
-            return False, self.refuse(f"desired joint angles refused: stamp {stamp / 1e9:.6f} s is in the past "
-                                      f"(checked up to {self.last_target_ns / 1e9:.6f} s)")
+            return False, self.refuse(
+                f"desired joint angles refused: stamp {stamp / 1e9:.6f} s is in the past "
+                f"(checked up to {self.last_target_ns / 1e9:.6f} s)"
+            )
         return stamp != self.last_target_ns, None
 
     def target_checked(self, due: int) -> np.ndarray:

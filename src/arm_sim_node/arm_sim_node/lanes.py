@@ -20,6 +20,7 @@ state leaves the screen is written back into its plant and handed to it (`step`,
 then leaves the batch and the others go on. Rows of every array are the active lanes, in
 `lanes` order.
 """
+
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -29,13 +30,22 @@ import pinocchio as pin
 
 from .analog_model import N_INPUTS, frozen_matrices
 from .balanced_expm import expm_top_rows
-from .plant import FlexibleArmPlant, bias_input, coulomb_input, quantise, refresh_configuration, step_matrix, symmetric
+from .plant import (
+    FlexibleArmPlant,
+    bias_input,
+    coulomb_input,
+    quantise,
+    refresh_configuration,
+    step_matrix,
+    symmetric,
+)
 from .safety import Fault
 
 __all__ = ["PlantLanes"]
 
 # Lanes per stacked matrix exponential: 8 lanes of 56 x 56 blocks stay in this host's L2 cache;
-# against one lane at a time 8 took 0.70x the CPU time, 4 and 16 0.71-0.73x, 64 1.05x (torque mode).
+# against one lane at a time 8 took 0.70x the CPU time, 4 and 16 0.71-0.73x, 64 1.05x (torque
+# mode).
 EXPM_CHUNK = 8
 
 
@@ -52,9 +62,17 @@ class PlantLanes:
             raise ValueError("a batch needs at least one lane")
         p0 = plants[0]
         for p in plants:
-            same = (p.mode, p.config.dt_s, p._refresh_every, p._tick, p.t) == (p0.mode, p0.config.dt_s, p0._refresh_every, p0._tick, p0.t)
+            same = (p.mode, p.config.dt_s, p._refresh_every, p._tick, p.t) == (
+                p0.mode,
+                p0.config.dt_s,
+                p0._refresh_every,
+                p0._tick,
+                p0.t,
+            )
             if not same:
-                raise ValueError("lanes must share plant mode, tick, inertia refresh and start time; group them")
+                raise ValueError(
+                    "lanes must share plant mode, tick, inertia refresh and start time; group them"
+                )
             if p.fault is not None:
                 raise ValueError("a faulted plant cannot join a batch")
         self.plants = list(plants)
@@ -103,7 +121,8 @@ class PlantLanes:
         return len(self.lanes)
 
     def plant(self, lane: int) -> FlexibleArmPlant:
-        """Lane `lane`'s plant with its state up to date (written back from the batch if active)."""
+        """Lane `lane`'s plant with its state up to date (written back from the batch if
+        active)."""
         rows = np.flatnonzero(self.lanes == lane)
         if rows.size:
             self._write_back(int(rows[0]))
@@ -186,15 +205,17 @@ class PlantLanes:
         n = self._n
         x = rows["x"]
         if self._z.shape[0] != len(self.lanes):
-            self._z = np.zeros((len(self.lanes), n + N_INPUTS))  # friction inputs stay 0 without friction
+            self._z = np.zeros(
+                (len(self.lanes), n + N_INPUTS)
+            )  # friction inputs stay 0 without friction
         z = self._z
         z[:, :n] = x
-        z[:, n:n + 7] = cmd
+        z[:, n : n + 7] = cmd
         h = self._bias(x)
-        z[:, n + 7:n + 14] = bias_input(h, rows["h_prev"], rows["disturbance"])
+        z[:, n + 7 : n + 14] = bias_input(h, rows["h_prev"], rows["disturbance"])
         rows["h_prev"] = h
         if self._friction:
-            z[:, n + 14:] = coulomb_input(rows["coulomb"], x[:, 21:28], rows["smoothing"])
+            z[:, n + 14 :] = coulomb_input(rows["coulomb"], x[:, 21:28], rows["smoothing"])
         out = np.matmul(rows["step"], z[:, :, None])[:, :, 0]  # [x_{k+1}; Ts_{k+1}] per lane
         rows["x"] = out[:, :n]
         rows["ts"] = out[:, n:]
@@ -207,7 +228,9 @@ class PlantLanes:
                 lane = int(self.lanes[r])
                 self._write_back(r)
                 p = self.plants[lane]
-                stopped.append((lane, p.trip(p.limits.check_state(p.t, p.x[:7], p.x[7:14], p._ts))))
+                stopped.append(
+                    (lane, p.trip(p.limits.check_state(p.t, p.x[:7], p.x[7:14], p._ts)))
+                )
             self._drop(bad)
         return stopped
 
@@ -221,8 +244,17 @@ class PlantLanes:
         `_discretise` on stacked arrays (plant.py's functions; each lane's own BalancedExpm)."""
         rows = self._rows
         q = refresh_configuration(rows["x"], self._refresh_every * self._dt)
-        minv = symmetric(np.array([pin.computeMinverse(p.model, p.data, q[r]) for r, p in enumerate(self._active_plants)]))
-        a_mat, b_mat = frozen_matrices(rows["a_const"], rows["b_const"], rows["link_x"], rows["link_u"], self._qd_rows, minv)
+        minv = symmetric(
+            np.array(
+                [
+                    pin.computeMinverse(p.model, p.data, q[r])
+                    for r, p in enumerate(self._active_plants)
+                ]
+            )
+        )
+        a_mat, b_mat = frozen_matrices(
+            rows["a_const"], rows["b_const"], rows["link_x"], rows["link_u"], self._qd_rows, minv
+        )
         rows["step"] = step_matrix(a_mat, b_mat, rows["ts_x"], rows["ts_u"], self._dt, self._exp)
 
     def _exp(self, tops: np.ndarray) -> np.ndarray:
@@ -231,7 +263,12 @@ class PlantLanes:
         rows, out = self._rows, np.empty_like(tops)
         for lo in range(0, tops.shape[0], EXPM_CHUNK):
             hi = lo + EXPM_CHUNK
-            out[lo:hi] = expm_top_rows(tops[lo:hi], rows["expm_outer"][lo:hi], rows["expm_unscale"][lo:hi], self._expm_work)
+            out[lo:hi] = expm_top_rows(
+                tops[lo:hi],
+                rows["expm_outer"][lo:hi],
+                rows["expm_unscale"][lo:hi],
+                self._expm_work,
+            )
         return out
 
     def _bias(self, x: np.ndarray) -> np.ndarray:
@@ -241,7 +278,12 @@ class PlantLanes:
         another order (~1e-13 N m apart), and a quantised lane (DAC, resolvers) turns such a
         difference into a different rounding step (tried: commands 3.9 N m apart, L2(T) 0.1%); per
         lane, every lane equals its single run bit for bit, whatever the batch it runs in."""
-        return np.array([pin.nonLinearEffects(p.model, p.data, q, v) for p, q, v in zip(self._active_plants, x[:, :7], x[:, 7:14])])
+        return np.array(
+            [
+                pin.nonLinearEffects(p.model, p.data, q, v)
+                for p, q, v in zip(self._active_plants, x[:, :7], x[:, 7:14])
+            ]
+        )
 
     def _write_back(self, r: int) -> None:
         rows, p = self._rows, self.plants[int(self.lanes[r])]

@@ -8,11 +8,13 @@ vector per tick through the DAC and a zero-order hold: Tc (N m, modes torque/rig
 
 Integration: each tick of dt_s the linear analog stack is advanced by its exact discretisation
 (matrix exponential, so the stiff drive and lead modes cost nothing extra) with the link
-inertia M(q) frozen (at the window's predicted mid-point configuration), the bias -h(q, q') held at its mid-tick extrapolation and the friction
+inertia M(q) frozen (at the window's predicted mid-point configuration), the bias -h(q, q') held at
+its mid-tick extrapolation and the friction
 held over the tick. M(q) is
 refreshed every inertia_refresh_s. The step-halving test in tests/ shows what these choices
 cost in accuracy (see PlantConfig).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -20,18 +22,22 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from rrc_description.drive_params import DriveSet
-from rrc_description.payload import Payload
-from rrc_description.robot_model import build_model, inertia_matrix, symmetric_from_upper, tool_pose
 from rrc_control.case import model_drives, payload_of, real_drives
 from rrc_control.drive_tf import disturbance_scale
 from rrc_control.model_following import CTCMF_BASELINE, ModelFollowingSpec, continuous_design
 from rrc_control.schemes import PLANT_LOOPS
+from rrc_description.drive_params import DriveSet
+from rrc_description.payload import Payload
+from rrc_description.robot_model import (
+    build_model,
+    inertia_matrix,
+    symmetric_from_upper,
+    tool_pose,
+)
 
-from .balanced_expm import BalancedExpm
 from .analog_model import BIAS_LINK, CMD, N_INPUTS, AnalogStack, miso_realisation
+from .balanced_expm import BalancedExpm
 from .safety import Fault, SafetyLimits
-
 
 
 # The per-tick formulas of `FlexibleArmPlant.step`, written once for any leading lane axes: the
@@ -80,11 +86,14 @@ class PlantConfig:
 
     mode: str = "torque"
     # 1 ms: the 1 kHz tick of the discrete torque loop and of the hardware's analog-to-digital
-    # sampling; the linear stack is exact at any step, the tick only sets how long -h and friction are held.
+    # sampling; the linear stack is exact at any step, the tick only sets how long -h and friction
+    # are held.
     dt_s: float = 1e-3
     # 20 ms, with M taken at the window's predicted mid-point: against RK4 of the full model a
-    # 0.4 s, 0.09 rad transient is off by 3e-6 rad (1e-6 at 10 ms, 2e-5 at 50 ms; tests/test_plant.py),
-    # and halving dt and this together changes the run metrics by < 1% (tests/test_control.py, test_step_halving_changes_metrics_by_less_than_one_percent).
+    # 0.4 s, 0.09 rad transient is off by 3e-6 rad (1e-6 at 10 ms, 2e-5 at 50 ms;
+    # tests/test_plant.py),
+    # and halving dt and this together changes the run metrics by < 1% (tests/test_control.py,
+    # test_step_halving_changes_metrics_by_less_than_one_percent).
     inertia_refresh_s: float = 0.02
     # 0 in the Chapter 4 simulations (the thesis's model has viscous damping only); 1 for the
     # Chapter 5 hardware-like arm, which carries the drive file's Coulomb friction.
@@ -92,14 +101,19 @@ class PlantConfig:
     # Coulomb friction is smoothed as tanh(gd / w): 0.02 rad/s keeps it resolvable by a 1 ms tick.
     coulomb_smoothing_rad_s: float = 0.02
     resolver_lsb_rad: float = 0.0  # 0: ideal resolver
-    dac_lsb: float | tuple[float, ...] = 0.0  # 0: ideal DAC; else per-joint (or one) LSB in the command's unit (N m or rad/s)
+    dac_lsb: float | tuple[float, ...] = (
+        0.0  # 0: ideal DAC; else per-joint (or one) LSB in the command's unit (N m or rad/s)
+    )
     cmf_spec: ModelFollowingSpec = CTCMF_BASELINE
-    cmf_design_inertia: tuple[float, ...] | None = None  # default: each joint's minimum Jl (SPEC 4)
+    cmf_design_inertia: tuple[float, ...] | None = (
+        None  # default: each joint's minimum Jl (SPEC 4)
+    )
 
 
 @dataclass(frozen=True)
 class Measurement:
-    """What the hardware reads at time t_s: resolver angle (rad), rate (rad/s), transducer torque (N m)."""
+    """What the hardware reads at time t_s: resolver angle (rad), rate (rad/s), transducer torque
+    (N m)."""
 
     t_s: float
     q: np.ndarray
@@ -110,8 +124,13 @@ class Measurement:
 class FlexibleArmPlant:
     """The arm with its analog loops; see the module docstring for state, inputs and outputs."""
 
-    def __init__(self, drives: DriveSet, config: PlantConfig = PlantConfig(), payload: Payload | None = None,
-                 design_drives: DriveSet | None = None):
+    def __init__(
+        self,
+        drives: DriveSet,
+        config: PlantConfig = PlantConfig(),
+        payload: Payload | None = None,
+        design_drives: DriveSet | None = None,
+    ):
         """drives: the real arm's; design_drives: what the analog model-following loops were
         designed on (the controllers' model of the drives; default `drives`)."""
         self.drives, self.config, self.payload = drives, config, payload
@@ -134,34 +153,49 @@ class FlexibleArmPlant:
         self._step_matrix = None
         self._ts = np.zeros(7)
         self._dt = config.dt_s
-        self._dac_lsb = np.broadcast_to(np.asarray(config.dac_lsb, dtype=float), (7,)).copy() if np.any(np.asarray(config.dac_lsb) > 0) else None
+        self._dac_lsb = (
+            np.broadcast_to(np.asarray(config.dac_lsb, dtype=float), (7,)).copy()
+            if np.any(np.asarray(config.dac_lsb) > 0)
+            else None
+        )
         self._friction_on = bool(config.friction_scale)
-        self._state_mid = np.concatenate([(self.limits.q_min + self.limits.q_max) / 2, np.zeros(14)])
-        self._state_half = np.concatenate([(self.limits.q_max - self.limits.q_min) / 2, self.limits.v_max, self.limits.tau_max])
+        self._state_mid = np.concatenate(
+            [(self.limits.q_min + self.limits.q_max) / 2, np.zeros(14)]
+        )
+        self._state_half = np.concatenate(
+            [(self.limits.q_max - self.limits.q_min) / 2, self.limits.v_max, self.limits.tau_max]
+        )
 
     # ----------------------------------------------------------------- set-up
     @property
     def cmf_designs(self):
-        """The analog model-following designs (one per joint, at each joint's minimum Jl by default)."""
+        """The analog model-following designs (one per joint, at each joint's minimum Jl by
+        default)."""
         if self._cmf_designs is None:
             jl = self.config.cmf_design_inertia
             if jl is None:
                 from rrc_description.inertia_range import inertia_envelope
 
                 jl = tuple(inertia_envelope().minimum)
-            self._cmf_designs = [continuous_design(d, j, self.config.cmf_spec) for d, j in zip(self.design_drives.joints, jl)]
+            self._cmf_designs = [
+                continuous_design(d, j, self.config.cmf_spec)
+                for d, j in zip(self.design_drives.joints, jl)
+            ]
         return self._cmf_designs
 
     def _use_stack(self, mode: str) -> None:
         if mode not in self._stacks:
-            self._stacks[mode] = (AnalogStack(self.drives, mode, self.cmf_designs if mode == "cmf" else None), None)
+            self._stacks[mode] = (
+                AnalogStack(self.drives, mode, self.cmf_designs if mode == "cmf" else None),
+                None,
+            )
         self.mode = mode
         self.stack, self._expm = self._stacks[mode]
         self.layout = self.stack.layout
         self._kind = PLANT_LOOPS[mode]
         self._cmd_bound = self.limits.bound(self._kind)
         n = self.layout.size
-        self._z = np.zeros(n + N_INPUTS)   # [x; u] of the current tick
+        self._z = np.zeros(n + N_INPUTS)  # [x; u] of the current tick
         # [q, qd] are out[:14], Ts is out[n:]: one centred comparison checks them all (NaN fails)
         self._check_index = np.concatenate([np.arange(14), n + np.arange(7)])
 
@@ -179,7 +213,11 @@ class FlexibleArmPlant:
         R Tc = T Td - S Ts for Tc_prev and the present Ts. Returns that held command in the new
         loop's unit (w_c rad/s, Tc or Td N m), which keeps Tc until the new controller's first."""
         if mode == self.mode:
-            return self.stack.torque_command(self.x, self._u) if self._kind == "torque" else self._u[CMD].copy()
+            return (
+                self.stack.torque_command(self.x, self._u)
+                if self._kind == "torque"
+                else self._u[CMD].copy()
+            )
         if self.config.mode == "rigid" or mode == "rigid":
             raise ValueError("the rigid plant has no drives to hand over")
         tc_prev = self.stack.torque_command(self.x, self._u)
@@ -189,19 +227,21 @@ class FlexibleArmPlant:
         self._use_stack(mode)
         lay = self.layout
         x = np.zeros(lay.size)
-        x[:5 * 7] = old_x[:5 * 7]
+        x[: 5 * 7] = old_x[: 5 * 7]
         v = self.drives.vector
         if mode == "torque":
             cmd = tc_prev
         elif mode == "velocity":
             x[lay.extra(0)] = tc_prev / v("Ki")
             cmd = x[lay.qd].copy()
-        else:  # cmf: Tc = (T Td - S Ts) / R at steady state, solved for Td, then the filter's rest state
+        else:
+            # cmf: Tc = (T Td - S Ts) / R at steady state, solved for Td; then the filter's
+            # rest state
             cmd = np.zeros(7)
             for j, d in enumerate(self.cmf_designs):
                 g_t, g_s, g_r = np.polyval(d.T, 0.0), np.polyval(d.S, 0.0), np.polyval(d.R, 0.0)
                 cmd[j] = (g_r * tc_prev[j] + g_s * ts[j]) / g_t
-            x[lay.extra(0)[0]:] = self._cmf_rest(cmd, ts)
+            x[lay.extra(0)[0] :] = self._cmf_rest(cmd, ts)
         self.x = x
         self._u[CMD] = cmd
         self._discretise()
@@ -230,7 +270,8 @@ class FlexibleArmPlant:
         return np.concatenate(rest)
 
     def reset(self, q0: np.ndarray, t0: float = 0.0) -> np.ndarray:
-        """Put the arm at rest at q0 (rad), holding gravity; return the command that holds it there."""
+        """Put the arm at rest at q0 (rad), holding gravity; return the command that holds it
+        there."""
         q0 = np.asarray(q0, dtype=float)
         self.t, self._t0, self._tick, self.fault = t0, t0, 0, None
         gravity = pin.computeGeneralizedGravity(self.model, self.data, q0)
@@ -244,13 +285,14 @@ class FlexibleArmPlant:
         if self.config.mode == "rigid":
             cmd = gravity + 0.0
         else:
-            # Solve A x + B u = 0 for every state but q, and for the command: a square linear system.
+            # Solve A x + B u = 0 for every state but q, and for the command: a square linear
+            # system.
             free = np.setdiff1d(np.arange(n), np.arange(7))
             lhs = np.hstack([a_mat[:, free], b_mat[:, CMD]])
             rhs = -(a_mat[:, :7] @ q0 + b_mat[:, BIAS_LINK] @ u[BIAS_LINK])
             sol = np.linalg.solve(lhs, rhs)
             x[free] = sol[: free.size]
-            cmd = sol[free.size:]
+            cmd = sol[free.size :]
         self.x = x
         self._u[:] = u
         self._u[CMD] = cmd
@@ -263,7 +305,9 @@ class FlexibleArmPlant:
         q = refresh_configuration(self.x, self._refresh_every * self.config.dt_s)
         minv = symmetric(pin.computeMinverse(self.model, self.data, q))
         a_mat, b_mat = self.stack.matrices(minv)
-        self._step_matrix = step_matrix(a_mat, b_mat, self.stack.ts_x, self.stack.ts_u, self.config.dt_s, self._exp)
+        self._step_matrix = step_matrix(
+            a_mat, b_mat, self.stack.ts_x, self.stack.ts_u, self.config.dt_s, self._exp
+        )
 
     def _exp(self, top: np.ndarray) -> np.ndarray:
         if self._expm is None:  # balanced once, on the first block of this mode
@@ -288,13 +332,15 @@ class FlexibleArmPlant:
         x, z = self.x, self._z
         n = x.shape[0]
         z[:n] = x
-        z[n:n + 7] = cmd
+        z[n : n + 7] = cmd
         h = pin.nonLinearEffects(self.model, self.data, x[:7], x[7:14])
-        z[n + 7:n + 14] = bias_input(h, self._h_prev, self.link_disturbance)
+        z[n + 7 : n + 14] = bias_input(h, self._h_prev, self.link_disturbance)
         self._h_prev = h.copy()
         if self._friction_on:
-            z[n + 14:] = coulomb_input(self._coulomb, x[21:28], self.config.coulomb_smoothing_rad_s)
-        out = self._step_matrix @ z          # [x_{k+1}; Ts_{k+1}] in one product
+            z[n + 14 :] = coulomb_input(
+                self._coulomb, x[21:28], self.config.coulomb_smoothing_rad_s
+            )
+        out = self._step_matrix @ z  # [x_{k+1}; Ts_{k+1}] in one product
         self.x = out[:n]
         self._ts = out[n:]
         self._u[:] = z[n:]
@@ -307,11 +353,14 @@ class FlexibleArmPlant:
     def check_targets(self, q_target: np.ndarray) -> Fault | None:
         """Desired joint angles a controller is about to track (rad), checked before its command
         is used (the safety layer checks commanded values before a command is issued, Ch. 5.1);
-        a violation latches like any fault. The headless loop and the graph's plant both call this."""
+        a violation latches like any fault. The headless loop and the graph's plant both call this.
+        """
         fault = self.limits.check_position_targets(self.t, np.asarray(q_target, dtype=float))
         return None if fault is None else self.trip(fault)
 
-    def disable(self, limit: str, value: float = float("nan"), bound: float = float("nan")) -> Fault:
+    def disable(
+        self, limit: str, value: float = float("nan"), bound: float = float("nan")
+    ) -> Fault:
         """Disable the arm for a reason outside the plant (a watchdog, a lost controller)."""
         return self.trip(Fault(self.t, "all", limit, value, bound))
 
@@ -357,7 +406,9 @@ def dac_lsb(drives: DriveSet, plant_loop: str, bits: int) -> tuple[float, ...]:
     the drive file's `drives` for what `plant_loop` takes (0.0 each for bits = 0: ideal)."""
     if bits == 0:
         return (0.0,) * 7
-    return tuple(float(v) for v in 2 * SafetyLimits(drives).bound(PLANT_LOOPS[plant_loop]) / 2**bits)
+    return tuple(
+        float(v) for v in 2 * SafetyLimits(drives).bound(PLANT_LOOPS[plant_loop]) / 2**bits
+    )
 
 
 def arm_of_case(values, drives: DriveSet, plant_loop: str, dt_s: float = PlantConfig.dt_s) -> dict:
@@ -367,8 +418,16 @@ def arm_of_case(values, drives: DriveSet, plant_loop: str, dt_s: float = PlantCo
     file's `drives`: what the headless runner and the plant node both build. The analog
     model-following loop (CTCMF) is designed on the controllers' model of the drives, as the
     real circuit was designed on the data its designers had, never on the arm's hidden Kc."""
-    config = PlantConfig(mode=plant_loop, dt_s=dt_s, friction_scale=float(values["friction_scale"]),
-                         resolver_lsb_rad=float(values["resolver_lsb_rad"]),
-                         dac_lsb=dac_lsb(drives, plant_loop, int(values["dac_bits"])))
-    return {"drives": real_drives(drives, values["kc_scale"]), "config": config, "payload": payload_of(float(values["payload_scale"])),
-            "design_drives": model_drives(drives, values["model_kc_scale"])}
+    config = PlantConfig(
+        mode=plant_loop,
+        dt_s=dt_s,
+        friction_scale=float(values["friction_scale"]),
+        resolver_lsb_rad=float(values["resolver_lsb_rad"]),
+        dac_lsb=dac_lsb(drives, plant_loop, int(values["dac_bits"])),
+    )
+    return {
+        "drives": real_drives(drives, values["kc_scale"]),
+        "config": config,
+        "payload": payload_of(float(values["payload_scale"])),
+        "design_drives": model_drives(drives, values["model_kc_scale"]),
+    }

@@ -2,6 +2,7 @@
 the friction are evaluated at every right-hand-side call. Used to validate ``plant.py``
 (tests) and for the `rhs_us` benchmark; far too slow for runs.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -21,7 +22,11 @@ def continuous_rhs(plant: FlexibleArmPlant, x: np.ndarray, cmd: np.ndarray) -> n
     u[BIAS_LINK] = plant.link_disturbance - pin.nonLinearEffects(plant.model, plant.data, q, qd)
     if plant.config.friction_scale:
         gd = x[plant.layout.gd]
-        u[BIAS_GEAR] = -plant.config.friction_scale * plant.drives.vector("coulomb") * np.tanh(gd / plant.config.coulomb_smoothing_rad_s)
+        u[BIAS_GEAR] = (
+            -plant.config.friction_scale
+            * plant.drives.vector("coulomb")
+            * np.tanh(gd / plant.config.coulomb_smoothing_rad_s)
+        )
     minv = np.linalg.inv(inertia_matrix(plant.model, plant.data, q))
     a_mat, b_mat = plant.stack.matrices(minv)
     return a_mat @ x + b_mat @ u

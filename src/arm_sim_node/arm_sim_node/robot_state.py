@@ -11,6 +11,7 @@ joint about its own z (Pinocchio's JointModelRZ), so its transform is the model'
 times Rz(q): a constant translation and q_placement * (0, 0, sin q/2, cos q/2), for all seven in
 one numpy expression; `TfCdr` writes them into a preallocated serialized tf2_msgs/TFMessage.
 """
+
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
@@ -27,7 +28,10 @@ __all__ = ["RobotStateTree", "TfCdr", "compose", "urdf_joints"]
 def urdf_joints(urdf_text: str) -> list[tuple[str, str, str, str]]:
     """(joint name, type, parent link, child link) of every joint of a URDF, in file order."""
     root = ET.fromstring(urdf_text)
-    return [(j.get("name"), j.get("type"), j.find("parent").get("link"), j.find("child").get("link")) for j in root.iter("joint")]
+    return [
+        (j.get("name"), j.get("type"), j.find("parent").get("link"), j.find("child").get("link"))
+        for j in root.iter("joint")
+    ]
 
 
 def _xyz_quat(placement: pin.SE3, out: np.ndarray) -> None:
@@ -47,17 +51,26 @@ class RobotStateTree:
         joints = urdf_joints(self.urdf)
         self.moving = [(p, c) for _, kind, p, c in joints if kind != "fixed"]
         self.fixed = [(p, c) for _, kind, p, c in joints if kind == "fixed"]
-        self._joint_ids = [self.model.getJointId(name) for name, kind, _, _ in joints if kind != "fixed"]
+        self._joint_ids = [
+            self.model.getJointId(name) for name, kind, _, _ in joints if kind != "fixed"
+        ]
         if len(self._joint_ids) != self.model.nq:
-            raise ValueError(f"the URDF has {len(self._joint_ids)} moving joints, the model {self.model.nq}")
+            raise ValueError(
+                f"the URDF has {len(self._joint_ids)} moving joints, the model {self.model.nq}"
+            )
         kinds = {self.model.joints[j].shortname() for j in self._joint_ids}
         if kinds != {"JointModelRZ"}:
-            raise ValueError(f"RobotStateTree takes revolute joints about their z axis only, the model has {sorted(kinds)}")
+            raise ValueError(
+                f"RobotStateTree takes revolute joints about their z axis only, the model has "
+                f"{sorted(kinds)}"
+            )
         self._dynamic = np.zeros((len(self.moving), 7))
         placements = np.zeros((len(self.moving), 7))
         for row, jid in zip(placements, self._joint_ids):
             _xyz_quat(self.model.jointPlacements[jid], row)
-        self._dynamic[:, :3] = placements[:, :3]  # Rz(q) turns about the joint's origin: the offset stays
+        self._dynamic[:, :3] = placements[
+            :, :3
+        ]  # Rz(q) turns about the joint's origin: the offset stays
         self._ax, self._ay, self._az, self._aw = (placements[:, k].copy() for k in range(3, 7))
 
     def dynamic(self, q: np.ndarray) -> np.ndarray:
@@ -113,7 +126,9 @@ class TfCdr:
             payload.extend(bytes(7 * 8))
         self.buffer = bytearray(b"\x00\x01\x00\x00") + payload  # CDR_LE, no options
         self._u32 = np.frombuffer(self.buffer, dtype="<u4")
-        self._f64 = np.frombuffer(self.buffer, dtype="<f8", offset=4, count=(len(self.buffer) - 4) // 8)
+        self._f64 = np.frombuffer(
+            self.buffer, dtype="<f8", offset=4, count=(len(self.buffer) - 4) // 8
+        )
         self._sec = np.array([(4 + p) // 4 for p in stamps])
         self._values = np.concatenate([np.arange(7) + p // 8 for p in values])
 

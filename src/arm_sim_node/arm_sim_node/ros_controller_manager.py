@@ -14,40 +14,40 @@ service; this one carries named values and answers successful + reason): request
 `controller` (string: pd, ect, ctcmf, ctdmf) and optionally `at_s` (double: swap at the first
 control instant at or after this sim time, s; default the next one). The answer comes when the
 swap is done or refused. A request whose at_s has passed when it arrives is refused at once
-(rrc_control.swap_timing.PAST_SWAP_RULE). Strict (CONVENTIONS.md): the new scheme's nodes are configured if
+(rrc_control.swap_timing.PAST_SWAP_RULE). Strict (CONVENTIONS.md): the new scheme's nodes are
+configured if
 needed and activated only after the old ones are deactivated; if any step fails the old nodes
 are re-activated, the plant keeps its loop, and the reason is returned.
 """
+
 from __future__ import annotations
-
-from dataclasses import dataclass, field
-from typing import Protocol
-
-from diagnostic_msgs.msg import DiagnosticArray
-from lifecycle_msgs.msg import State as LcState, Transition
-from lifecycle_msgs.srv import ChangeState, GetState
-from rcl_interfaces.msg import SetParametersResult
-from rcl_interfaces.srv import SetParameters
 
 import threading
 import time
+from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticStatus
-
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from lifecycle_msgs.msg import State as LcState
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.srv import SetParameters
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.task import Future
 
+from rrc_control.schemes import LIFECYCLE_NODES, SCHEMES, scheme, swap_steps
+from rrc_control.swap_timing import PAST_SWAP_RULE, swap_has_passed
 from rrc_ros.messages import to_ns, to_time
 from rrc_ros.ros_qos import STATE_QOS
 from rrc_ros.summary import ERROR_LEVEL, SWAP_DONE, SWAP_REFUSED, level_of
 
-from rrc_control.schemes import LIFECYCLE_NODES, SCHEMES, scheme, swap_steps
-from rrc_control.swap_timing import PAST_SWAP_RULE, swap_has_passed
-
-CALL_TIMEOUT_S = 5.0  # real time: longest wait for a lifecycle service (lockstep: the plant's hang guard)
+CALL_TIMEOUT_S = (
+    5.0  # real time: longest wait for a lifecycle service (lockstep: the plant's hang guard)
+)
 REASON_WAIT_S = 10.0  # longest wait for the diagnostic that says why a node refused a transition
 
 
@@ -69,7 +69,8 @@ class ControllerSwitch:
     keeps ticking in real time), `result()` is None until they are done."""
 
     def __init__(self, node, active: str, hc_s: float, refuse_past):
-        self.refuse_past = refuse_past  # (target, at_s) -> (False, reason): answers a request for a passed instant
+        # (target, at_s) -> (False, reason): answers a request for a passed instant
+        self.refuse_past = refuse_past
         self.node = rclpy.create_node(f"{node.get_name()}_switch", context=node.context)
         self.executor = SingleThreadedExecutor(context=node.context)
         self.executor.add_node(self.node)
@@ -88,16 +89,27 @@ class ControllerSwitch:
         # the service on its own node and thread: each waiting request holds one of the
         # executor's threads (reentrant group), so several can wait at once, as `rrcsim swap
         # --plan` asks; the plant's own executor never runs it
-        self.service_node = rclpy.create_node(f"{node.get_name()}_switch_service", context=node.context,
-                                              start_parameter_services=False)
+        self.service_node = rclpy.create_node(
+            f"{node.get_name()}_switch_service",
+            context=node.context,
+            start_parameter_services=False,
+        )
         self.service_executor = MultiThreadedExecutor(num_threads=4, context=node.context)
         self.service_executor.add_node(self.service_node)
-        self.service_node.create_service(SetParameters, node.get_fully_qualified_name().rstrip("/") + "/switch_controller",
-                                         self._on_request, callback_group=ReentrantCallbackGroup())
+        self.service_node.create_service(
+            SetParameters,
+            node.get_fully_qualified_name().rstrip("/") + "/switch_controller",
+            self._on_request,
+            callback_group=ReentrantCallbackGroup(),
+        )
         self._serving = True
-        self._service_thread = threading.Thread(target=self._serve, name="switch-service", daemon=True)
+        self._service_thread = threading.Thread(
+            target=self._serve, name="switch-service", daemon=True
+        )
         self._service_thread.start()
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, STATE_QOS)
+        self.node.create_subscription(
+            DiagnosticArray, "/diagnostics", self._on_diagnostics, STATE_QOS
+        )
         for name in LIFECYCLE_NODES:
             self._client(name)  # discovered now, so a swap makes no first-call discovery wait
 
@@ -115,10 +127,19 @@ class ControllerSwitch:
         target = values.get("controller").string_value if "controller" in values else ""
         at_s = values["at_s"].double_value if "at_s" in values else -1.0
         if target not in SCHEMES:
-            response.results = [SetParametersResult(successful=False, reason=f"unknown controller {target!r}; choose one of {', '.join(SCHEMES)}")]
+            response.results = [
+                SetParametersResult(
+                    successful=False,
+                    reason=f"unknown controller {target!r}; choose one of {', '.join(SCHEMES)}",
+                )
+            ]
             return response
-        with self._lock:  # the check and the queueing at once: the plant cannot pass at_s in between
-            passed = at_s >= 0 and swap_has_passed(int(round(at_s * 1e9)), self.checked_ns, self.hc_ns)
+        with (
+            self._lock
+        ):  # the check and the queueing at once: the plant cannot pass at_s in between
+            passed = at_s >= 0 and swap_has_passed(
+                int(round(at_s * 1e9)), self.checked_ns, self.hc_ns
+            )
             done = None if passed else self._enqueue(target, at_s)
         if done is None:
             ok, reason = self.refuse_past(target, at_s)
@@ -128,7 +149,9 @@ class ControllerSwitch:
             while not answered.wait(0.5):
                 if not self.service_node.context.ok():
                     break
-            ok, reason = done.result() if done.done() else (False, "the plant shut down before the swap")
+            ok, reason = (
+                done.result() if done.done() else (False, "the plant shut down before the swap")
+            )
         response.results = [SetParametersResult(successful=ok, reason=reason)]
         return response
 
@@ -165,13 +188,17 @@ class ControllerSwitch:
     # ------------------------------------------------------------- lifecycle calls
     def _client(self, name: str):
         if name not in self._clients:
-            self._clients[name] = (self.node.create_client(GetState, f"/{name}/get_state"),
-                                   self.node.create_client(ChangeState, f"/{name}/change_state"))
+            self._clients[name] = (
+                self.node.create_client(GetState, f"/{name}/get_state"),
+                self.node.create_client(ChangeState, f"/{name}/change_state"),
+            )
         return self._clients[name]
 
     def _call(self, client, request):
         if not client.wait_for_service(timeout_sec=self.call_timeout_s):
-            raise SwapError(f"no service {client.srv_name} after {self.call_timeout_s:g} s: is that node up?")
+            raise SwapError(
+                f"no service {client.srv_name} after {self.call_timeout_s:g} s: is that node up?"
+            )
         fut = client.call_async(request)
         self.executor.spin_until_future_complete(fut, timeout_sec=self.call_timeout_s)
         if not fut.done():
@@ -183,13 +210,17 @@ class ControllerSwitch:
 
     def transition(self, name: str, transition: int, label: str) -> None:
         self.last_error.pop(name, None)
-        ok = self._call(self._client(name)[1], ChangeState.Request(transition=Transition(id=transition))).success
+        ok = self._call(
+            self._client(name)[1], ChangeState.Request(transition=Transition(id=transition))
+        ).success
         if not ok:
             # its diagnostic with the reason (sent before its answer, but on another topic)
             end = time.monotonic() + REASON_WAIT_S
             while name not in self.last_error and time.monotonic() < end:
                 self.executor.spin_once(timeout_sec=0.05)
-            why = self.last_error.get(name, f"it gave no reason within {REASON_WAIT_S:g} s; see its log")
+            why = self.last_error.get(
+                name, f"it gave no reason within {REASON_WAIT_S:g} s; see its log"
+            )
             raise SwapError(f"{name} refused to {label}: {why}")
 
     def start(self, target: str) -> None:
@@ -232,7 +263,9 @@ class ControllerSwitch:
         first; on any failure restore the old set and raise SwapError."""
         scheme(target)
         off, on = swap_steps(self.active, target)
-        for name in on:  # configure first: a controller with bad gains is refused before anything changes
+        for (
+            name
+        ) in on:  # configure first: a controller with bad gains is refused before anything changes
             st = self.state(name)
             if st == LcState.PRIMARY_STATE_UNCONFIGURED:
                 self.transition(name, Transition.TRANSITION_CONFIGURE, "configure")
@@ -263,11 +296,15 @@ class Hardware(Protocol):
     @property
     def t_s(self) -> float: ...  # the plant's time (s)
 
-    def take_scheme(self, target: str) -> np.ndarray: ...  # the plant's loop for `target`; the command the DAC holds
+    def take_scheme(
+        self, target: str
+    ) -> np.ndarray: ...  # the plant's loop for `target`; the command the DAC holds
 
     def holding_command(self) -> np.ndarray: ...  # the command that holds the arm where it is
 
-    def report(self, level: int, message: str, values: dict | None = None) -> None: ...  # log + /diagnostics
+    def report(
+        self, level: int, message: str, values: dict | None = None
+    ) -> None: ...  # log + /diagnostics
 
     def spin_once(self, timeout_s: float) -> None: ...
 
@@ -278,12 +315,21 @@ class ControllerManager:
     the last command for one period and then the holding command while the lifecycle calls run,
     and takes the new loop at the first control instant after they are done."""
 
-    def __init__(self, hardware: Hardware, node, active: str, hc_s: float, call_timeout_s: float | None = None):
+    def __init__(
+        self,
+        hardware: Hardware,
+        node,
+        active: str,
+        hc_s: float,
+        call_timeout_s: float | None = None,
+    ):
         self.hw = hardware
         self.switch = ControllerSwitch(node, active, hc_s, self._refuse_past)
         if call_timeout_s is not None:
             self.switch.call_timeout_s = call_timeout_s
-        self.records: list[dict] = []  # every swap done or refused, as `rrcsim bringup --json` lists them
+        self.records: list[
+            dict
+        ] = []  # every swap done or refused, as `rrcsim bringup --json` lists them
         self.request_running: SwapRequest | None = None
         self.started_t_s = 0.0
         self._wall0, self._from = 0.0, active
@@ -308,7 +354,9 @@ class ControllerManager:
                 time.sleep(0.01)
             self._finish()
         for req in self.switch.due(2**62):
-            req.done.set_result((False, f"the run ended at t={self.hw.t_s:.3f} s before the swap to {req.target}"))
+            req.done.set_result(
+                (False, f"the run ended at t={self.hw.t_s:.3f} s before the swap to {req.target}")
+            )
         end = time.monotonic() + 1.0
         while time.monotonic() < end:
             self.hw.spin_once(0.05)
@@ -319,9 +367,19 @@ class ControllerManager:
     def _refuse_past(self, target: str, at_s: float) -> tuple[bool, str]:
         """PAST_SWAP_RULE: answer a request for an instant already passed, at once."""
         old = self.switch.active
-        reason = (f"swap {old} -> {target} at t={at_s:.3f} s refused: that instant has passed (plant at t={self.hw.t_s:.3f} s "
-                  f"when the request arrived; {PAST_SWAP_RULE}); {old} stays active")
-        self._answer(SwapRequest(int(round(at_s * 1e9)), 0, target, Future()), False, reason, self.hw.t_s, 0.0, old)
+        reason = (
+            f"swap {old} -> {target} at t={at_s:.3f} s refused: that instant has passed (plant at "
+            f"t={self.hw.t_s:.3f} s "
+            f"when the request arrived; {PAST_SWAP_RULE}); {old} stays active"
+        )
+        self._answer(
+            SwapRequest(int(round(at_s * 1e9)), 0, target, Future()),
+            False,
+            reason,
+            self.hw.t_s,
+            0.0,
+            old,
+        )
         return False, reason
 
     def due(self) -> bool:
@@ -337,14 +395,20 @@ class ControllerManager:
             if req.target == self.switch.active:
                 self._answer(req, False, f"{req.target} is already active", self.hw.t_s, 0.0)
                 continue
-            self.request_running, self.started_t_s, self._wall0, self._from = req, self.hw.t_s, time.perf_counter(), self.switch.active
+            self.request_running, self.started_t_s, self._wall0, self._from = (
+                req,
+                self.hw.t_s,
+                time.perf_counter(),
+                self.switch.active,
+            )
             self.switch.start(req.target)
             return True
         return False
 
     def try_finish(self) -> np.ndarray | None:
         """Real time, at a control instant: once the lifecycle calls are done, take the new loop.
-        Returns the command the DAC holds in the new loop's unit (None: the loop did not change)."""
+        Returns the command the DAC holds in the new loop's unit (None: the loop did not change).
+        """
         if self.switch.running:
             return None
         return self._finish()
@@ -357,18 +421,32 @@ class ControllerManager:
             held = self.hw.take_scheme(req.target)
             reason = f"swap {old} -> {req.target} at t={self.hw.t_s:.3f} s done"
         else:
-            reason = f"swap {old} -> {req.target} at t={self.hw.t_s:.3f} s refused: {why}; {old} stays active"
+            reason = (
+                f"swap {old} -> {req.target} at t={self.hw.t_s:.3f} s refused: {why}; {old} "
+                f"stays active"
+            )
         self._answer(req, ok, reason, self.hw.t_s, time.perf_counter() - self._wall0, old)
         self.request_running = None
         return held
 
-    def _answer(self, req, ok: bool, reason: str, t: float, wall_s: float, old: str | None = None) -> None:
+    def _answer(
+        self, req, ok: bool, reason: str, t: float, wall_s: float, old: str | None = None
+    ) -> None:
         old = old or self.switch.active
-        record = {"t_s": round(t, 6), "from": old, "to": req.target, "result": "ok" if ok else "refused", "reason": reason,
-                  "wall_ms": round(wall_s * 1e3, 1)}
+        record = {
+            "t_s": round(t, 6),
+            "from": old,
+            "to": req.target,
+            "result": "ok" if ok else "refused",
+            "reason": reason,
+            "wall_ms": round(wall_s * 1e3, 1),
+        }
         self.records.append(record)
-        self.hw.report(DiagnosticStatus.OK if ok else DiagnosticStatus.WARN, SWAP_DONE if ok else SWAP_REFUSED,
-                       dict(record))
+        self.hw.report(
+            DiagnosticStatus.OK if ok else DiagnosticStatus.WARN,
+            SWAP_DONE if ok else SWAP_REFUSED,
+            dict(record),
+        )
         req.done.set_result((ok, reason))
 
     def swap_lockstep(self) -> np.ndarray | None:

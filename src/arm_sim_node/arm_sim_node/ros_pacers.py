@@ -8,6 +8,7 @@ checks), then steps; a slow controller is waited for, a dead one disables the ar
 paced by the wall clock, the newest valid command held (ZOH), a watchdog, a jitter and latency
 summary at the end.
 """
+
 from __future__ import annotations
 
 import json
@@ -15,9 +16,8 @@ import time
 from typing import Protocol
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticStatus
-
 import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
 
 from rrc_ros import realtime
 from rrc_ros.messages import to_ns, to_time
@@ -34,16 +34,18 @@ OVERRUN_S = 0.05  # real time: lateness (s) beyond which the plant re-anchors it
 class PlantPort(Protocol):
     """What a pacer uses of the plant node (ArmSimNode)."""
 
-    plant: object        # arm_sim_node.plant.FlexibleArmPlant
-    gate: object         # command_gate.CommandGate
-    schedule: object     # rrc_control.schedule.TickSchedule (a swap may replace it)
-    manager: object      # ros_controller_manager.ControllerManager or None
+    plant: object  # arm_sim_node.plant.FlexibleArmPlant
+    gate: object  # command_gate.CommandGate
+    schedule: object  # rrc_control.schedule.TickSchedule (a swap may replace it)
+    manager: object  # ros_controller_manager.ControllerManager or None
     duration_s: float
     startup_s: float
 
     def publish_state(self) -> None: ...
     def publish_pose(self) -> None: ...
-    def wait(self, predicate, what: str, timeout_s: float | None = None, republish=None, gone=None) -> bool: ...
+    def wait(
+        self, predicate, what: str, timeout_s: float | None = None, republish=None, gone=None
+    ) -> bool: ...
     def stop(self, fault: Fault, final: bool = True) -> int: ...
     def report(self, level: int, message: str, values: dict | None = None) -> None: ...
     def diagnose(self, level: int, message: str, values: dict | None = None) -> None: ...
@@ -60,7 +62,9 @@ def _now_ns(node) -> int:
 
 def run_lockstep(node) -> int:
     """Lockstep: every due command waited for; returns the exit code (0: the run completed)."""
-    what = "/run_info with q_start" + (" and a /tool_pose subscriber" if node.require_pose_subscriber else "")
+    what = "/run_info with q_start" + (
+        " and a /tool_pose subscriber" if node.require_pose_subscriber else ""
+    )
     if not node.wait(node.ready_to_start, what, node.startup_s):
         node.report(DiagnosticStatus.ERROR, node.wait_failure + "; arm not started")
         return 1
@@ -69,7 +73,8 @@ def run_lockstep(node) -> int:
     while rclpy.ok() and (n_ticks is None or k < n_ticks):
         sched = node.schedule
         if sched.control_instant(k) and node.manager is not None and node.manager.due():
-            node.manager.swap_lockstep()  # may change node.schedule (a command every tick, or every hc)
+            # may change node.schedule (a command every tick, or every hc)
+            node.manager.swap_lockstep()
             sched = node.schedule
         node.publish_state()
         if sched.control_instant(k):
@@ -78,8 +83,12 @@ def run_lockstep(node) -> int:
             due = node.gate.due_ns = _now_ns(node)
             if sched.control_instant(k) and not node.check_target(due):
                 return 1
-            if not node.wait(lambda: due in node.gate.pending, f"the {node.command.field} command stamped t={node.plant.t:.3f} s",
-                             republish=node.publish_state, gone=node.controller_gone):
+            if not node.wait(
+                lambda: due in node.gate.pending,
+                f"the {node.command.field} command stamped t={node.plant.t:.3f} s",
+                republish=node.publish_state,
+                gone=node.controller_gone,
+            ):
                 return node.stop(node.plant.disable(node.wait_failure))
             cmd = node.gate.take(due)
             if node.recorder_lag_s > 0 and not node.wait_for_recorder(due):
@@ -90,7 +99,11 @@ def run_lockstep(node) -> int:
             return node.stop(fault)
         k += 1
         if k % 1000 == 0:  # 1 Hz on the plant's clock
-            node.diagnose(DiagnosticStatus.OK, RUNNING, {"t_s": round(node.plant.t, 3), "rejected": node.gate.rejected})
+            node.diagnose(
+                DiagnosticStatus.OK,
+                RUNNING,
+                {"t_s": round(node.plant.t, 3), "rejected": node.gate.rejected},
+            )
     node.publish_state()
     node.finish(DiagnosticStatus.OK, DONE, {"ticks": k, "rejected": node.gate.rejected})
     return 0
@@ -128,8 +141,18 @@ def run_realtime(node) -> int:
     lat.sent[0] = time.perf_counter()
     node.publish_state()
     node.publish_pose()
-    if not node.wait(lambda: gate.last_used_ns >= 0, "the first command", node.startup_s, republish=node.publish_state):
-        return node.stop(node.plant.disable(f"no controller answered the first state within {node.startup_s:g} s; arm not enabled"))
+    if not node.wait(
+        lambda: gate.last_used_ns >= 0,
+        "the first command",
+        node.startup_s,
+        republish=node.publish_state,
+    ):
+        return node.stop(
+            node.plant.disable(
+                f"no controller answered the first state within {node.startup_s:g} s; arm not "
+                f"enabled"
+            )
+        )
     collector = QuietCollector()  # start-up is over: no automatic collection inside the loop
     start = time.perf_counter()
     lat.last_command_wall = start
@@ -155,14 +178,22 @@ def run_realtime(node) -> int:
         if manager is not None and manager.in_progress:
             # swap in progress (real time keeps going): the DAC holds the last command for
             # one period, then the command that holds the arm where it is
-            if sched.command_due(k) and node.plant.t - manager.started_t_s >= sched.command_period_s - 1e-9:
+            if (
+                sched.command_due(k)
+                and node.plant.t - manager.started_t_s >= sched.command_period_s - 1e-9
+            ):
                 gate.held = node.plant.holding_command()
             if sched.control_instant(k):
                 new_cmd = manager.try_finish()
                 if new_cmd is not None:
                     gate.held = new_cmd
                     sched = node.schedule
-        if sched.control_instant(k) and manager is not None and not manager.in_progress and manager.due():
+        if (
+            sched.control_instant(k)
+            and manager is not None
+            and not manager.in_progress
+            and manager.due()
+        ):
             manager.start_due()
         if sched.command_due(k):
             if k > 0 and answered_at < gate.last_used_ns:
@@ -174,7 +205,11 @@ def run_realtime(node) -> int:
             node.publish_state()
             if sched.control_instant(k):
                 node.publish_pose()
-        if sched.command_ticks == 1 and node.loop_answer_wait_s > 0 and not (manager is not None and manager.in_progress):
+        if (
+            sched.command_ticks == 1
+            and node.loop_answer_wait_s > 0
+            and not (manager is not None and manager.in_progress)
+        ):
             # the 1 kHz loop answers this state within the tick (a sampled loop whose compute
             # time is under its period), else the DAC holds its last command
             due, until = _now_ns(node), ideal + node.loop_answer_wait_s
@@ -184,7 +219,10 @@ def run_realtime(node) -> int:
                     break
                 node.spinner.spin_once(timeout_sec=min(remaining, node.wait_slice_s))
         if time.perf_counter() - lat.last_command_wall > gate.watchdog_s:
-            code = node.stop(node.plant.disable(f"watchdog: no valid command for {gate.watchdog_s:g} s"), final=False)
+            code = node.stop(
+                node.plant.disable(f"watchdog: no valid command for {gate.watchdog_s:g} s"),
+                final=False,
+            )
             break
         fault = node.target_fault or node.plant.step(gate.held)
         if fault is not None:
@@ -195,18 +233,44 @@ def run_realtime(node) -> int:
             collector.maybe_collect()
         if k % 1000 == 0:  # 1 Hz
             recent = np.array(jitter[-1000:]) * 1e6
-            node.diagnose(DiagnosticStatus.OK, RUNNING, {"t_s": round(node.plant.t, 3), "jitter_p99_us": round(float(np.percentile(recent, 99)), 1),
-                                                         "deadline_misses": int(misses), "held_commands": held, "rejected": gate.rejected})
+            node.diagnose(
+                DiagnosticStatus.OK,
+                RUNNING,
+                {
+                    "t_s": round(node.plant.t, 3),
+                    "jitter_p99_us": round(float(np.percentile(recent, 99)), 1),
+                    "deadline_misses": int(misses),
+                    "held_commands": held,
+                    "rejected": gate.rejected,
+                },
+            )
     collector.restore()
     us = np.array(jitter) * 1e6 if jitter else np.zeros(1)
     ms = np.array(lat.latency) * 1e3 if lat.latency else np.zeros(1)
-    summary = {"ticks": k, "wall_s": round(time.perf_counter() - start, 3), "jitter_p50_us": round(float(np.percentile(us, 50)), 1),
-               "jitter_p99_us": round(float(np.percentile(us, 99)), 1), "jitter_max_us": round(float(us.max()), 1),
-               "deadline_misses": int(misses), "overruns": overruns, "held_commands": held, "latency_p50_ms": round(float(np.percentile(ms, 50)), 3),
-               "latency_p99_ms": round(float(np.percentile(ms, 99)), 3), "latency_max_ms": round(float(ms.max()), 3),
-               "rejected": gate.rejected, "executor": executor_kind(), "gc": "quiet" if collector.enabled else "auto",
-               **realtime.status()}
+    summary = {
+        "ticks": k,
+        "wall_s": round(time.perf_counter() - start, 3),
+        "jitter_p50_us": round(float(np.percentile(us, 50)), 1),
+        "jitter_p99_us": round(float(np.percentile(us, 99)), 1),
+        "jitter_max_us": round(float(us.max()), 1),
+        "deadline_misses": int(misses),
+        "overruns": overruns,
+        "held_commands": held,
+        "latency_p50_ms": round(float(np.percentile(ms, 50)), 3),
+        "latency_p99_ms": round(float(np.percentile(ms, 99)), 3),
+        "latency_max_ms": round(float(ms.max()), 3),
+        "rejected": gate.rejected,
+        "executor": executor_kind(),
+        "gc": "quiet" if collector.enabled else "auto",
+        **realtime.status(),
+    }
     node.summary["realtime"] = summary
-    node.get_logger().info("realtime summary: " + json.dumps(summary))  # for a person reading the log
-    node.finish(DiagnosticStatus.OK if code == 0 else DiagnosticStatus.ERROR, DONE if code == 0 else DISABLED, summary)
+    node.get_logger().info(
+        "realtime summary: " + json.dumps(summary)
+    )  # for a person reading the log
+    node.finish(
+        DiagnosticStatus.OK if code == 0 else DiagnosticStatus.ERROR,
+        DONE if code == 0 else DISABLED,
+        summary,
+    )
     return code

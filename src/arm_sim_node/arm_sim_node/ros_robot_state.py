@@ -11,6 +11,7 @@ Cost in the 1 kHz loop: one integer test per tick; at a /tf instant, the seven j
 (numpy) written into a serialized message allocated once (robot_state.TfCdr), published raw (no
 Python message is built or converted; its layout is checked against rclpy's at start).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -79,9 +80,24 @@ def _check_layout(cdr: TfCdr, tree: RobotStateTree) -> None:
     """The serialized message TfCdr writes is the one rclpy reads (frames, stamps, values)."""
     rows = np.arange(7.0 * len(tree.moving)).reshape(-1, 7) + 0.5
     msg = deserialize_message(cdr.write(7, 123, rows), TFMessage)
-    got = [(t.header.stamp.sec, t.header.stamp.nanosec, t.header.frame_id, t.child_frame_id,
-            t.transform.translation.x, t.transform.translation.y, t.transform.translation.z,
-            t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w) for t in msg.transforms]
+    got = [
+        (
+            t.header.stamp.sec,
+            t.header.stamp.nanosec,
+            t.header.frame_id,
+            t.child_frame_id,
+            t.transform.translation.x,
+            t.transform.translation.y,
+            t.transform.translation.z,
+            t.transform.rotation.x,
+            t.transform.rotation.y,
+            t.transform.rotation.z,
+            t.transform.rotation.w,
+        )
+        for t in msg.transforms
+    ]
     want = [(7, 123, p, c, *row) for (p, c), row in zip(tree.moving, rows.tolist())]
     if got != want:
-        raise RuntimeError(f"robot_state.TfCdr's TFMessage layout is not rclpy's: {got[:1]} != {want[:1]}")
+        raise RuntimeError(
+            f"robot_state.TfCdr's TFMessage layout is not rclpy's: {got[:1]} != {want[:1]}"
+        )

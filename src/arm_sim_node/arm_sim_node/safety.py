@@ -3,14 +3,15 @@
 A violation latches a Fault that disables the arm; the Fault says which joint, which limit,
 what value, against what bound and at what time.
 """
+
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from rrc_description.k1607_reference import JOINT_NAMES
 from rrc_control.drive_tf import disturbance_scale
+from rrc_description.k1607_reference import JOINT_NAMES
 
 
 @dataclass(frozen=True)
@@ -26,10 +27,17 @@ class Fault:
     @property
     def message(self) -> str:
         if self.limit.startswith("non-finite"):
-            return f"t={self.time_s:.4f} s: {self.joint}: {self.limit} ({self.value!r}); arm disabled"
-        if np.isnan(self.value) and np.isnan(self.bound):  # a reason from outside the plant (watchdog)
+            return (
+                f"t={self.time_s:.4f} s: {self.joint}: {self.limit} ({self.value!r}); arm disabled"
+            )
+        if np.isnan(self.value) and np.isnan(
+            self.bound
+        ):  # a reason from outside the plant (watchdog)
             return f"t={self.time_s:.4f} s: {self.joint}: {self.limit}; arm disabled"
-        return f"t={self.time_s:.4f} s: {self.joint}: {self.limit} {self.value:.6g} beyond {self.bound:.6g}; arm disabled"
+        return (
+            f"t={self.time_s:.4f} s: {self.joint}: {self.limit} {self.value:.6g} beyond "
+            f"{self.bound:.6g}; arm disabled"
+        )
 
     def to_dict(self) -> dict:
         out = asdict(self)
@@ -64,15 +72,25 @@ class SafetyLimits:
     def check_command(self, t: float, cmd: np.ndarray, kind: str) -> Fault | None:
         """`kind` as in `bound` (the command's unit: N m or rad/s)."""
         if cmd.shape != (7,):
-            return Fault(t, "all", f"commanded {kind}: wrong length {cmd.shape}", float("nan"), 7.0)
+            return Fault(
+                t, "all", f"commanded {kind}: wrong length {cmd.shape}", float("nan"), 7.0
+            )
         bad = ~np.isfinite(cmd)
         if bad.any():
             j = int(np.flatnonzero(bad)[0])
-            return Fault(t, JOINT_NAMES[j], f"non-finite commanded {kind}", float(cmd[j]), float("nan"))
+            return Fault(
+                t, JOINT_NAMES[j], f"non-finite commanded {kind}", float(cmd[j]), float("nan")
+            )
         bound = self.bound(kind)
         j = self._first(cmd, np.abs(cmd) > bound)
         if j is not None:
-            return Fault(t, JOINT_NAMES[j], f"commanded {kind}", float(cmd[j]), float(bound[j] * np.sign(cmd[j])))
+            return Fault(
+                t,
+                JOINT_NAMES[j],
+                f"commanded {kind}",
+                float(cmd[j]),
+                float(bound[j] * np.sign(cmd[j])),
+            )
         return None
 
     def check_state(self, t: float, q: np.ndarray, qd: np.ndarray, ts: np.ndarray) -> Fault | None:
@@ -81,7 +99,9 @@ class SafetyLimits:
             bad = ~np.isfinite(values)
             if bad.any():
                 j = int(np.flatnonzero(bad)[0])
-                return Fault(t, JOINT_NAMES[j], f"non-finite {name}", float(values[j]), float("nan"))
+                return Fault(
+                    t, JOINT_NAMES[j], f"non-finite {name}", float(values[j]), float("nan")
+                )
         j = self._first(q, q < self.q_min)
         if j is not None:
             return Fault(t, JOINT_NAMES[j], "joint angle", float(q[j]), float(self.q_min[j]))
@@ -90,10 +110,22 @@ class SafetyLimits:
             return Fault(t, JOINT_NAMES[j], "joint angle", float(q[j]), float(self.q_max[j]))
         j = self._first(qd, np.abs(qd) > self.v_max)
         if j is not None:
-            return Fault(t, JOINT_NAMES[j], "joint rate", float(qd[j]), float(self.v_max[j] * np.sign(qd[j])))
+            return Fault(
+                t,
+                JOINT_NAMES[j],
+                "joint rate",
+                float(qd[j]),
+                float(self.v_max[j] * np.sign(qd[j])),
+            )
         j = self._first(ts, np.abs(ts) > self.tau_max)
         if j is not None:
-            return Fault(t, JOINT_NAMES[j], "transducer torque", float(ts[j]), float(self.tau_max[j] * np.sign(ts[j])))
+            return Fault(
+                t,
+                JOINT_NAMES[j],
+                "transducer torque",
+                float(ts[j]),
+                float(self.tau_max[j] * np.sign(ts[j])),
+            )
         return None
 
     def check_position_targets(self, t: float, q_target: np.ndarray) -> Fault | None:
@@ -101,9 +133,20 @@ class SafetyLimits:
         bad = ~np.isfinite(q_target)
         if bad.any():
             j = int(np.flatnonzero(bad)[0])
-            return Fault(t, JOINT_NAMES[j], "non-finite desired joint angle", float(q_target[j]), float("nan"))
-        for over, bound in ((q_target < self.q_min, self.q_min), (q_target > self.q_max, self.q_max)):
+            return Fault(
+                t,
+                JOINT_NAMES[j],
+                "non-finite desired joint angle",
+                float(q_target[j]),
+                float("nan"),
+            )
+        for over, bound in (
+            (q_target < self.q_min, self.q_min),
+            (q_target > self.q_max, self.q_max),
+        ):
             j = self._first(q_target, over)
             if j is not None:
-                return Fault(t, JOINT_NAMES[j], "desired joint angle", float(q_target[j]), float(bound[j]))
+                return Fault(
+                    t, JOINT_NAMES[j], "desired joint angle", float(q_target[j]), float(bound[j])
+                )
         return None

@@ -1,8 +1,10 @@
-"""Desired velocity and acceleration from desired positions by backward differences (Eqs. 3.58-3.59).
+"""Desired velocity and acceleration from desired positions by backward differences (Eqs.
+3.58-3.59).
 
 The path is not known ahead (the thesis's teleoperation case), so at each control tick n:
 q_d'[n] = (q_d[n] - q_d[n-1]) / hc  and  q_d''[n] = (q_d'[n] - q_d'[n-1]) / hc.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -12,30 +12,35 @@ Tc that overcomes it through the RRC loop: from the motor side (3.3-3.5) at rest
 N Kc (Tc - Ts) = Ts + Fc sign(g'), the term Fc/(N Kc) sign, taken at the desired rate (the
 backward difference of q_d, smoothed over FRICTION_FF_RAD_S) so that it does not chatter.
 """
-from __future__ import annotations
 
-from dataclasses import dataclass
+from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
 
+from rrc_control.drive_tf import disturbance_scale
+from rrc_control.gains import LAW_OUTPUT, ControllerGains
 from rrc_description.drive_params import DriveSet
 from rrc_description.payload import Payload
 from rrc_description.robot_model import build_model, inertia_matrix
-
-from rrc_control.drive_tf import disturbance_scale
-from rrc_control.gains import LAW_OUTPUT, ControllerGains
 
 from .backward_difference import BackwardDifference
 
 # tanh(q_d'/w) for the friction feed-forward: 0.02 rad/s, the plant's own smoothing of sign(g').
 FRICTION_FF_RAD_S = 0.02
 
+
 class MotionController:
     """One of the three laws, with its own model of the arm (payload estimate included)."""
 
-    def __init__(self, law: str, gains: ControllerGains, drives: DriveSet, payload_estimate: Payload | None = None,
-                 coulomb_nm=None):
+    def __init__(
+        self,
+        law: str,
+        gains: ControllerGains,
+        drives: DriveSet,
+        payload_estimate: Payload | None = None,
+        coulomb_nm=None,
+    ):
         gains.validate(law)
         self.law, self.gains, self.drives = law, gains, drives
         self.model = build_model(payload_estimate)
@@ -43,11 +48,15 @@ class MotionController:
         self.diff = BackwardDifference(gains.hc_s)
         v = drives.vector
         self._bl = v("Bl")
-        self._scale = np.array([disturbance_scale(d) for d in drives.joints])  # S of Eq. 3.57 (Eqs. 3.55-3.56)
+        self._scale = np.array(
+            [disturbance_scale(d) for d in drives.joints]
+        )  # S of Eq. 3.57 (Eqs. 3.55-3.56)
         self._motor_inertia = v("N") * v("Jm") / v("Kc")  # N Jm / Kc of Eq. 3.48
         self._motor_damping = v("N") * v("Bm") / v("Kc")  # N Bm / Kc of Eq. 3.49
         fc = np.zeros(7) if coulomb_nm is None else np.asarray(coulomb_nm, dtype=float)
-        self._friction_ff = fc / (v("N") * v("Kc")) if np.any(fc > 0) else None  # Fc/(N Kc), see the module docstring
+        self._friction_ff = (
+            fc / (v("N") * v("Kc")) if np.any(fc > 0) else None
+        )  # Fc/(N Kc), see the module docstring
         self.last_inertia_diag: np.ndarray | None = None
 
     @property
@@ -70,7 +79,11 @@ class MotionController:
         q_d rad) pairs. Returns how it was seeded ("from the desired path" or "at rest")."""
         period_ns = int(round(self.period_s * 1e9))
         hist = [(t, q) for t, q in heard if t < stamp_ns][-2:]
-        if len(hist) == 2 and hist[1][0] == stamp_ns - period_ns and hist[0][0] == stamp_ns - 2 * period_ns:
+        if (
+            len(hist) == 2
+            and hist[1][0] == stamp_ns - period_ns
+            and hist[0][0] == stamp_ns - 2 * period_ns
+        ):
             (_, q2), (_, q1) = hist
             self.diff.seed(q1, (q1 - q2) / self.period_s)
             return "from the desired path"
@@ -81,9 +94,11 @@ class MotionController:
         """One control tick: command from desired q_d and measured q (rad), q' (rad/s)."""
         g = self.gains
         vel_d, acc_d = self.diff.update(q_d)
-        rate_d = vel_d  # the friction feed-forward keeps it when q_d' is not fed forward (no_acc_vel)
+        rate_d = (
+            vel_d  # the friction feed-forward keeps it when q_d' is not fed forward (no_acc_vel)
+        )
         if self.law == "pd":
-            return g.kp * (q_d - q)                                            # Eq. 3.1
+            return g.kp * (q_d - q)  # Eq. 3.1
         if not g.use_acceleration:
             acc_d = np.zeros(7)
         if not g.use_velocity:
@@ -92,7 +107,9 @@ class MotionController:
         m_hat = inertia_matrix(self.model, self.data, q)
         self.last_inertia_diag = np.diag(m_hat).copy()
         q_hat = pin.nonLinearEffects(self.model, self.data, q, qd) + self._bl * qd
-        out = model_based_command(self.law, m_hat, v, q_hat, self._scale, self._motor_inertia, self._motor_damping, qd)
+        out = model_based_command(
+            self.law, m_hat, v, q_hat, self._scale, self._motor_inertia, self._motor_damping, qd
+        )
         if self.law == "ect" and self._friction_ff is not None:
             out = out + friction_feed_forward(self._friction_ff, rate_d)
         return out
@@ -105,13 +122,15 @@ def servo_acceleration(acc_d, vel_d, q_d, q, qd, kp, kd) -> np.ndarray:
     return acc_d + kd * (vel_d - qd) + kp * (q_d - q)
 
 
-def model_based_command(law: str, m_hat, v, q_hat, scale, motor_inertia, motor_damping, qd) -> np.ndarray:
+def model_based_command(
+    law: str, m_hat, v, q_hat, scale, motor_inertia, motor_damping, qd
+) -> np.ndarray:
     """Td = M^ v + Q^ (law ct, Eq. 2.2) or Tc = S (M^ v + Q^) + (N Jm/Kc) v + (N Bm/Kc) q' (law
     ect, Eq. 3.57), N m. M^ v as a stacked product: per lane the same BLAS gemv as M^ @ v."""
     m_v = np.matmul(m_hat, v[..., None])[..., 0]
     if law == "ct":
-        return m_v + q_hat                                                     # Eq. 2.2
-    return scale * (m_v + q_hat) + motor_inertia * v + motor_damping * qd       # Eq. 3.57
+        return m_v + q_hat  # Eq. 2.2
+    return scale * (m_v + q_hat) + motor_inertia * v + motor_damping * qd  # Eq. 3.57
 
 
 def friction_feed_forward(friction_ff, rate_d) -> np.ndarray:

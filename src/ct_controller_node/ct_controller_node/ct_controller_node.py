@@ -12,6 +12,7 @@ tick, as if it had run all along), or at rest at q_d at the start of a run. The 
 use the measurement of that tick. autostart: true (configure + activate), configure (standby
 for a runtime swap) or false.
 """
+
 from __future__ import annotations
 
 import re
@@ -19,19 +20,17 @@ import sys
 from collections import deque
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from sensor_msgs.msg import JointState
-
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
-
-from rrc_description.drive_params import load_drives
-from rrc_ros.ros_qos import COMMAND_QOS, STATE_QOS
-from rrc_ros.ros_main import run_node, spin
-from rrc_ros.messages import MessageError, joint_state, joint_vector, to_ns
-from rrc_ros.ros_parameters import NodeParameters, Param
+from sensor_msgs.msg import JointState
 
 from rrc_control.case import model_drives, payload_of
 from rrc_control.gains import ControllerGains, GainError
 from rrc_control.schemes import SCHEMES, scheme
+from rrc_description.drive_params import load_drives
+from rrc_ros.messages import MessageError, joint_state, joint_vector, to_ns
+from rrc_ros.ros_main import run_node, spin
+from rrc_ros.ros_parameters import NodeParameters, Param
+from rrc_ros.ros_qos import COMMAND_QOS, STATE_QOS
 
 from .control_laws import MotionController
 
@@ -39,45 +38,119 @@ NS = 1_000_000_000
 
 
 def _gains(values: dict) -> ControllerGains:
-    return ControllerGains(kp=values["kp"], kd=values["kd"], hc_s=values["hc_s"],
-                           use_acceleration=values["use_acceleration"], use_velocity=values["use_velocity"])
+    return ControllerGains(
+        kp=values["kp"],
+        kd=values["kd"],
+        hc_s=values["hc_s"],
+        use_acceleration=values["use_acceleration"],
+        use_velocity=values["use_velocity"],
+    )
 
 
 def _gains_check(name: str):
     """The law's own validation (ControllerGains.validate), reported against `name` when its
     message is about it (use_acceleration: the feed-forward rule)."""
+
     def check(value, values: dict) -> None:
         if values["scheme"] not in SCHEMES:
             return  # refused as scheme (its choices)
         try:
             _gains(values).validate(scheme(values["scheme"]).law)
         except GainError as exc:
-            if re.search(rf"\b{name}\b", str(exc)) or (name == "use_acceleration" and "q_d'" in str(exc)):
+            if re.search(rf"\b{name}\b", str(exc)) or (
+                name == "use_acceleration" and "q_d'" in str(exc)
+            ):
                 raise
+
     return check
 
 
 # Read at configure, so settable while unconfigured or inactive (and checked then); takes effect
 # at the next configure.
 PARAMETERS = (
-    Param("scheme", "ect", "control scheme (rrc_control.schemes): pd (Eq. 3.1), ect (Eq. 3.57), ctcmf or ctdmf (Eq. 2.2 "
-          "into the analog or the 1 kHz model-following loop)", choices=tuple(SCHEMES), read_only=False),
-    Param("kp", 200.0, "proportional gain (PD: s^-1; CT, ECT: s^-2)", "1/s or 1/s^2", low=0.0, low_open=True,
-          read_only=False, check=_gains_check("kp")),
-    Param("kd", 20.0, "derivative gain (CT, ECT; unused by PD)", "1/s", low=0.0, read_only=False, check=_gains_check("kd"),
-          constraint="> 0 for ct and ect"),
-    Param("hc_s", 0.025, "control period 1/hc", "s", low=0.0, low_open=True, read_only=False, check=_gains_check("hc_s")),
-    Param("use_acceleration", True, "feed q_d'' forward (Ch. 4.3.4)", read_only=False, check=_gains_check("use_acceleration"),
-          constraint="false when use_velocity is false"),
+    Param(
+        "scheme",
+        "ect",
+        "control scheme (rrc_control.schemes): pd (Eq. 3.1), ect (Eq. 3.57), ctcmf or ctdmf (Eq. "
+        "2.2 "
+        "into the analog or the 1 kHz model-following loop)",
+        choices=tuple(SCHEMES),
+        read_only=False,
+    ),
+    Param(
+        "kp",
+        200.0,
+        "proportional gain (PD: s^-1; CT, ECT: s^-2)",
+        "1/s or 1/s^2",
+        low=0.0,
+        low_open=True,
+        read_only=False,
+        check=_gains_check("kp"),
+    ),
+    Param(
+        "kd",
+        20.0,
+        "derivative gain (CT, ECT; unused by PD)",
+        "1/s",
+        low=0.0,
+        read_only=False,
+        check=_gains_check("kd"),
+        constraint="> 0 for ct and ect",
+    ),
+    Param(
+        "hc_s",
+        0.025,
+        "control period 1/hc",
+        "s",
+        low=0.0,
+        low_open=True,
+        read_only=False,
+        check=_gains_check("hc_s"),
+    ),
+    Param(
+        "use_acceleration",
+        True,
+        "feed q_d'' forward (Ch. 4.3.4)",
+        read_only=False,
+        check=_gains_check("use_acceleration"),
+        constraint="false when use_velocity is false",
+    ),
     Param("use_velocity", True, "feed q_d' forward (Ch. 4.3.4)", read_only=False),
-    Param("payload_estimate_scale", 0.0, "the controller's model of the payload: the 12.2 kg beam's mass and inertia x this "
-          "(0: none)", low=0.0, read_only=False),
-    Param("model_kc_scale", [1.0] * 7, "the controller's model of each torque loop's Kc, x the drive file's", low=0.0,
-          low_open=True, length=7, read_only=False),
-    Param("model_coulomb_nm", [0.0] * 7, "the controller's model of each gear output's Coulomb friction (ECT feeds it "
-          "forward; 0: none)", "N m", low=0.0, length=7, read_only=False),
-    Param("autostart", "false", "true (configure + activate), configure (standby) or false", dynamic_typing=True,
-          choices=("true", "false", "configure"), deferrable=False),
+    Param(
+        "payload_estimate_scale",
+        0.0,
+        "the controller's model of the payload: the 12.2 kg beam's mass and inertia x this "
+        "(0: none)",
+        low=0.0,
+        read_only=False,
+    ),
+    Param(
+        "model_kc_scale",
+        [1.0] * 7,
+        "the controller's model of each torque loop's Kc, x the drive file's",
+        low=0.0,
+        low_open=True,
+        length=7,
+        read_only=False,
+    ),
+    Param(
+        "model_coulomb_nm",
+        [0.0] * 7,
+        "the controller's model of each gear output's Coulomb friction (ECT feeds it "
+        "forward; 0: none)",
+        "N m",
+        low=0.0,
+        length=7,
+        read_only=False,
+    ),
+    Param(
+        "autostart",
+        "false",
+        "true (configure + activate), configure (standby) or false",
+        dynamic_typing=True,
+        choices=("true", "false", "configure"),
+        deferrable=False,
+    ),
 )
 
 
@@ -93,7 +166,9 @@ class CtControllerNode(LifecycleNode):
         self.states: dict[int, JointState] = {}
         self.desired: dict[int, JointState] = {}
         self.pub = self.desired_sub = None
-        self.last_answered = -1  # stamp (ns) of the last command sent: a re-sent state is not answered twice
+        self.last_answered = (
+            -1
+        )  # stamp (ns) of the last command sent: a re-sent state is not answered twice
         self.last_msg = None
         self.recent_desired: deque = deque(maxlen=2)  # (stamp ns, q_d rad) heard while inactive
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS)
@@ -109,21 +184,35 @@ class CtControllerNode(LifecycleNode):
             if g("scheme") not in SCHEMES:  # the table's refusal names it
                 raise ValueError(self.params.refusals()[0])
             law = SCHEMES[g("scheme")].law
-            gains = ControllerGains(kp=float(g("kp")), kd=float(g("kd")), hc_s=float(g("hc_s")),
-                                    use_acceleration=bool(g("use_acceleration")), use_velocity=bool(g("use_velocity")))
+            gains = ControllerGains(
+                kp=float(g("kp")),
+                kd=float(g("kd")),
+                hc_s=float(g("hc_s")),
+                use_acceleration=bool(g("use_acceleration")),
+                use_velocity=bool(g("use_velocity")),
+            )
             gains.validate(law)  # the law's own checks first, then the rest of the table
             refused = self.params.refusals()
             if refused:
                 raise ValueError(refused[0])
-            self.controller = MotionController(law, gains, model_drives(load_drives(), g("model_kc_scale")),
-                                               payload_of(float(g("payload_estimate_scale"))), g("model_coulomb_nm"))
+            self.controller = MotionController(
+                law,
+                gains,
+                model_drives(load_drives(), g("model_kc_scale")),
+                payload_of(float(g("payload_estimate_scale"))),
+                g("model_coulomb_nm"),
+            )
         except (GainError, ValueError) as exc:
             self.get_logger().error(f"configure refused: {exc}")
             self._report(DiagnosticStatus.ERROR, f"configure refused: {exc}")
             return TransitionCallbackReturn.FAILURE
         topic = scheme(g("scheme")).law_topic
-        self.pub = self.create_publisher(JointState, topic, COMMAND_QOS)  # liveliness: the plant tells dead from slow
-        self.desired_sub = self.create_subscription(JointState, "/desired_joint_states", self._on_desired, STATE_QOS)
+        self.pub = self.create_publisher(
+            JointState, topic, COMMAND_QOS
+        )  # liveliness: the plant tells dead from slow
+        self.desired_sub = self.create_subscription(
+            JointState, "/desired_joint_states", self._on_desired, STATE_QOS
+        )
         self.period_ns = int(round(gains.hc_s * NS))
         return TransitionCallbackReturn.SUCCESS
 
@@ -150,7 +239,9 @@ class CtControllerNode(LifecycleNode):
         self.states.clear()
         self.desired.clear()
         # the 1 kHz state only while active: a standby controller costs the host nothing
-        self.state_sub = self.create_subscription(JointState, "/joint_states", self._on_state, STATE_QOS)
+        self.state_sub = self.create_subscription(
+            JointState, "/joint_states", self._on_state, STATE_QOS
+        )
         return super().on_activate(state)
 
     def on_deactivate(self, state: State) -> TransitionCallbackReturn:
@@ -198,18 +289,23 @@ class CtControllerNode(LifecycleNode):
             self._seed(stamp, q_d)
         out = self.controller.update(q_d, q, qd)
         t_s = stamp / NS
-        msg = joint_state(t_s, velocity=out) if self.controller.output == "velocity" else joint_state(t_s, effort=out)
+        msg = (
+            joint_state(t_s, velocity=out)
+            if self.controller.output == "velocity"
+            else joint_state(t_s, effort=out)
+        )
         self.pub.publish(msg)
         self.last_answered, self.last_msg = stamp, msg
         for old in [s for s in self.states if s < stamp]:
             self.states.pop(old)
 
-
     def _seed(self, stamp: int, q_d) -> None:
         how = self.controller.hand_over(stamp, q_d, self.recent_desired)
         self.seeded = True
         self.recent_desired.clear()
-        self.get_logger().info(f"active at t={stamp / NS:.3f} s, backward differences seeded {how}")
+        self.get_logger().info(
+            f"active at t={stamp / NS:.3f} s, backward differences seeded {how}"
+        )
 
 
 def _serve(node: CtControllerNode) -> int:
@@ -219,7 +315,9 @@ def _serve(node: CtControllerNode) -> int:
         return 2
     if autostart != "false":
         if node.trigger_configure() != TransitionCallbackReturn.SUCCESS and autostart == "true":
-            return 1  # a standby (configure) that failed stays up unconfigured: a swap to it is refused with the reason
+            # a standby (configure) that failed stays up unconfigured: a swap to it is refused with
+            # the reason
+            return 1
         if autostart == "true":
             node.trigger_activate()
     spin(node)  # ros_main.spin: the process's executor, no automatic gc inside the loop
@@ -228,6 +326,7 @@ def _serve(node: CtControllerNode) -> int:
 
 def main(argv=None) -> int:
     return run_node(CtControllerNode, _serve, argv)
+
 
 if __name__ == "__main__":
     sys.exit(main())

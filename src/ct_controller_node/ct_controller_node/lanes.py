@@ -10,6 +10,7 @@ controller's `update` bit for bit (tests/test_lanes.py, through the closed loop)
 a new law. `write_back(row)` leaves a lane's controller as its own update would have.
 Rows are the active lanes; `drop` removes rows as lanes leave.
 """
+
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -19,7 +20,12 @@ import pinocchio as pin
 
 from rrc_description.robot_model import symmetric_from_upper
 
-from .control_laws import MotionController, friction_feed_forward, model_based_command, servo_acceleration
+from .control_laws import (
+    MotionController,
+    friction_feed_forward,
+    model_based_command,
+    servo_acceleration,
+)
 
 __all__ = ["ControllerLanes"]
 
@@ -27,7 +33,8 @@ __all__ = ["ControllerLanes"]
 class ControllerLanes:
     """State per row: q_d[n-1] (rad) and q_d'[n-1] (rad/s) of each lane's backward difference.
     Input per instant: q_d, q (rad) and q' (rad/s), one row per lane. Output: each lane's command
-    in its law's unit (w_c rad/s, Td or Tc N m); `last_inertia_diag` (kg m^2) as the controllers'."""
+    in its law's unit (w_c rad/s, Td or Tc N m); `last_inertia_diag` (kg m^2) as the controllers'.
+    """
 
     def __init__(self, controllers: Sequence[MotionController]):
         self.controllers = list(controllers)
@@ -48,7 +55,12 @@ class ControllerLanes:
             "scale": np.array([c._scale for c in self.controllers]),
             "motor_inertia": np.array([c._motor_inertia for c in self.controllers]),
             "motor_damping": np.array([c._motor_damping for c in self.controllers]),
-            "friction_ff": np.array([np.zeros(7) if c._friction_ff is None else c._friction_ff for c in self.controllers]),
+            "friction_ff": np.array(
+                [
+                    np.zeros(7) if c._friction_ff is None else c._friction_ff
+                    for c in self.controllers
+                ]
+            ),
             "has_ff": np.array([c._friction_ff is not None for c in self.controllers]),
             "inertia_diag": np.full((len(self.controllers), 7), np.nan),
         }
@@ -57,7 +69,7 @@ class ControllerLanes:
     def update(self, q_d: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """One control instant of every active lane (rows as in `drop`)."""
         rows = self._rows
-        vel_d = (q_d - rows["q_prev"]) / rows["hc"]                 # BackwardDifference.update
+        vel_d = (q_d - rows["q_prev"]) / rows["hc"]  # BackwardDifference.update
         acc_d = (vel_d - rows["v_prev"]) / rows["hc"]
         rows["q_prev"], rows["v_prev"] = q_d.copy(), vel_d
         out = np.empty_like(q_d)
@@ -65,18 +77,33 @@ class ControllerLanes:
         for law in set(laws):
             r = np.array([i for i, x in enumerate(laws) if x == law])
             if law == "pd":
-                out[r] = rows["kp"][r] * (q_d[r] - q[r])                           # Eq. 3.1
+                out[r] = rows["kp"][r] * (q_d[r] - q[r])  # Eq. 3.1
                 continue
             acc = np.where(rows["use_acc"][r, None], acc_d[r], 0.0)
             vel = np.where(rows["use_vel"][r, None], vel_d[r], 0.0)
             v = servo_acceleration(acc, vel, q_d[r], q[r], qd[r], rows["kp"][r], rows["kd"][r])
             models = [self.controllers[self._lanes[i]] for i in r]
-            m_hat = symmetric_from_upper(np.array([pin.crba(c.model, c.data, qi) for c, qi in zip(models, q[r])]))
+            m_hat = symmetric_from_upper(
+                np.array([pin.crba(c.model, c.data, qi) for c, qi in zip(models, q[r])])
+            )
             rows["inertia_diag"][r] = np.diagonal(m_hat, axis1=-2, axis2=-1)
-            nle = np.array([pin.nonLinearEffects(c.model, c.data, qi, vi) for c, qi, vi in zip(models, q[r], qd[r])])
+            nle = np.array(
+                [
+                    pin.nonLinearEffects(c.model, c.data, qi, vi)
+                    for c, qi, vi in zip(models, q[r], qd[r])
+                ]
+            )
             q_hat = nle + rows["bl"][r] * qd[r]
-            out[r] = model_based_command(law, m_hat, v, q_hat, rows["scale"][r], rows["motor_inertia"][r],
-                                         rows["motor_damping"][r], qd[r])
+            out[r] = model_based_command(
+                law,
+                m_hat,
+                v,
+                q_hat,
+                rows["scale"][r],
+                rows["motor_inertia"][r],
+                rows["motor_damping"][r],
+                qd[r],
+            )
             ff = r[rows["has_ff"][r]] if law == "ect" else r[:0]
             if ff.size:  # as MotionController.update: only lanes whose model carries friction
                 out[ff] = out[ff] + friction_feed_forward(rows["friction_ff"][ff], vel_d[ff])
@@ -84,13 +111,17 @@ class ControllerLanes:
 
     @property
     def inertia_diag(self) -> np.ndarray:
-        """diag M^(q) (kg m^2) of every row's last update, as MotionController.last_inertia_diag."""
+        """diag M^(q) (kg m^2) of every row's last update, as
+        MotionController.last_inertia_diag."""
         return self._rows["inertia_diag"].copy()
 
     def write_back(self, row: int) -> MotionController:
         """The row's controller with the lanes' state (its differences, last inertia diagonal)."""
         c = self.controllers[self._lanes[row]]
-        c.diff._q_prev, c.diff._v_prev = self._rows["q_prev"][row].copy(), self._rows["v_prev"][row].copy()
+        c.diff._q_prev, c.diff._v_prev = (
+            self._rows["q_prev"][row].copy(),
+            self._rows["v_prev"][row].copy(),
+        )
         if not np.isnan(self._rows["inertia_diag"][row]).any():
             c.last_inertia_diag = self._rows["inertia_diag"][row].copy()
         return c

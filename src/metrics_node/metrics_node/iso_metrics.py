@@ -4,6 +4,7 @@ Inputs are plain arrays in SI (m, rotation matrices); results are in the thesis'
 (mm and 10^-3 rad) under the keys used everywhere: CO_mm, Linf_T_mm, L2_T_mm, Linf_O_mrad,
 L2_O_mrad.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -24,17 +25,24 @@ def rotation_angle(r: np.ndarray) -> np.ndarray:
     where acos((trace - 1)/2) loses half the digits.
     """
     r = np.asarray(r, dtype=float)
-    skew = np.stack([r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]], axis=-1)
-    sin2 = np.linalg.norm(skew, axis=-1)        # 2 sin(angle)
+    skew = np.stack(
+        [r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]],
+        axis=-1,
+    )
+    sin2 = np.linalg.norm(skew, axis=-1)  # 2 sin(angle)
     cos2 = np.trace(r, axis1=-2, axis2=-1) - 1.0  # 2 cos(angle)
     return np.arctan2(sin2, cos2)
 
 
 def quaternion_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
     """Rotation matrix of a unit quaternion (as geometry_msgs carries orientations)."""
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def orientation_error(r_cmd: np.ndarray, r_act: np.ndarray) -> np.ndarray:
@@ -44,7 +52,8 @@ def orientation_error(r_cmd: np.ndarray, r_act: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class PathSamples:
-    """Commanded and actual tool positions p (n, 3) m and rotations R (n, 3, 3) at the same instants."""
+    """Commanded and actual tool positions p (n, 3) m and rotations R (n, 3, 3) at the same
+    instants."""
 
     p_cmd: np.ndarray
     p_act: np.ndarray
@@ -55,10 +64,14 @@ class PathSamples:
         n = len(self.p_cmd)
         for name in ("p_cmd", "p_act"):
             if getattr(self, name).shape != (n, 3):
-                raise MetricsError(f"{name} must have shape ({n}, 3), got {getattr(self, name).shape}")
+                raise MetricsError(
+                    f"{name} must have shape ({n}, 3), got {getattr(self, name).shape}"
+                )
         for name in ("r_cmd", "r_act"):
             if getattr(self, name).shape != (n, 3, 3):
-                raise MetricsError(f"{name} must have shape ({n}, 3, 3), got {getattr(self, name).shape}")
+                raise MetricsError(
+                    f"{name} must have shape ({n}, 3, 3), got {getattr(self, name).shape}"
+                )
         for name in ("p_cmd", "p_act", "r_cmd", "r_act"):
             if not np.all(np.isfinite(getattr(self, name))):
                 raise MetricsError(f"{name} holds NaN or Inf")
@@ -83,7 +96,9 @@ def circle_metrics(repetitions: list[PathSamples]) -> dict[str, float]:
     for k, rep in enumerate(repetitions):
         rep.check()
         if len(rep.p_cmd) != m:
-            raise MetricsError(f"repetition {k + 1} has {len(rep.p_cmd)} points, repetition 1 has {m}")
+            raise MetricsError(
+                f"repetition {k + 1} has {len(rep.p_cmd)} points, repetition 1 has {m}"
+            )
     c = repetitions[0].p_cmd
     x_bar = np.mean([rep.p_act for rep in repetitions], axis=0)
     dev = np.linalg.norm(c - x_bar, axis=1)
@@ -103,8 +118,15 @@ def iso_metrics(corner: PathSamples, repetitions: list[PathSamples]) -> dict[str
     return {k: out[k] for k in KEYS}
 
 
-def score_path(p_cmd: np.ndarray, p_act: np.ndarray, r_cmd: np.ndarray, r_act: np.ndarray,
-               segments: dict, circle_points: int, repetitions: int) -> dict[str, float]:
+def score_path(
+    p_cmd: np.ndarray,
+    p_act: np.ndarray,
+    r_cmd: np.ndarray,
+    r_act: np.ndarray,
+    segments: dict,
+    circle_points: int,
+    repetitions: int,
+) -> dict[str, float]:
     """The five measures of a whole ISO run sampled at the command instants (index k = t/hc).
 
     `segments` maps edge1/corner/circle to [start, stop) sample ranges (trajectory_node's
@@ -117,6 +139,13 @@ def score_path(p_cmd: np.ndarray, p_act: np.ndarray, r_cmd: np.ndarray, r_act: n
     if len(p_act) < need:
         raise MetricsError(f"run has {len(p_act)} samples, the path needs {need}")
     corner = PathSamples(p_cmd[k0:k1], p_act[k0:k1], r_cmd[k0:k1], r_act[k0:k1])
-    reps = [PathSamples(*(a[c0 + i * circle_points:c0 + (i + 1) * circle_points] for a in (p_cmd, p_act, r_cmd, r_act)))
-            for i in range(repetitions)]
+    reps = [
+        PathSamples(
+            *(
+                a[c0 + i * circle_points : c0 + (i + 1) * circle_points]
+                for a in (p_cmd, p_act, r_cmd, r_act)
+            )
+        )
+        for i in range(repetitions)
+    ]
     return iso_metrics(corner, reps)

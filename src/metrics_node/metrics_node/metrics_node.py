@@ -5,6 +5,7 @@ Takes the latched /run_info (segments, circle points, repetitions), /desired_pos
 measures on /diagnostics (name metrics_node, message "done"), writes them to json_path if set,
 and exits.
 """
+
 from __future__ import annotations
 
 import json
@@ -12,23 +13,24 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
-from std_msgs.msg import String
-
-import rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
 
-from rrc_ros.ros_qos import LATCHED_QOS
+from rrc_ros.messages import to_ns
 from rrc_ros.ros_main import make_executor, run_node
 from rrc_ros.ros_parameters import NodeParameters, Param
-from rrc_ros.messages import to_ns
+from rrc_ros.ros_qos import LATCHED_QOS
 
 from .iso_metrics import MetricsError, quaternion_matrix, score_path
 
-POSE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)  # a deep queue: nothing is dropped while scoring
+POSE_QOS = QoSProfile(
+    depth=1000, reliability=ReliabilityPolicy.RELIABLE
+)  # a deep queue: nothing is dropped while scoring
 NS = 1_000_000_000
 
 
@@ -38,8 +40,13 @@ def _writable(value: str, _) -> None:
 
 
 PARAMETERS = (
-    Param("json_path", "", "file the five measures are written to (empty: none)", check=_writable,
-          constraint="empty or a file in an existing directory"),
+    Param(
+        "json_path",
+        "",
+        "file the five measures are written to (empty: none)",
+        check=_writable,
+        constraint="empty or a file in an existing directory",
+    ),
 )
 
 
@@ -57,10 +64,18 @@ class MetricsNode(Node):
         self.act: dict[int, PoseStamped] = {}
         self.result: dict | None = None
         self.pairs = 0
-        self.pub = self.create_publisher(DiagnosticArray, "/diagnostics", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        self.pub = self.create_publisher(
+            DiagnosticArray,
+            "/diagnostics",
+            QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
+        )
         self.create_subscription(String, "/run_info", self._on_info, LATCHED_QOS)
-        self.create_subscription(PoseStamped, "/desired_pose", lambda m: self._on_pose(self.cmd, m), POSE_QOS)
-        self.create_subscription(PoseStamped, "/tool_pose", lambda m: self._on_pose(self.act, m), POSE_QOS)
+        self.create_subscription(
+            PoseStamped, "/desired_pose", lambda m: self._on_pose(self.cmd, m), POSE_QOS
+        )
+        self.create_subscription(
+            PoseStamped, "/tool_pose", lambda m: self._on_pose(self.act, m), POSE_QOS
+        )
 
     def _on_info(self, msg: String) -> None:
         self.info = yaml.safe_load(msg.data)
@@ -85,9 +100,15 @@ class MetricsNode(Node):
         cmd = [pose_arrays(self.cmd[s]) for s in stamps]
         act = [pose_arrays(self.act[s]) for s in stamps]
         try:
-            self.result = score_path(np.array([c[0] for c in cmd]), np.array([a[0] for a in act]),
-                                     np.array([c[1] for c in cmd]), np.array([a[1] for a in act]),
-                                     self.info["segments"], self.info["circle_points"], self.info["repetitions"])
+            self.result = score_path(
+                np.array([c[0] for c in cmd]),
+                np.array([a[0] for a in act]),
+                np.array([c[1] for c in cmd]),
+                np.array([a[1] for a in act]),
+                self.info["segments"],
+                self.info["circle_points"],
+                self.info["repetitions"],
+            )
         except MetricsError as exc:
             self.get_logger().error(f"cannot score the run: {exc}")
             self.result = {}
@@ -100,7 +121,9 @@ class MetricsNode(Node):
         if self.json_path:
             with open(self.json_path, "w") as f:
                 json.dump(self.result, f, indent=2)
-        self.get_logger().info("ISO metrics: " + ", ".join(f"{k} {v:.4f}" for k, v in self.result.items()))
+        self.get_logger().info(
+            "ISO metrics: " + ", ".join(f"{k} {v:.4f}" for k, v in self.result.items())
+        )
 
 
 def _score(node: MetricsNode) -> int:
@@ -113,6 +136,7 @@ def _score(node: MetricsNode) -> int:
 
 def main(argv=None) -> int:
     return run_node(MetricsNode, _score, argv)
+
 
 if __name__ == "__main__":
     sys.exit(main())

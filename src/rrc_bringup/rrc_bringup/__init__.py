@@ -1,1 +1,2 @@
-"""The rrcsim command: model checks, Chapter 3 analysis, benchmarks, headless runs and graph bring-up."""
+"""The rrcsim command: model checks, Chapter 3 analysis, benchmarks, headless runs and graph
+bring-up."""

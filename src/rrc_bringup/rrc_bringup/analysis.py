@@ -1,5 +1,6 @@
 """`rrcsim analyze --out DIR`: the Chapter 3 analysis plots (and Figs. 4.8, 4.17) as PNG files,
 with an index.md. Built with python-control from ``torque_loop_node`` transfer functions."""
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -12,11 +13,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from rrc_description.drive_params import DriveSet, load_drives  # noqa: E402
-from rrc_description.inertia_range import RATED_PAYLOAD_FACTOR, inertia_envelope  # noqa: E402
 from rrc_control import drive_tf  # noqa: E402
 from rrc_control.disturbance import discrete_disturbance_step, simulate_discrete_loop  # noqa: E402
 from rrc_control.model_following import continuous_design, robustness_M  # noqa: E402
+from rrc_description.drive_params import DriveSet, load_drives  # noqa: E402
+from rrc_description.inertia_range import RATED_PAYLOAD_FACTOR, inertia_envelope  # noqa: E402
 
 from .model_facts import disturbance_inertias  # noqa: E402
 from .single_joint import StabilityMap, stability_map  # noqa: E402
@@ -24,7 +25,11 @@ from .single_joint import StabilityMap, stability_map  # noqa: E402
 
 def _cases(env, j: int) -> list[tuple[str, float]]:
     if j == 6:  # joint 7: Jl does not vary with pose; vary the payload (Fig. 3.11)
-        return [("no payload", env.minimum[6]), ("median payload (thesis beam)", env.median[6]), (f"rated payload ({RATED_PAYLOAD_FACTOR:g}x beam)", env.maximum[6])]
+        return [
+            ("no payload", env.minimum[6]),
+            ("median payload (thesis beam)", env.median[6]),
+            (f"rated payload ({RATED_PAYLOAD_FACTOR:g}x beam)", env.maximum[6]),
+        ]
     return [("min Jl", env.minimum[j]), ("median Jl", env.median[j]), ("max Jl", env.maximum[j])]
 
 
@@ -58,17 +63,32 @@ def figures(drives: DriveSet, smap: StabilityMap | None = None) -> dict[str, tup
             for j in range(7):
                 ax.semilogx(smap.jl[:, j], smap.radius[scheme][:, j], ".-", label=drives[j].name)
             ax.axhline(1.0, color="r", lw=1, label="unstable above")
-            ax.set_xlabel("link inertia Jl (kg m$^2$), unloaded min to rated-payload max per joint")
+            ax.set_xlabel(
+                "link inertia Jl (kg m$^2$), unloaded min to rated-payload max per joint"
+            )
             ax.set_ylabel("spectral radius per control period")
             ax.grid(True, which="both", alpha=0.3)
             ax.legend(fontsize=7, ncol=2)
+
         return draw
 
     def dmf_models(ax):
         d = smap.disturbance
         for j in range(7):
-            line, = ax.loglog(smap.disturbance_jl[:, j], np.abs(d.sampled[:, j]), "o-", ms=3, label=f"{drives[j].name} sampled plant")
-            ax.loglog(smap.disturbance_jl[:, j], np.abs(d.design[:, j]), "x--", color=line.get_color(), ms=4)
+            (line,) = ax.loglog(
+                smap.disturbance_jl[:, j],
+                np.abs(d.sampled[:, j]),
+                "o-",
+                ms=3,
+                label=f"{drives[j].name} sampled plant",
+            )
+            ax.loglog(
+                smap.disturbance_jl[:, j],
+                np.abs(d.design[:, j]),
+                "x--",
+                color=line.get_color(),
+                ms=4,
+            )
         ax.plot([], [], "kx--", label="design model (Tustin), same colour")
         ax.set_xlabel("link inertia Jl (kg m$^2$)")
         ax.set_ylabel(f"|Ts| {d.horizon_s:g} s after a unit disturbance (N m)")
@@ -77,11 +97,19 @@ def figures(drives: DriveSet, smap: StabilityMap | None = None) -> dict[str, tup
 
     def root_locus(ax):
         jls = np.geomspace(env.minimum[0] / 10, env.maximum[0] * 100, 400)
-        roots = np.array([np.sort_complex(np.roots(drive_tf.drive_denominator(d1, jl))) for jl in jls])
+        roots = np.array(
+            [np.sort_complex(np.roots(drive_tf.drive_denominator(d1, jl))) for jl in jls]
+        )
         for k in range(roots.shape[1]):
             ax.plot(roots[:, k].real, roots[:, k].imag, ".", ms=2)
         lim = drive_tf.drive_pole_limit(d1)
-        ax.plot(lim.real, lim.imag, "kx", ms=10, label=f"Eq. 3.12 limit {lim[0].real:.1f} +/- j{abs(lim[0].imag):.1f}")
+        ax.plot(
+            lim.real,
+            lim.imag,
+            "kx",
+            ms=10,
+            label=f"Eq. 3.12 limit {lim[0].real:.1f} +/- j{abs(lim[0].imag):.1f}",
+        )
         ax.set_xlim(-80, 5)
         ax.set_xlabel("Re (rad/s)")
         ax.set_ylabel("Im (rad/s)")
@@ -99,6 +127,7 @@ def figures(drives: DriveSet, smap: StabilityMap | None = None) -> dict[str, tup
             d = drives[j]
             cases = _cases(env, j)[1:2] if single else _cases(env, j)
             _step_plot(ax, [(_label(n, jl), _rrc_tf(d, jl)) for n, jl in cases], 0.06)
+
         return draw
 
     def bode(j):
@@ -106,12 +135,17 @@ def figures(drives: DriveSet, smap: StabilityMap | None = None) -> dict[str, tup
             w = np.geomspace(1, 1e4, 800)
             for n, jl in _cases(env, j):
                 loop = drive_tf.rrc_loop(drives[j], jl)
-                ax.semilogx(w, 20 * np.log10(np.abs(drive_tf.frequency_response(loop.num, loop.den, w))), label=_label(n, jl))
+                ax.semilogx(
+                    w,
+                    20 * np.log10(np.abs(drive_tf.frequency_response(loop.num, loop.den, w))),
+                    label=_label(n, jl),
+                )
             ax.axhline(-3, color="k", lw=0.5, ls="--")
             ax.set_xlabel("frequency (rad/s)")
             ax.set_ylabel("|Ts/Tc| (dB)")
             ax.grid(True, which="both", alpha=0.3)
             ax.legend(fontsize=8)
+
         return draw
 
     def inv_m(j):
@@ -125,6 +159,7 @@ def figures(drives: DriveSet, smap: StabilityMap | None = None) -> dict[str, tup
             ax.set_ylabel("magnitude")
             ax.grid(True, which="both", alpha=0.3)
             ax.legend(fontsize=8)
+
         return draw
 
     def cmf_step(j):
@@ -136,8 +171,11 @@ def figures(drives: DriveSet, smap: StabilityMap | None = None) -> dict[str, tup
                 loop = drive_tf.rrc_loop(d, jl)
                 num, den = design.closed_loop(loop.num, loop.den)
                 systems.append((_label(n, jl), control.tf(num, den)))
-            systems.append(("model wn = 400, zeta = 1", control.tf(design.model_num, design.model_den)))
+            systems.append(
+                ("model wn = 400, zeta = 1", control.tf(design.model_num, design.model_den))
+            )
             _step_plot(ax, systems, 0.03)
+
         return draw
 
     def dmf_step(j):
@@ -149,6 +187,7 @@ def figures(drives: DriveSet, smap: StabilityMap | None = None) -> dict[str, tup
             ax.set_ylabel("Ts (N m) per N m step of Td")
             ax.grid(True, alpha=0.3)
             ax.legend(fontsize=8)
+
         return draw
 
     def disturbance(case, joints):
@@ -156,32 +195,87 @@ def figures(drives: DriveSet, smap: StabilityMap | None = None) -> dict[str, tup
             jl = disturbance_inertias(env)[case]
             for j in joints:
                 t, ts = discrete_disturbance_step(drives[j], float(jl[j]), duration_s=0.3)
-                ax.plot(t * 1e3, ts, label=f"{drives[j].name}: Jl = {jl[j]:.4g} kg m$^2$, final {ts[-1]:.3f} N m")
+                ax.plot(
+                    t * 1e3,
+                    ts,
+                    label=f"{drives[j].name}: Jl = {jl[j]:.4g} kg m$^2$, final {ts[-1]:.3f} N m",
+                )
             ax.set_xlabel("time (ms)")
             ax.set_ylabel("Ts (N m) per N m of disturbance")
             ax.grid(True, alpha=0.3)
             ax.legend(fontsize=8)
+
         return draw
 
-    maps = {f"stability_map_{s}.png": (f"Stability map, {s.upper()}: each joint alone, sampled closed loop over its Jl range", stability(s))
-            for s in smap.radius}
-    maps["stability_map_dmf_disturbance.png"] = ("1 kHz loop: Fig. 4.8 disturbance gain, design model against sampled plant", dmf_models)
+    maps = {
+        f"stability_map_{s}.png": (
+            f"Stability map, {s.upper()}: each joint alone, sampled closed loop over its Jl range",
+            stability(s),
+        )
+        for s in smap.radius
+    }
+    maps["stability_map_dmf_disturbance.png"] = (
+        "1 kHz loop: Fig. 4.8 disturbance gain, design model against sampled plant",
+        dmf_models,
+    )
     return maps | {
         "fig_3_06_root_locus.png": ("Fig. 3.6: drive poles of joint 1 as Jl varies", root_locus),
-        "fig_3_07_open_loop_step.png": ("Fig. 3.7: open-loop drive step response, joint 1", open_loop_step),
-        "fig_3_09_rrc_step_joint1.png": ("Fig. 3.9: RRC torque loop step response, joint 1", rrc_step(0, single=True)),
-        "fig_3_10_rrc_step_joint1_inertias.png": ("Fig. 3.10: RRC torque loop step, joint 1, min/median/max Jl", rrc_step(0)),
-        "fig_3_11_rrc_step_joint7_payloads.png": ("Fig. 3.11: RRC torque loop step, joint 7, no/median/rated payload", rrc_step(6)),
-        "fig_3_15_bode_joint1.png": ("Fig. 3.15: Bode magnitude of the RRC torque loop, joint 1", bode(0)),
-        "fig_3_16_bode_joint7.png": ("Fig. 3.16: Bode magnitude of the RRC torque loop, joint 7", bode(6)),
-        "fig_3_18_inv_M_joint1.png": ("Fig. 3.18: small-gain test 1/|M|, CTCMF, joint 1", inv_m(0)),
-        "fig_3_19_inv_M_joint7.png": ("Fig. 3.19: small-gain test 1/|M|, CTCMF, joint 7", inv_m(6)),
-        "fig_3_20_cmf_step_joint1.png": ("Fig. 3.20: continuous model-following step, joint 1", cmf_step(0)),
-        "fig_3_21_cmf_step_joint7.png": ("Fig. 3.21: continuous model-following step, joint 7", cmf_step(6)),
-        "fig_3_22_dmf_step_joint1.png": ("Fig. 3.22: discrete model-following step, joint 1", dmf_step(0)),
-        "fig_3_23_dmf_step_joint7.png": ("Fig. 3.23: discrete model-following step, joint 7", dmf_step(6)),
-        "fig_4_08_dmf_disturbance_unloaded.png": ("Fig. 4.8: discrete loop, unit disturbance step, joints 1, 6, 7 unloaded", disturbance("unloaded", (0, 5, 6))),
-        "fig_4_17_dmf_disturbance_payload.png": ("Fig. 4.17: discrete loop, unit disturbance step, joints 6, 7 with payload", disturbance("payload", (5, 6))),
+        "fig_3_07_open_loop_step.png": (
+            "Fig. 3.7: open-loop drive step response, joint 1",
+            open_loop_step,
+        ),
+        "fig_3_09_rrc_step_joint1.png": (
+            "Fig. 3.9: RRC torque loop step response, joint 1",
+            rrc_step(0, single=True),
+        ),
+        "fig_3_10_rrc_step_joint1_inertias.png": (
+            "Fig. 3.10: RRC torque loop step, joint 1, min/median/max Jl",
+            rrc_step(0),
+        ),
+        "fig_3_11_rrc_step_joint7_payloads.png": (
+            "Fig. 3.11: RRC torque loop step, joint 7, no/median/rated payload",
+            rrc_step(6),
+        ),
+        "fig_3_15_bode_joint1.png": (
+            "Fig. 3.15: Bode magnitude of the RRC torque loop, joint 1",
+            bode(0),
+        ),
+        "fig_3_16_bode_joint7.png": (
+            "Fig. 3.16: Bode magnitude of the RRC torque loop, joint 7",
+            bode(6),
+        ),
+        "fig_3_18_inv_M_joint1.png": (
+            "Fig. 3.18: small-gain test 1/|M|, CTCMF, joint 1",
+            inv_m(0),
+        ),
+        "fig_3_19_inv_M_joint7.png": (
+            "Fig. 3.19: small-gain test 1/|M|, CTCMF, joint 7",
+            inv_m(6),
+        ),
+        "fig_3_20_cmf_step_joint1.png": (
+            "Fig. 3.20: continuous model-following step, joint 1",
+            cmf_step(0),
+        ),
+        "fig_3_21_cmf_step_joint7.png": (
+            "Fig. 3.21: continuous model-following step, joint 7",
+            cmf_step(6),
+        ),
+        "fig_3_22_dmf_step_joint1.png": (
+            "Fig. 3.22: discrete model-following step, joint 1",
+            dmf_step(0),
+        ),
+        "fig_3_23_dmf_step_joint7.png": (
+            "Fig. 3.23: discrete model-following step, joint 7",
+            dmf_step(6),
+        ),
+        "fig_4_08_dmf_disturbance_unloaded.png": (
+            "Fig. 4.8: discrete loop, unit disturbance step, joints 1, 6, 7 unloaded",
+            disturbance("unloaded", (0, 5, 6)),
+        ),
+        "fig_4_17_dmf_disturbance_payload.png": (
+            "Fig. 4.17: discrete loop, unit disturbance step, joints 6, 7 with payload",
+            disturbance("payload", (5, 6)),
+        ),
     }
 
 
@@ -191,12 +285,26 @@ def stability_table(drives: DriveSet, smap: StabilityMap) -> list[str]:
     head = "| scheme | " + " | ".join(d.name for d in drives.joints) + " |"
     rows = [head, "|" + "---|" * 8]
     for scheme, values in worst.items():
-        rows.append(f"| {scheme} | " + " | ".join(f"**{v:.3g}**" if v >= 1.0 else f"{v:.3f}" for v in values) + " |")
-    return ["## Stability map: worst spectral radius per control period over each joint's Jl range", "",
-            "Each joint alone, linearised at rest (rrc_bringup.single_joint); >= 1 (bold) means the scheme diverges there.", "", *rows]
+        rows.append(
+            f"| {scheme} | "
+            + " | ".join(f"**{v:.3g}**" if v >= 1.0 else f"{v:.3f}" for v in values)
+            + " |"
+        )
+    return [
+        "## Stability map: worst spectral radius per control period over each joint's Jl range",
+        "",
+        "Each joint alone, linearised at rest (rrc_bringup.single_joint); >= 1 (bold) means the "
+        "scheme diverges there.",
+        "",
+        *rows,
+    ]
 
 
-def write_analysis(out_dir: Path | str, drives: DriveSet | None = None, progress: Callable[[str], None] | None = None) -> list[Path]:
+def write_analysis(
+    out_dir: Path | str,
+    drives: DriveSet | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> list[Path]:
     """Write every figure and index.md into out_dir; return the paths written."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -204,8 +312,15 @@ def write_analysis(out_dir: Path | str, drives: DriveSet | None = None, progress
     written = []
     env = inertia_envelope()
     smap = stability_map(drives, env.minimum, env.maximum)
-    lines = ["# rrcsim: Chapter 3 analysis", "", "Each figure reproduces the thesis figure in its title, from the packaged drive parameters.", "",
-             *stability_table(drives, smap), ""]
+    lines = [
+        "# rrcsim: Chapter 3 analysis",
+        "",
+        "Each figure reproduces the thesis figure in its title, from the packaged drive "
+        "parameters.",
+        "",
+        *stability_table(drives, smap),
+        "",
+    ]
     figs = figures(drives, smap)
     for k, (name, (title, draw)) in enumerate(figs.items(), 1):
         fig, ax = plt.subplots(figsize=(7, 4.5))

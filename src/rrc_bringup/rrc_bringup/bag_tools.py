@@ -1,5 +1,6 @@
 """Bags of rrcsim runs (rosbag2 as Jazzy writes it: MCAP, metadata v9): topics, QoS, and the
 ISO score of a bag alone (`rrcsim score`, `rrcsim info`). Uses rosbags only, never rclpy."""
+
 from __future__ import annotations
 
 import json
@@ -9,13 +10,20 @@ from pathlib import Path
 import numpy as np
 import yaml
 from rosbags.highlevel import AnyReader
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 from rosbags.typesys import Stores, get_typestore
 
 from metrics_node.iso_metrics import quaternion_matrix, score_path
+from rrc_description.k1607_reference import JOINT_NAMES
 
 from .bag_writer import BagWriter
-from rrc_description.k1607_reference import JOINT_NAMES
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 _NEVER = QosTime(sec=9223372036, nsec=854775807)
@@ -23,9 +31,17 @@ _NEVER = QosTime(sec=9223372036, nsec=854775807)
 
 def qos(depth: int, latched: bool = False) -> Qos:
     """The offered QoS of CONVENTIONS.md, for the bag's metadata."""
-    return Qos(QosHistory.KEEP_LAST, depth, QosReliability.RELIABLE,
-               QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
-               _NEVER, _NEVER, QosLiveliness.AUTOMATIC, _NEVER, False)
+    return Qos(
+        QosHistory.KEEP_LAST,
+        depth,
+        QosReliability.RELIABLE,
+        QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
+        _NEVER,
+        _NEVER,
+        QosLiveliness.AUTOMATIC,
+        _NEVER,
+        False,
+    )
 
 
 # topic -> (message type, offered QoS)
@@ -59,7 +75,9 @@ def header_stamp_ns(raw: bytes) -> int:
     if len(raw) < 12:
         raise BagError(f"message of {len(raw)} bytes is too short to carry a stamp")
     order = "little" if raw[1] & 1 else "big"
-    return int.from_bytes(raw[4:8], order, signed=True) * 1_000_000_000 + int.from_bytes(raw[8:12], order)
+    return int.from_bytes(raw[4:8], order, signed=True) * 1_000_000_000 + int.from_bytes(
+        raw[8:12], order
+    )
 
 
 def message_stamp_ns(topic: str, raw: bytes) -> int | None:
@@ -86,9 +104,12 @@ def _open(bag: Path | str) -> AnyReader:
         data = sorted(path.glob("*.mcap"))
         if data:
             size = sum(f.stat().st_size for f in data)
-            raise BagError(f"{path}: recording was cut short (no metadata.yaml: the recorder was killed before it closed the bag; "
-                           f"{size} bytes of MCAP data in {', '.join(f.name for f in data)}); "
-                           f"`rrcsim recover {path} --out NEW` keeps its complete chunks")
+            raise BagError(
+                f"{path}: recording was cut short (no metadata.yaml: the recorder was killed "
+                f"before it closed the bag; "
+                f"{size} bytes of MCAP data in {', '.join(f.name for f in data)}); "
+                f"`rrcsim recover {path} --out NEW` keeps its complete chunks"
+            )
         raise BagError(f"{path}: not a bag (no metadata.yaml)")
     for data in sorted(path.glob("*.mcap")) if path.is_dir() else ():
         _check_mcap_ends(path, data)
@@ -112,10 +133,15 @@ def _check_mcap_ends(bag: Path, data: Path) -> None:
         f.seek(max(size - len(MCAP_MAGIC), 0))
         tail = f.read(len(MCAP_MAGIC))
     if head != MCAP_MAGIC:
-        raise BagError(f"{bag}: {data.name} is not an MCAP file (it does not start with the MCAP magic)")
+        raise BagError(
+            f"{bag}: {data.name} is not an MCAP file (it does not start with the MCAP magic)"
+        )
     if size < 2 * len(MCAP_MAGIC) or tail != MCAP_MAGIC:
-        raise BagError(f"{bag}: recording was cut short ({data.name} ends after {size} bytes without the MCAP end magic); "
-                       f"`rrcsim recover {bag} --out NEW` keeps its complete chunks")
+        raise BagError(
+            f"{bag}: recording was cut short ({data.name} ends after {size} bytes without the "
+            f"MCAP end magic); "
+            f"`rrcsim recover {bag} --out NEW` keeps its complete chunks"
+        )
 
 
 @contextmanager
@@ -128,13 +154,17 @@ def _reading(bag):
     except BagError:
         raise
     except Exception as exc:  # a chunk or message damaged inside an otherwise whole file
-        raise BagError(f"{bag}: damaged bag, cannot read its messages ({type(exc).__name__}: {exc})") from exc
+        raise BagError(
+            f"{bag}: damaged bag, cannot read its messages ({type(exc).__name__}: {exc})"
+        ) from exc
     finally:
         if reader is not bag:
             reader.close()
 
 
-def bag_messages(bag: Path | str, topics: list[str] | None = None) -> tuple[list[tuple[str, int, bytes]], dict, dict]:
+def bag_messages(
+    bag: Path | str, topics: list[str] | None = None
+) -> tuple[list[tuple[str, int, bytes]], dict, dict]:
     """Every message of `topics` (default all) as (topic, timestamp ns, serialized bytes) in
     time order, /run_info first; with each topic's type and its publishers' offered QoS."""
     with _reading(bag) as reader:
@@ -144,7 +174,10 @@ def bag_messages(bag: Path | str, topics: list[str] | None = None) -> tuple[list
             raise BagError(f"{bag}: no topic {', '.join(missing)} in the bag")
         types = {c.topic: c.msgtype for c in conns}
         offered = {c.topic: list(getattr(c.ext, "offered_qos_profiles", []) or []) for c in conns}
-        out = [(conn.topic, ts, bytes(raw)) for conn, ts, raw in (reader.messages(connections=conns) if conns else ())]
+        out = [
+            (conn.topic, ts, bytes(raw))
+            for conn, ts, raw in (reader.messages(connections=conns) if conns else ())
+        ]
     out.sort(key=lambda m: (m[0] != "/run_info", m[1]))
     return out, types, offered
 
@@ -160,13 +193,24 @@ def info(bag: Path | str) -> dict:
         for t in topics.values():
             t["rate_hz"] = t["count"] / duration if duration > 0 else None
         run_info = _run_info(reader, required=False)
-        return {"path": str(bag), "duration_s": duration, "messages": reader.message_count, "topics": topics, "run_info": run_info,
-                "swaps": swaps(reader), "gaps": tick_gaps(reader), "recording": recording_losses(bag), "ros_distro": bag_distro(bag)}
+        return {
+            "path": str(bag),
+            "duration_s": duration,
+            "messages": reader.message_count,
+            "topics": topics,
+            "run_info": run_info,
+            "swaps": swaps(reader),
+            "gaps": tick_gaps(reader),
+            "recording": recording_losses(bag),
+            "ros_distro": bag_distro(bag),
+        }
 
 
 def bag_distro(bag: Path | str) -> str | None:
     """The ROS 2 distribution the bag's metadata names (rosbag2's ros_distro)."""
-    meta = yaml.safe_load((Path(bag) / "metadata.yaml").read_text()).get("rosbag2_bagfile_information", {})
+    meta = yaml.safe_load((Path(bag) / "metadata.yaml").read_text()).get(
+        "rosbag2_bagfile_information", {}
+    )
     return meta.get("ros_distro")
 
 
@@ -181,7 +225,10 @@ def tick_gaps(reader: AnyReader) -> dict:
     return stamp_gaps(stamps) if "/clock" in stamps else {}
 
 
-TICK_TOPICS = ("/clock", "/joint_states")  # published every plant tick: a skipped stamp is a lost message
+TICK_TOPICS = (
+    "/clock",
+    "/joint_states",
+)  # published every plant tick: a skipped stamp is a lost message
 
 
 def stamp_gaps(stamps: dict) -> dict:
@@ -198,7 +245,9 @@ def stamp_gaps(stamps: dict) -> dict:
         steps = np.diff(st)
         jumps = np.nonzero(steps > tick)[0]
         if len(jumps):
-            spans = [[int(st[i]) / 1e9, int(st[i + 1]) / 1e9, int(steps[i] // tick - 1)] for i in jumps]
+            spans = [
+                [int(st[i]) / 1e9, int(st[i + 1]) / 1e9, int(steps[i] // tick - 1)] for i in jumps
+            ]
             out[topic] = {"missing": int(sum(sp[2] for sp in spans)), "spans_s": spans[:20]}
     return out
 
@@ -206,7 +255,9 @@ def stamp_gaps(stamps: dict) -> dict:
 def recording_losses(bag: Path | str) -> dict | None:
     """What the live recorder counted as lost (ros_recorder: DDS message-lost events, missing
     ticks), from the bag's metadata custom_data; None for a bag it did not write."""
-    meta = yaml.safe_load((Path(bag) / "metadata.yaml").read_text()).get("rosbag2_bagfile_information", {})
+    meta = yaml.safe_load((Path(bag) / "metadata.yaml").read_text()).get(
+        "rosbag2_bagfile_information", {}
+    )
     raw = (meta.get("custom_data") or {}).get("rrcsim.recording")
     return json.loads(raw) if raw else None
 
@@ -214,10 +265,12 @@ def recording_losses(bag: Path | str) -> dict | None:
 def _run_info(reader: AnyReader, required: bool = True) -> dict | None:
     conns = [c for c in reader.connections if c.topic == "/run_info"]
     # (an empty connection list means "every connection" to rosbags: check first)
-    for conn, _, raw in (reader.messages(connections=conns) if conns else ()):
+    for conn, _, raw in reader.messages(connections=conns) if conns else ():
         return yaml.safe_load(reader.deserialize(raw, conn.msgtype).data)
     if required:
-        raise BagError("bag has no /run_info: it does not say which path it ran, so it cannot be scored")
+        raise BagError(
+            "bag has no /run_info: it does not say which path it ran, so it cannot be scored"
+        )
     return None
 
 
@@ -226,21 +279,39 @@ def _path_samples(reader: AnyReader) -> tuple[dict, list[int], dict]:
     poses at each: {topic: {stamp: (p m, R)}}. Raises BagError for a bag that cannot be scored."""
     run = _run_info(reader)
     if not isinstance(run, dict):
-        raise BagError(f"/run_info is not a mapping ({type(run).__name__}): not a run of this robot's ISO test")
+        raise BagError(
+            f"/run_info is not a mapping ({type(run).__name__}): not a run of this robot's ISO "
+            f"test"
+        )
     for key in ("hc_s", "segments", "circle_points", "repetitions"):
         if key not in run:
             raise BagError(f"/run_info lacks {key!r}: not a run of this robot's ISO test")
     seg = run["segments"]
-    if not (isinstance(seg, dict) and all(isinstance(seg.get(k), list) and len(seg[k]) == 2 and all(isinstance(i, int) for i in seg[k])
-                                          for k in ("edge1", "corner", "circle"))):
-        raise BagError(f"/run_info segments {seg!r}: expected edge1, corner and circle as [start, stop) sample ranges")
+    if not (
+        isinstance(seg, dict)
+        and all(
+            isinstance(seg.get(k), list)
+            and len(seg[k]) == 2
+            and all(isinstance(i, int) for i in seg[k])
+            for k in ("edge1", "corner", "circle")
+        )
+    ):
+        raise BagError(
+            f"/run_info segments {seg!r}: expected edge1, corner and circle as [start, stop) "
+            f"sample ranges"
+        )
     for key in ("circle_points", "repetitions"):
         if isinstance(run[key], bool) or not isinstance(run[key], int) or run[key] < 1:
             raise BagError(f"/run_info {key} = {run[key]!r}: expected an integer >= 1")
-    if isinstance(run["hc_s"], bool) or not isinstance(run["hc_s"], (int, float)) or not run["hc_s"] > 0 or not np.isfinite(run["hc_s"]):
+    if (
+        isinstance(run["hc_s"], bool)
+        or not isinstance(run["hc_s"], (int, float))
+        or not run["hc_s"] > 0
+        or not np.isfinite(run["hc_s"])
+    ):
         raise BagError(f"/run_info hc_s = {run['hc_s']!r}: expected a positive period in s")
     states = [c for c in reader.connections if c.topic == "/joint_states"]
-    for conn, _, raw in (reader.messages(connections=states) if states else ()):
+    for conn, _, raw in reader.messages(connections=states) if states else ():
         names = list(reader.deserialize(raw, conn.msgtype).name)
         if names != list(JOINT_NAMES):
             raise BagError(f"/joint_states names {names}: a bag of another robot")
@@ -249,16 +320,24 @@ def _path_samples(reader: AnyReader) -> tuple[dict, list[int], dict]:
     need = run["segments"]["circle"][0] + run["circle_points"] * run["repetitions"]
     poses = {"/desired_pose": {}, "/tool_pose": {}}
     conns = [c for c in reader.connections if c.topic in poses]
-    for conn, _, raw in (reader.messages(connections=conns) if conns else ()):
+    for conn, _, raw in reader.messages(connections=conns) if conns else ():
         msg = reader.deserialize(raw, conn.msgtype)
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         p, o = msg.pose.position, msg.pose.orientation
-        poses[conn.topic][stamp] = (np.array([p.x, p.y, p.z]), quaternion_matrix(o.x, o.y, o.z, o.w))
+        poses[conn.topic][stamp] = (
+            np.array([p.x, p.y, p.z]),
+            quaternion_matrix(o.x, o.y, o.z, o.w),
+        )
     stamps = [k * period for k in range(need)]
-    missing = [t for t in ("/desired_pose", "/tool_pose") if any(s not in poses[t] for s in stamps)]
+    missing = [
+        t for t in ("/desired_pose", "/tool_pose") if any(s not in poses[t] for s in stamps)
+    ]
     if missing:
         got = min(len(poses[t]) for t in missing)
-        raise BagError(f"bag is incomplete: {', '.join(missing)} has {got} of the {need} path samples (cut short or a run that tripped)")
+        raise BagError(
+            f"bag is incomplete: {', '.join(missing)} has {got} of the {need} path samples (cut "
+            f"short or a run that tripped)"
+        )
     return run, stamps, poses
 
 
@@ -269,8 +348,16 @@ def _path_arrays(bag: Path | str) -> tuple[dict, list[int], tuple[np.ndarray, ..
         run, stamps, poses = _path_samples(reader)
     cmd = [poses["/desired_pose"][s] for s in stamps]
     act = [poses["/tool_pose"][s] for s in stamps]
-    return run, stamps, (np.array([c[0] for c in cmd]), np.array([a[0] for a in act]),
-                         np.array([c[1] for c in cmd]), np.array([a[1] for a in act]))
+    return (
+        run,
+        stamps,
+        (
+            np.array([c[0] for c in cmd]),
+            np.array([a[0] for a in act]),
+            np.array([c[1] for c in cmd]),
+            np.array([a[1] for a in act]),
+        ),
+    )
 
 
 def swaps(bag_or_reader) -> list[dict]:
@@ -278,11 +365,19 @@ def swaps(bag_or_reader) -> list[dict]:
     with _reading(bag_or_reader) as reader:
         out = []
         conns = [c for c in reader.connections if c.topic == "/diagnostics"]
-        for conn, _, raw in (reader.messages(connections=conns) if conns else ()):
+        for conn, _, raw in reader.messages(connections=conns) if conns else ():
             for st in reader.deserialize(raw, conn.msgtype).status:
                 if st.name == "arm_sim_node" and st.message.startswith("controller swap"):
                     v = {kv.key: kv.value for kv in st.values}
-                    out.append({"t_s": float(v["t_s"]), "from": v["from"], "to": v["to"], "result": v["result"], "reason": v["reason"]})
+                    out.append(
+                        {
+                            "t_s": float(v["t_s"]),
+                            "from": v["from"],
+                            "to": v["to"],
+                            "result": v["result"],
+                            "reason": v["reason"],
+                        }
+                    )
         return out
 
 
@@ -304,7 +399,9 @@ def segment_scores(bag: Path | str) -> list[dict]:
     errors = path_errors(bag)
     done = [s for s in swaps(bag) if s["result"] == "ok"]
     t = errors["t_s"]
-    bounds = [(errors["run_info"].get("controller", "?"), -np.inf)] + [(s["to"], s["t_s"]) for s in done]
+    bounds = [(errors["run_info"].get("controller", "?"), -np.inf)] + [
+        (s["to"], s["t_s"]) for s in done
+    ]
     out = []
     for k, (name, start) in enumerate(bounds):
         end = bounds[k + 1][1] if k + 1 < len(bounds) else np.inf
@@ -312,9 +409,18 @@ def segment_scores(bag: Path | str) -> list[dict]:
         if not sel.any():
             continue
         et, eo = errors["T_mm"][sel], errors["O_mrad"][sel]
-        out.append({"controller": name, "from_s": float(t[sel][0]), "to_s": float(t[sel][-1]), "samples": int(sel.sum()),
-                    "rms_T_mm": float(np.sqrt(np.mean(et**2))), "max_T_mm": float(et.max()),
-                    "rms_O_mrad": float(np.sqrt(np.mean(eo**2))), "max_O_mrad": float(eo.max())})
+        out.append(
+            {
+                "controller": name,
+                "from_s": float(t[sel][0]),
+                "to_s": float(t[sel][-1]),
+                "samples": int(sel.sum()),
+                "rms_T_mm": float(np.sqrt(np.mean(et**2))),
+                "max_T_mm": float(et.max()),
+                "rms_O_mrad": float(np.sqrt(np.mean(eo**2))),
+                "max_O_mrad": float(eo.max()),
+            }
+        )
     return out
 
 
@@ -331,44 +437,86 @@ def score(bag: Path | str) -> dict:
 
 def write_run_bag(path: Path | str, run) -> Path:
     """A bag (MCAP, v9) of a headless `iso_run.IsoRun` at its command instants: /run_info,
-    /desired_pose, /tool_pose (FK of the resolver angles) and /joint_states, stamped on sim time."""
-    from rrc_description.robot_model import build_model, tool_pose
-
+    /desired_pose, /tool_pose (FK of the resolver angles) and /joint_states, stamped on sim time.
+    """
     import pinocchio as pin
+
+    from rrc_description.robot_model import build_model, tool_pose
 
     ts = TYPESTORE
     String = ts.types["std_msgs/msg/String"]
     Pose = ts.types["geometry_msgs/msg/PoseStamped"]
     Header = ts.types["std_msgs/msg/Header"]
     Time = ts.types["builtin_interfaces/msg/Time"]
-    Point, Quaternion, PoseT = (ts.types[f"geometry_msgs/msg/{n}"] for n in ("Point", "Quaternion", "Pose"))
+    Point, Quaternion, PoseT = (
+        ts.types[f"geometry_msgs/msg/{n}"] for n in ("Point", "Quaternion", "Pose")
+    )
     JointState = ts.types["sensor_msgs/msg/JointState"]
     path_obj = run.path
-    info_text = yaml.safe_dump({"path": "ISO 9283 corner + circle", "hc_s": path_obj.spec.hc_s, "repetitions": path_obj.spec.repetitions,
-                                "controller": run.controller, "case": run.case, "q_start": [float(v) for v in path_obj.q[0]],
-                                "segments": {k: list(v) for k, v in path_obj.segment_ranges.items()},
-                                "circle_points": path_obj.spec.circle_points, "duration_s": path_obj.duration_s})
+    info_text = yaml.safe_dump(
+        {
+            "path": "ISO 9283 corner + circle",
+            "hc_s": path_obj.spec.hc_s,
+            "repetitions": path_obj.spec.repetitions,
+            "controller": run.controller,
+            "case": run.case,
+            "q_start": [float(v) for v in path_obj.q[0]],
+            "segments": {k: list(v) for k, v in path_obj.segment_ranges.items()},
+            "circle_points": path_obj.spec.circle_points,
+            "duration_s": path_obj.duration_s,
+        }
+    )
     model = build_model()
     data = model.createData()
     out = Path(path)
     with BagWriter(out) as writer:
-        conns = {t: writer.add_connection(t, GRAPH_TOPICS[t][0], typestore=ts, offered_qos_profiles=[GRAPH_TOPICS[t][1]])
-                 for t in ("/run_info", "/desired_pose", "/tool_pose", "/joint_states")}
-        writer.write(conns["/run_info"], 0, ts.serialize_cdr(String(data=info_text), "std_msgs/msg/String"))
+        conns = {
+            t: writer.add_connection(
+                t, GRAPH_TOPICS[t][0], typestore=ts, offered_qos_profiles=[GRAPH_TOPICS[t][1]]
+            )
+            for t in ("/run_info", "/desired_pose", "/tool_pose", "/joint_states")
+        }
+        writer.write(
+            conns["/run_info"], 0, ts.serialize_cdr(String(data=info_text), "std_msgs/msg/String")
+        )
         log = run.result.log
         for k, (t, q, qd, tq) in enumerate(zip(log["t"], log["q"], log["qd"], log["ts"])):
             ns = int(round(t * 1e9))
-            header = Header(stamp=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id="base_link")
+            header = Header(
+                stamp=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000),
+                frame_id="base_link",
+            )
             idx = min(k, len(path_obj.p_m) - 1)
-            cmd = PoseT(position=Point(*map(float, path_obj.p_m[idx])), orientation=Quaternion(0.0, 0.0, 0.0, 1.0))
+            cmd = PoseT(
+                position=Point(*map(float, path_obj.p_m[idx])),
+                orientation=Quaternion(0.0, 0.0, 0.0, 1.0),
+            )
             pose = tool_pose(model, data, q)
             quat = pin.Quaternion(pose.rotation)
-            act = PoseT(position=Point(*map(float, pose.translation)), orientation=Quaternion(quat.x, quat.y, quat.z, quat.w))
-            writer.write(conns["/desired_pose"], ns, ts.serialize_cdr(Pose(header=header, pose=cmd), "geometry_msgs/msg/PoseStamped"))
-            writer.write(conns["/tool_pose"], ns, ts.serialize_cdr(Pose(header=header, pose=act), "geometry_msgs/msg/PoseStamped"))
-            js = JointState(header=header, name=list(JOINT_NAMES), position=np.asarray(q, float), velocity=np.asarray(qd, float),
-                            effort=np.asarray(tq, float))
-            writer.write(conns["/joint_states"], ns, ts.serialize_cdr(js, "sensor_msgs/msg/JointState"))
+            act = PoseT(
+                position=Point(*map(float, pose.translation)),
+                orientation=Quaternion(quat.x, quat.y, quat.z, quat.w),
+            )
+            writer.write(
+                conns["/desired_pose"],
+                ns,
+                ts.serialize_cdr(Pose(header=header, pose=cmd), "geometry_msgs/msg/PoseStamped"),
+            )
+            writer.write(
+                conns["/tool_pose"],
+                ns,
+                ts.serialize_cdr(Pose(header=header, pose=act), "geometry_msgs/msg/PoseStamped"),
+            )
+            js = JointState(
+                header=header,
+                name=list(JOINT_NAMES),
+                position=np.asarray(q, float),
+                velocity=np.asarray(qd, float),
+                effort=np.asarray(tq, float),
+            )
+            writer.write(
+                conns["/joint_states"], ns, ts.serialize_cdr(js, "sensor_msgs/msg/JointState")
+            )
     return out
 
 
@@ -402,7 +550,9 @@ def recover(bag: Path | str, out: Path | str) -> dict:
         conns = {}
         for cid, (topic, msgtype) in channels.items():
             offered = [GRAPH_TOPICS[topic][1]] if topic in GRAPH_TOPICS else []
-            conns[cid] = writer.add_connection(topic, msgtype, typestore=TYPESTORE, offered_qos_profiles=offered)
+            conns[cid] = writer.add_connection(
+                topic, msgtype, typestore=TYPESTORE, offered_qos_profiles=offered
+            )
         for cid, stamp, data in messages:
             writer.write(conns[cid], stamp, data)
             counts[channels[cid][0]] = counts.get(channels[cid][0], 0) + 1

@@ -2,6 +2,7 @@
 it) with one difference: the bag names the ROS 2 distribution the graph ran on (`ros_distro`,
 in metadata.yaml and in the MCAP file's `rosbag2` metadata record), where rosbags writes its own
 name ("rosbags"). Uses rosbags only, never rclpy."""
+
 from __future__ import annotations
 
 import functools
@@ -13,8 +14,12 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 __all__ = ["BagWriter", "ros_distro"]
 
-ROSBAGS_DISTRO_LINE = "ros_distro: rosbags"  # what rosbags' Writer.close puts in both copies of the metadata
-TYPES_DISTRO = "jazzy"  # the typestore every rrcsim bag uses (bag_tools.TYPESTORE: Stores.ROS2_JAZZY)
+ROSBAGS_DISTRO_LINE = (
+    "ros_distro: rosbags"  # what rosbags' Writer.close puts in both copies of the metadata
+)
+TYPES_DISTRO = (
+    "jazzy"  # the typestore every rrcsim bag uses (bag_tools.TYPESTORE: Stores.ROS2_JAZZY)
+)
 
 
 @functools.lru_cache(maxsize=1)
@@ -35,7 +40,10 @@ def _with_distro(text: str, distro: str) -> str:
     lines = text.split("\n")
     hits = [i for i, ln in enumerate(lines) if ln.strip() == ROSBAGS_DISTRO_LINE]
     if len(hits) != 1:
-        raise RuntimeError(f"rosbags wrote {len(hits)} '{ROSBAGS_DISTRO_LINE}' lines, expected 1 (has its Writer changed?)")
+        raise RuntimeError(
+            f"rosbags wrote {len(hits)} '{ROSBAGS_DISTRO_LINE}' lines, expected 1 (has its Writer "
+            f"changed?)"
+        )
     lines[hits[0]] = lines[hits[0]].replace("rosbags", distro)
     return "\n".join(lines)
 
@@ -43,7 +51,14 @@ def _with_distro(text: str, distro: str) -> str:
 class BagWriter(Writer):
     """rosbags.rosbag2.Writer, MCAP and version 9 by default, whose metadata names ros_distro()."""
 
-    def __init__(self, path, *, version: int = 9, storage_plugin: StoragePlugin = StoragePlugin.MCAP, distro: str | None = None):
+    def __init__(
+        self,
+        path,
+        *,
+        version: int = 9,
+        storage_plugin: StoragePlugin = StoragePlugin.MCAP,
+        distro: str | None = None,
+    ):
         super().__init__(path, version=version, storage_plugin=storage_plugin)
         self.distro = distro or ros_distro()
 
@@ -51,7 +66,9 @@ class BagWriter(Writer):
         storage = self.storage
         if storage is not None:
             close_storage = storage.close
-            storage.close = lambda version, text: close_storage(version, _with_distro(text, self.distro))
+            storage.close = lambda version, text: close_storage(
+                version, _with_distro(text, self.distro)
+            )
         super().close()
         text = _with_distro(self.metapath.read_text("utf8"), self.distro)
         tmp = self.metapath.with_suffix(".yaml.tmp")

@@ -22,6 +22,7 @@ A lane that faults stops there (its RunResult holds the fault and the log up to 
 single run's); the others go on. `wall_time_s` of a result is its batch's tick-loop time up to
 that lane's end (`clock`, default wall time).
 """
+
 from __future__ import annotations
 
 import time
@@ -34,6 +35,7 @@ from arm_sim_node.lanes import PlantLanes
 from arm_sim_node.plant import Measurement
 from ct_controller_node.lanes import ControllerLanes
 from rrc_control.gains import ControllerGains
+from rrc_control.schemes import SCHEMES, Scheme
 from rrc_description.drive_params import DriveSet, load_drives
 from torque_loop_node.discrete_loop import loop_tick, schedule_design
 from trajectory_node.iso_path import PathSpec
@@ -42,7 +44,6 @@ from trajectory_node.joint_path import plan
 from .cases import arm_setup
 from .closed_loop import ArmSetup, DesiredSource, RunLog, RunResult, _record, start
 from .iso_run import IsoRun, as_case, iso_result
-from rrc_control.schemes import SCHEMES, Scheme
 
 __all__ = ["Lane", "group_key", "simulate_lanes", "simulate_batch", "run_iso_batch"]
 
@@ -76,8 +77,11 @@ def group_key(lane: Lane) -> tuple:
     return (scheme.plant_loop, cfg.dt_s, cfg.inertia_refresh_s, (lane.gains or scheme.gains).hc_s)
 
 
-def simulate_lanes(lanes: Sequence[Lane], progress: Callable[[float], None] | None = None,
-                   clock: Callable[[], float] = time.perf_counter) -> list[RunResult]:
+def simulate_lanes(
+    lanes: Sequence[Lane],
+    progress: Callable[[float], None] | None = None,
+    clock: Callable[[], float] = time.perf_counter,
+) -> list[RunResult]:
     """Run one batch of lanes sharing `group_key`; one RunResult per lane, in order.
     `clock` times the tick loop for wall_time_s (time.process_time: this process's CPU time,
     the figure that holds on a shared host)."""
@@ -85,9 +89,15 @@ def simulate_lanes(lanes: Sequence[Lane], progress: Callable[[float], None] | No
         return []
     keys = {group_key(lane) for lane in lanes}
     if len(keys) != 1:
-        raise ValueError(f"lanes of one batch must share plant mode, tick, refresh and hc; got {sorted(keys)}; use simulate_batch")
+        raise ValueError(
+            f"lanes of one batch must share plant mode, tick, refresh and hc; got {sorted(keys)}; "
+            f"use simulate_batch"
+        )
     schemes = [lane.scheme_record for lane in lanes]
-    blocks = [start(s, lane.setup, lane.desired, lane.duration_s, lane.gains, lane.q_start) for s, lane in zip(schemes, lanes)]
+    blocks = [
+        start(s, lane.setup, lane.desired, lane.duration_s, lane.gains, lane.q_start)
+        for s, lane in zip(schemes, lanes)
+    ]
     plants = [b[0] for b in blocks]
     controllers = [b[1] for b in blocks]
     loops = [b[2] for b in blocks]
@@ -100,17 +110,28 @@ def simulate_lanes(lanes: Sequence[Lane], progress: Callable[[float], None] | No
     demand = np.zeros_like(cmd)
     has_loop = np.array([loop is not None for loop in loops])
     hist = np.array([loop._hist if loop is not None else np.zeros((7, 12)) for loop in loops])
-    coef = np.array([loop.coefficients if loop is not None else np.zeros((7, 12)) for loop in loops])
+    coef = np.array(
+        [loop.coefficients if loop is not None else np.zeros((7, 12)) for loop in loops]
+    )
     # the 1 kHz loops' design polynomials, one row per lane (a0, a1, b0, b1 (7, 5), A0 Am, A0 Bm')
     unit = next((loop.design_polynomials for loop in loops if loop is not None), None)
     # (rows without a loop carry a copy of one that exists; they are never scheduled)
-    design = [np.array([(unit if loop is None else loop.design_polynomials)[k] for loop in loops]) for k in range(6)] if unit else []
+    design = (
+        [
+            np.array([(unit if loop is None else loop.design_polynomials)[k] for loop in loops])
+            for k in range(6)
+        ]
+        if unit
+        else []
+    )
     logs = [RunLog() for _ in lanes]
     results: list[RunResult | None] = [None] * len(lanes)
     wall0 = clock()
 
     def finish(lane: int, fault) -> None:
-        results[lane] = RunResult(schemes[lane].name, logs[lane].arrays(), fault, plants[lane].t, clock() - wall0)
+        results[lane] = RunResult(
+            schemes[lane].name, logs[lane].arrays(), fault, plants[lane].t, clock() - wall0
+        )
 
     for k in range(int(n_ticks.max())):
         done = batch.lanes[n_ticks[batch.lanes] <= k]
@@ -120,20 +141,32 @@ def simulate_lanes(lanes: Sequence[Lane], progress: Callable[[float], None] | No
             for lane in done:
                 finish(int(lane), None)
             keep = np.isin(before, batch.lanes)
-            cmd, demand, has_loop, hist, coef = cmd[keep], demand[keep], has_loop[keep], hist[keep], coef[keep]
+            cmd, demand, has_loop, hist, coef = (
+                cmd[keep],
+                demand[keep],
+                has_loop[keep],
+                hist[keep],
+                coef[keep],
+            )
             design = [d[keep] for d in design]
             laws.drop(keep)
         if not len(batch):
             break
         if schedule.control_instant(k):
             t, q, qd, ts = batch.measure()
-            q_d = np.array([np.asarray(lanes[lane].desired(t), dtype=float) for lane in batch.lanes])
+            q_d = np.array(
+                [np.asarray(lanes[lane].desired(t), dtype=float) for lane in batch.lanes]
+            )
             batch.check_targets(q_d)  # latches a fault for a target beyond the joint limits
             outs = laws.update(q_d, q, qd)
             if has_loop.any():
                 rows = np.flatnonzero(has_loop)
                 demand[rows] = outs[rows]
-                coef[rows] = _schedule(laws.inertia_diag[rows], [d[rows] for d in design], [loops[lane] for lane in batch.lanes[rows]])
+                coef[rows] = _schedule(
+                    laws.inertia_diag[rows],
+                    [d[rows] for d in design],
+                    [loops[lane] for lane in batch.lanes[rows]],
+                )
             cmd[~has_loop] = outs[~has_loop]
             for r, lane in enumerate(batch.lanes):
                 _record(logs[lane], Measurement(t, q[r], qd[r], ts[r]), q_d[r], outs[r])
@@ -153,7 +186,13 @@ def simulate_lanes(lanes: Sequence[Lane], progress: Callable[[float], None] | No
             for lane, fault in stopped:
                 finish(lane, fault)
             keep = np.isin(before, batch.lanes)
-            cmd, demand, has_loop, hist, coef = cmd[keep], demand[keep], has_loop[keep], hist[keep], coef[keep]
+            cmd, demand, has_loop, hist, coef = (
+                cmd[keep],
+                demand[keep],
+                has_loop[keep],
+                hist[keep],
+                coef[keep],
+            )
             design = [d[keep] for d in design]
             laws.drop(keep)
     if len(batch):
@@ -168,7 +207,9 @@ def _schedule(jl: np.ndarray, design: list, loops: list) -> np.ndarray:
     """`DiscreteModelFollowingLoop.schedule` of every 1 kHz-loop lane at once (discrete_loop.
     schedule_design on stacked rows); a lane it would refuse raises its own loop's DesignError."""
     a0, a1, b0, b1, target, t_unit = design
-    _, _, _, coef, cond = schedule_design(a0, a1, b0, b1, target[:, None, :], t_unit[:, None, :], jl)
+    _, _, _, coef, cond = schedule_design(
+        a0, a1, b0, b1, target[:, None, :], t_unit[:, None, :], jl
+    )
     good = (np.isfinite(jl) & (jl > 0.0) & np.isfinite(cond) & (cond < 1e13)).all(axis=1)
     for r in np.flatnonzero(~good):
         loops[r].schedule(jl[r])  # raises, naming the joint, as the single run does
@@ -185,14 +226,18 @@ def simulate_batch(lanes: Sequence[Lane], max_lanes: int = MAX_LANES) -> list[Ru
     results: list[RunResult | None] = [None] * len(lanes)
     for indices in groups.values():
         for lo in range(0, len(indices), max_lanes):
-            chunk = indices[lo:lo + max_lanes]
+            chunk = indices[lo : lo + max_lanes]
             for i, result in zip(chunk, simulate_lanes([lanes[i] for i in chunk])):
                 results[i] = result
     return results  # type: ignore[return-value]
 
 
-def run_iso_batch(items: Sequence, repetitions: int = 5, drives: DriveSet | None = None,
-                  max_lanes: int = MAX_LANES) -> list[IsoRun]:
+def run_iso_batch(
+    items: Sequence,
+    repetitions: int = 5,
+    drives: DriveSet | None = None,
+    max_lanes: int = MAX_LANES,
+) -> list[IsoRun]:
     """`iso_run.run_iso` for every item, a Case value or a (controller, case name) pair, run as
     lanes (each equal to its run_iso bit for bit)."""
     drives = drives or load_drives()
@@ -207,4 +252,7 @@ def run_iso_batch(items: Sequence, repetitions: int = 5, drives: DriveSet | None
         lanes.append(Lane(c.scheme, setup, path.desired, path.duration_s, c.gains))
     wall0 = time.perf_counter()
     results = simulate_batch(lanes, max_lanes)
-    return [iso_result(c, setup, drives, path, result, repetitions, wall0) for (c, setup, path), result in zip(runs, results)]
+    return [
+        iso_result(c, setup, drives, path, result, repetitions, wall0)
+        for (c, setup, path), result in zip(runs, results)
+    ]

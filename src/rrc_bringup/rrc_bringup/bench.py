@@ -11,6 +11,7 @@ time (a second run; what holds on a shared host), batch_cpu_share (process CPU /
 the wall-timed batch: below 1 means the host's other load took the core) and the load average.
 One process, one core (BLAS single-threaded).
 """
+
 from __future__ import annotations
 
 import os
@@ -20,11 +21,11 @@ import numpy as np
 
 from arm_sim_node.plant import FlexibleArmPlant, PlantConfig
 from arm_sim_node.plant_reference import continuous_rhs
+from rrc_control.schemes import CONTROLLERS
 from rrc_description import k1607_reference as ref
 from rrc_description.drive_params import load_drives
 
 from .closed_loop import ArmSetup, simulate
-from rrc_control.schemes import CONTROLLERS
 
 BENCH_POSE = np.array(ref.CHECK_POSE_NOMINAL)
 
@@ -41,7 +42,10 @@ def plant_rtf(duration_s: float = 5.0) -> float:
 
 def closed_loop_rtf(scheme: str, duration_s: float = 5.0) -> dict:
     result = simulate(scheme, ArmSetup(load_drives()), lambda t: BENCH_POSE, duration_s)
-    return {"rtf": result.sim_time_s / result.wall_time_s, "fault": result.fault.message if result.fault else None}
+    return {
+        "rtf": result.sim_time_s / result.wall_time_s,
+        "fault": result.fault.message if result.fault else None,
+    }
 
 
 def rhs_us(n: int = 2000) -> float:
@@ -57,7 +61,9 @@ def rhs_us(n: int = 2000) -> float:
 BATCH_LANES = (1, 8, 32, 128)
 
 
-def batch_rtf(lane_counts=BATCH_LANES, duration_s: float = 5.0, scheme: str = "ect", progress=None) -> dict:
+def batch_rtf(
+    lane_counts=BATCH_LANES, duration_s: float = 5.0, scheme: str = "ect", progress=None
+) -> dict:
     """Aggregate real-time factor of K identical-cost lanes holding BENCH_POSE, per K."""
     from .batch_run import Lane, simulate_lanes
 
@@ -67,16 +73,27 @@ def batch_rtf(lane_counts=BATCH_LANES, duration_s: float = 5.0, scheme: str = "e
         if progress:
             progress(f"batch {scheme} x {k}")
         for clock, table in ((time.perf_counter, rtf), (time.process_time, cpu_rtf)):
-            lanes = [Lane(scheme, ArmSetup(drives), lambda t: BENCH_POSE, duration_s) for _ in range(k)]
+            lanes = [
+                Lane(scheme, ArmSetup(drives), lambda t: BENCH_POSE, duration_s) for _ in range(k)
+            ]
             cpu0, wall0 = time.process_time(), time.perf_counter()
             results = simulate_lanes(lanes, clock=clock)
-            table[str(k)] = sum(r.sim_time_s for r in results) / max(r.wall_time_s for r in results)
+            table[str(k)] = sum(r.sim_time_s for r in results) / max(
+                r.wall_time_s for r in results
+            )
             if clock is time.perf_counter:
                 share[str(k)] = (time.process_time() - cpu0) / (time.perf_counter() - wall0)
-    return {"batch_rtf": rtf, "batch_cpu_rtf": cpu_rtf, "batch_cpu_share": share, "batch_scheme": scheme}
+    return {
+        "batch_rtf": rtf,
+        "batch_cpu_rtf": cpu_rtf,
+        "batch_cpu_share": share,
+        "batch_scheme": scheme,
+    }
 
 
-def run_bench(duration_s: float = 5.0, progress=None, lane_counts=None, batch_scheme: str = "ect") -> dict:
+def run_bench(
+    duration_s: float = 5.0, progress=None, lane_counts=None, batch_scheme: str = "ect"
+) -> dict:
     """All figures; lane_counts None: BATCH_LANES, () : no batch."""
     lane_counts = BATCH_LANES if lane_counts is None else lane_counts
     out = {"plant_rtf": plant_rtf(duration_s), "closed_loop_rtf": {}, "closed_loop_faults": {}}

@@ -4,6 +4,7 @@ file), torn down on success, on the failure of any node, and on Ctrl-C or SIGTER
 Each node is started the way `ros2 run <pkg> <exe>` would start it (same module, same
 --ros-args). The run's record has the same shape as `rrcsim run --json`.
 """
+
 from __future__ import annotations
 
 import json
@@ -18,13 +19,13 @@ from pathlib import Path
 from rrc_control.case import Case, for_scheme
 from rrc_control.schemes import SCHEMES
 from rrc_description.drive_params import load_drives
+from rrc_ros.summary import read_summary
 from trajectory_node.excitation import ExcitationSpec, plan_excitation
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 
-from rrc_ros.summary import read_summary
-
-from .cases import CASES, case as named_case
+from .cases import CASES
+from .cases import case as named_case
 
 GRAPH_CASES = tuple(CASES)
 
@@ -52,10 +53,17 @@ def _as_case(case: Case | str, controller: str) -> Case:
     return named_case(case, controller)
 
 
-def graph_nodes(controller: str, case: Case | str, repetitions: int, metrics_json: str,
-                standby: tuple[str, ...] = (), swaps: tuple[tuple[float, str], ...] = (),
-                excitation: ExcitationSpec | None = None) -> tuple[list[tuple[str, list[str]]], float]:
-    """[(module, ros params)] for every node but the plant, the plant's, and the run's duration (s).
+def graph_nodes(
+    controller: str,
+    case: Case | str,
+    repetitions: int,
+    metrics_json: str,
+    standby: tuple[str, ...] = (),
+    swaps: tuple[tuple[float, str], ...] = (),
+    excitation: ExcitationSpec | None = None,
+) -> tuple[list[tuple[str, list[str]]], float]:
+    """[(module, ros params)] for every node but the plant, the plant's, and the run's duration
+    (s).
     `case`: a named case or any Case value; each node gets its part of it (Case.to_parameters).
     With standby controllers (runtime swaps), every controller is named <scheme>_controller
     (rrc_control.schemes), the standby ones configured but inactive, each with its own gains.
@@ -63,30 +71,65 @@ def graph_nodes(controller: str, case: Case | str, repetitions: int, metrics_jso
     (nothing to score), the plant and the path start without waiting for one."""
     unknown = [c for c in standby if c not in SCHEMES]
     if unknown:
-        raise ValueError(f"unknown standby controller(s) {', '.join(unknown)}; choose from {', '.join(SCHEMES)}")
+        raise ValueError(
+            f"unknown standby controller(s) {', '.join(unknown)}; choose from {', '.join(SCHEMES)}"
+        )
     standby = tuple(c for c in dict.fromkeys(standby) if c != controller)
     c = _as_case(case, controller)
     parts = c.to_parameters()
     if excitation is not None:
-        # the trajectory node is given duration and rate scale (hold and ramp: ExcitationSpec's defaults)
-        path = plan_excitation(ExcitationSpec(hc_s=c.hc_s, duration_s=excitation.duration_s, rate_scale=excitation.rate_scale),
-                               load_drives())
-        nodes = [("trajectory_node.trajectory_node", _params(parts["trajectory_node"]) + [
-            f"controller:={controller}", "path:=excitation", f"excitation_duration_s:={float(excitation.duration_s)!r}",
-            f"excitation_rate_scale:={float(excitation.rate_scale)!r}"])]
+        # the trajectory node is given duration and rate scale (hold and ramp: ExcitationSpec's
+        # defaults)
+        path = plan_excitation(
+            ExcitationSpec(
+                hc_s=c.hc_s, duration_s=excitation.duration_s, rate_scale=excitation.rate_scale
+            ),
+            load_drives(),
+        )
+        nodes = [
+            (
+                "trajectory_node.trajectory_node",
+                _params(parts["trajectory_node"])
+                + [
+                    f"controller:={controller}",
+                    "path:=excitation",
+                    f"excitation_duration_s:={float(excitation.duration_s)!r}",
+                    f"excitation_rate_scale:={float(excitation.rate_scale)!r}",
+                ],
+            )
+        ]
     else:
         path = plan(PathSpec(hc_s=c.hc_s, repetitions=repetitions), load_drives())
-        nodes = [("trajectory_node.trajectory_node", _params(parts["trajectory_node"]) + [f"repetitions:={repetitions}",
-                                                       f"controller:={controller}", "require_pose_subscriber:=true"]),
-                 ("metrics_node.metrics_node", [f"json_path:={metrics_json}"])]
+        nodes = [
+            (
+                "trajectory_node.trajectory_node",
+                _params(parts["trajectory_node"])
+                + [
+                    f"repetitions:={repetitions}",
+                    f"controller:={controller}",
+                    "require_pose_subscriber:=true",
+                ],
+            ),
+            ("metrics_node.metrics_node", [f"json_path:={metrics_json}"]),
+        ]
     for name, autostart in [(controller, "true")] + [(s, "configure") for s in standby]:
         rename = [f"__node:={name}_controller"] if standby else []
         own = _as_case(c, name).to_parameters()["ct_controller_node"]
-        nodes.append(("ct_controller_node.ct_controller_node", _params(own) + [f"autostart:={autostart}"] + rename))
+        nodes.append(
+            (
+                "ct_controller_node.ct_controller_node",
+                _params(own) + [f"autostart:={autostart}"] + rename,
+            )
+        )
     scheme = SCHEMES[controller]
     if any(SCHEMES[s].discrete_loop for s in (controller, *standby)):
-        nodes.append(("torque_loop_node.torque_loop_node", _params(parts["torque_loop_node"])
-                      + [f"autostart:={'true' if scheme.discrete_loop else 'configure'}"]))
+        nodes.append(
+            (
+                "torque_loop_node.torque_loop_node",
+                _params(parts["torque_loop_node"])
+                + [f"autostart:={'true' if scheme.discrete_loop else 'configure'}"],
+            )
+        )
     plant = _params(parts["arm_sim_node"]) + [f"duration_s:={path.duration_s}"]
     if excitation is None:
         plant.append("require_pose_subscriber:=true")
@@ -108,9 +151,19 @@ def case_parameters(case: str) -> dict:
     parts = named_case(case, "ect").to_parameters()
     plant = {k: v for k, v in parts["arm_sim_node"].items() if k not in FROM_COMMAND_LINE}
     return {
-        "arm_sim_node": {"ros__parameters": dict(plant, watchdog_timeout_s=2.0, startup_timeout_s=30.0)},
-        "ct_controller_node": {"ros__parameters": {k: v for k, v in parts["ct_controller_node"].items() if k not in FROM_COMMAND_LINE}},
-        "torque_loop_node": {"ros__parameters": {k: v for k, v in parts["torque_loop_node"].items() if k not in FROM_COMMAND_LINE}},
+        "arm_sim_node": {
+            "ros__parameters": dict(plant, watchdog_timeout_s=2.0, startup_timeout_s=30.0)
+        },
+        "ct_controller_node": {
+            "ros__parameters": {
+                k: v for k, v in parts["ct_controller_node"].items() if k not in FROM_COMMAND_LINE
+            }
+        },
+        "torque_loop_node": {
+            "ros__parameters": {
+                k: v for k, v in parts["torque_loop_node"].items() if k not in FROM_COMMAND_LINE
+            }
+        },
     }
 
 
@@ -119,20 +172,26 @@ GRAPH_WIDE = ("hc_s", "repetitions", "duration_s", "tick_s", "mode", "scheme")
 
 
 def write_config(directory: Path = CONFIG_DIR) -> list[Path]:
-    """Regenerate src/rrc_bringup/config/<case>.yaml (a test checks the committed files are current)."""
+    """Regenerate src/rrc_bringup/config/<case>.yaml (a test checks the committed files are
+    current)."""
     import yaml
 
     directory.mkdir(parents=True, exist_ok=True)
     out = []
     for case in GRAPH_CASES:
         path = directory / f"{case}.yaml"
-        path.write_text(f"# rrcsim node parameters for the {case} case (generated by rrc_bringup.bringup.write_config)\n"
-                        + yaml.safe_dump(case_parameters(case), sort_keys=False))
+        path.write_text(
+            f"# rrcsim node parameters for the {case} case (generated by "
+            f"rrc_bringup.bringup.write_config)\n"
+            + yaml.safe_dump(case_parameters(case), sort_keys=False)
+        )
         out.append(path)
     return out
 
 
-def apply_params_file(nodes: list[tuple[str, list[str]]], params_file: str) -> list[tuple[str, list[str]]]:
+def apply_params_file(
+    nodes: list[tuple[str, list[str]]], params_file: str
+) -> list[tuple[str, list[str]]]:
     """Let a ros__parameters file win: drop the computed -p of every key it sets for that node,
     and pass the file to the node with --params-file."""
     import yaml
@@ -143,19 +202,33 @@ def apply_params_file(nodes: list[tuple[str, list[str]]], params_file: str) -> l
         raise ValueError(f"{params_file}: cannot read parameter file: {exc}") from exc
     if not isinstance(raw, dict):
         raise ValueError(f"{params_file}: a parameter file maps node names to ros__parameters")
-    known = {"/**", "recorder", *(m.split(".")[0] for m, _ in nodes), *(f"{c}_controller" for c in SCHEMES),
-             "ct_controller_node", "torque_loop_node"}
+    known = {
+        "/**",
+        "recorder",
+        *(m.split(".")[0] for m, _ in nodes),
+        *(f"{c}_controller" for c in SCHEMES),
+        "ct_controller_node",
+        "torque_loop_node",
+    }
     strangers = sorted(str(k) for k in raw if k not in known)
     if strangers:  # every node would ignore them
-        raise ValueError(f"{params_file}: no node {', '.join(strangers)} in the graph; its nodes are {', '.join(sorted(known - {'/**'}))}")
+        raise ValueError(
+            f"{params_file}: no node {', '.join(strangers)} in the graph; its nodes are "
+            f"{', '.join(sorted(known - {'/**'}))}"
+        )
     out = []
     for module, params in nodes:
         renamed = [p.split(":=", 1)[1] for p in params if p.startswith("__node:=")]
         name = renamed[0] if renamed else module.split(".")[0]
-        keys = set((raw.get(name) or {}).get("ros__parameters", {})) | set((raw.get("/**") or {}).get("ros__parameters", {}))
+        keys = set((raw.get(name) or {}).get("ros__parameters", {})) | set(
+            (raw.get("/**") or {}).get("ros__parameters", {})
+        )
         clash = sorted(keys & set(GRAPH_WIDE))
         if clash:
-            raise ValueError(f"{params_file}: {name} sets {', '.join(clash)}: the graph's timing comes from --case and --repetitions")
+            raise ValueError(
+                f"{params_file}: {name} sets {', '.join(clash)}: the graph's timing comes from "
+                f"--case and --repetitions"
+            )
         kept = [p for p in params if p.split(":=")[0] not in keys]
         out.append((module, kept + [f"__params_file:={params_file}"]))
     return out
@@ -181,8 +254,14 @@ class Graph:
         self.env = env
         self.procs: list[tuple[str, subprocess.Popen]] = []
 
-    def start(self, module: str, params: list[str], log_dir: Path, env: dict | None = None,
-              composed: list[tuple[str, list[str]]] = ()) -> subprocess.Popen:
+    def start(
+        self,
+        module: str,
+        params: list[str],
+        log_dir: Path,
+        env: dict | None = None,
+        composed: list[tuple[str, list[str]]] = (),
+    ) -> subprocess.Popen:
         """One node's process, or (composed: the nodes joining it) one rrc_bringup.ros_compose
         process holding them and this one, logged under this node's name."""
         if composed:
@@ -193,7 +272,13 @@ class Graph:
         renamed = [p.split(":=", 1)[1] for p in params if p.startswith("__node:=")]
         path = log_dir / f"{renamed[0] if renamed else module.split('.')[-1]}.log"
         log = open(path, "w")
-        proc = subprocess.Popen(args, env=dict(self.env, **(env or {})), stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        proc = subprocess.Popen(
+            args,
+            env=dict(self.env, **(env or {})),
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
         proc.log_path, proc.node_name = path, renamed[0] if renamed else module.split(".")[0]
         self.procs.append((module, proc))
         return proc
@@ -211,21 +296,31 @@ class Graph:
                 p.wait()
 
 
-METRICS_HANG_GUARD_S = 120.0  # longest wait for the metrics node's result after the plant's end (a hang guard)
+METRICS_HANG_GUARD_S = (
+    120.0  # longest wait for the metrics node's result after the plant's end (a hang guard)
+)
 
 # Recording: the 1 kHz publishers keep every sample until the recorder has acknowledged it
 # (KEEP_ALL; a full history makes publish wait, it never drops one) and, in lockstep, the plant
 # never runs more than RECORDER_LAG_S ahead of what the recorder has written (see ros_recorder).
 # Issue 10: with a KEEP_LAST history of 1000 a recorder that fell behind under load lost runs of
-# ~100-250 consecutive samples (DDS reported them lost: the writer had dropped them unacknowledged).
+# ~100-250 consecutive samples (DDS reported them lost: the writer had dropped them
+# unacknowledged).
 RECORD_HISTORY = "keep_all"
 RECORDER_LAG_S = 0.1
 
 
 def recording_params(module: str) -> list[str]:
-    """What a node needs when the graph is recorded: a KEEP_ALL publisher history on its 1 kHz topics."""
-    topics = {"arm_sim_node": ("/clock", "/joint_states", "/diagnostics"), "torque_loop_node": ("/torque_command",)}
-    extra = [f"qos_overrides.{t}.publisher.history:={RECORD_HISTORY}" for t in topics.get(module.split(".")[0], ())]
+    """What a node needs when the graph is recorded: a KEEP_ALL publisher history on its 1 kHz
+    topics."""
+    topics = {
+        "arm_sim_node": ("/clock", "/joint_states", "/diagnostics"),
+        "torque_loop_node": ("/torque_command",),
+    }
+    extra = [
+        f"qos_overrides.{t}.publisher.history:={RECORD_HISTORY}"
+        for t in topics.get(module.split(".")[0], ())
+    ]
     if module.startswith("arm_sim_node"):
         extra.append(f"recorder_lag_s:={RECORDER_LAG_S}")
     return extra
@@ -233,9 +328,12 @@ def recording_params(module: str) -> list[str]:
 
 def error_lines(log: Path) -> list[str]:
     """A node's own error lines from its log: its [ERROR] log messages and the one-line start-up
-    refusals of ros_main.run_node ("error: ..."); a traceback's last line if that is all there is."""
+    refusals of ros_main.run_node ("error: ..."); a traceback's last line if that is all there is.
+    """
     text = log.read_text(errors="replace").splitlines() if log.exists() else []
-    out = [ln.split("]: ", 1)[-1] for ln in text if "[ERROR]" in ln] + [ln[len("error: "):] for ln in text if ln.startswith("error: ")]
+    out = [ln.split("]: ", 1)[-1] for ln in text if "[ERROR]" in ln] + [
+        ln[len("error: ") :] for ln in text if ln.startswith("error: ")
+    ]
     if not out and any(ln.startswith("Traceback") for ln in text):
         out = [text[-1]]
     return out
@@ -248,18 +346,30 @@ def _died(proc: subprocess.Popen) -> str:
     return f"node {proc.node_name} exited (code {proc.returncode}){said} (log: {proc.log_path})"
 
 
-def run_graph(controller: str, case: Case | str = "baseline", repetitions: int = 5, mode: str = "lockstep",
-              say=lambda s: None, log_dir: str | None = None, timeout_s: float = 3600.0, params_file: str | None = None,
-              record_dir: str | None = None, standby: tuple[str, ...] = (), swaps: tuple[tuple[float, str], ...] = (),
-              executor: str = "events", rt_priority: int = 0, compose: bool = False,
-              excitation: ExcitationSpec | None = None) -> dict:
+def run_graph(
+    controller: str,
+    case: Case | str = "baseline",
+    repetitions: int = 5,
+    mode: str = "lockstep",
+    say=lambda s: None,
+    log_dir: str | None = None,
+    timeout_s: float = 3600.0,
+    params_file: str | None = None,
+    record_dir: str | None = None,
+    standby: tuple[str, ...] = (),
+    swaps: tuple[tuple[float, str], ...] = (),
+    executor: str = "events",
+    rt_priority: int = 0,
+    compose: bool = False,
+    excitation: ExcitationSpec | None = None,
+) -> dict:
     """executor: every node's (ros_main.EXECUTORS); rt_priority > 0: the nodes on the 1 kHz path
     (plant, controllers, 1 kHz loop, trajectory) ask SCHED_FIFO at that priority and mlockall
     (rrc_ros.realtime; a refusal is reported in the summary, never fatal); compose: the
     1 kHz loop (if the graph has one) runs in the plant's process (rrc_bringup.ros_compose);
     excitation: run the identification path (no metrics; record it with record_dir)."""
-    from rrc_ros.ros_main import EXECUTOR_ENV, EXECUTORS
     from rrc_ros.realtime import MLOCK_ENV, SCHED_ENV
+    from rrc_ros.ros_main import EXECUTOR_ENV, EXECUTORS
 
     from .ros_compose import COMPOSABLE
 
@@ -268,13 +378,17 @@ def run_graph(controller: str, case: Case | str = "baseline", repetitions: int =
     if executor not in EXECUTORS:
         raise ValueError(f"executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
     if not 0 <= rt_priority <= 99:
-        raise ValueError(f"rt_priority must be 0 (none) or a SCHED_FIFO priority 1-99, got {rt_priority}")
+        raise ValueError(
+            f"rt_priority must be 0 (none) or a SCHED_FIFO priority 1-99, got {rt_priority}"
+        )
     logs = Path(log_dir or tempfile.mkdtemp(prefix="rrcsim-graph-"))
     logs.mkdir(parents=True, exist_ok=True)
     metrics_json = logs / "metrics.json"
     if swaps and not standby:
         standby = tuple(dict.fromkeys(to for _, to in swaps))
-    nodes, duration = graph_nodes(controller, case, repetitions, str(metrics_json), standby, swaps, excitation)
+    nodes, duration = graph_nodes(
+        controller, case, repetitions, str(metrics_json), standby, swaps, excitation
+    )
     nodes[-1][1].extend([f"mode:={mode}", f"summary_path:={logs / 'arm_sim_node.json'}"])
     if params_file:
         nodes = apply_params_file(nodes, params_file)
@@ -302,8 +416,15 @@ def run_graph(controller: str, case: Case | str = "baseline", repetitions: int =
     try:
         recorder = None
         if record_dir:
-            recorder = graph.start("rrc_bringup.ros_recorder", [f"out:={Path(record_dir).resolve()}", "until_done:=true",
-                                                                 f"summary_path:={logs / 'recorder.json'}"], logs)
+            recorder = graph.start(
+                "rrc_bringup.ros_recorder",
+                [
+                    f"out:={Path(record_dir).resolve()}",
+                    "until_done:=true",
+                    f"summary_path:={logs / 'recorder.json'}",
+                ],
+                logs,
+            )
             say(f"recording to {record_dir}")
         joined = [(m, p) for m, p in nodes[:-1] if compose and m in COMPOSABLE]
         for module, params in nodes[:-1]:
@@ -319,10 +440,20 @@ def run_graph(controller: str, case: Case | str = "baseline", repetitions: int =
         metrics_proc = next((p for m, p in graph.procs if m.startswith("metrics_node")), None)
         last_report = time.monotonic()
         while plant.poll() is None:
-            dead = [p for m, p in graph.procs if p not in (plant, metrics_proc, recorder) and p.poll() is not None]
-            if recorder is not None and recorder.poll() not in (None, 0):  # 0: it closed its bag after the plant's end
+            dead = [
+                p
+                for m, p in graph.procs
+                if p not in (plant, metrics_proc, recorder) and p.poll() is not None
+            ]
+            if recorder is not None and recorder.poll() not in (
+                None,
+                0,
+            ):  # 0: it closed its bag after the plant's end
                 dead = [recorder]
-            if metrics_proc is not None and metrics_proc.poll() not in (None, 0):  # refused at start (0: it scored, as it should at the end)
+            if metrics_proc is not None and metrics_proc.poll() not in (
+                None,
+                0,
+            ):  # refused at start (0: it scored, as it should at the end)
                 dead = [metrics_proc]
             if dead:
                 raise RuntimeError(_died(dead[0]))
@@ -336,23 +467,44 @@ def run_graph(controller: str, case: Case | str = "baseline", repetitions: int =
         fault = None
         if plant.returncode != 0:
             errors = error_lines(logs / "arm_sim_node.log")
-            if plant.returncode == 2 and errors:  # refused at start (its parameters): not a fault of a run
+            if (
+                plant.returncode == 2 and errors
+            ):  # refused at start (its parameters): not a fault of a run
                 raise RuntimeError(_died(plant))
             said = (read_summary(logs / "arm_sim_node.json") or {}).get("fault")
-            fault = {"message": said["message"] if said else errors[-1] if errors else f"arm_sim_node exited {plant.returncode}"}
+            fault = {
+                "message": said["message"]
+                if said
+                else errors[-1]
+                if errors
+                else f"arm_sim_node exited {plant.returncode}"
+            }
         metrics = None
         if fault is None and metrics_proc is not None:
             try:
                 metrics_proc.wait(timeout=METRICS_HANG_GUARD_S)
                 metrics = json.loads(metrics_json.read_text())
             except subprocess.TimeoutExpired:
-                fault = {"message": f"hang guard: metrics_node wrote no result within {METRICS_HANG_GUARD_S:g} s of wall time after the plant's end"}
+                fault = {
+                    "message": f"hang guard: metrics_node wrote no result within "
+                    f"{METRICS_HANG_GUARD_S:g} s of wall time after the plant's end"
+                }
             except (OSError, json.JSONDecodeError) as exc:
                 fault = {"message": f"metrics_node gave no result: {exc}"}
-        record = {"controller": controller, "case": case.name if isinstance(case, Case) else case, "mode": mode, "metrics": metrics, "faults": [fault] if fault else [],
-                  "sim_time_s": duration, "wall_time_s": wall, "logs": str(logs)}
+        record = {
+            "controller": controller,
+            "case": case.name if isinstance(case, Case) else case,
+            "mode": mode,
+            "metrics": metrics,
+            "faults": [fault] if fault else [],
+            "sim_time_s": duration,
+            "wall_time_s": wall,
+            "logs": str(logs),
+        }
         plant_summary = read_summary(logs / "arm_sim_node.json") or {}
-        if standby:  # planned or asked live with `rrcsim swap`: every swap the plant did or refused
+        if (
+            standby
+        ):  # planned or asked live with `rrcsim swap`: every swap the plant did or refused
             record["swaps"] = plant_summary.get("swaps", [])
         if recorder is not None:
             try:
@@ -360,8 +512,11 @@ def run_graph(controller: str, case: Case | str = "baseline", repetitions: int =
             except subprocess.TimeoutExpired:
                 os.killpg(recorder.pid, signal.SIGTERM)
                 recorder.wait(timeout=30)
-            record["bag"] = {"path": str(record_dir), "sent": plant_summary.get("sent"),
-                             "written": (read_summary(logs / "recorder.json") or {}).get("written")}
+            record["bag"] = {
+                "path": str(record_dir),
+                "sent": plant_summary.get("sent"),
+                "written": (read_summary(logs / "recorder.json") or {}).get("written"),
+            }
         if mode == "lockstep":
             record["lockstep_speed"] = duration / wall if fault is None else None
         else:

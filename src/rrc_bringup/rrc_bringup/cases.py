@@ -1,5 +1,6 @@
 """The thesis's test matrix (rrc_control.case) turned into the blocks' set-up: what the simulated
 arm is and what the controllers believe, built by the same functions the nodes use."""
+
 from __future__ import annotations
 
 from arm_sim_node.plant import arm_of_case
@@ -17,7 +18,11 @@ def arm_setup(c: Case, drives: DriveSet) -> ArmSetup:
     parts = c.to_parameters()
     arm = arm_of_case(parts["arm_sim_node"], drives, SCHEMES[c.scheme].plant_loop)
     model = parts["ct_controller_node"]
-    return ArmSetup(arm["drives"], payload=arm["payload"], model_drives=model_drives(drives, model["model_kc_scale"]),
-                    payload_estimate=payload_of(model["payload_estimate_scale"]), plant_config=arm["config"],
-                    model_coulomb_nm=tuple(model["model_coulomb_nm"]))
-
+    return ArmSetup(
+        arm["drives"],
+        payload=arm["payload"],
+        model_drives=model_drives(drives, model["model_kc_scale"]),
+        payload_estimate=payload_of(model["payload_estimate_scale"]),
+        plant_config=arm["config"],
+        model_coulomb_nm=tuple(model["model_coulomb_nm"]),
+    )

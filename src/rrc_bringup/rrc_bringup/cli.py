@@ -1,4 +1,5 @@
 """rrcsim: the project's one command. `rrcsim --help` lists the subcommands."""
+
 from __future__ import annotations
 
 import argparse
@@ -28,6 +29,7 @@ def _say(quiet: bool):
     def say(msg: str) -> None:
         if not quiet:
             print(msg, file=sys.stderr, flush=True)
+
     return say
 
 
@@ -35,7 +37,9 @@ def cmd_model(args) -> int:
     from .model_facts import facts
 
     numbers, checks = facts()
-    numbers["checks"] = [{"name": c.name, "holds": bool(c.holds), "detail": c.detail} for c in checks]
+    numbers["checks"] = [
+        {"name": c.name, "holds": bool(c.holds), "detail": c.detail} for c in checks
+    ]
     quiet_table = args.json == "-"
     if not quiet_table:
         width = max(len(c.name) for c in checks)
@@ -60,37 +64,55 @@ def cmd_analyze(args) -> int:
 def cmd_bench(args) -> int:
     from .bench import run_bench
 
-    result = run_bench(args.duration, progress=_say(args.json == "-"), lane_counts=None if args.lanes is None else tuple(args.lanes), batch_scheme=args.batch_scheme)
+    result = run_bench(
+        args.duration,
+        progress=_say(args.json == "-"),
+        lane_counts=None if args.lanes is None else tuple(args.lanes),
+        batch_scheme=args.batch_scheme,
+    )
     if args.json != "-":
-        print(f"plant_rtf            {result['plant_rtf']:8.1f} x real time (hold command, torque mode)")
+        print(
+            f"plant_rtf            {result['plant_rtf']:8.1f} x real time (hold command, torque "
+            f"mode)"
+        )
         for k, v in result["closed_loop_rtf"].items():
             fault = result["closed_loop_faults"][k]
-            print(f"closed_loop_rtf.{k:<5}{v:8.1f} x real time" + (f"  FAULT: {fault}" if fault else ""))
+            print(
+                f"closed_loop_rtf.{k:<5}{v:8.1f} x real time"
+                + (f"  FAULT: {fault}" if fault else "")
+            )
         print(f"rhs_us               {result['rhs_us']:8.1f} us per continuous right-hand side")
         for k, v in result.get("batch_rtf", {}).items():
             share = result["batch_cpu_share"][k]
-            print(f"batch_rtf.{k:<11}{v:8.1f} x real time, {k} {result['batch_scheme']} lanes in one process (cpu share {share:.2f}; "
-                  f"{result['batch_cpu_rtf'][k]:.1f} x per CPU second)")
+            print(
+                f"batch_rtf.{k:<11}{v:8.1f} x real time, {k} {result['batch_scheme']} lanes in "
+                f"one process (cpu share {share:.2f}; "
+                f"{result['batch_cpu_rtf'][k]:.1f} x per CPU second)"
+            )
     _emit_json(result, args.json)
     return 0
 
 
 def cmd_run(args) -> int:
-    from metrics_node.iso_metrics import KEYS
-
-    from .iso_run import run_iso
-
     from dataclasses import replace
 
+    from metrics_node.iso_metrics import KEYS
     from rrc_control.case import case, with_settings
+
+    from .iso_run import run_iso
 
     say = _say(args.json == "-")
     settings = _settings(args.set or [])
     the_case = _with_model(with_settings(case(args.case, args.controller), settings), args)
     if settings:
-        the_case = replace(the_case, description=f"{the_case.description}; set: {', '.join(settings)}")
-    say(f"running {args.controller} on {args.case}{' with ' + ', '.join(settings) + ' set' if settings else ''} "
-        f"({args.repetitions} repetitions)")
+        the_case = replace(
+            the_case, description=f"{the_case.description}; set: {', '.join(settings)}"
+        )
+    say(
+        f"running {args.controller} on "
+        f"{args.case}{' with ' + ', '.join(settings) + ' set' if settings else ''} "
+        f"({args.repetitions} repetitions)"
+    )
     last = [-1]
 
     def progress(frac: float) -> None:
@@ -108,7 +130,10 @@ def cmd_run(args) -> int:
                 print(f"  {k:<12} {run.metrics[k]:10.3f}")
         else:
             print(f"  no metrics: {run.fault['message']}")
-        print(f"  simulated {run.sim_time_s:.2f} s in {run.wall_time_s:.2f} s wall ({run.sim_time_s / run.wall_time_s:.1f}x real time)")
+        print(
+            f"  simulated {run.sim_time_s:.2f} s in {run.wall_time_s:.2f} s wall "
+            f"({run.sim_time_s / run.wall_time_s:.1f}x real time)"
+        )
     if args.plot:
         from .plots import run_plots
 
@@ -151,13 +176,26 @@ def cmd_identify(args) -> int:
     record = ident.record()
     if args.json != "-":
         print(f"{args.bag}: {ident.samples} ticks")
-        print(f"  {'joint':<8}{'Kc factor':>10} {'95% CI':>19}  {'Coulomb N m':>11} {'95% CI':>17}  {'viscous N m s':>13}  {'R^2':>7}")
+        print(
+            f"  {'joint':<8}{'Kc factor':>10} {'95% CI':>19}  {'Coulomb N m':>11} {'95% CI':>17}  "
+            f"{'viscous N m s':>13}  {'R^2':>7}"
+        )
         for j, e in enumerate(ident.joints):
-            print(f"  joint_{j + 1:<2}{e.kc_scale:10.4f} [{e.kc_scale_ci95[0]:8.4f},{e.kc_scale_ci95[1]:8.4f}]  "
-                  f"{e.coulomb_nm:11.3f} [{e.coulomb_nm_ci95[0]:7.3f},{e.coulomb_nm_ci95[1]:7.3f}]  {e.viscous_nm_s:13.3f}  {e.fit_r2:7.4f}")
+            print(
+                f"  joint_{j + 1:<2}{e.kc_scale:10.4f} "
+                f"[{e.kc_scale_ci95[0]:8.4f},{e.kc_scale_ci95[1]:8.4f}]  "
+                f"{e.coulomb_nm:11.3f} [{e.coulomb_nm_ci95[0]:7.3f},{e.coulomb_nm_ci95[1]:7.3f}]  "
+                f"{e.viscous_nm_s:13.3f}  {e.fit_r2:7.4f}"
+            )
         p = ident.payload
-        print("  payload: " + (f"{p['mass_kg']:.2f} kg [{p['mass_kg_ci95'][0]:.2f}, {p['mass_kg_ci95'][1]:.2f}]" if p.get("identified")
-                               else f"not identified ({p.get('reason')})"))
+        print(
+            "  payload: "
+            + (
+                f"{p['mass_kg']:.2f} kg [{p['mass_kg_ci95'][0]:.2f}, {p['mass_kg_ci95'][1]:.2f}]"
+                if p.get("identified")
+                else f"not identified ({p.get('reason')})"
+            )
+        )
     if args.out:
         path = residual_plot(ident, args.out)
         _emit_json(record, str(Path(args.out) / "identification.json"))
@@ -176,18 +214,28 @@ def cmd_demo(args) -> int:
     from .reproduce import run_record
 
     say = _say(False)
-    say(f"running PD and ECT on the baseline ISO 9283 test ({args.repetitions} circle repetitions, both cores)")
+    say(
+        f"running PD and ECT on the baseline ISO 9283 test ({args.repetitions} circle "
+        f"repetitions, both cores)"
+    )
     with ProcessPoolExecutor(max_workers=2) as pool:
-        pd, ect = pool.map(run_record, [("pd", "baseline", args.repetitions), ("ect", "baseline", args.repetitions)])
+        pd, ect = pool.map(
+            run_record,
+            [("pd", "baseline", args.repetitions), ("ect", "baseline", args.repetitions)],
+        )
     print(f"{'measure':<14}{'PD':>10}{'ECT':>10}{'ECT vs PD':>12}")
     for k in KEYS:
         a, b = pd["metrics"][k], ect["metrics"][k]
         print(f"{LABELS[k]:<14}{a:10.3f}{b:10.3f}{100 * (b - a) / a:+11.0f}%")
-    print(f"(simulated {pd['sim_time_s']:.1f} s per run; wall {pd['wall_time_s']:.1f} s PD, {ect['wall_time_s']:.1f} s ECT)")
+    print(
+        f"(simulated {pd['sim_time_s']:.1f} s per run; wall {pd['wall_time_s']:.1f} s PD, "
+        f"{ect['wall_time_s']:.1f} s ECT)"
+    )
     return 0
 
 
-# real time asks SCHED_FIFO by default (issue 10: ECT p99 jitter 23 ms -> 0.13 ms on a loaded host); lockstep needs none
+# real time asks SCHED_FIFO by default (issue 10: ECT p99 jitter 23 ms -> 0.13 ms on a loaded
+# host); lockstep needs none
 DEFAULT_RT_PRIORITY = {"realtime": 50, "lockstep": 0}
 
 
@@ -204,30 +252,54 @@ def cmd_bringup(args) -> int:
     if args.excitation:
         from trajectory_node.excitation import ExcitationSpec
 
-        excitation = ExcitationSpec(duration_s=args.excitation_duration, rate_scale=args.excitation_rate_scale)
-    from rrc_control.case import case as named_case, with_settings
+        excitation = ExcitationSpec(
+            duration_s=args.excitation_duration, rate_scale=args.excitation_rate_scale
+        )
+    from rrc_control.case import case as named_case
+    from rrc_control.case import with_settings
 
     settings = _settings(args.set or [])
-    case = args.case  # a named case goes to the nodes as its parameters; a changed one as its value
+    case = (
+        args.case
+    )  # a named case goes to the nodes as its parameters; a changed one as its value
     if args.model_from or settings:
         case = _with_model(with_settings(named_case(args.case, args.controller), settings), args)
-    record = run_graph(args.controller, case, args.repetitions, args.mode, say=_say(False), log_dir=args.logs,
-                       params_file=args.params, record_dir=args.record, standby=standby, swaps=swaps,
-                       executor=args.executor,
-                       rt_priority=args.rt_priority if args.rt_priority is not None else DEFAULT_RT_PRIORITY[args.mode], compose=args.compose,
-                       excitation=excitation)
+    record = run_graph(
+        args.controller,
+        case,
+        args.repetitions,
+        args.mode,
+        say=_say(False),
+        log_dir=args.logs,
+        params_file=args.params,
+        record_dir=args.record,
+        standby=standby,
+        swaps=swaps,
+        executor=args.executor,
+        rt_priority=args.rt_priority
+        if args.rt_priority is not None
+        else DEFAULT_RT_PRIORITY[args.mode],
+        compose=args.compose,
+        excitation=excitation,
+    )
     if args.json != "-":
         if record["metrics"]:
             for k, v in record["metrics"].items():
                 print(f"  {k:<12} {v:10.3f}")
             if record["mode"] == "lockstep":
-                print(f"  simulated {record['sim_time_s']:.2f} s in {record['wall_time_s']:.1f} s wall (lockstep {record['lockstep_speed']:.2f}x real time)")
+                print(
+                    f"  simulated {record['sim_time_s']:.2f} s in {record['wall_time_s']:.1f} s "
+                    f"wall (lockstep {record['lockstep_speed']:.2f}x real time)"
+                )
             else:
                 print(f"  real time: {record['realtime']}")
         elif record["faults"]:
             print(f"  no metrics: {record['faults'][0]['message']}")
         else:
-            print(f"  excitation run done ({record['sim_time_s']:.2f} s simulated in {record['wall_time_s']:.1f} s wall)")
+            print(
+                f"  excitation run done ({record['sim_time_s']:.2f} s simulated in "
+                f"{record['wall_time_s']:.1f} s wall)"
+            )
         for sw in record.get("swaps", []):
             print(f"  {sw['reason']}")
         if "bag" in record:
@@ -258,10 +330,16 @@ def cmd_score(args) -> int:
             print(f"  {k:<12} {v:10.3f}")
         if "segments" in out:
             print("  per controller segment (RMS and max of the path error):")
-            print(f"    {'controller':<10} {'from s':>7} {'to s':>7} {'rms T mm':>9} {'max T mm':>9} {'rms O mrad':>10} {'max O mrad':>10}")
+            print(
+                f"    {'controller':<10} {'from s':>7} {'to s':>7} {'rms T mm':>9} "
+                f"{'max T mm':>9} {'rms O mrad':>10} {'max O mrad':>10}"
+            )
             for seg in out["segments"]:
-                print(f"    {seg['controller']:<10} {seg['from_s']:7.3f} {seg['to_s']:7.3f} {seg['rms_T_mm']:9.3f} {seg['max_T_mm']:9.3f} "
-                      f"{seg['rms_O_mrad']:10.3f} {seg['max_O_mrad']:10.3f}")
+                print(
+                    f"    {seg['controller']:<10} {seg['from_s']:7.3f} {seg['to_s']:7.3f} "
+                    f"{seg['rms_T_mm']:9.3f} {seg['max_T_mm']:9.3f} "
+                    f"{seg['rms_O_mrad']:10.3f} {seg['max_O_mrad']:10.3f}"
+                )
     _emit_json(out, args.json)
     return 0
 
@@ -270,19 +348,32 @@ def cmd_info(args) -> int:
     from .bag_tools import info
 
     out = info(args.bag)
-    print(f"{out['path']}: {out['messages']} messages over {out['duration_s']:.2f} s (ROS 2 {out['ros_distro'] or 'distribution unnamed'})")
+    print(
+        f"{out['path']}: {out['messages']} messages over {out['duration_s']:.2f} s (ROS 2 "
+        f"{out['ros_distro'] or 'distribution unnamed'})"
+    )
     for topic, t in sorted(out["topics"].items()):
         rate = f"{t['rate_hz']:8.1f} Hz" if t["rate_hz"] else ""
         print(f"  {topic:<24} {t['type']:<36} {t['count']:8d} {rate}")
     if out["run_info"]:
-        print("run: " + ", ".join(f"{k}={out['run_info'][k]}" for k in ("controller", "hc_s", "repetitions") if k in out["run_info"]))
+        print(
+            "run: "
+            + ", ".join(
+                f"{k}={out['run_info'][k]}"
+                for k in ("controller", "hc_s", "repetitions")
+                if k in out["run_info"]
+            )
+        )
     for sw in out["swaps"]:
         print(f"swap at {sw['t_s']:.3f} s: {sw['from']} -> {sw['to']} {sw['result']}")
     # a recording that lost messages says so, loudly, and exits 1
     lost = []
     for topic, g in sorted(out["gaps"].items()):
         spans = ", ".join(f"{a:.3f} -> {b:.3f} s ({n})" for a, b, n in g["spans_s"][:5])
-        lost.append(f"{topic} misses {g['missing']} ticks: {spans}{' ...' if len(g['spans_s']) > 5 else ''}")
+        lost.append(
+            f"{topic} misses {g['missing']} ticks: "
+            f"{spans}{' ...' if len(g['spans_s']) > 5 else ''}"
+        )
     rec = out["recording"] or {}
     for topic, n in sorted(rec.get("lost", {}).items()):
         lost.append(f"the recorder was told by DDS that {n} messages of {topic} were lost")
@@ -299,7 +390,10 @@ def cmd_recover(args) -> int:
     from .bag_tools import recover
 
     out = recover(args.bag, args.out)
-    print(f"recovered {sum(out['messages'].values())} messages into {out['bag']} ({out['stopped']}): {out['messages']}")
+    print(
+        f"recovered {sum(out['messages'].values())} messages into {out['bag']} "
+        f"({out['stopped']}): {out['messages']}"
+    )
     return 0
 
 
@@ -308,7 +402,9 @@ def cmd_reproduce(args) -> int:
 
     records, wall = run_matrix(jobs=args.jobs, repetitions=args.repetitions)
     report = write_report(records, wall, args.out, args.jobs)
-    print(f"{len(records)} runs in {wall:.1f} s; wrote {report}, {Path(args.out) / 'results.json'}")
+    print(
+        f"{len(records)} runs in {wall:.1f} s; wrote {report}, {Path(args.out) / 'results.json'}"
+    )
     return 0
 
 
@@ -323,18 +419,41 @@ def cmd_sweep(args) -> int:
     if args.samples is not None:
         spec = spec.with_samples(args.samples)
     say = _say(args.json == "-")
-    say(f"sweep {spec.name}: {spec.n_samples} samples x {len(spec.controllers)} controllers, "
-        f"{spec.repetitions} repetitions, on {args.scheduler or str(args.workers or 'one per core') + ' local workers'}")
-    summary = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-                        chunk_size=args.chunk_size, progress=not args.no_progress)
+    say(
+        f"sweep {spec.name}: {spec.n_samples} samples x {len(spec.controllers)} controllers, "
+        f"{spec.repetitions} repetitions, on "
+        f"{args.scheduler or str(args.workers or 'one per core') + ' local workers'}"
+    )
+    summary = run_sweep(
+        spec,
+        args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        resume=args.resume,
+        chunk_size=args.chunk_size,
+        progress=not args.no_progress,
+    )
     if args.json != "-":
-        print(("interrupted; " if summary["interrupted"] else "") + f"{summary['runs']} runs in {args.out}/runs.parquet: {summary['completed']} completed, {summary['faulted']} faulted, "
-              f"{summary['lost']} lost; {summary['executed']} run now in {summary['wall_s']:.1f} s "
-              f"({summary['aggregate_rtf']:.1f}x real time in all), {summary['skipped']} already there")
+        print(
+            ("interrupted; " if summary["interrupted"] else "")
+            + f"{summary['runs']} runs in {args.out}/runs.parquet: {summary['completed']} "
+            f"completed, {summary['faulted']} faulted, "
+            f"{summary['lost']} lost; {summary['executed']} run now in {summary['wall_s']:.1f} s "
+            f"({summary['aggregate_rtf']:.1f}x real time in all), {summary['skipped']} already "
+            f"there"
+        )
         for c, entry in summary["per_controller"].items():
-            cells = ", ".join(f"{LABELS[k]} {entry['measures'][k]['median']:.3g} [{entry['measures'][k]['p5']:.3g}, "
-                              f"{entry['measures'][k]['p95']:.3g}]" for k in KEYS if k in entry["measures"])
-            print(f"  {c.upper():<6} median [5%, 95%]: {cells}" + (f"; {entry['faulted']} faulted" if entry["faulted"] else ""))
+            cells = ", ".join(
+                f"{LABELS[k]} {entry['measures'][k]['median']:.3g} "
+                f"[{entry['measures'][k]['p5']:.3g}, "
+                f"{entry['measures'][k]['p95']:.3g}]"
+                for k in KEYS
+                if k in entry["measures"]
+            )
+            print(
+                f"  {c.upper():<6} median [5%, 95%]: {cells}"
+                + (f"; {entry['faulted']} faulted" if entry["faulted"] else "")
+            )
     _emit_json(summary, args.json)
     if summary["interrupted"]:
         return 130
@@ -342,9 +461,14 @@ def cmd_sweep(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="rrcsim", description="Emulation of the RRC K-1607 arm and its computed-torque controllers.")
+    parser = argparse.ArgumentParser(
+        prog="rrcsim",
+        description="Emulation of the RRC K-1607 arm and its computed-torque controllers.",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("model", help="robot description check values and the thesis's drive/torque-loop facts")
+    p = sub.add_parser(
+        "model", help="robot description check values and the thesis's drive/torque-loop facts"
+    )
     p.add_argument("--check", action="store_true", help="exit non-zero if any stated fact fails")
     p.add_argument("--json", metavar="FILE|-", help="write the facts as JSON to FILE or stdout")
     p.set_defaults(func=cmd_model)
@@ -353,115 +477,285 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_analyze)
     p = sub.add_parser("bench", help="speed: real-time factors and right-hand-side cost")
     p.add_argument("--json", metavar="FILE|-", help="write the figures as JSON to FILE or stdout")
-    p.add_argument("--duration", type=float, default=5.0, help="simulated seconds per measurement (default 5)")
+    p.add_argument(
+        "--duration", type=float, default=5.0, help="simulated seconds per measurement (default 5)"
+    )
     from rrc_control.schemes import CONTROLLERS
 
-    p.add_argument("--lanes", type=int, nargs="*", metavar="K",
-                   help="lane counts of the batched closed loop (batch_rtf; default 1 8 32 128; none given: skip)")
-    p.add_argument("--batch-scheme", default="ect", choices=CONTROLLERS, help="scheme of the batch lanes (default ect)")
+    p.add_argument(
+        "--lanes",
+        type=int,
+        nargs="*",
+        metavar="K",
+        help="lane counts of the batched closed loop (batch_rtf; default 1 8 32 128; none given: "
+        "skip)",
+    )
+    p.add_argument(
+        "--batch-scheme",
+        default="ect",
+        choices=CONTROLLERS,
+        help="scheme of the batch lanes (default ect)",
+    )
     p.set_defaults(func=cmd_bench)
-    from .cases import CASES
     from rrc_control.schemes import CONTROLLERS
 
-    p = sub.add_parser("run", help="one controller on one case of the ISO 9283 test, headless, scored")
+    from .cases import CASES
+
+    p = sub.add_parser(
+        "run", help="one controller on one case of the ISO 9283 test, headless, scored"
+    )
     p.add_argument("--controller", required=True, choices=CONTROLLERS)
     p.add_argument("--case", default="baseline", choices=CASES)
     p.add_argument("--repetitions", type=int, default=5, help="circle repetitions (default 5)")
-    p.add_argument("--json", metavar="FILE|-", help="write the run record as JSON to FILE or stdout")
+    p.add_argument(
+        "--json", metavar="FILE|-", help="write the run record as JSON to FILE or stdout"
+    )
     p.add_argument("--plot", metavar="DIR", help="write path and error plots (PNG) into DIR")
-    p.add_argument("--model-from", metavar="IDENT.json", help="the controllers' model of Kc and friction from `rrcsim identify --json`")
-    p.add_argument("--set", nargs="+", action="extend", metavar="KEY=VALUE",
-                   help="change fields of the case (e.g. friction_scale=0.5 kc_scale=1.1,0.9,1,1,1,1,1); a sweep's "
-                        "row gives the exact command in its `command` column")
+    p.add_argument(
+        "--model-from",
+        metavar="IDENT.json",
+        help="the controllers' model of Kc and friction from `rrcsim identify --json`",
+    )
+    p.add_argument(
+        "--set",
+        nargs="+",
+        action="extend",
+        metavar="KEY=VALUE",
+        help="change fields of the case (e.g. friction_scale=0.5 kc_scale=1.1,0.9,1,1,1,1,1); a "
+        "sweep's "
+        "row gives the exact command in its `command` column",
+    )
     p.set_defaults(func=cmd_run)
-    p = sub.add_parser("sweep", help="many runs with parameters drawn from a spec (YAML), on Dask, into a Parquet table")
+    p = sub.add_parser(
+        "sweep",
+        help="many runs with parameters drawn from a spec (YAML), on Dask, into a Parquet table",
+    )
     p.add_argument("spec", help="the sweep's YAML (see src/rrc_bringup/config/sweeps/)")
-    p.add_argument("--out", required=True, metavar="DIR", help="DIR/runs.parquet, DIR/summary.json, plots")
+    p.add_argument(
+        "--out", required=True, metavar="DIR", help="DIR/runs.parquet, DIR/summary.json, plots"
+    )
     p.add_argument("--samples", type=int, help="random draws (overrides the spec's samples)")
     p.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786) instead")
-    p.add_argument("--resume", action="store_true", help="continue the sweep in DIR: skip the runs its table holds")
-    p.add_argument("--chunk-size", type=int, help="runs per task (default: up to 4, at least two tasks per worker): "
-                   "a killed worker costs at most this many")
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on an existing Dask cluster (tcp://host:8786) instead",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the sweep in DIR: skip the runs its table holds",
+    )
+    p.add_argument(
+        "--chunk-size",
+        type=int,
+        help="runs per task (default: up to 4, at least two tasks per worker): "
+        "a killed worker costs at most this many",
+    )
     p.add_argument("--json", metavar="FILE|-", help="write the summary as JSON to FILE or stdout")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
-    p = sub.add_parser("bringup", help="the node graph, one process per node, run to the end and scored")
+    p = sub.add_parser(
+        "bringup", help="the node graph, one process per node, run to the end and scored"
+    )
     p.add_argument("--controller", required=True, choices=CONTROLLERS)
     p.add_argument("--case", default="baseline", choices=CASES)
     p.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
     p.add_argument("--repetitions", type=int, default=5)
     p.add_argument("--json", metavar="FILE|-")
-    p.add_argument("--logs", metavar="DIR", help="where each node's output goes (default: a temporary directory)")
-    p.add_argument("--params", metavar="FILE", help="ros__parameters YAML (see src/rrc_bringup/config/); its keys win over the case's")
+    p.add_argument(
+        "--logs",
+        metavar="DIR",
+        help="where each node's output goes (default: a temporary directory)",
+    )
+    p.add_argument(
+        "--params",
+        metavar="FILE",
+        help="ros__parameters YAML (see src/rrc_bringup/config/); its keys win over the case's",
+    )
     p.set_defaults(func=cmd_bringup)
-    p.add_argument("--model-from", metavar="IDENT.json", help="the controllers' model of Kc and friction from `rrcsim identify --json`")
-    p.add_argument("--set", nargs="+", action="extend", metavar="KEY=VALUE",
-                   help="change fields of the case, as `rrcsim run --set` (any case runs in the graph as headless)")
-    p.add_argument("--excitation", action="store_true",
-                   help="run the identification path (per-joint multi-sine, trajectory_node.excitation) instead of the ISO "
-                        "test; no metrics: record it with --record and read it with `rrcsim identify`")
-    p.add_argument("--excitation-duration", type=float, default=15.0, metavar="S", help="seconds of multi-sine (default 15)")
-    p.add_argument("--excitation-rate-scale", type=float, default=1.0, metavar="X", help="peak joint rates x X (default 1)")
-    p.add_argument("--record", metavar="DIR", help="record every topic of the graph into the bag DIR (MCAP, rosbag2 v9)")
-    p.add_argument("--standby", metavar="C1,C2", help="more controllers, configured and inactive, for runtime swaps (e.g. ect,ctdmf)")
-    p.add_argument("--swap", nargs="+", metavar="T:CONTROLLER", help="swap the controller at sim time T s (e.g. 7.5:ect 12:pd); implies --standby")
-    p.add_argument("--executor", default="events", choices=("events", "single"),
-                   help="every node's executor: rclpy's EventsExecutor (default) or the SingleThreadedExecutor")
-    p.add_argument("--compose", action="store_true",
-                   help="run the 1 kHz loop (CTDMF's torque_loop_node) in the plant's process, spun by its executor "
-                        "(ROS 2 composition: separate nodes, intra-process transport)")
-    p.add_argument("--rt-priority", type=int, default=None, metavar="PRIO",
-                   help="the 1 kHz path's processes ask SCHED_FIFO at PRIO (1-99) and mlockall; a refusal is reported "
-                        "in the summary, never fatal (default: 50 in real time, 0 = neither in lockstep; FIFO preempts "
-                        "every other process of the host, which keeps 5%% of each core by the kernel's RT throttling)")
-    p = sub.add_parser("swap", help="swap the running graph's controller (rrcsim swap --to ect [--at T]); see rrcsim swap -h",
-                       add_help=False)
+    p.add_argument(
+        "--model-from",
+        metavar="IDENT.json",
+        help="the controllers' model of Kc and friction from `rrcsim identify --json`",
+    )
+    p.add_argument(
+        "--set",
+        nargs="+",
+        action="extend",
+        metavar="KEY=VALUE",
+        help="change fields of the case, as `rrcsim run --set` (any case runs in the graph as "
+        "headless)",
+    )
+    p.add_argument(
+        "--excitation",
+        action="store_true",
+        help="run the identification path (per-joint multi-sine, trajectory_node.excitation) "
+        "instead of the ISO "
+        "test; no metrics: record it with --record and read it with `rrcsim identify`",
+    )
+    p.add_argument(
+        "--excitation-duration",
+        type=float,
+        default=15.0,
+        metavar="S",
+        help="seconds of multi-sine (default 15)",
+    )
+    p.add_argument(
+        "--excitation-rate-scale",
+        type=float,
+        default=1.0,
+        metavar="X",
+        help="peak joint rates x X (default 1)",
+    )
+    p.add_argument(
+        "--record",
+        metavar="DIR",
+        help="record every topic of the graph into the bag DIR (MCAP, rosbag2 v9)",
+    )
+    p.add_argument(
+        "--standby",
+        metavar="C1,C2",
+        help="more controllers, configured and inactive, for runtime swaps (e.g. ect,ctdmf)",
+    )
+    p.add_argument(
+        "--swap",
+        nargs="+",
+        metavar="T:CONTROLLER",
+        help="swap the controller at sim time T s (e.g. 7.5:ect 12:pd); implies --standby",
+    )
+    p.add_argument(
+        "--executor",
+        default="events",
+        choices=("events", "single"),
+        help="every node's executor: rclpy's EventsExecutor (default) or the "
+        "SingleThreadedExecutor",
+    )
+    p.add_argument(
+        "--compose",
+        action="store_true",
+        help="run the 1 kHz loop (CTDMF's torque_loop_node) in the plant's process, spun by its "
+        "executor "
+        "(ROS 2 composition: separate nodes, intra-process transport)",
+    )
+    p.add_argument(
+        "--rt-priority",
+        type=int,
+        default=None,
+        metavar="PRIO",
+        help="the 1 kHz path's processes ask SCHED_FIFO at PRIO (1-99) and mlockall; a refusal is "
+        "reported "
+        "in the summary, never fatal (default: 50 in real time, 0 = neither in lockstep; FIFO "
+        "preempts "
+        "every other process of the host, which keeps 5%% of each core by the kernel's RT "
+        "throttling)",
+    )
+    p = sub.add_parser(
+        "swap",
+        help="swap the running graph's controller (rrcsim swap --to ect [--at T]); see rrcsim "
+        "swap -h",
+        add_help=False,
+    )
     p.add_argument("args", nargs=argparse.REMAINDER)
-    p = sub.add_parser("replay", help="publish a bag again (rrcsim replay BAG [--topics] [--rate X] [--clock] [--follow-clock]); "
-                       "see rrcsim replay -h", add_help=False)
+    p = sub.add_parser(
+        "replay",
+        help="publish a bag again (rrcsim replay BAG [--topics] [--rate X] [--clock] "
+        "[--follow-clock]); "
+        "see rrcsim replay -h",
+        add_help=False,
+    )
     p.add_argument("args", nargs=argparse.REMAINDER)
-    for name, what in (("param", "list, get, describe or set a running node's parameters (standard parameter services); "
-                                 "see rrcsim param -h"),
-                       ("lifecycle", "a controller's lifecycle state and transitions (standard lifecycle services); "
-                                     "see rrcsim lifecycle -h")):
+    for name, what in (
+        (
+            "param",
+            "list, get, describe or set a running node's parameters (standard parameter "
+            "services); "
+            "see rrcsim param -h",
+        ),
+        (
+            "lifecycle",
+            "a controller's lifecycle state and transitions (standard lifecycle services); "
+            "see rrcsim lifecycle -h",
+        ),
+    ):
         p = sub.add_parser(name, help=what, add_help=False)
         p.add_argument("args", nargs=argparse.REMAINDER)
-    p = sub.add_parser("record", help="record the running graph's topics into a bag (Ctrl-C or SIGTERM closes it)")
-    p.add_argument("--out", required=True, metavar="DIR", help="the bag directory (must not exist)")
-    p.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics (default: every topic of the graph)")
-    p.add_argument("--until-done", action="store_true", help="stop by itself once the plant reports done or a fault")
+    p = sub.add_parser(
+        "record", help="record the running graph's topics into a bag (Ctrl-C or SIGTERM closes it)"
+    )
+    p.add_argument(
+        "--out", required=True, metavar="DIR", help="the bag directory (must not exist)"
+    )
+    p.add_argument(
+        "--topics",
+        nargs="+",
+        metavar="TOPIC",
+        help="only these topics (default: every topic of the graph)",
+    )
+    p.add_argument(
+        "--until-done",
+        action="store_true",
+        help="stop by itself once the plant reports done or a fault",
+    )
     p.set_defaults(func=cmd_record)
     p = sub.add_parser("score", help="the five ISO measures from a bag alone")
     p.add_argument("bag")
     p.add_argument("--json", metavar="FILE|-")
     p.set_defaults(func=cmd_score)
-    p = sub.add_parser("identify", help="per joint Kc factor, Coulomb and viscous friction (and the payload) from a recorded run",
-                       description="Least squares on the drive equations (SPEC 2-3; rrc_control.identification) from the bag's "
-                                   "/joint_states (q, q', Ts) and /torque_command (Tc: an ECT or CTDMF run). The run must "
-                                   "reverse every gear well above the friction smoothing and vary Tc - Ts apart from the gear "
-                                   "rate (record one with `rrcsim bringup --controller ect --excitation --record DIR`); a bag "
-                                   "that does not is refused (exit 1) naming joint, parameter and why.")
+    p = sub.add_parser(
+        "identify",
+        help="per joint Kc factor, Coulomb and viscous friction (and the payload) from a recorded "
+        "run",
+        description="Least squares on the drive equations (SPEC 2-3; rrc_control.identification) "
+        "from the bag's "
+        "/joint_states (q, q', Ts) and /torque_command (Tc: an ECT or CTDMF run). The run must "
+        "reverse every gear well above the friction smoothing and vary Tc - Ts apart from the "
+        "gear "
+        "rate (record one with `rrcsim bringup --controller ect --excitation --record DIR`); a "
+        "bag "
+        "that does not is refused (exit 1) naming joint, parameter and why.",
+    )
     p.add_argument("bag")
-    p.add_argument("--json", metavar="FILE|-", help="write {joint_i: {kc_scale, coulomb_nm, viscous_nm_s, ...}} to FILE or stdout")
-    p.add_argument("--out", metavar="DIR", help="write the residual plot and identification.json into DIR")
-    p.add_argument("--fit-motor-inertia", action="store_true",
-                   help="fit each motor's Jm too (default: the drive file's); the tool roll then refuses: only Kc/Jm is identifiable there")
+    p.add_argument(
+        "--json",
+        metavar="FILE|-",
+        help="write {joint_i: {kc_scale, coulomb_nm, viscous_nm_s, ...}} to FILE or stdout",
+    )
+    p.add_argument(
+        "--out", metavar="DIR", help="write the residual plot and identification.json into DIR"
+    )
+    p.add_argument(
+        "--fit-motor-inertia",
+        action="store_true",
+        help="fit each motor's Jm too (default: the drive file's); the tool roll then refuses: "
+        "only Kc/Jm is identifiable there",
+    )
     p.set_defaults(func=cmd_identify)
-    p = sub.add_parser("info", help="topics, counts, rates, duration and run description of a bag; messages it lost (exit 1)")
+    p = sub.add_parser(
+        "info",
+        help="topics, counts, rates, duration and run description of a bag; messages it lost "
+        "(exit 1)",
+    )
     p.add_argument("bag")
     p.set_defaults(func=cmd_info)
-    p = sub.add_parser("recover", help="a complete bag from one cut short (the recorder killed): its complete chunks")
+    p = sub.add_parser(
+        "recover",
+        help="a complete bag from one cut short (the recorder killed): its complete chunks",
+    )
     p.add_argument("bag")
     p.add_argument("--out", required=True, metavar="DIR", help="the new bag (must not exist)")
     p.set_defaults(func=cmd_recover)
     p = sub.add_parser("demo", help="PD and ECT on the baseline ISO test, side by side")
     p.add_argument("--repetitions", type=int, default=5)
     p.set_defaults(func=cmd_demo)
-    p = sub.add_parser("reproduce", help="every controller on every case, report with the thesis's findings")
+    p = sub.add_parser(
+        "reproduce", help="every controller on every case, report with the thesis's findings"
+    )
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2: both cores)")
-    p.add_argument("--repetitions", type=int, default=5, help="circle repetitions per run (default 5)")
+    p.add_argument(
+        "--repetitions", type=int, default=5, help="circle repetitions per run (default 5)"
+    )
     p.set_defaults(func=cmd_reproduce)
     return parser
 
@@ -486,7 +780,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except (ValueError, OSError, RuntimeError) as exc:  # BagError too  # ParameterError, DesignError, file errors, a failed graph
+    except (
+        ValueError,
+        OSError,
+        RuntimeError,
+    ) as exc:  # BagError too  # ParameterError, DesignError, file errors, a failed graph
         print(f"rrcsim: error: {exc}", file=sys.stderr)
         return 2
 

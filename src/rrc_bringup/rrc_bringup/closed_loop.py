@@ -5,6 +5,7 @@ The same blocks run as separate ROS 2 nodes in the graph; here they are called i
 the hardware runs them: at a control instant the controller reads the resolvers and updates
 its command, which the DAC then holds until the next instant.
 """
+
 from __future__ import annotations
 
 import time
@@ -17,12 +18,11 @@ from arm_sim_node.plant import FlexibleArmPlant, PlantConfig
 from arm_sim_node.safety import Fault
 from ct_controller_node.control_laws import MotionController
 from rrc_control.gains import ControllerGains
+from rrc_control.schedule import TickSchedule
+from rrc_control.schemes import SCHEMES, Scheme
 from rrc_description.drive_params import DriveSet
 from rrc_description.payload import Payload
 from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
-
-from rrc_control.schedule import TickSchedule
-from rrc_control.schemes import SCHEMES, Scheme
 
 DesiredSource = Callable[[float], np.ndarray]  # t (s) -> q_d (rad)
 
@@ -61,7 +61,9 @@ class ArmSetup:
     model_drives: DriveSet | None = None
     payload_estimate: Payload | None = None
     plant_config: PlantConfig = PlantConfig()
-    model_coulomb_nm: tuple[float, ...] | None = None  # the controllers' gear-output Coulomb friction (N m)
+    model_coulomb_nm: tuple[float, ...] | None = (
+        None  # the controllers' gear-output Coulomb friction (N m)
+    )
 
 
 def build(scheme: Scheme | str, setup: ArmSetup, gains: ControllerGains | None = None):
@@ -72,9 +74,17 @@ def build(scheme: Scheme | str, setup: ArmSetup, gains: ControllerGains | None =
     cfg = replace(setup.plant_config, mode=scheme.plant_loop)
     if scheme.analog_loop is not None:
         cfg = replace(cfg, cmf_spec=scheme.analog_loop)
-    plant = FlexibleArmPlant(setup.drives, cfg, setup.payload, design_drives=model_drives)  # CTCMF's analog loop: the model's design
-    controller = MotionController(scheme.law, gains, model_drives, setup.payload_estimate, setup.model_coulomb_nm)
-    loop = DiscreteModelFollowingLoop(model_drives, scheme.discrete_loop) if scheme.discrete_loop else None
+    plant = FlexibleArmPlant(
+        setup.drives, cfg, setup.payload, design_drives=model_drives
+    )  # CTCMF's analog loop: the model's design
+    controller = MotionController(
+        scheme.law, gains, model_drives, setup.payload_estimate, setup.model_coulomb_nm
+    )
+    loop = (
+        DiscreteModelFollowingLoop(model_drives, scheme.discrete_loop)
+        if scheme.discrete_loop
+        else None
+    )
     return plant, controller, loop
 
 
@@ -93,7 +103,9 @@ def simulate(
     1 ms tick: the measurement at its start and the command held over it (what /joint_states
     and the command topic carry; rrc_control.identification reads them)."""
     scheme = SCHEMES[scheme] if isinstance(scheme, str) else scheme
-    plant, controller, loop, cmd, schedule, n_ticks = start(scheme, setup, desired, duration_s, gains, q_start)
+    plant, controller, loop, cmd, schedule, n_ticks = start(
+        scheme, setup, desired, duration_s, gains, q_start
+    )
     demand = None
     log = RunLog()
     wall0 = time.perf_counter()
@@ -121,12 +133,20 @@ def simulate(
     return RunResult(scheme.name, log.arrays(), plant.fault, plant.t, time.perf_counter() - wall0)
 
 
-def start(scheme: Scheme, setup: ArmSetup, desired: DesiredSource, duration_s: float,
-          gains: ControllerGains | None = None, q_start: np.ndarray | None = None):
+def start(
+    scheme: Scheme,
+    setup: ArmSetup,
+    desired: DesiredSource,
+    duration_s: float,
+    gains: ControllerGains | None = None,
+    q_start: np.ndarray | None = None,
+):
     """The blocks of one run at t = 0, as `simulate` starts them (the lane batch too):
     (plant, controller, loop or None, the command held at t = 0, the tick schedule, ticks)."""
     plant, controller, loop = build(scheme, setup, gains)
-    schedule = TickSchedule.of(scheme, controller.period_s, plant.config.dt_s)  # the graph's pacers step the same
+    schedule = TickSchedule.of(
+        scheme, controller.period_s, plant.config.dt_s
+    )  # the graph's pacers step the same
     q0 = np.asarray(desired(0.0), dtype=float)
     cmd = plant.reset(q0 if q_start is None else np.asarray(q_start, dtype=float))
     controller.hand_over(0, q0)  # nothing heard before the run: at rest at q_d(0)

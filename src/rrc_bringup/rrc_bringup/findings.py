@@ -5,6 +5,7 @@ results: {(controller, case): metrics dict or None (a run that tripped)}. Each f
 improvement missed, the sign right), "does not hold" or "not evaluable" (a run it needs tripped
 a safety limit, so it has no metrics).
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -29,7 +30,7 @@ def _m(results, controller, case):
 
 
 def _run(name: str) -> tuple[str, str]:
-    """"ect" -> (ect, baseline); "ect/payload" -> (ect, payload)."""
+    """ "ect" -> (ect, baseline); "ect/payload" -> (ect, payload)."""
     controller, _, case = name.partition("/")
     return controller, case or "baseline"
 
@@ -49,7 +50,9 @@ def _f_ect_best(r):
     e = _m(r, "ect", "baseline")
     rows = {c: r.get((c, "baseline")) for c in others}
     ok = all(rows[c] is None or all(e[k] < rows[c][k] for k in ALL) for c in others)
-    return ok, "ECT " + ", ".join(f"{k} {e[k]:.3g}" for k in ALL) + "; tripped: " + (", ".join(c for c in others if rows[c] is None) or "none")
+    return ok, "ECT " + ", ".join(f"{k} {e[k]:.3g}" for k in ALL) + "; tripped: " + (
+        ", ".join(c for c in others if rows[c] is None) or "none"
+    )
 
 
 def _f_ctcmf_second(r):
@@ -86,6 +89,7 @@ def _f_rate(controller, lo, hi):
     def check(r):
         g = _gain(r, f"{controller}/rate100", f"{controller}/baseline", ALL)
         return _in_range(g, lo, hi), "100 Hz vs 40 Hz: " + _fmt(g)
+
     return check
 
 
@@ -93,6 +97,7 @@ def _f_unchanged(controller, case, tol, ref="baseline"):
     def check(r):
         g = _gain(r, f"{controller}/{case}", f"{controller}/{ref}", ALL)
         return all(abs(v) <= tol for v in g.values()), f"{case} vs {ref}: " + _fmt(g)
+
     return check
 
 
@@ -100,6 +105,7 @@ def _f_degrades(controller, case, keys=ALL, ref="baseline"):
     def check(r):
         g = _gain(r, f"{controller}/{case}", f"{controller}/{ref}", keys)
         return all(v < 0 for v in g.values()), f"{case} vs {ref}: " + _fmt(g)
+
     return check
 
 
@@ -158,6 +164,7 @@ def _f_hw(case, keys, lo, hi):
     def check(r):
         g = _gain(r, f"ect/{case}", f"pd/{case}", keys)
         return _in_range(g, lo, hi), "ECT vs PD: " + _fmt(g)
+
     return check
 
 
@@ -165,21 +172,38 @@ FINDINGS: list[tuple[str, Callable]] = [
     ("Baseline: ECT best on every measure", _f_ect_best),
     ("Baseline: CTCMF next best", _f_ctcmf_second),
     ("Baseline: CTDMF good in translation and cornering, poor in orientation", _f_ctdmf_shape),
-    ("Baseline: every computed-torque scheme beats PD by 10-90% (CTDMF except orientation)", _f_all_beat_pd),
+    (
+        "Baseline: every computed-torque scheme beats PD by 10-90% (CTDMF except orientation)",
+        _f_all_beat_pd,
+    ),
     ("100 Hz: ECT improves by 60-90% on every measure", _f_rate("ect", 0.6, 0.9)),
     ("100 Hz: CTCMF improves", _f_rate("ctcmf", 0.0, 1.0)),
     ("100 Hz: PD about unchanged", _f_unchanged("pd", "rate100", 0.1)),
     ("100 Hz: CTDMF about unchanged", _f_unchanged("ctdmf", "rate100", 0.1)),
-    ("Payload: PD degrades (gravity)", _f_degrades("pd", "payload", ("Linf_T_mm", "L2_O_mrad", "Linf_O_mrad", "CO_mm"))),
+    (
+        "Payload: PD degrades (gravity)",
+        _f_degrades("pd", "payload", ("Linf_T_mm", "L2_O_mrad", "Linf_O_mrad", "CO_mm")),
+    ),
     ("Payload: ECT about unchanged", _f_unchanged("ect", "payload", 0.25)),
     ("Payload: ECT worse with a wrong payload estimate", _f_wrong_estimate_worse),
     ("Payload: CTCMF degrades strongly, most in orientation", _f_ctcmf_payload),
     ("Payload: CTDMF improves slightly, even with +/-25% error", _f_ctdmf_payload),
     ("Dropping q_d'' changes little (within +/-50%)", _f_no_acc),
     ("Dropping q_d' too degrades translation badly and raises CO", _f_no_acc_vel),
-    ("Hardware: ECT beats PD by 40-80% in translation and cornering", _f_hw("hardware", KEYS_T + ("CO_mm",), 0.4, 0.8)),
-    ("Hardware: PD better than ECT in orientation", lambda r: (lambda g: (all(v < 0 for v in g.values()), "ECT vs PD: " + _fmt(g)))(_gain(r, "ect/hardware", "pd/hardware", KEYS_O))),
-    ("Hardware with payload: ECT beats PD by 15-85% on every measure", _f_hw("hardware_payload", ALL, 0.15, 0.85)),
+    (
+        "Hardware: ECT beats PD by 40-80% in translation and cornering",
+        _f_hw("hardware", KEYS_T + ("CO_mm",), 0.4, 0.8),
+    ),
+    (
+        "Hardware: PD better than ECT in orientation",
+        lambda r: (lambda g: (all(v < 0 for v in g.values()), "ECT vs PD: " + _fmt(g)))(
+            _gain(r, "ect/hardware", "pd/hardware", KEYS_O)
+        ),
+    ),
+    (
+        "Hardware with payload: ECT beats PD by 15-85% on every measure",
+        _f_hw("hardware_payload", ALL, 0.15, 0.85),
+    ),
 ]
 
 
@@ -188,51 +212,83 @@ def _pct(r, better: str, worse: str, key: str) -> str:
 
 
 def _r_rate_ctdmf(r):
-    return (f"measured: CO improves {_pct(r, 'ctdmf/rate100', 'ctdmf/baseline', 'CO_mm')} as ECT's "
-            f"({_pct(r, 'ect/rate100', 'ect/baseline', 'CO_mm')}) and CTCMF's ({_pct(r, 'ctcmf/rate100', 'ctcmf/baseline', 'CO_mm')}) do: "
-            "the corner is a velocity step, which a faster outer loop follows better whatever the torque loop; L2(T) "
-            f"({_pct(r, 'ctdmf/rate100', 'ctdmf/baseline', 'L2_T_mm')}) and L2(O) ({_pct(r, 'ctdmf/rate100', 'ctdmf/baseline', 'L2_O_mrad')}), "
-            "which the 1 kHz loops' wrist weakness sets, are unchanged, as the thesis says")
+    return (
+        f"measured: CO improves {_pct(r, 'ctdmf/rate100', 'ctdmf/baseline', 'CO_mm')} as ECT's "
+        f"({_pct(r, 'ect/rate100', 'ect/baseline', 'CO_mm')}) and CTCMF's "
+        f"({_pct(r, 'ctcmf/rate100', 'ctcmf/baseline', 'CO_mm')}) do: "
+        "the corner is a velocity step, which a faster outer loop follows better whatever the "
+        "torque loop; L2(T) "
+        f"({_pct(r, 'ctdmf/rate100', 'ctdmf/baseline', 'L2_T_mm')}) and L2(O) "
+        f"({_pct(r, 'ctdmf/rate100', 'ctdmf/baseline', 'L2_O_mrad')}), "
+        "which the 1 kHz loops' wrist weakness sets, are unchanged, as the thesis says"
+    )
 
 
 def _r_ect_payload(r):
     jl = _wrist_inertias()
-    return (f"measured: translation is unchanged (L2(T) {_pct(r, 'ect/payload', 'ect/baseline', 'L2_T_mm')}); orientation improves "
-            f"({_pct(r, 'ect/payload', 'ect/baseline', 'L2_O_mrad')}) because the beam raises joint 7's inertia from "
-            f"{jl['unloaded'][6]:.2g} to {jl['payload'][6]:.3g} kg m^2 (computed at the start posture), so coupling torques turn the tool roll far less")
+    return (
+        f"measured: translation is unchanged (L2(T) "
+        f"{_pct(r, 'ect/payload', 'ect/baseline', 'L2_T_mm')}); orientation improves "
+        f"({_pct(r, 'ect/payload', 'ect/baseline', 'L2_O_mrad')}) because the beam raises joint "
+        f"7's inertia from "
+        f"{jl['unloaded'][6]:.2g} to {jl['payload'][6]:.3g} kg m^2 (computed at the start "
+        f"posture), so coupling torques turn the tool roll far less"
+    )
 
 
 def _r_ctcmf_payload(r):
     from .model_facts import min_inverse_M
 
     inv_m = min_inverse_M()
-    return (f"measured: CTCMF improves with the beam (L2(O) {_pct(r, 'ctcmf/payload', 'ctcmf/baseline', 'L2_O_mrad')}) as CTDMF does "
-            f"({_pct(r, 'ctdmf/payload', 'ctdmf/baseline', 'L2_O_mrad')}): its fixed gains pass the small-gain test at every joint "
-            f"(computed min 1/|M| {min(inv_m):.2f}, joint 7 {inv_m[6]:.2f}; the thesis checked joints 1 and 7 only), so the beam's "
-            "inertia cannot detune them, and the larger wrist inertia makes the loops less sensitive to coupling torques")
+    return (
+        f"measured: CTCMF improves with the beam (L2(O) "
+        f"{_pct(r, 'ctcmf/payload', 'ctcmf/baseline', 'L2_O_mrad')}) as CTDMF does "
+        f"({_pct(r, 'ctdmf/payload', 'ctdmf/baseline', 'L2_O_mrad')}): its fixed gains pass the "
+        f"small-gain test at every joint "
+        f"(computed min 1/|M| {min(inv_m):.2f}, joint 7 {inv_m[6]:.2f}; the thesis checked joints "
+        f"1 and 7 only), so the beam's "
+        "inertia cannot detune them, and the larger wrist inertia makes the loops less sensitive "
+        "to coupling torques"
+    )
 
 
 def _r_no_acc(r):
     share = _motor_share()
-    return (f"computed: the motor share N Jm/Kc of ECT's equivalent inertia (Eq. 3.48) is {min(share[4:]):.1f}-{max(share[4:]):.0f} "
-            "times the link share at joints 5-7 (start posture); without q_d'' that feed-forward is lost, so ECT degrades "
-            f"(L2(T) {_pct(r, 'ect/no_acc', 'ect/baseline', 'L2_T_mm')}) while CTDMF, whose Td has no motor share, barely does "
-            f"({_pct(r, 'ctdmf/no_acc', 'ctdmf/baseline', 'L2_T_mm')}). The real arm's motor share is unknown (proprietary)")
+    return (
+        f"computed: the motor share N Jm/Kc of ECT's equivalent inertia (Eq. 3.48) is "
+        f"{min(share[4:]):.1f}-{max(share[4:]):.0f} "
+        "times the link share at joints 5-7 (start posture); without q_d'' that feed-forward is "
+        "lost, so ECT degrades "
+        f"(L2(T) {_pct(r, 'ect/no_acc', 'ect/baseline', 'L2_T_mm')}) while CTDMF, whose Td has no "
+        f"motor share, barely does "
+        f"({_pct(r, 'ctdmf/no_acc', 'ctdmf/baseline', 'L2_T_mm')}). The real arm's motor share is "
+        f"unknown (proprietary)"
+    )
 
 
 def _r_hardware(case: str, ideal: str):
     """`case` against the same arm without the hardware effects (`ideal`)."""
+
     def reason(r):
-        return (f"measured: PD is barely affected by our hardware effects (L2(T) {_pct(r, f'pd/{case}', f'pd/{ideal}', 'L2_T_mm')}: "
-                f"its velocity-loop integrators absorb the friction) while ECT degrades ({_pct(r, f'ect/{case}', f'ect/{ideal}', 'L2_T_mm')}) "
-                "but stays further ahead than on the thesis's arm: our model error (Kc +/-15%, the drive file's friction) is "
-                "likely milder than the real one's")
+        return (
+            f"measured: PD is barely affected by our hardware effects (L2(T) "
+            f"{_pct(r, f'pd/{case}', f'pd/{ideal}', 'L2_T_mm')}: "
+            f"its velocity-loop integrators absorb the friction) while ECT degrades "
+            f"({_pct(r, f'ect/{case}', f'ect/{ideal}', 'L2_T_mm')}) "
+            "but stays further ahead than on the thesis's arm: our model error (Kc +/-15%, the "
+            "drive file's friction) is "
+            "likely milder than the real one's"
+        )
+
     return reason
 
 
 def _r_hardware_orientation(r):
-    return (f"measured: ECT's orientation degrades (L2(O) {_pct(r, 'ect/hardware', 'ect/baseline', 'L2_O_mrad')}) "
-            f"and PD's too ({_pct(r, 'pd/hardware', 'pd/baseline', 'L2_O_mrad')})")
+    return (
+        f"measured: ECT's orientation degrades (L2(O) "
+        f"{_pct(r, 'ect/hardware', 'ect/baseline', 'L2_O_mrad')}) "
+        f"and PD's too ({_pct(r, 'pd/hardware', 'pd/baseline', 'L2_O_mrad')})"
+    )
 
 
 def _wrist_inertias() -> dict:
@@ -249,37 +305,51 @@ def _wrist_inertias() -> dict:
 
 
 def _motor_share() -> np.ndarray:
-    from rrc_description.drive_params import load_drives
     from rrc_control.drive_tf import disturbance_scale
+    from rrc_description.drive_params import load_drives
 
     drives = load_drives()
     jl = _wrist_inertias()["unloaded"]
-    return np.array([d.N * d.Jm / d.Kc / (j * disturbance_scale(d)) for d, j in zip(drives.joints, jl)])
+    return np.array(
+        [d.N * d.Jm / d.Kc / (j * disturbance_scale(d)) for d, j in zip(drives.joints, jl)]
+    )
 
 
 # The reason when a finding does not hold (or holds only in direction) with our arm: each
 # quotes the runs and model quantities it rests on, computed when the report is written.
 REASONS: dict[str, Callable] = {
-    "100 Hz: ECT improves by 60-90% on every measure":
-        lambda r: (f"measured: CO improves less ({_pct(r, 'ect/rate100', 'ect/baseline', 'CO_mm')}); likely: at 100 Hz the "
-                   "backward-difference q_d'' at the corner is 2.5x larger (dv/hc), offsetting the faster loop"),
+    "100 Hz: ECT improves by 60-90% on every measure": lambda r: (
+        f"measured: CO improves less ({_pct(r, 'ect/rate100', 'ect/baseline', 'CO_mm')}); likely: "
+        f"at 100 Hz the "
+        "backward-difference q_d'' at the corner is 2.5x larger (dv/hc), offsetting the faster "
+        "loop"
+    ),
     "100 Hz: CTDMF about unchanged": _r_rate_ctdmf,
     "Payload: ECT about unchanged": _r_ect_payload,
     "Payload: CTCMF degrades strongly, most in orientation": _r_ctcmf_payload,
     "Dropping q_d'' changes little (within +/-50%)": _r_no_acc,
-    "Hardware: ECT beats PD by 40-80% in translation and cornering": _r_hardware("hardware", "baseline"),
+    "Hardware: ECT beats PD by 40-80% in translation and cornering": _r_hardware(
+        "hardware", "baseline"
+    ),
     "Hardware: PD better than ECT in orientation": _r_hardware_orientation,
-    "Hardware with payload: ECT beats PD by 15-85% on every measure": _r_hardware("hardware_payload", "payload"),
+    "Hardware with payload: ECT beats PD by 15-85% on every measure": _r_hardware(
+        "hardware_payload", "payload"
+    ),
 }
 
 
 def evaluate(results: dict) -> list[dict]:
-    """One row per finding: statement, status, our numbers, and the likely reason when it does not hold."""
+    """One row per finding: statement, status, our numbers, and the likely reason when it does not
+    hold."""
     rows = []
     for statement, check in FINDINGS:
         try:
             ok, numbers = check(results)
-            status = "holds in direction, not in size" if ok == DIRECTION else ("holds" if ok else "does not hold")
+            status = (
+                "holds in direction, not in size"
+                if ok == DIRECTION
+                else ("holds" if ok else "does not hold")
+            )
         except _Missing as exc:
             status, numbers = "not evaluable", str(exc)
         reason = ""

@@ -8,6 +8,7 @@ tick, the command into the RRC loops (/torque_command: Tc, held from its stamp u
 /run_info (the path, the command period). Nothing names the case: the plant's hidden Kc and
 friction are what the estimate must find.
 """
+
 from __future__ import annotations
 
 import json
@@ -25,8 +26,18 @@ from trajectory_node.excitation import ExcitationSpec, plan_excitation
 from .cases import arm_setup
 from .closed_loop import simulate
 
-__all__ = ["signals_from_bag", "identify_bag", "run_excitation", "identify_case", "model_from", "load_identification",
-           "residual_plot", "identified_case", "identify_and_rerun", "IdentificationError"]
+__all__ = [
+    "signals_from_bag",
+    "identify_bag",
+    "run_excitation",
+    "identify_case",
+    "model_from",
+    "load_identification",
+    "residual_plot",
+    "identified_case",
+    "identify_and_rerun",
+    "IdentificationError",
+]
 
 
 def signals_from_bag(bag: str | Path) -> RunSignals:
@@ -37,24 +48,48 @@ def signals_from_bag(bag: str | Path) -> RunSignals:
     refusal = None
     states: dict[int, tuple] = {}
     commands: dict[int, np.ndarray] = {}
-    with _reading(bag) as reader:  # (it turns any error inside into "damaged bag": refusals are raised after it)
-        topics = {c.topic for c in reader.connections if c.msgcount > 0}  # the recorder opens every graph topic
+    with _reading(
+        bag
+    ) as reader:  # (it turns any error inside into "damaged bag": refusals are raised after it)
+        topics = {
+            c.topic for c in reader.connections if c.msgcount > 0
+        }  # the recorder opens every graph topic
         if "/joint_states" not in topics:
             refusal = f"{bag}: no /joint_states: nothing was measured"
         elif "/torque_command" not in topics:
-            got = "/velocity_command (PD: Tc is made inside the analog velocity loop)" if "/velocity_command" in topics else (
-                "/torque_demand only (CTCMF: Tc is made inside the analog model-following filter)" if "/torque_demand" in topics
-                else "no command topic")
-            refusal = (f"{bag}: identification needs the torque command Tc into the RRC loops (/torque_command: "
-                       f"an ECT or CTDMF run); this bag has {got}")
+            got = (
+                "/velocity_command (PD: Tc is made inside the analog velocity loop)"
+                if "/velocity_command" in topics
+                else (
+                    "/torque_demand only (CTCMF: Tc is made inside the analog model-following "
+                    "filter)"
+                    if "/torque_demand" in topics
+                    else "no command topic"
+                )
+            )
+            refusal = (
+                f"{bag}: identification needs the torque command Tc into the RRC loops "
+                f"(/torque_command: "
+                f"an ECT or CTDMF run); this bag has {got}"
+            )
         else:
-            conns = [c for c in reader.connections if c.topic in ("/joint_states", "/torque_command", "/diagnostics")]
+            conns = [
+                c
+                for c in reader.connections
+                if c.topic in ("/joint_states", "/torque_command", "/diagnostics")
+            ]
             for conn, _, raw in reader.messages(connections=conns):
                 msg = reader.deserialize(raw, conn.msgtype)
                 if conn.topic == "/diagnostics":
-                    tripped = [st for st in msg.status if st.name == "arm_sim_node" and _level(st) >= 2]
-                    if tripped:  # the brakes hold the arm after a fault: its signals are no longer the drive's
-                        refusal = f"{bag}: the run tripped ({tripped[0].message}): identify a run that completed"
+                    tripped = [
+                        st for st in msg.status if st.name == "arm_sim_node" and _level(st) >= 2
+                    ]
+                    # the brakes hold the arm after a fault: its signals are no longer the drive's
+                    if tripped:
+                        refusal = (
+                            f"{bag}: the run tripped ({tripped[0].message}): identify a run "
+                            f"that completed"
+                        )
                         break
                     continue
                 if list(msg.name) != list(JOINT_NAMES):
@@ -62,9 +97,15 @@ def signals_from_bag(bag: str | Path) -> RunSignals:
                     break
                 stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
                 if conn.topic == "/joint_states":
-                    states[stamp] = (np.asarray(msg.position, float), np.asarray(msg.velocity, float), np.asarray(msg.effort, float))
+                    states[stamp] = (
+                        np.asarray(msg.position, float),
+                        np.asarray(msg.velocity, float),
+                        np.asarray(msg.effort, float),
+                    )
                 else:
-                    commands[stamp] = np.asarray(msg.effort, float)  # a re-sent command (lockstep) has the same value
+                    commands[stamp] = np.asarray(
+                        msg.effort, float
+                    )  # a re-sent command (lockstep) has the same value
     if refusal:
         raise IdentificationError(refusal)
     t_ns = np.array(sorted(states))
@@ -83,12 +124,17 @@ def _level(status) -> int:
     return status.level[0] if isinstance(status.level, bytes) else int(status.level)
 
 
-def identify_bag(bag: str | Path, drives: DriveSet | None = None, fit_motor_inertia: bool = False) -> Identification:
-    return identify(signals_from_bag(bag), drives or load_drives(), fit_motor_inertia=fit_motor_inertia)
+def identify_bag(
+    bag: str | Path, drives: DriveSet | None = None, fit_motor_inertia: bool = False
+) -> Identification:
+    return identify(
+        signals_from_bag(bag), drives or load_drives(), fit_motor_inertia=fit_motor_inertia
+    )
 
 
 def run_excitation(c: Case, spec: ExcitationSpec | None = None, drives: DriveSet | None = None):
-    """The excitation path under case `c`, headless, every tick logged: (RunSignals, fault or None).
+    """The excitation path under case `c`, headless, every tick logged: (RunSignals, fault or
+    None).
     What a sweep calls per sampled arm (no bag: the same signals the graph would record)."""
     drives = drives or load_drives()
     spec = spec or ExcitationSpec(hc_s=c.hc_s)
@@ -102,32 +148,52 @@ def run_excitation(c: Case, spec: ExcitationSpec | None = None, drives: DriveSet
         log["ts"].append(meas.ts)
         log["tc"].append(np.array(cmd, dtype=float))
 
-    result = simulate(c.scheme, arm_setup(c, drives), path.desired, path.duration_s, c.gains, on_tick=on_tick)
-    sig = RunSignals(np.array(log["t"]), *(np.array(log[k]) for k in ("q", "qd", "ts", "tc")), source=f"headless {c.scheme}/{c.name}")
+    result = simulate(
+        c.scheme, arm_setup(c, drives), path.desired, path.duration_s, c.gains, on_tick=on_tick
+    )
+    sig = RunSignals(
+        np.array(log["t"]),
+        *(np.array(log[k]) for k in ("q", "qd", "ts", "tc")),
+        source=f"headless {c.scheme}/{c.name}",
+    )
     return sig, result.fault
 
 
-def identify_case(c: Case, spec: ExcitationSpec | None = None, drives: DriveSet | None = None) -> Identification:
+def identify_case(
+    c: Case, spec: ExcitationSpec | None = None, drives: DriveSet | None = None
+) -> Identification:
     """Run the excitation under `c` headless and identify the arm from its signals alone."""
     if c.scheme not in ("ect", "ctdmf"):
-        raise IdentificationError(f"identification needs Tc on the wire: run the excitation with ect or ctdmf, not {c.scheme}")
+        raise IdentificationError(
+            f"identification needs Tc on the wire: run the excitation with ect or ctdmf, not "
+            f"{c.scheme}"
+        )
     drives = drives or load_drives()
     sig, fault = run_excitation(c, spec, drives)
     if fault is not None:
-        raise IdentificationError(f"the excitation run tripped: {fault.to_dict() if hasattr(fault, 'to_dict') else fault}")
+        raise IdentificationError(
+            f"the excitation run tripped: "
+            f"{fault.to_dict() if hasattr(fault, 'to_dict') else fault}"
+        )
     return identify(sig, drives)
 
 
 def load_identification(path: str | Path) -> dict:
-    """The `identify --json` record of `path`, checked: joint_1..joint_7 with kc_scale and coulomb_nm."""
+    """The `identify --json` record of `path`, checked: joint_1..joint_7 with kc_scale and
+    coulomb_nm."""
     try:
         raw = json.loads(Path(path).read_text())
     except (OSError, json.JSONDecodeError) as exc:
         raise ValueError(f"{path}: cannot read an identification: {exc}") from exc
     for j in JOINT_NAMES:
         v = raw.get(j) if isinstance(raw, dict) else None
-        if not isinstance(v, dict) or not all(isinstance(v.get(k), (int, float)) for k in ("kc_scale", "coulomb_nm")):
-            raise ValueError(f"{path}: {j} lacks kc_scale and coulomb_nm (not an `rrcsim identify --json` record)")
+        if not isinstance(v, dict) or not all(
+            isinstance(v.get(k), (int, float)) for k in ("kc_scale", "coulomb_nm")
+        ):
+            raise ValueError(
+                f"{path}: {j} lacks kc_scale and coulomb_nm (not an `rrcsim identify --json` "
+                f"record)"
+            )
     return raw
 
 
@@ -145,11 +211,16 @@ def model_from(c: Case, ident: dict | Identification) -> Case:
     out = replace(c, model_kc_scale=kc, model_coulomb_nm=fc)
     payload = record.get("payload") or {}
     if payload.get("identified"):
-        out = replace(out, payload_estimate_scale=max(0.0, float(payload["mass_kg"])) / load_payload().mass_kg)
+        out = replace(
+            out,
+            payload_estimate_scale=max(0.0, float(payload["mass_kg"])) / load_payload().mass_kg,
+        )
     return out
 
 
-def identified_case(c: Case, spec: ExcitationSpec | None = None, drives: DriveSet | None = None) -> tuple[Case, dict]:
+def identified_case(
+    c: Case, spec: ExcitationSpec | None = None, drives: DriveSet | None = None
+) -> tuple[Case, dict]:
     """(c with the controllers' model identified on c's arm, the identification record): the
     excitation run under ECT on c's arm, identified from its signals in memory. A sweep's
     `run_chunk` can run the returned Case like any other (identify, then re-run)."""
@@ -159,13 +230,19 @@ def identified_case(c: Case, spec: ExcitationSpec | None = None, drives: DriveSe
     return model_from(c, ident), ident.record()
 
 
-def identify_and_rerun(c: Case, controllers=("pd", "ect", "ctcmf", "ctdmf"), repetitions: int = 5,
-                       spec: ExcitationSpec | None = None, drives: DriveSet | None = None) -> dict:
+def identify_and_rerun(
+    c: Case,
+    controllers=("pd", "ect", "ctcmf", "ctdmf"),
+    repetitions: int = 5,
+    spec: ExcitationSpec | None = None,
+    drives: DriveSet | None = None,
+) -> dict:
     """What a sweep does per sampled arm `c` (its kc_scale, friction_scale, payload...): the
     excitation under ECT, identified from its signals in memory, then the ISO test under each
     controller with the nominal model and with the identified one. Returns {"identification":
     record, "truth": c's parameters record, "runs": {controller: {"nominal": metrics,
-    "identified": metrics, "faults": [...]}}}. A refused identification raises IdentificationError."""
+    "identified": metrics, "faults": [...]}}}. A refused identification raises IdentificationError.
+    """
     from rrc_control.case import for_scheme
 
     from .iso_run import run_iso
@@ -177,12 +254,17 @@ def identify_and_rerun(c: Case, controllers=("pd", "ect", "ctcmf", "ctdmf"), rep
         nominal = for_scheme(c, name)
         a = run_iso(nominal, repetitions=repetitions, drives=drives)
         b = run_iso(model_from(nominal, ident), repetitions=repetitions, drives=drives)
-        runs[name] = {"nominal": a.metrics, "identified": b.metrics, "faults": [f for f in (a.fault, b.fault) if f]}
+        runs[name] = {
+            "nominal": a.metrics,
+            "identified": b.metrics,
+            "faults": [f for f in (a.fault, b.fault) if f],
+        }
     return {"identification": ident, "truth": c.parameters_record(drives), "runs": runs}
 
 
 def residual_plot(ident: Identification, out_dir: str | Path) -> Path:
-    """out_dir/identify_residuals.png: per joint the filtered left-hand side, the fit and the residual."""
+    """out_dir/identify_residuals.png: per joint the filtered left-hand side, the fit and the
+    residual."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -197,8 +279,11 @@ def residual_plot(ident: Identification, out_dir: str | Path) -> Path:
         axes[row, 0].plot(t, fit, lw=0.8, ls="--", label="fit")
         axes[row, 0].set_ylabel(f"{name}\nN m")
         axes[row, 1].plot(t, y - fit, lw=0.6, color="C3")
-        axes[row, 1].set_title(f"residual rms {e.rms_residual_nm:.3g} N m; Kc x{e.kc_scale:.4f}, Fc {e.coulomb_nm:.3g} N m",
-                               fontsize=8)
+        axes[row, 1].set_title(
+            f"residual rms {e.rms_residual_nm:.3g} N m; Kc x{e.kc_scale:.4f}, Fc "
+            f"{e.coulomb_nm:.3g} N m",
+            fontsize=8,
+        )
     axes[0, 0].legend(fontsize=7)
     axes[-1, 0].set_xlabel("t (s)")
     axes[-1, 1].set_xlabel("t (s)")

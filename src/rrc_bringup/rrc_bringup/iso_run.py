@@ -4,6 +4,7 @@ The commanded tool points are the path's; the actual ones come from forward kine
 resolver angles at the same command instants (what /tool_pose carries). A run that trips a
 safety limit returns the fault and no metrics.
 """
+
 from __future__ import annotations
 
 import time
@@ -17,7 +18,8 @@ from rrc_description.robot_model import build_model, tool_pose
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import TOOL_ROTATION, JointPath, plan
 
-from .cases import Case, arm_setup, case as named_case
+from .cases import Case, arm_setup
+from .cases import case as named_case
 from .closed_loop import RunResult, simulate
 
 
@@ -35,9 +37,16 @@ class IsoRun:
     path: JointPath
 
     def record(self) -> dict:
-        return {"controller": self.controller, "case": self.case, "description": self.description,
-                "metrics": self.metrics, "faults": [self.fault] if self.fault else [],
-                "sim_time_s": self.sim_time_s, "wall_time_s": self.wall_time_s, "parameters": self.parameters}
+        return {
+            "controller": self.controller,
+            "case": self.case,
+            "description": self.description,
+            "metrics": self.metrics,
+            "faults": [self.fault] if self.fault else [],
+            "sim_time_s": self.sim_time_s,
+            "wall_time_s": self.wall_time_s,
+            "parameters": self.parameters,
+        }
 
 
 def score(path: JointPath, q_actual: np.ndarray) -> dict:
@@ -48,7 +57,15 @@ def score(path: JointPath, q_actual: np.ndarray) -> dict:
     p_act = np.array([p.translation for p in poses])
     r_act = np.array([p.rotation for p in poses])
     r_cmd = np.broadcast_to(TOOL_ROTATION, r_act.shape)
-    return score_path(path.p_m[: len(p_act)], p_act, r_cmd, r_act, path.segment_ranges, path.spec.circle_points, path.spec.repetitions)
+    return score_path(
+        path.p_m[: len(p_act)],
+        p_act,
+        r_cmd,
+        r_act,
+        path.segment_ranges,
+        path.spec.circle_points,
+        path.spec.repetitions,
+    )
 
 
 def as_case(controller: str | Case, case: str = "baseline") -> Case:
@@ -56,8 +73,13 @@ def as_case(controller: str | Case, case: str = "baseline") -> Case:
     return controller if isinstance(controller, Case) else named_case(case, controller)
 
 
-def run_iso(controller: str | Case, case: str = "baseline", repetitions: int = 5, drives: DriveSet | None = None,
-            progress=None) -> IsoRun:
+def run_iso(
+    controller: str | Case,
+    case: str = "baseline",
+    repetitions: int = 5,
+    drives: DriveSet | None = None,
+    progress=None,
+) -> IsoRun:
     """The ISO path under `controller` on the named `case`, or under a Case value (any case a
     user writes; `case` is then ignored)."""
     drives = drives or load_drives()
@@ -69,11 +91,32 @@ def run_iso(controller: str | Case, case: str = "baseline", repetitions: int = 5
     return iso_result(c, setup, drives, path, result, repetitions, wall0)
 
 
-def iso_result(c: Case, setup, drives: DriveSet, path: JointPath, result: RunResult, repetitions: int, wall0: float) -> IsoRun:
-    """Score a finished run of case `c` (its set-up `setup`) on `path` (the lane batch uses it too)."""
+def iso_result(
+    c: Case,
+    setup,
+    drives: DriveSet,
+    path: JointPath,
+    result: RunResult,
+    repetitions: int,
+    wall0: float,
+) -> IsoRun:
+    """Score a finished run of case `c` (its set-up `setup`) on `path` (the lane batch uses it
+    too)."""
     metrics = None
     if result.fault is None:
         metrics = score(path, result.log["q"][: len(path.q)])
-    params = dict(c.parameters_record(drives), repetitions=repetitions, plant_dt_s=setup.plant_config.dt_s)
-    return IsoRun(c.scheme, c.name, c.description, metrics, result.fault.to_dict() if result.fault else None,
-                  result.sim_time_s, time.perf_counter() - wall0, params, result, path)
+    params = dict(
+        c.parameters_record(drives), repetitions=repetitions, plant_dt_s=setup.plant_config.dt_s
+    )
+    return IsoRun(
+        c.scheme,
+        c.name,
+        c.description,
+        metrics,
+        result.fault.to_dict() if result.fault else None,
+        result.sim_time_s,
+        time.perf_counter() - wall0,
+        params,
+        result,
+        path,
+    )

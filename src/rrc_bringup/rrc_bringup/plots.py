@@ -1,4 +1,5 @@
 """PNG plots of runs, of the test matrix and of sweeps, in the thesis's units (mm, 10^-3 rad)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -13,7 +14,13 @@ from metrics_node.iso_metrics import KEYS  # noqa: E402
 from rrc_description.robot_model import build_model, tool_pose  # noqa: E402
 from trajectory_node.iso_path import CENTRE_M, U, V  # noqa: E402
 
-LABELS = {"L2_T_mm": "L2(T) mm", "Linf_T_mm": "Linf(T) mm", "L2_O_mrad": "L2(O) mrad", "Linf_O_mrad": "Linf(O) mrad", "CO_mm": "CO mm"}
+LABELS = {
+    "L2_T_mm": "L2(T) mm",
+    "Linf_T_mm": "Linf(T) mm",
+    "L2_O_mrad": "L2(O) mrad",
+    "Linf_O_mrad": "Linf(O) mrad",
+    "CO_mm": "CO mm",
+}
 
 
 def run_plots(run, out_dir: Path | str) -> list[Path]:
@@ -78,12 +85,23 @@ def case_bar_chart(case: str, rows: dict, path: Path, title: str) -> Path:
     for i, c in enumerate(controllers):
         m = rows[c]
         values = [m[k] if m else np.nan for k in KEYS]  # a tripped run has no bars
-        ax.bar(x + (i - (len(controllers) - 1) / 2) * width, values, width, label=c.upper() + ("" if m else " (tripped: no metrics)"))
+        ax.bar(
+            x + (i - (len(controllers) - 1) / 2) * width,
+            values,
+            width,
+            label=c.upper() + ("" if m else " (tripped: no metrics)"),
+        )
     ax.set_xticks(x, [LABELS[k] for k in KEYS])
     if any(m for m in rows.values()):
         ax.set_yscale("log")
     else:
-        ax.text(0.5, 0.5, "every run tripped a safety limit: no metrics", transform=ax.transAxes, ha="center")
+        ax.text(
+            0.5,
+            0.5,
+            "every run tripped a safety limit: no metrics",
+            transform=ax.transAxes,
+            ha="center",
+        )
     ax.set_ylabel("error (mm or 10^-3 rad)")
     ax.set_title(title, fontsize=10)
     ax.grid(True, axis="y", alpha=0.3)
@@ -106,16 +124,30 @@ def sweep_plots(rows: list[dict], spec, stats: dict, out_dir: Path | str) -> lis
         data = [[r[k] for r in ok[c]] for c in controllers]
         shown = [i for i, d in enumerate(data) if d]
         if shown:
-            ax.boxplot([data[i] for i in shown], positions=[i + 1 for i in shown], whis=(5, 95), showfliers=True,
-                       flierprops={"markersize": 3})
+            ax.boxplot(
+                [data[i] for i in shown],
+                positions=[i + 1 for i in shown],
+                whis=(5, 95),
+                showfliers=True,
+                flierprops={"markersize": 3},
+            )
             ax.set_yscale("log")
-        ax.set_xticks(range(1, len(controllers) + 1),
-                      [f"{c.upper()}\n{len(ok[c])} ok" + (f"\n{stats[c]['faulted']} faulted" if stats[c]["faulted"] else "")
-                       for c in controllers], fontsize=7)
+        ax.set_xticks(
+            range(1, len(controllers) + 1),
+            [
+                f"{c.upper()}\n{len(ok[c])} ok"
+                + (f"\n{stats[c]['faulted']} faulted" if stats[c]["faulted"] else "")
+                for c in controllers
+            ],
+            fontsize=7,
+        )
         ax.set_title(LABELS[k], fontsize=9)
         ax.grid(True, axis="y", alpha=0.3)
-    fig.suptitle(f"sweep {spec.name}: {spec.n_samples} samples x {len(spec.controllers)} controllers "
-                 f"(boxes: quartiles, whiskers 5-95%)", fontsize=10)
+    fig.suptitle(
+        f"sweep {spec.name}: {spec.n_samples} samples x {len(spec.controllers)} controllers "
+        f"(boxes: quartiles, whiskers 5-95%)",
+        fontsize=10,
+    )
     fig.tight_layout()
     paths = [out / "distributions.png"]
     fig.savefig(paths[-1], dpi=110)
@@ -125,14 +157,28 @@ def sweep_plots(rows: list[dict], spec, stats: dict, out_dir: Path | str) -> lis
         for ax, k in zip(axes, KEYS):
             best = stats[c]["measures"].get(k, {}).get("influence")
             if not best:
-                ax.text(0.5, 0.5, "no sampled parameter varies", transform=ax.transAxes, ha="center", fontsize=8)
+                ax.text(
+                    0.5,
+                    0.5,
+                    "no sampled parameter varies",
+                    transform=ax.transAxes,
+                    ha="center",
+                    fontsize=8,
+                )
             else:
                 x = [r[f"sampled.{best['parameter']}"] for r in ok[c]]
                 ax.scatter(x, [r[k] for r in ok[c]], s=8, alpha=0.6)
                 ax.set_xlabel(best["parameter"], fontsize=8)
-                ax.set_title(f"{LABELS[k]}: explains {best['explained']:.0%} (rho {best['spearman']:+.2f})", fontsize=9)
+                ax.set_title(
+                    f"{LABELS[k]}: explains {best['explained']:.0%} (rho {best['spearman']:+.2f})",
+                    fontsize=9,
+                )
             ax.grid(True, alpha=0.3)
-        fig.suptitle(f"{c.upper()}: each measure against its most influential parameter (sweep {spec.name})", fontsize=10)
+        fig.suptitle(
+            f"{c.upper()}: each measure against its most influential parameter "
+            f"(sweep {spec.name})",
+            fontsize=10,
+        )
         fig.tight_layout()
         paths.append(out / f"influence_{c}.png")
         fig.savefig(paths[-1], dpi=110)

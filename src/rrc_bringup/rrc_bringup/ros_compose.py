@@ -9,6 +9,7 @@ and no crossing of the host's scheduler in the 1 kHz path (the middleware delive
 Each node gets its own command-line arguments (rclpy Node cli_args, global arguments ignored),
 as a component container loads each component with its own parameters.
 """
+
 from __future__ import annotations
 
 import json
@@ -25,7 +26,10 @@ def main(argv=None) -> int:
     spec = json.loads(argv[0])
     *others, (plant_module, plant_args) = spec
     if plant_module != "arm_sim_node.arm_sim_node" or any(m not in COMPOSABLE for m, _ in others):
-        print(f"error: ros_compose takes {', '.join(COMPOSABLE)} and then arm_sim_node.arm_sim_node", file=sys.stderr)
+        print(
+            f"error: ros_compose takes {', '.join(COMPOSABLE)} and then arm_sim_node.arm_sim_node",
+            file=sys.stderr,
+        )
         return 2
     from arm_sim_node.arm_sim_node import ArmSimNode, simulate
     from torque_loop_node.torque_loop_node import TorqueLoopNode, autostart
@@ -44,7 +48,9 @@ def main(argv=None) -> int:
             code = autostart(node)
             if code:
                 return code
-            plant.spinner.add_node(node)  # the loop's callbacks run in the plant's thread, between ticks
+            plant.spinner.add_node(
+                node
+            )  # the loop's callbacks run in the plant's thread, between ticks
         code = simulate(plant)
         for node in loops:
             node.destroy_node()

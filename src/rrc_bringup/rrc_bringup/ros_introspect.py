@@ -4,10 +4,12 @@ standard services: rcl_interfaces/srv/ListParameters, DescribeParameters, GetPar
 SetParameters (/<node>/list_parameters ...), and for the lifecycle controllers
 lifecycle_msgs/srv/GetState, ChangeState and GetAvailableTransitions (/<node>/get_state ...).
 
-    rrcsim param list [NODE]             names, types, values, descriptions (every node without NODE)
+    rrcsim param list [NODE]             names, types, values, descriptions (every node without
+    NODE)
     rrcsim param get NODE NAME           one value
     rrcsim param describe NODE NAME      its descriptor: description, range, read-only, constraints
-    rrcsim param set NODE NAME VALUE     VALUE as YAML (as ros2 param set); the node's refusal is printed, exit 1
+    rrcsim param set NODE NAME VALUE     VALUE as YAML (as ros2 param set); the node's refusal is
+    printed, exit 1
     rrcsim lifecycle nodes               the lifecycle nodes of the graph
     rrcsim lifecycle get NODE            its state
     rrcsim lifecycle list NODE           the transitions it offers now
@@ -16,6 +18,7 @@ lifecycle_msgs/srv/GetState, ChangeState and GetAvailableTransitions (/<node>/ge
 --timeout S (default 10) bounds each wait for a service (a hang guard; discovery on a loaded host
 takes seconds). Exit 0 on success, 1 when the node refuses or the service does not answer.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,7 +35,11 @@ from .param_values import param_value
 
 __all__ = ["IntrospectionError", "Introspector", "main"]
 
-TYPE_NAMES = {v: k[len("PARAMETER_"):].lower() for k, v in vars(ParameterType).items() if k.startswith("PARAMETER_")}
+TYPE_NAMES = {
+    v: k[len("PARAMETER_") :].lower()
+    for k, v in vars(ParameterType).items()
+    if k.startswith("PARAMETER_")
+}
 
 
 class IntrospectionError(RuntimeError):
@@ -56,20 +63,31 @@ class Introspector:
         if client is None:
             client = self._clients[name] = self.node.create_client(srv_type, name)
         if not client.wait_for_service(timeout_sec=self.timeout_s):
-            raise IntrospectionError(f"{target}: no service {name} within {self.timeout_s:g} s (is the node running, in this "
-                                     f"ROS_DOMAIN_ID?)")
+            raise IntrospectionError(
+                f"{target}: no service {name} within {self.timeout_s:g} s (is the node running, "
+                f"in this "
+                f"ROS_DOMAIN_ID?)"
+            )
         future = client.call_async(request)
         rclpy.spin_until_future_complete(self.node, future, timeout_sec=self.timeout_s)
         if not future.done():
-            raise IntrospectionError(f"{target}: {name} did not answer within {self.timeout_s:g} s")
+            raise IntrospectionError(
+                f"{target}: {name} did not answer within {self.timeout_s:g} s"
+            )
         return future.result()
 
     # parameters (rcl_interfaces)
     def list(self, target: str) -> list[str]:
-        return sorted(self._call(target, "list_parameters", ListParameters, ListParameters.Request()).result.names)
+        return sorted(
+            self._call(
+                target, "list_parameters", ListParameters, ListParameters.Request()
+            ).result.names
+        )
 
     def get(self, target: str, names: list[str]) -> dict:
-        values = self._call(target, "get_parameters", GetParameters, GetParameters.Request(names=names)).values
+        values = self._call(
+            target, "get_parameters", GetParameters, GetParameters.Request(names=names)
+        ).values
         out = {}
         for name, value in zip(names, values):
             if value.type == ParameterType.PARAMETER_NOT_SET:
@@ -78,13 +96,20 @@ class Introspector:
         return out
 
     def describe(self, target: str, names: list[str]) -> dict:
-        descriptors = self._call(target, "describe_parameters", DescribeParameters, DescribeParameters.Request(names=names)).descriptors
+        descriptors = self._call(
+            target,
+            "describe_parameters",
+            DescribeParameters,
+            DescribeParameters.Request(names=names),
+        ).descriptors
         return dict(zip(names, descriptors))
 
     def set(self, target: str, name: str, value) -> tuple[bool, str]:
         """(successful, reason): the node's own answer."""
         msg = Parameter(name, value=value).to_parameter_msg()
-        result = self._call(target, "set_parameters", SetParameters, SetParameters.Request(parameters=[msg])).results[0]
+        result = self._call(
+            target, "set_parameters", SetParameters, SetParameters.Request(parameters=[msg])
+        ).results[0]
         return bool(result.successful), result.reason
 
     # lifecycle (lifecycle_msgs)
@@ -92,31 +117,60 @@ class Introspector:
         return self._call(target, "get_state", GetState, GetState.Request()).current_state.label
 
     def transitions(self, target: str) -> list[str]:
-        answer = self._call(target, "get_available_transitions", GetAvailableTransitions, GetAvailableTransitions.Request())
+        answer = self._call(
+            target,
+            "get_available_transitions",
+            GetAvailableTransitions,
+            GetAvailableTransitions.Request(),
+        )
         return [t.transition.label for t in answer.available_transitions]
 
     def change(self, target: str, transition: str) -> bool:
         """Trigger the transition of that label (configure, activate, ..., shutdown) among those
         the node offers in its present state; False if the node's callback refused it."""
-        answer = self._call(target, "get_available_transitions", GetAvailableTransitions, GetAvailableTransitions.Request())
+        answer = self._call(
+            target,
+            "get_available_transitions",
+            GetAvailableTransitions,
+            GetAvailableTransitions.Request(),
+        )
         offered = {t.transition.label: t.transition.id for t in answer.available_transitions}
         if transition not in offered:
-            raise IntrospectionError(f"{target}: no transition {transition!r} from its state {self.state(target)!r}; "
-                                     f"it offers {', '.join(offered) or 'none'}")
-        request = ChangeState.Request(transition=Transition(id=offered[transition], label=transition))
+            raise IntrospectionError(
+                f"{target}: no transition {transition!r} from its state {self.state(target)!r}; "
+                f"it offers {', '.join(offered) or 'none'}"
+            )
+        request = ChangeState.Request(
+            transition=Transition(id=offered[transition], label=transition)
+        )
         return bool(self._call(target, "change_state", ChangeState, request).success)
 
     def graph_nodes(self, lifecycle_only: bool = False) -> list[str]:
-        """Nodes of the graph (this client excluded); with lifecycle_only, those serving get_state."""
-        names = sorted(ns.rstrip("/") + "/" + n for n, ns in self.node.get_node_names_and_namespaces() if n != self.node.get_name())
+        """Nodes of the graph (this client excluded); with lifecycle_only, those serving
+        get_state."""
+        names = sorted(
+            ns.rstrip("/") + "/" + n
+            for n, ns in self.node.get_node_names_and_namespaces()
+            if n != self.node.get_name()
+        )
         if not lifecycle_only:
             return names
-        services = {name for name, types in self.node.get_service_names_and_types() if "lifecycle_msgs/srv/GetState" in types}
+        services = {
+            name
+            for name, types in self.node.get_service_names_and_types()
+            if "lifecycle_msgs/srv/GetState" in types
+        }
         return [n for n in names if f"{n}/get_state" in services]
 
 
 def _show(value) -> str:
-    return repr(value) if isinstance(value, str) else str(list(value) if isinstance(value, (list, tuple)) or hasattr(value, "tolist") else value)
+    return (
+        repr(value)
+        if isinstance(value, str)
+        else str(
+            list(value) if isinstance(value, (list, tuple)) or hasattr(value, "tolist") else value
+        )
+    )
 
 
 def _describe_line(d) -> str:
@@ -137,7 +191,10 @@ def run(args, intro: Introspector) -> int:
                 print(f"{_fqn(target)}:")
                 for name in names:
                     d = described[name]
-                    print(f"  {name} ({_describe_line(d)}) = {_show(values[name])}" + (f"  # {d.description}" if d.description else ""))
+                    print(
+                        f"  {name} ({_describe_line(d)}) = {_show(values[name])}"
+                        + (f"  # {d.description}" if d.description else "")
+                    )
             return 0
         if args.name is None:
             raise IntrospectionError(f"rrcsim param {args.action} needs NODE and NAME")
@@ -148,7 +205,10 @@ def run(args, intro: Introspector) -> int:
             d = intro.describe(args.node, [args.name])[args.name]
             if d.type == ParameterType.PARAMETER_NOT_SET:
                 raise IntrospectionError(f"{args.node}: no parameter {args.name}")
-            print(f"{args.name}: {_describe_line(d)}\n  {d.description}" + (f"\n  allowed: {d.additional_constraints}" if d.additional_constraints else ""))
+            print(
+                f"{args.name}: {_describe_line(d)}\n  {d.description}"
+                + (f"\n  allowed: {d.additional_constraints}" if d.additional_constraints else "")
+            )
             return 0
         if args.value is None:
             raise IntrospectionError("rrcsim param set needs NODE NAME VALUE")
@@ -177,9 +237,19 @@ def run(args, intro: Introspector) -> int:
 
 
 def build_parser(command: str) -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=f"rrcsim {command}", description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n")[1])
-    parser.add_argument("--timeout", type=float, default=10.0, metavar="S", help="longest wait for a service (hang guard), s")
+    parser = argparse.ArgumentParser(
+        prog=f"rrcsim {command}",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=__doc__.split("\n\n")[1],
+    )
+    parser.add_argument(
+        "--timeout",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="longest wait for a service (hang guard), s",
+    )
     if command == "param":
         parser.add_argument("action", choices=("list", "get", "describe", "set"))
         parser.add_argument("node", nargs="?")

@@ -6,7 +6,8 @@ report it).
 Timestamps: a message's own stamp (header, /clock, a TFMessage's first transform; sim time), so
 a lockstep bag is the same on every run; /run_info and /robot_description (no header) take the
 first /clock seen (0 before any): not the newest,
-which made its stamp depend on whether it or some /clock arrived first (issue 10). A re-sent state (the plant
+which made its stamp depend on whether it or some /clock arrived first (issue 10). A re-sent state
+(the plant
 re-sends the due state while it waits in lockstep) is recorded as often as it was sent.
 
 Never losing a message: the recorder's readers keep everything (KEEP_ALL), bring-up starts
@@ -23,26 +24,32 @@ reports them.
 Closes the bag on SIGINT/SIGTERM, and by itself (until_done) once the plant reported "done" or
 a fault and the graph has been quiet for quiet_s.
 """
+
 from __future__ import annotations
 
 import json
-from array import array
 import signal
 import sys
 import time
+from array import array
 from pathlib import Path
 
-from diagnostic_msgs.msg import DiagnosticArray
-from rosgraph_msgs.msg import Clock
-
 import rclpy
-from rclpy.experimental import EventsExecutor
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
-
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
+from rosgraph_msgs.msg import Clock
 
 from rrc_ros.messages import message_type
 from rrc_ros.ros_main import run_node
@@ -50,12 +57,15 @@ from rrc_ros.ros_parameters import NodeParameters, Param
 from rrc_ros.ros_qos import PROGRESS_QOS
 from rrc_ros.summary import finished, write_summary
 
-from .bag_writer import BagWriter
 from .bag_tools import GRAPH_TOPICS, TICK_TOPICS, TYPESTORE, message_stamp_ns, stamp_gaps
+from .bag_writer import BagWriter
 
 PROGRESS_TOPIC = "/recorder/written"
 PROGRESS_EVERY_NS = 5_000_000  # report progress every 5 ms of sim time written
-DRAIN_QUIET_S, DRAIN_MAX_S = 0.5, 10.0  # on a stop signal: drain until quiet this long, at most this long
+DRAIN_QUIET_S, DRAIN_MAX_S = (
+    0.5,
+    10.0,
+)  # on a stop signal: drain until quiet this long, at most this long
 CUSTOM_KEY = "rrcsim.recording"  # the bag metadata's custom_data entry with what was lost
 
 
@@ -64,10 +74,17 @@ def _bag_qos(profile: QoSProfile) -> Qos:
         ns = d.nanoseconds
         return QosTime(sec=ns // 1_000_000_000, nsec=ns % 1_000_000_000)
 
-    return Qos(QosHistory(int(profile.history)), int(profile.depth), QosReliability(int(profile.reliability)),
-               QosDurability(int(profile.durability)), t(profile.deadline), t(profile.lifespan),
-               QosLiveliness(int(profile.liveliness)), t(profile.liveliness_lease_duration),
-               bool(profile.avoid_ros_namespace_conventions))
+    return Qos(
+        QosHistory(int(profile.history)),
+        int(profile.depth),
+        QosReliability(int(profile.reliability)),
+        QosDurability(int(profile.durability)),
+        t(profile.deadline),
+        t(profile.lifespan),
+        QosLiveliness(int(profile.liveliness)),
+        t(profile.liveliness_lease_duration),
+        bool(profile.avoid_ros_namespace_conventions),
+    )
 
 
 def _out_check(value: str, _) -> None:
@@ -80,16 +97,46 @@ def _out_check(value: str, _) -> None:
 def _topics_check(value, _) -> None:
     unknown = [t for t in value if t and t not in GRAPH_TOPICS]
     if unknown:
-        raise ValueError(f"unknown topic(s) {', '.join(unknown)}; the graph's topics are {', '.join(GRAPH_TOPICS)}")
+        raise ValueError(
+            f"unknown topic(s) {', '.join(unknown)}; the graph's topics are "
+            f"{', '.join(GRAPH_TOPICS)}"
+        )
 
 
 PARAMETERS = (  # read once at start
-    Param("out", "", "the bag directory to create", check=_out_check, constraint="a directory that does not exist yet"),
-    Param("topics", [""], "topics to record (empty: all of the graph's)", check=_topics_check,
-          constraint="topics of " + ", ".join(GRAPH_TOPICS)),
-    Param("until_done", False, "close the bag once the plant reported done or a fault and the graph has been quiet quiet_s"),
-    Param("summary_path", "", "where to write the recording's summary (JSON, rrc_ros.summary; empty: none)"),
-    Param("quiet_s", 1.0, "how long the graph must be quiet before an until_done recorder closes", "s", low=0.0, low_open=True),
+    Param(
+        "out",
+        "",
+        "the bag directory to create",
+        check=_out_check,
+        constraint="a directory that does not exist yet",
+    ),
+    Param(
+        "topics",
+        [""],
+        "topics to record (empty: all of the graph's)",
+        check=_topics_check,
+        constraint="topics of " + ", ".join(GRAPH_TOPICS),
+    ),
+    Param(
+        "until_done",
+        False,
+        "close the bag once the plant reported done or a fault and the graph has been quiet "
+        "quiet_s",
+    ),
+    Param(
+        "summary_path",
+        "",
+        "where to write the recording's summary (JSON, rrc_ros.summary; empty: none)",
+    ),
+    Param(
+        "quiet_s",
+        1.0,
+        "how long the graph must be quiet before an until_done recorder closes",
+        "s",
+        low=0.0,
+        low_open=True,
+    ),
 )
 
 
@@ -97,7 +144,12 @@ class Recorder(Node):
     def __init__(self):
         super().__init__("recorder")
         v = NodeParameters(self, PARAMETERS)
-        out, self.until_done, self.quiet_s, self.summary_path = v["out"], v["until_done"], v["quiet_s"], v["summary_path"]
+        out, self.until_done, self.quiet_s, self.summary_path = (
+            v["out"],
+            v["until_done"],
+            v["quiet_s"],
+            v["summary_path"],
+        )
         topics = [t for t in v["topics"] if t] or list(GRAPH_TOPICS)
         self.writer = BagWriter(Path(out))
         self.writer.open()
@@ -113,34 +165,61 @@ class Recorder(Node):
             msgtype = GRAPH_TOPICS[topic][0]
             latched = GRAPH_TOPICS[topic][1].durability == QosDurability.TRANSIENT_LOCAL
             # KEEP_ALL, reliable: the reader never drops what the writer delivered
-            qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
-            self.create_subscription(message_type(msgtype), topic, lambda raw, t=topic: self._on_message(t, raw), qos, raw=True,
-                                     event_callbacks=SubscriptionEventCallbacks(message_lost=lambda i, t=topic: self._on_lost(t, i)))
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_ALL,
+                reliability=ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL
+                if latched
+                else DurabilityPolicy.VOLATILE,
+            )
+            self.create_subscription(
+                message_type(msgtype),
+                topic,
+                lambda raw, t=topic: self._on_message(t, raw),
+                qos,
+                raw=True,
+                event_callbacks=SubscriptionEventCallbacks(
+                    message_lost=lambda i, t=topic: self._on_lost(t, i)
+                ),
+            )
         # its liveliness lease: the plant tells a dead recorder from a slow one
         self.pub_progress = self.create_publisher(Clock, PROGRESS_TOPIC, PROGRESS_QOS)
         self.closed = False
-        self.lost = {t: 0 for t in topics}         # DDS message-lost events (samples the writer no longer had)
-        self.tick_stamps = {t: array("q") for t in TICK_TOPICS if t in topics}  # for the missing ticks, at close
+        self.lost = {
+            t: 0 for t in topics
+        }  # DDS message-lost events (samples the writer no longer had)
+        self.tick_stamps = {
+            t: array("q") for t in TICK_TOPICS if t in topics
+        }  # for the missing ticks, at close
 
     def _on_lost(self, topic: str, info) -> None:
         self.lost[topic] = int(info.total_count)
-        self.get_logger().error(f"messages lost: DDS reports {info.total_count_change} of {topic} lost before they reached the "
-                                f"recorder (total {info.total_count}); the bag will say so")
+        self.get_logger().error(
+            f"messages lost: DDS reports {info.total_count_change} of {topic} lost before they "
+            f"reached the "
+            f"recorder (total {info.total_count}); the bag will say so"
+        )
 
     def losses(self) -> dict:
-        """What did not reach the bag: {"lost": {topic: n}, "missing_ticks": {topic: n}, "gaps": {topic: [[from s, to s, n]]}}."""
+        """What did not reach the bag: {"lost": {topic: n}, "missing_ticks": {topic: n}, "gaps":
+        {topic: [[from s, to s, n]]}}."""
         gaps = stamp_gaps(self.tick_stamps)
-        return {"lost": {t: n for t, n in self.lost.items() if n},
-                "missing_ticks": {t: g["missing"] for t, g in gaps.items()},
-                "gaps": {t: g["spans_s"] for t, g in gaps.items()}}
+        return {
+            "lost": {t: n for t, n in self.lost.items() if n},
+            "missing_ticks": {t: g["missing"] for t, g in gaps.items()},
+            "gaps": {t: g["spans_s"] for t, g in gaps.items()},
+        }
 
     def _connection(self, topic: str):
         conn = self.connections.get(topic)
         if conn is None:
             offered = [_bag_qos(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)]
-            conn = self.writer.add_connection(topic, GRAPH_TOPICS[topic][0], typestore=TYPESTORE,
-                                              offered_qos_profiles=offered or [GRAPH_TOPICS[topic][1]])
+            conn = self.writer.add_connection(
+                topic,
+                GRAPH_TOPICS[topic][0],
+                typestore=TYPESTORE,
+                offered_qos_profiles=offered or [GRAPH_TOPICS[topic][1]],
+            )
             self.connections[topic] = conn
         return conn
 
@@ -150,7 +229,9 @@ class Recorder(Node):
         stamp = message_stamp_ns(topic, raw)
         if topic == "/clock":
             self.clock_ns = stamp if self.clock_ns is None else self.clock_ns
-        self.writer.write(self._connection(topic), (self.clock_ns or 0) if stamp is None else stamp, raw)
+        self.writer.write(
+            self._connection(topic), (self.clock_ns or 0) if stamp is None else stamp, raw
+        )
         self.counts[topic] += 1
         self.last_message = time.monotonic()
         if topic in self.tick_stamps:
@@ -162,17 +243,21 @@ class Recorder(Node):
                 self.pub_progress.publish(Clock(clock=_time(stamp)))
         elif topic == "/diagnostics" and not self.plant_finished:
             msg = deserialize_message(raw, DiagnosticArray)
-            self.plant_finished = any(s.name == "arm_sim_node" and finished(s)
-                                      for s in msg.status)
+            self.plant_finished = any(s.name == "arm_sim_node" and finished(s) for s in msg.status)
 
     def close(self) -> dict:
         if not self.closed:
             self.closed = True
             losses = self.losses()
             for topic, spans in losses["gaps"].items():
-                self.get_logger().error(f"messages lost: {topic} misses {losses['missing_ticks'][topic]} ticks: "
-                                        + ", ".join(f"{a:.3f} -> {b:.3f} s ({n})" for a, b, n in spans[:5]) + "; the bag says so")
-            self.writer.set_custom_data(CUSTOM_KEY, json.dumps(dict(losses, written=dict(self.counts))))
+                self.get_logger().error(
+                    f"messages lost: {topic} misses {losses['missing_ticks'][topic]} ticks: "
+                    + ", ".join(f"{a:.3f} -> {b:.3f} s ({n})" for a, b, n in spans[:5])
+                    + "; the bag says so"
+                )
+            self.writer.set_custom_data(
+                CUSTOM_KEY, json.dumps(dict(losses, written=dict(self.counts)))
+            )
             self.writer.close()
         return dict({"bag": self.out, "written": dict(self.counts)}, **self.losses())
 
@@ -195,14 +280,21 @@ def _record(node: Recorder) -> int:
     try:
         while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=0.05)
-            if node.until_done and node.plant_finished and time.monotonic() - node.last_message > node.quiet_s:
+            if (
+                node.until_done
+                and node.plant_finished
+                and time.monotonic() - node.last_message > node.quiet_s
+            ):
                 break
         # take what DDS already delivered before closing (a clean stop loses nothing in flight):
         # until nothing has come for DRAIN_QUIET_S (a recorder behind under load has a backlog),
         # at most DRAIN_MAX_S (a publisher that keeps going)
         start = time.monotonic()
-        while (rclpy.ok() and time.monotonic() - max(node.last_message, start) < DRAIN_QUIET_S
-               and time.monotonic() - start < DRAIN_MAX_S):
+        while (
+            rclpy.ok()
+            and time.monotonic() - max(node.last_message, start) < DRAIN_QUIET_S
+            and time.monotonic() - start < DRAIN_MAX_S
+        ):
             executor.spin_once(timeout_sec=0.02)
     finally:
         summary = node.close()

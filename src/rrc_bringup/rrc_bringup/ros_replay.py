@@ -10,23 +10,23 @@ Timing (the bag's timestamps are sim time):
   goes out again when the plant re-sends a clock while it waits. /run_info is released at once.
 --wait-for-subscribers S: start only once every replayed topic has a subscriber (at most S s).
 """
+
 from __future__ import annotations
 
 import argparse
 import sys
 import time
 
-from rosgraph_msgs.msg import Clock
-
 import rclpy
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 
-from rrc_ros.messages import message_type, to_ns, to_time
 from rrc_control.schemes import COMMAND_TOPICS
+from rrc_ros.messages import message_type, to_ns, to_time
 from rrc_ros.ros_qos import CLOCK_QOS, COMMAND_QOS
 
-from .bag_tools import BagError, GRAPH_TOPICS, bag_messages
+from .bag_tools import GRAPH_TOPICS, BagError, bag_messages
 
 ACK_HANG_GUARD_S = 120.0  # longest wait for every subscriber to acknowledge the last messages
 DEPTH = 1000  # best-effort topics only: a whole second at 1 kHz
@@ -35,16 +35,30 @@ DEPTH = 1000  # best-effort topics only: a whole second at 1 kHz
 
 
 def _qos(offered, command: bool = False) -> QoSProfile:
-    latched = bool(offered) and all(q.durability.value == int(DurabilityPolicy.TRANSIENT_LOCAL) for q in offered)
-    best_effort = bool(offered) and all(q.reliability.value == int(ReliabilityPolicy.BEST_EFFORT) for q in offered)
+    latched = bool(offered) and all(
+        q.durability.value == int(DurabilityPolicy.TRANSIENT_LOCAL) for q in offered
+    )
+    best_effort = bool(offered) and all(
+        q.reliability.value == int(ReliabilityPolicy.BEST_EFFORT) for q in offered
+    )
     if command:
-        return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE, liveliness=COMMAND_QOS.liveliness,
-                          liveliness_lease_duration=COMMAND_QOS.liveliness_lease_duration)
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_ALL,
+            reliability=ReliabilityPolicy.RELIABLE,
+            liveliness=COMMAND_QOS.liveliness,
+            liveliness_lease_duration=COMMAND_QOS.liveliness_lease_duration,
+        )
     if best_effort:
-        return QoSProfile(depth=DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
-    return QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+        return QoSProfile(
+            depth=DEPTH,
+            reliability=ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+        )
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
 
 
 class Replayer:
@@ -53,12 +67,25 @@ class Replayer:
         self.messages, types, offered = bag_messages(bag, topics)
         if not self.messages:
             raise BagError(f"{bag}: no messages on {', '.join(topics) if topics else 'any topic'}")
-        # a command topic offers the liveliness lease the plant requests (ros_qos), or no plant would match it
-        self.pubs = {t: node.create_publisher(message_type(types[t]), t, _qos(offered[t], t in COMMAND_TOPICS)) for t in types}
+        # a command topic offers the liveliness lease the plant requests (ros_qos), or no plant
+        # would match it
+        self.pubs = {
+            t: node.create_publisher(
+                message_type(types[t]), t, _qos(offered[t], t in COMMAND_TOPICS)
+            )
+            for t in types
+        }
         self.t0 = min(m[1] for m in self.messages if m[0] != "/run_info")
         # every tick reaches a recorder (a depth-1 /clock dropped the ones it had not acknowledged)
-        self.pub_clock = node.create_publisher(Clock, "/clock", QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)) \
-            if clock_hz else None
+        self.pub_clock = (
+            node.create_publisher(
+                Clock,
+                "/clock",
+                QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE),
+            )
+            if clock_hz
+            else None
+        )
         self.clock_hz = clock_hz
         self.sent = 0
 
@@ -112,7 +139,9 @@ class Replayer:
             rclpy.spin_once(self.node, timeout_sec=0.01)
             if clock["repeat"]:
                 clock["repeat"] = False
-                for j in last_release:  # the plant is waiting: a late subscriber gets the instant again
+                for j in (
+                    last_release
+                ):  # the plant is waiting: a late subscriber gets the instant again
                     self._publish(j)
             batch = []
             while k < len(self.messages) and self.messages[k][1] <= clock["ns"]:
@@ -122,25 +151,58 @@ class Replayer:
             if batch:
                 last_release, released_at = batch, time.monotonic()
             elif time.monotonic() - released_at > timeout_s:
-                raise RuntimeError(f"the graph's /clock stopped at {clock['ns'] / 1e9:.3f} s for {timeout_s:g} s; "
-                                   f"{len(self.messages) - k} messages not replayed")
+                raise RuntimeError(
+                    f"the graph's /clock stopped at {clock['ns'] / 1e9:.3f} s for {timeout_s:g} "
+                    f"s; "
+                    f"{len(self.messages) - k} messages not replayed"
+                )
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="rrcsim replay", description=__doc__.split("\n\n")[0])
     parser.add_argument("bag")
-    parser.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics (default: all in the bag)")
-    parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
-    parser.add_argument("--clock", nargs="?", const=1000.0, type=float, metavar="HZ", help="publish /clock from the bag's timeline (default 1000 Hz)")
-    parser.add_argument("--follow-clock", action="store_true", help="release each message when the live graph's /clock reaches its stamp")
-    parser.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S", help="start once every topic has a subscriber")
-    parser.add_argument("--timeout", type=float, default=30.0, help="--follow-clock: give up when /clock stalls this long, s")
+    parser.add_argument(
+        "--topics", nargs="+", metavar="TOPIC", help="only these topics (default: all in the bag)"
+    )
+    parser.add_argument(
+        "--rate", type=float, default=1.0, help="playback speed factor (default 1)"
+    )
+    parser.add_argument(
+        "--clock",
+        nargs="?",
+        const=1000.0,
+        type=float,
+        metavar="HZ",
+        help="publish /clock from the bag's timeline (default 1000 Hz)",
+    )
+    parser.add_argument(
+        "--follow-clock",
+        action="store_true",
+        help="release each message when the live graph's /clock reaches its stamp",
+    )
+    parser.add_argument(
+        "--wait-for-subscribers",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="start once every topic has a subscriber",
+    )
+    parser.add_argument(
+        "--timeout",
+        type=float,
+        default=30.0,
+        help="--follow-clock: give up when /clock stalls this long, s",
+    )
     args = parser.parse_args(argv)
     if not args.rate > 0:
         print("rrcsim replay: error: --rate must be positive", file=sys.stderr)
         return 2
     if args.follow_clock and args.clock:
-        print("rrcsim replay: error: --clock and --follow-clock exclude each other (who owns /clock?)", file=sys.stderr)
+        print(
+            "rrcsim replay: error: --clock and --follow-clock exclude each other (who owns "
+            "/clock?)",
+            file=sys.stderr,
+        )
         return 2
     unknown = [t for t in (args.topics or []) if t not in GRAPH_TOPICS]
     if unknown:
@@ -158,11 +220,21 @@ def main(argv=None) -> int:
             player.play_timed(args.rate)
         # every subscriber must have acknowledged every message before the process goes (its
         # history goes with it): a recorder behind under load takes its time; a hang guard only
-        pubs = list(player.pubs.values()) + ([player.pub_clock] if player.pub_clock is not None else [])
-        unacked = [p.topic_name for p in pubs if not p.wait_for_all_acked(Duration(seconds=ACK_HANG_GUARD_S))]
+        pubs = list(player.pubs.values()) + (
+            [player.pub_clock] if player.pub_clock is not None else []
+        )
+        unacked = [
+            p.topic_name
+            for p in pubs
+            if not p.wait_for_all_acked(Duration(seconds=ACK_HANG_GUARD_S))
+        ]
         if unacked:
-            print(f"rrcsim replay: error: {', '.join(unacked)} not acknowledged by every subscriber within {ACK_HANG_GUARD_S:g} s "
-                  f"(hang guard): a subscriber may have missed messages", file=sys.stderr)
+            print(
+                f"rrcsim replay: error: {', '.join(unacked)} not acknowledged by every subscriber "
+                f"within {ACK_HANG_GUARD_S:g} s "
+                f"(hang guard): a subscriber may have missed messages",
+                file=sys.stderr,
+            )
             return 1
         print(f"replayed {player.sent} messages from {args.bag}", flush=True)
         return 0

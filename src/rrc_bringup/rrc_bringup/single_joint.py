@@ -16,6 +16,7 @@ Not modelled: Coriolis and gravity (zero at rest for one joint), the other joint
 friction and quantisation, safety limits. A spectral radius >= 1 means the scheme diverges on
 that joint whatever the path; < 1 is necessary, not sufficient, for the arm.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -25,15 +26,14 @@ from scipy.linalg import expm
 from scipy.signal import lfilter
 
 from arm_sim_node.analog_model import BIAS_LINK, CMD, AnalogStack
-from rrc_control.gains import ControllerGains
-from rrc_description.drive_params import DriveSet
 from rrc_control import drive_tf
-from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
 from rrc_control.disturbance import simulate_discrete_loop
+from rrc_control.gains import ControllerGains
 from rrc_control.model_following import continuous_design, discrete_design, zoh_model
 from rrc_control.pole_placement import tustin_polynomials
-
 from rrc_control.schemes import SCHEMES
+from rrc_description.drive_params import DriveSet
+from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
 
 NJ = 7
 TICK_S = 1e-3  # the plant tick and the 1 kHz loop's period
@@ -48,20 +48,29 @@ class PeriodMap:
     radius: np.ndarray
 
 
-def _tick_matrices(stack: AnalogStack, jl: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _tick_matrices(
+    stack: AnalogStack, jl: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(Phi, Gamma_cmd, Gamma_dist) of one plant tick with M = diag(jl): exact ZOH."""
     a, b = stack.matrices(np.diag(1.0 / jl))
     n = a.shape[0]
     block = np.zeros((n + 14, n + 14))
     block[:n, :n] = a * TICK_S
-    block[:n, n:n + 7] = b[:, CMD] * TICK_S
-    block[:n, n + 7:] = b[:, BIAS_LINK] * TICK_S
+    block[:n, n : n + 7] = b[:, CMD] * TICK_S
+    block[:n, n + 7 :] = b[:, BIAS_LINK] * TICK_S
     e = expm(block)
-    return e[:n, :n], e[:n, n:n + 7], e[:n, n + 7:]
+    return e[:n, :n], e[:n, n : n + 7], e[:n, n + 7 :]
 
 
-def _law_gain(scheme_name: str, stack: AnalogStack, model: DriveSet, jl_model: np.ndarray, gains: ControllerGains) -> np.ndarray:
-    """(7, n) map from the state to the command the motion law sends at rest (see module docstring)."""
+def _law_gain(
+    scheme_name: str,
+    stack: AnalogStack,
+    model: DriveSet,
+    jl_model: np.ndarray,
+    gains: ControllerGains,
+) -> np.ndarray:
+    """(7, n) map from the state to the command the motion law sends at rest (see module
+    docstring)."""
     lay = stack.layout
     n = lay.size
     idx = np.arange(NJ)
@@ -72,7 +81,7 @@ def _law_gain(scheme_name: str, stack: AnalogStack, model: DriveSet, jl_model: n
         return k
     v = model.vector
     bl = v("Bl")
-    v_q, v_qd = -gains.kp, -gains.kd          # v = v_q q + v_qd q'
+    v_q, v_qd = -gains.kp, -gains.kd  # v = v_q q + v_qd q'
     inertia, damping = jl_model, bl
     if law == "ect":
         scale = np.array([drive_tf.disturbance_scale(d) for d in model.joints])
@@ -86,7 +95,13 @@ def _law_gain(scheme_name: str, stack: AnalogStack, model: DriveSet, jl_model: n
 def _joint_indices(stack: AnalogStack, j: int, extra: int) -> np.ndarray:
     """Indices of joint j's states in the augmented vector [x; held command; extra per joint]."""
     lay = stack.layout
-    base = [lay.q.start + j, lay.qd.start + j, lay.g.start + j, lay.gd.start + j, lay.lead.start + j]
+    base = [
+        lay.q.start + j,
+        lay.qd.start + j,
+        lay.g.start + j,
+        lay.gd.start + j,
+        lay.lead.start + j,
+    ]
     base += [int(lay.extra(k)[j]) for k in range(lay.n_extra)]
     n = lay.size
     base.append(n + j)
@@ -94,8 +109,14 @@ def _joint_indices(stack: AnalogStack, j: int, extra: int) -> np.ndarray:
     return np.array(base)
 
 
-def period_map(scheme_name: str, drives: DriveSet, jl: np.ndarray, jl_model: np.ndarray | None = None,
-               gains: ControllerGains | None = None, cmf_design_jl: np.ndarray | None = None) -> PeriodMap:
+def period_map(
+    scheme_name: str,
+    drives: DriveSet,
+    jl: np.ndarray,
+    jl_model: np.ndarray | None = None,
+    gains: ControllerGains | None = None,
+    cmf_design_jl: np.ndarray | None = None,
+) -> PeriodMap:
     """The sampled closed loop of every joint alone over one control period hc.
 
     jl: the arm's link inertias (7,), kg m^2; jl_model: the controller's (default jl);
@@ -109,7 +130,9 @@ def period_map(scheme_name: str, drives: DriveSet, jl: np.ndarray, jl_model: np.
     designs = None
     if scheme.plant_loop == "cmf":
         at = jl_model if cmf_design_jl is None else np.asarray(cmf_design_jl, dtype=float)
-        designs = [continuous_design(d, float(x), scheme.analog_loop) for d, x in zip(drives.joints, at)]
+        designs = [
+            continuous_design(d, float(x), scheme.analog_loop) for d, x in zip(drives.joints, at)
+        ]
     stack = AnalogStack(drives, scheme.plant_loop, designs)
     phi, gam, _ = _tick_matrices(stack, jl)
     n = stack.layout.size
@@ -123,7 +146,9 @@ def period_map(scheme_name: str, drives: DriveSet, jl: np.ndarray, jl_model: np.
     else:
         loop = DiscreteModelFollowingLoop(drives, scheme.discrete_loop)
         loop.schedule(jl_model)
-        coef = loop.coefficients  # Tc[k] = coef @ [Td k..k-3, Ts k..k-3, Tc k..k-3] (Tc[k] column 0)
+        coef = (
+            loop.coefficients
+        )  # Tc[k] = coef @ [Td k..k-3, Ts k..k-3, Tc k..k-3] (Tc[k] column 0)
         ts_x = stack.ts_x
         # augmented [x; Td held; per joint Td k-1..k-3, Ts k-1..k-3, Tc k-1..k-3]
         extra = 9
@@ -131,29 +156,33 @@ def period_map(scheme_name: str, drives: DriveSet, jl: np.ndarray, jl_model: np.
         tc_row = np.zeros((NJ, size))
         for j in range(NJ):
             h = n + NJ + j * extra
-            tc_row[j, n + j] += coef[j, 0]                 # Td[k] = held demand
-            tc_row[j, h:h + 3] += coef[j, 1:4]             # Td[k-1..k-3]
-            tc_row[j, :n] += coef[j, 4] * ts_x[j]          # Ts[k] sampled now
-            tc_row[j, h + 3:h + 6] += coef[j, 5:8]         # Ts[k-1..k-3]
-            tc_row[j, h + 6:h + 9] += coef[j, 9:12]        # Tc[k-1..k-3]
+            tc_row[j, n + j] += coef[j, 0]  # Td[k] = held demand
+            tc_row[j, h : h + 3] += coef[j, 1:4]  # Td[k-1..k-3]
+            tc_row[j, :n] += coef[j, 4] * ts_x[j]  # Ts[k] sampled now
+            tc_row[j, h + 3 : h + 6] += coef[j, 5:8]  # Ts[k-1..k-3]
+            tc_row[j, h + 6 : h + 9] += coef[j, 9:12]  # Tc[k-1..k-3]
         tick = np.zeros((size, size))
         tick[:n] = gam @ tc_row
         tick[:n, :n] += phi
-        tick[n:n + NJ, n:n + NJ] = np.eye(NJ)
+        tick[n : n + NJ, n : n + NJ] = np.eye(NJ)
         for j in range(NJ):
             h = n + NJ + j * extra
-            tick[h, n + j] = 1.0                           # Td[k] becomes Td[k-1]
+            tick[h, n + j] = 1.0  # Td[k] becomes Td[k-1]
             tick[h + 1, h], tick[h + 2, h + 1] = 1.0, 1.0
-            tick[h + 3, :n] = ts_x[j]                      # Ts[k] becomes Ts[k-1]
+            tick[h + 3, :n] = ts_x[j]  # Ts[k] becomes Ts[k-1]
             tick[h + 4, h + 3], tick[h + 5, h + 4] = 1.0, 1.0
-            tick[h + 6] = tc_row[j]                        # Tc[k] becomes Tc[k-1]
+            tick[h + 6] = tc_row[j]  # Tc[k] becomes Tc[k-1]
             tick[h + 7, h + 6], tick[h + 8, h + 7] = 1.0, 1.0
         reset = np.eye(size)
-        reset[n:n + NJ] = 0.0
-        reset[n:n + NJ, :n] = law
+        reset[n : n + NJ] = 0.0
+        reset[n : n + NJ, :n] = law
     p = np.linalg.matrix_power(tick, ticks) @ reset
-    radius = np.array([max(abs(np.linalg.eigvals(p[np.ix_(ix, ix)]))) for ix in
-                       (_joint_indices(stack, j, extra) for j in range(NJ))])
+    radius = np.array(
+        [
+            max(abs(np.linalg.eigvals(p[np.ix_(ix, ix)])))
+            for ix in (_joint_indices(stack, j, extra) for j in range(NJ))
+        ]
+    )
     return PeriodMap(p, radius)
 
 
@@ -172,7 +201,9 @@ class DisturbanceGain:
     horizon_s: float
 
 
-def discrete_disturbance_gain(drives: DriveSet, jl: np.ndarray, horizon_s: float = 1.0, scheme_name: str = "ctdmf") -> DisturbanceGain:
+def discrete_disturbance_gain(
+    drives: DriveSet, jl: np.ndarray, horizon_s: float = 1.0, scheme_name: str = "ctdmf"
+) -> DisturbanceGain:
     """Per joint at link inertias jl (7,), kg m^2; the loop designed at the same jl."""
     spec = SCHEMES[scheme_name].discrete_loop
     jl = np.asarray(jl, dtype=float)
@@ -181,14 +212,18 @@ def discrete_disturbance_gain(drives: DriveSet, jl: np.ndarray, horizon_s: float
     for j, d in enumerate(drives.joints):
         rst = discrete_design(d, float(jl[j]), spec)
         rrc = drive_tf.rrc_loop(d, float(jl[j]))
-        nz, _ = tustin_polynomials(drive_tf.rrc_disturbance_numerator(d, float(jl[j])), rrc.den, spec.h_s)
+        nz, _ = tustin_polynomials(
+            drive_tf.rrc_disturbance_numerator(d, float(jl[j])), rrc.den, spec.h_s
+        )
         # Ts/Tdist = R Nd / (A R + B S) with R = R' B+ and A R' + B- S = A0 Am (Eq. 3.23): on the
         # design model B+ cancels, leaving R' Nd / (A0 Am) (R' a constant; B+ holds a root within
         # 1e-4 of z = 1, so the uncancelled form loses every digit to rounding).
         r_prime = rst.R[0]
         _, am, a0 = zoh_model(spec)
         design[j] = lfilter(r_prime * nz, np.polymul(a0, am), np.ones(n + 1))[-1]
-        sampled[j] = simulate_discrete_loop(d, float(jl[j]), 0.0, 1.0, spec, duration_s=horizon_s + spec.h_s)[1][-1]
+        sampled[j] = simulate_discrete_loop(
+            d, float(jl[j]), 0.0, 1.0, spec, duration_s=horizon_s + spec.h_s
+        )[1][-1]
     return DisturbanceGain(design, sampled, horizon_s)
 
 
@@ -208,17 +243,30 @@ class StabilityMap:
         return {s: r.max(axis=0).tolist() for s, r in self.radius.items()}
 
 
-def stability_map(drives: DriveSet, jl_min: np.ndarray, jl_max: np.ndarray, points: int = 15,
-                  disturbance_points: int = 6) -> StabilityMap:
+def stability_map(
+    drives: DriveSet,
+    jl_min: np.ndarray,
+    jl_max: np.ndarray,
+    points: int = 15,
+    disturbance_points: int = 6,
+) -> StabilityMap:
     """Every scheme on every joint along Jl = jl_min .. jl_max (CTCMF designed at jl_min, as the
     plant does), and the 1 kHz loop's disturbance gain on its design model and sampled plant."""
+
     def grid(n):
         x = np.linspace(0.0, 1.0, n)[:, None]
         return np.exp((1.0 - x) * np.log(jl_min) + x * np.log(jl_max))
 
     jl = grid(points)
-    radius = {s: np.array([period_map(s, drives, row, cmf_design_jl=jl_min).radius for row in jl]) for s in SCHEMES}
+    radius = {
+        s: np.array([period_map(s, drives, row, cmf_design_jl=jl_min).radius for row in jl])
+        for s in SCHEMES
+    }
     djl = grid(disturbance_points)
     gains = [discrete_disturbance_gain(drives, row) for row in djl]
-    dist = DisturbanceGain(np.array([g.design for g in gains]), np.array([g.sampled for g in gains]), gains[0].horizon_s)
+    dist = DisturbanceGain(
+        np.array([g.design for g in gains]),
+        np.array([g.sampled for g in gains]),
+        gains[0].horizon_s,
+    )
     return StabilityMap(jl, radius, dist, djl)

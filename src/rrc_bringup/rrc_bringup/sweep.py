@@ -3,7 +3,8 @@
 into one Parquet table, a summary and plots (issue 12).
 
 The unit of work is `run_chunk(cases, repetitions)`: a list of Case values -> a list of rows, run
-as lanes of one process (batch_run.run_iso_batch, each lane bit for bit its `run_iso`). The driver plans the runs
+as lanes of one process (batch_run.run_iso_batch, each lane bit for bit its `run_iso`). The driver
+plans the runs
 (run id = sample index / controller), skips those already in the table (`--resume`), submits
 chunks, and writes each finished chunk at once as a part file DIR/parts/*.parquet, so a killed
 worker costs only its chunk (Dask reschedules it on another worker; a nanny restarts the dead
@@ -13,6 +14,7 @@ the end (and on Ctrl-C). A run that trips is a row with its fault. Every row car
 
 Not a job system of its own: scheduling, retries and worker restarts are Dask's.
 """
+
 from __future__ import annotations
 
 import json
@@ -35,14 +37,25 @@ from rrc_control.case import SETTABLE, VECTOR_FIELDS, Case, case, settings_of
 
 from .sweep_spec import SweepSpec
 
-__all__ = ["run_chunk", "run_sweep", "plan", "read_table", "influence", "explained", "SweepError", "TABLE", "SUMMARY"]
+__all__ = [
+    "run_chunk",
+    "run_sweep",
+    "plan",
+    "read_table",
+    "influence",
+    "explained",
+    "SweepError",
+    "TABLE",
+    "SUMMARY",
+]
 
 TABLE = "runs.parquet"
 SUMMARY = "summary.json"
 PARTS = "parts"
 META_KEY = b"rrcsim.sweep"
 # default runs per task: they run as lanes of one batch (16 ECT lanes: ~2x the aggregate speed of
-# one at a time, README "lanes"); a killed worker loses at most these (~1 min of CPU at 5 repetitions)
+# one at a time, README "lanes"); a killed worker loses at most these (~1 min of CPU at 5
+# repetitions)
 MAX_CHUNK = 16
 _FLAGS = ("use_acceleration", "use_velocity")
 
@@ -80,8 +93,18 @@ def run_chunk(cases: list[Case], repetitions: int, identify: bool = False) -> li
             rows = run_chunk([c for i, c in enumerate(cases) if i not in refused], repetitions)
             out, it = [], iter(rows)
             for i, c in enumerate(cases):
-                out.append({"metrics": None, "fault": refused[i], "sim_time_s": 0.0, "wall_s": 0.0, "worker": worker,
-                            "case": c} if i in refused else dict(next(it), case=c))
+                out.append(
+                    {
+                        "metrics": None,
+                        "fault": refused[i],
+                        "sim_time_s": 0.0,
+                        "wall_s": 0.0,
+                        "worker": worker,
+                        "case": c,
+                    }
+                    if i in refused
+                    else dict(next(it), case=c)
+                )
             return out
     try:
         runs = run_iso_batch(cases, repetitions=repetitions, drives=drives)
@@ -89,18 +112,39 @@ def run_chunk(cases: list[Case], repetitions: int, identify: bool = False) -> li
         runs = None
     if runs is not None:
         share = (time.perf_counter() - wall0) / max(1, len(cases))
-        return [{"metrics": r.metrics, "fault": r.fault["message"] if r.fault else None, "sim_time_s": float(r.sim_time_s),
-                 "wall_s": share, "worker": worker, "case": c} for r, c in zip(runs, cases)]
+        return [
+            {
+                "metrics": r.metrics,
+                "fault": r.fault["message"] if r.fault else None,
+                "sim_time_s": float(r.sim_time_s),
+                "wall_s": share,
+                "worker": worker,
+                "case": c,
+            }
+            for r, c in zip(runs, cases)
+        ]
     rows = []
     for c in cases:
         wall0 = time.perf_counter()
         try:
             run = run_iso(c, repetitions=repetitions, drives=drives)
-            metrics, fault, sim_s = run.metrics, (run.fault["message"] if run.fault else None), run.sim_time_s
+            metrics, fault, sim_s = (
+                run.metrics,
+                (run.fault["message"] if run.fault else None),
+                run.sim_time_s,
+            )
         except Exception as exc:  # noqa: BLE001  a run that cannot run is a row with its reason
             metrics, fault, sim_s = None, f"error: {type(exc).__name__}: {exc}", 0.0
-        rows.append({"metrics": metrics, "fault": fault, "sim_time_s": float(sim_s),
-                     "wall_s": time.perf_counter() - wall0, "worker": worker, "case": c})
+        rows.append(
+            {
+                "metrics": metrics,
+                "fault": fault,
+                "sim_time_s": float(sim_s),
+                "wall_s": time.perf_counter() - wall0,
+                "worker": worker,
+                "case": c,
+            }
+        )
     return rows
 
 
@@ -109,13 +153,24 @@ def run_id(sample: int, controller: str) -> str:
 
 
 def plan(spec: SweepSpec) -> list[tuple[str, int, str]]:
-    """Every run (id, sample, controller), sample-major: the controllers of one sample side by side."""
+    """Every run (id, sample, controller), sample-major: the controllers of one sample side by
+    side."""
     return [(run_id(k, c), k, c) for k in range(spec.n_samples) for c in spec.controllers]
 
 
 def command(spec: SweepSpec, c: Case) -> str:
-    """The `rrcsim run` command that reruns Case `c` (its fields set on the spec's named base case)."""
-    words = ["rrcsim", "run", "--controller", c.scheme, "--case", spec.base_case, "--repetitions", str(spec.repetitions)]
+    """The `rrcsim run` command that reruns Case `c` (its fields set on the spec's named base
+    case)."""
+    words = [
+        "rrcsim",
+        "run",
+        "--controller",
+        c.scheme,
+        "--case",
+        spec.base_case,
+        "--repetitions",
+        str(spec.repetitions),
+    ]
     sets = [f"{k}={v}" for k, v in settings_of(c, case(spec.base_case, c.scheme)).items()]
     if sets:
         words += ["--set", *sets]
@@ -126,23 +181,50 @@ def schema(spec: SweepSpec) -> pa.Schema:
     cols = [("run_id", pa.string()), ("sample", pa.int64()), ("controller", pa.string())]
     cols += [(f"sampled.{label}", pa.float64()) for label in spec.sampled_labels()]
     for k in SETTABLE:
-        kind = pa.list_(pa.float64()) if k in VECTOR_FIELDS else pa.bool_() if k in _FLAGS else pa.int64() if k == "dac_bits" else pa.float64()
+        kind = (
+            pa.list_(pa.float64())
+            if k in VECTOR_FIELDS
+            else pa.bool_()
+            if k in _FLAGS
+            else pa.int64()
+            if k == "dac_bits"
+            else pa.float64()
+        )
         cols.append((f"case.{k}", kind))
     cols += [(k, pa.float64()) for k in KEYS]
-    cols += [("fault", pa.string()), ("sim_time_s", pa.float64()), ("wall_s", pa.float64()), ("worker", pa.string()),
-             ("command", pa.string())]
-    meta = {META_KEY: json.dumps({"name": spec.name, "fingerprint": spec.fingerprint(), "spec": spec.text}).encode()}
+    cols += [
+        ("fault", pa.string()),
+        ("sim_time_s", pa.float64()),
+        ("wall_s", pa.float64()),
+        ("worker", pa.string()),
+        ("command", pa.string()),
+    ]
+    meta = {
+        META_KEY: json.dumps(
+            {"name": spec.name, "fingerprint": spec.fingerprint(), "spec": spec.text}
+        ).encode()
+    }
     return pa.schema(cols, metadata=meta)
 
 
 def full_row(spec: SweepSpec, rid: str, k: int, c: Case, row: dict) -> dict:
     out = {"run_id": rid, "sample": k, "controller": c.scheme}
     out.update({f"sampled.{label}": v for label, v in spec.sampled_columns(k, c.scheme).items()})
-    out.update({f"case.{f}": (list(getattr(c, f)) if f in VECTOR_FIELDS else getattr(c, f)) for f in SETTABLE})
+    out.update(
+        {
+            f"case.{f}": (list(getattr(c, f)) if f in VECTOR_FIELDS else getattr(c, f))
+            for f in SETTABLE
+        }
+    )
     metrics = row["metrics"] or {}
     out.update({m: (float(metrics[m]) if m in metrics else None) for m in KEYS})
-    out.update(fault=row["fault"], sim_time_s=row["sim_time_s"], wall_s=row["wall_s"], worker=row["worker"],
-               command=command(spec, c))
+    out.update(
+        fault=row["fault"],
+        sim_time_s=row["sim_time_s"],
+        wall_s=row["wall_s"],
+        worker=row["worker"],
+        command=command(spec, c),
+    )
     return out
 
 
@@ -150,14 +232,19 @@ def read_table(out_dir: Path | str, spec: SweepSpec | None = None) -> pa.Table |
     """Every row written in `out_dir` (runs.parquet and unmerged parts), each run once (the first
     written wins); None if there is none. With `spec`, refuses rows of another sweep."""
     out = Path(out_dir)
-    files = ([out / TABLE] if (out / TABLE).exists() else []) + sorted((out / PARTS).glob("*.parquet"))
+    files = ([out / TABLE] if (out / TABLE).exists() else []) + sorted(
+        (out / PARTS).glob("*.parquet")
+    )
     tables = []
     for f in files:
         t = pq.read_table(f)
         meta = json.loads((t.schema.metadata or {}).get(META_KEY, b"{}"))
         if spec is not None and meta.get("fingerprint") != spec.fingerprint():
-            raise SweepError(f"{f} holds runs of another sweep ({meta.get('name')!r}, fingerprint {meta.get('fingerprint')}); "
-                             f"this spec's is {spec.fingerprint()}: choose another --out")
+            raise SweepError(
+                f"{f} holds runs of another sweep ({meta.get('name')!r}, fingerprint "
+                f"{meta.get('fingerprint')}); "
+                f"this spec's is {spec.fingerprint()}: choose another --out"
+            )
         tables.append(t)
     if not tables:
         return None
@@ -174,8 +261,11 @@ def _merge(out: Path, spec: SweepSpec) -> pa.Table | None:
     if table is None:
         return None
     order = table.column("sample").to_numpy() * len(spec.controllers) + np.array(
-        [spec.controllers.index(c) for c in table.column("controller").to_pylist()])
-    table = table.take(np.argsort(order, kind="stable")).replace_schema_metadata(schema(spec).metadata)
+        [spec.controllers.index(c) for c in table.column("controller").to_pylist()]
+    )
+    table = table.take(np.argsort(order, kind="stable")).replace_schema_metadata(
+        schema(spec).metadata
+    )
     tmp = out / (TABLE + ".tmp")
     pq.write_table(table, tmp)
     os.replace(tmp, out / TABLE)
@@ -190,18 +280,33 @@ def _client(workers: int | None, scheduler: str | None):
     if scheduler:
         return Client(scheduler), None
     # one single-threaded process per worker (the runs are numpy-bound and hold the GIL); Dask's
-    # nanny sets OPENBLAS/OMP threads to 1 in each (as the Makefile does); its HTTP server on a free port
+    # nanny sets OPENBLAS/OMP threads to 1 in each (as the Makefile does); its HTTP server on a
+    # free port
     # (8787 may be another sweep's);
     # its shutdown logs a heartbeat error of a worker racing the closed scheduler: silenced (a lost
     # chunk is reported by the driver)
-    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                           dashboard_address=":0", scheduler_port=0, silence_logs=logging.CRITICAL)
+    cluster = LocalCluster(
+        n_workers=workers or os.cpu_count() or 1,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=":0",
+        scheduler_port=0,
+        silence_logs=logging.CRITICAL,
+    )
     return Client(cluster), cluster
 
 
-def run_sweep(spec: SweepSpec, out_dir: Path | str, workers: int | None = None, scheduler: str | None = None,
-              resume: bool = False, chunk_size: int | None = None, progress: bool = True, worker_plugins=(),
-              plots: bool = True) -> dict:
+def run_sweep(
+    spec: SweepSpec,
+    out_dir: Path | str,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    chunk_size: int | None = None,
+    progress: bool = True,
+    worker_plugins=(),
+    plots: bool = True,
+) -> dict:
     """Run every run of `spec` not yet in `out_dir` and write the table, summary.json and plots;
     return the summary."""
     from dask.distributed import as_completed
@@ -212,13 +317,18 @@ def run_sweep(spec: SweepSpec, out_dir: Path | str, workers: int | None = None, 
         raise SweepError(f"--chunk-size must be >= 1, got {chunk_size}")
     done = read_table(out, spec) if out.exists() else None
     if done is not None and not resume:
-        raise SweepError(f"{out} already holds {done.num_rows} runs of this sweep: --resume continues it, or choose another --out")
+        raise SweepError(
+            f"{out} already holds {done.num_rows} runs of this sweep: --resume continues it, or "
+            f"choose another --out"
+        )
     (out / PARTS).mkdir(parents=True, exist_ok=True)
     done_ids = set(done.column("run_id").to_pylist()) if done is not None else set()
     # a chunk's runs share one lane batch when they share a plant loop: chunks are cut from the
     # runs ordered by controller (the run ids, and so the table, do not depend on it)
     order = {c: i for i, c in enumerate(spec.controllers)}
-    todo = sorted((r for r in plan(spec) if r[0] not in done_ids), key=lambda r: (order[r[2]], r[1]))
+    todo = sorted(
+        (r for r in plan(spec) if r[0] not in done_ids), key=lambda r: (order[r[2]], r[1])
+    )
     token = uuid.uuid4().hex[:8]
     executed = lost = faulted = 0
     interrupted = False
@@ -234,31 +344,53 @@ def run_sweep(spec: SweepSpec, out_dir: Path | str, workers: int | None = None, 
             slots = sum(client.nthreads().values()) or 1
             # small tasks: a lost worker costs little, and every worker gets at least two
             size = chunk_size or max(1, min(MAX_CHUNK, len(todo) // (2 * slots)))
-            chunks = [todo[i:i + size] for i in range(0, len(todo), size)]
+            chunks = [todo[i : i + size] for i in range(0, len(todo), size)]
             for plugin in worker_plugins:
                 client.register_plugin(plugin)
             futures = {}
             for i, chunk in enumerate(chunks):
                 cases = [spec.case_of(k, c) for _, k, c in chunk]
-                fut = client.submit(run_chunk, cases, spec.repetitions, spec.identify, key=f"{spec.name}-chunk-{i:05d}-{token}", pure=False)
+                fut = client.submit(
+                    run_chunk,
+                    cases,
+                    spec.repetitions,
+                    spec.identify,
+                    key=f"{spec.name}-chunk-{i:05d}-{token}",
+                    pure=False,
+                )
                 futures[fut] = (chunk, cases)
-            bar = tqdm(total=len(todo), unit="run", desc=f"sweep {spec.name}", file=sys.stderr, disable=not progress,
-                       dynamic_ncols=True)
+            bar = tqdm(
+                total=len(todo),
+                unit="run",
+                desc=f"sweep {spec.name}",
+                file=sys.stderr,
+                disable=not progress,
+                dynamic_ncols=True,
+            )
             try:
                 for fut in as_completed(futures):
                     chunk, cases = futures.pop(fut)
                     try:
                         rows = fut.result()
-                    except Exception as exc:  # noqa: BLE001  e.g. KilledWorker: Dask gave up on the chunk
+                    # noqa: BLE001  e.g. KilledWorker: Dask gave up on the chunk
+                    except Exception as exc:
                         lost += len(chunk)
                         lost_ids += [rid for rid, _, _ in chunk]
-                        bar.write(f"lost {len(chunk)} runs ({chunk[0][0]} ...): {type(exc).__name__}: {exc}; --resume retries them")
+                        bar.write(
+                            f"lost {len(chunk)} runs ({chunk[0][0]} ...): {type(exc).__name__}: "
+                            f"{exc}; --resume retries them"
+                        )
                         bar.update(len(chunk))
                         continue
-                    # the case run (with identify: its identified model), so the row's command reproduces it
-                    table = pa.Table.from_pylist([full_row(spec, rid, k, row.pop("case", c), row)
-                                                  for (rid, k, _), c, row in zip(chunk, cases, rows)],
-                                                 schema=schema(spec))
+                    # the case run (with identify: its identified model), so the row's command
+                    # reproduces it
+                    table = pa.Table.from_pylist(
+                        [
+                            full_row(spec, rid, k, row.pop("case", c), row)
+                            for (rid, k, _), c, row in zip(chunk, cases, rows)
+                        ],
+                        schema=schema(spec),
+                    )
                     part = out / PARTS / f"part-{chunk[0][0].replace('/', '-')}-{token}.parquet"
                     pq.write_table(table, part.with_suffix(".tmp"))
                     os.replace(part.with_suffix(".tmp"), part)
@@ -268,10 +400,15 @@ def run_sweep(spec: SweepSpec, out_dir: Path | str, workers: int | None = None, 
                     faulted += sum(r["fault"] is not None for r in rows)
                     if faulted:
                         bar.set_postfix(faulted=faulted, refresh=False)
-            except KeyboardInterrupt:  # stop: what is written stays (merged below), --resume goes on
+            except (
+                KeyboardInterrupt
+            ):  # stop: what is written stays (merged below), --resume goes on
                 interrupted = True
                 if bar is not None:
-                    bar.write(f"interrupted: {len(futures)} tasks not finished; --resume continues the sweep")
+                    bar.write(
+                        f"interrupted: {len(futures)} tasks not finished; --resume continues the "
+                        f"sweep"
+                    )
     finally:
         if bar is not None:
             bar.close()
@@ -282,18 +419,34 @@ def run_sweep(spec: SweepSpec, out_dir: Path | str, workers: int | None = None, 
         table = _merge(out, spec)
     wall_s = time.perf_counter() - wall0
     rows = table.to_pylist() if table is not None else []
-    summary = {"spec": spec.name, "fingerprint": spec.fingerprint(), "samples": spec.n_samples,
-               "controllers": list(spec.controllers), "repetitions": spec.repetitions,
-               "interrupted": interrupted, "runs": len(rows), "planned": len(spec.controllers) * spec.n_samples,
-               "completed": sum(r["fault"] is None for r in rows), "faulted": sum(r["fault"] is not None for r in rows),
-               "executed": executed, "skipped": len(done_ids), "lost": lost, "lost_runs": lost_ids,
-               "wall_s": wall_s, "simulated_s": sim_s, "aggregate_rtf": sim_s / wall_s if wall_s > 0 else 0.0,
-               "workers": (scheduler or workers or os.cpu_count()),
-               "per_controller": statistics(rows, spec), "table": str(out / TABLE)}
+    summary = {
+        "spec": spec.name,
+        "fingerprint": spec.fingerprint(),
+        "samples": spec.n_samples,
+        "controllers": list(spec.controllers),
+        "repetitions": spec.repetitions,
+        "interrupted": interrupted,
+        "runs": len(rows),
+        "planned": len(spec.controllers) * spec.n_samples,
+        "completed": sum(r["fault"] is None for r in rows),
+        "faulted": sum(r["fault"] is not None for r in rows),
+        "executed": executed,
+        "skipped": len(done_ids),
+        "lost": lost,
+        "lost_runs": lost_ids,
+        "wall_s": wall_s,
+        "simulated_s": sim_s,
+        "aggregate_rtf": sim_s / wall_s if wall_s > 0 else 0.0,
+        "workers": (scheduler or workers or os.cpu_count()),
+        "per_controller": statistics(rows, spec),
+        "table": str(out / TABLE),
+    }
     if plots and rows:
         from .plots import sweep_plots
 
-        summary["plots"] = [str(p) for p in sweep_plots(rows, spec, summary["per_controller"], out)]
+        summary["plots"] = [
+            str(p) for p in sweep_plots(rows, spec, summary["per_controller"], out)
+        ]
     (out / SUMMARY).write_text(json.dumps(summary, indent=2) + "\n")
     return summary
 
@@ -335,7 +488,11 @@ def influence(rows: list[dict], labels: list[str], measure: str) -> dict | None:
             continue
         share = explained(x[ok], y[ok])
         if best is None or share > best["explained"]:
-            best = {"parameter": label, "explained": share, "spearman": float(spearmanr(x[ok], y[ok]).statistic)}
+            best = {
+                "parameter": label,
+                "explained": share,
+                "spearman": float(spearmanr(x[ok], y[ok]).statistic),
+            }
     return best
 
 
@@ -353,7 +510,14 @@ def statistics(rows: list[dict], spec: SweepSpec) -> dict:
             if len(v) == 0:
                 continue
             p5, p50, p95 = np.percentile(v, [5, 50, 95])
-            entry["measures"][m] = {"n": len(v), "median": float(p50), "p5": float(p5), "p95": float(p95),
-                                    "min": float(v.min()), "max": float(v.max()), "influence": influence(ok, labels, m)}
+            entry["measures"][m] = {
+                "n": len(v),
+                "median": float(p50),
+                "p5": float(p5),
+                "p95": float(p95),
+                "min": float(v.min()),
+                "max": float(v.max()),
+                "influence": influence(ok, labels, m),
+            }
         out[c] = entry
     return out

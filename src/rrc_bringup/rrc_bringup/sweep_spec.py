@@ -26,10 +26,12 @@ on scheduling, nor on the other parameters). Each sample runs under every contro
 Mapping to Case fields: kc_factor -> kc_scale (7 independent draws; a grid value is a number for
 every joint or a list of 7); friction_scale -> friction_scale; payload_mass_kg -> payload_scale =
 mass / the beam's (its shape kept; the controllers know it unless payload_estimate_error is
-varied too); payload_estimate_error e -> payload_estimate_scale = payload_scale (1 + e); kp, kd -> kp, kd of the controllers they name (PD's kp is in 1/s,
+varied too); payload_estimate_error e -> payload_estimate_scale = payload_scale (1 + e); kp, kd ->
+kp, kd of the controllers they name (PD's kp is in 1/s,
 CT/ECT's in 1/s^2: one entry never mixes them; a list of entries gives each family its own);
 command_rate_hz -> hc_s = 1/rate (a grid of whole plant ticks).
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -49,18 +51,44 @@ from rrc_control.case import CASES, SETTABLE, Case, case, with_settings
 from rrc_control.schemes import CONTROLLERS, SCHEMES
 from rrc_description.payload import load_payload
 
-__all__ = ["SpecError", "Dimension", "Parameter", "SweepSpec", "load_spec", "parse_spec", "PARAMETERS"]
+__all__ = [
+    "SpecError",
+    "Dimension",
+    "Parameter",
+    "SweepSpec",
+    "load_spec",
+    "parse_spec",
+    "PARAMETERS",
+]
 
-TOP_KEYS = ("name", "description", "controllers", "base", "repetitions", "samples", "seed", "parameters", "identify")
+TOP_KEYS = (
+    "name",
+    "description",
+    "controllers",
+    "base",
+    "repetitions",
+    "samples",
+    "seed",
+    "parameters",
+    "identify",
+)
 # name -> (lower bound, bound included, what it is); the domain every value and bound must lie in
 PARAMETERS = {
     "kc_factor": (0.0, False, "real Kc / the drive file's, per joint (-> kc_scale)"),
     "friction_scale": (0.0, True, "x the drive file's Coulomb friction"),
-    "payload_mass_kg": (0.0, True, "mass of the beam at tool0, kg (-> payload_scale = mass / the beam's)"),
+    "payload_mass_kg": (
+        0.0,
+        True,
+        "mass of the beam at tool0, kg (-> payload_scale = mass / the beam's)",
+    ),
     "payload_estimate_error": (-1.0, True, "the controllers' payload model / the real one - 1"),
     "kp": (0.0, False, "position gain (PD: 1/s, CT/ECT: 1/s^2)"),
     "kd": (0.0, False, "velocity gain, 1/s (CT/ECT)"),
-    "command_rate_hz": (0.0, False, "the motion controller's rate (-> hc_s = 1/rate), whole plant ticks"),
+    "command_rate_hz": (
+        0.0,
+        False,
+        "the motion controller's rate (-> hc_s = 1/rate), whole plant ticks",
+    ),
 }
 GAINS = ("kp", "kd")
 DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std", "low", "high")}
@@ -90,12 +118,17 @@ class Dimension:
 
     def draw(self, seed: int, draw: int) -> float:
         """This dimension's value in random draw `draw` (depends only on seed, draw and label)."""
-        rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(
-            seed, spawn_key=(draw, zlib.crc32(self.label.encode())))))
+        rng = np.random.Generator(
+            np.random.PCG64(
+                np.random.SeedSequence(seed, spawn_key=(draw, zlib.crc32(self.label.encode())))
+            )
+        )
         if self.kind == "uniform":
             low, high = self.args
             return float(rng.uniform(low, high))
-        mean, std, low, high = self.args  # a normal cut to [low, high] by its inverse CDF (one draw)
+        mean, std, low, high = (
+            self.args
+        )  # a normal cut to [low, high] by its inverse CDF (one draw)
         a, b = ndtr((low - mean) / std), ndtr((high - mean) / std)
         return float(min(max(mean + std * ndtri(a + (b - a) * rng.uniform()), low), high))
 
@@ -149,18 +182,30 @@ class SweepSpec:
 
     def fingerprint(self) -> str:
         """What makes two sweeps' rows the same runs (everything but the number of samples)."""
-        record = {"controllers": self.controllers, "base": [self.base_case, self.base_settings],
-                  "repetitions": self.repetitions, "seed": self.seed, "identify": self.identify,
-                  "dimensions": [[d.label, d.values, d.kind, d.args, d.controllers] for d in self.dimensions]}
-        return hashlib.sha256(json.dumps(record, sort_keys=True, default=list).encode()).hexdigest()[:16]
+        record = {
+            "controllers": self.controllers,
+            "base": [self.base_case, self.base_settings],
+            "repetitions": self.repetitions,
+            "seed": self.seed,
+            "identify": self.identify,
+            "dimensions": [
+                [d.label, d.values, d.kind, d.args, d.controllers] for d in self.dimensions
+            ],
+        }
+        return hashlib.sha256(
+            json.dumps(record, sort_keys=True, default=list).encode()
+        ).hexdigest()[:16]
 
     def sample(self, k: int) -> dict[str, object]:
-        """Sample k's value of every dimension ({label: value}; a grid's kc_factor may be 7 values)."""
+        """Sample k's value of every dimension ({label: value}; a grid's kc_factor may be 7
+        values)."""
         grid = self.grid
         draw, point = divmod(k, len(grid))
         out = {}
         for d in self.dimensions:
-            out[d.label] = grid[point][d.label] if d.values is not None else d.draw(self.seed, draw)
+            out[d.label] = (
+                grid[point][d.label] if d.values is not None else d.draw(self.seed, draw)
+            )
         return out
 
     def base(self, controller: str) -> Case:
@@ -252,7 +297,10 @@ def parse_spec(text: str, default_name: str = "sweep", where: str = "spec") -> S
         fail("controllers", f"must be a non-empty list of {', '.join(CONTROLLERS)}")
     for i, c in enumerate(controllers):
         if c not in CONTROLLERS:
-            fail(f"controllers[{i}]", f"unknown controller {c!r}; choose from {', '.join(CONTROLLERS)}")
+            fail(
+                f"controllers[{i}]",
+                f"unknown controller {c!r}; choose from {', '.join(CONTROLLERS)}",
+            )
     if len(set(controllers)) != len(controllers):
         fail("controllers", "lists a controller twice")
     controllers = tuple(controllers)
@@ -268,7 +316,10 @@ def parse_spec(text: str, default_name: str = "sweep", where: str = "spec") -> S
     else:
         base_name = base
     if base_name not in CASES:
-        fail("base" if not isinstance(base, dict) else "base.case", f"unknown case {base_name!r}; choose from {', '.join(CASES)}")
+        fail(
+            "base" if not isinstance(base, dict) else "base.case",
+            f"unknown case {base_name!r}; choose from {', '.join(CASES)}",
+        )
     for c in controllers:
         try:
             with_settings(case(base_name, c), settings)
@@ -291,7 +342,13 @@ def parse_spec(text: str, default_name: str = "sweep", where: str = "spec") -> S
     for pname, entry in params_raw.items():
         if pname not in PARAMETERS:
             fail(f"parameters.{pname}", f"unknown parameter; choose from {', '.join(PARAMETERS)}")
-        entries = entry if (pname in GAINS and isinstance(entry, list) and entry and isinstance(entry[0], dict)) else [entry]
+        entries = (
+            entry
+            if (
+                pname in GAINS and isinstance(entry, list) and entry and isinstance(entry[0], dict)
+            )
+            else [entry]
+        )
         dims = []
         taken: set[str] = set()
         for i, e in enumerate(entries):
@@ -305,13 +362,29 @@ def parse_spec(text: str, default_name: str = "sweep", where: str = "spec") -> S
     if "payload_estimate_error" in params_raw and "payload_mass_kg" not in params_raw:
         scales = {case(base_name, c).payload_scale for c in controllers}
         if scales == {0.0} and settings.get("payload_scale", 0) == 0:
-            fail("parameters.payload_estimate_error", "the base case has no payload: vary payload_mass_kg too, or base a case with one")
+            fail(
+                "parameters.payload_estimate_error",
+                "the base case has no payload: vary payload_mass_kg too, or base a case with one",
+            )
     identify = raw.get("identify", False)
     if not isinstance(identify, bool):
         fail("identify", f"must be true or false, got {identify!r}")
-    spec = SweepSpec(name, controllers, base_name, settings, repetitions, samples, seed, tuple(parameters), text,
-                     str(raw.get("description", "")), identify)
-    for c in controllers:  # every value the spec can give makes a valid Case (grid points; a draw's bounds)
+    spec = SweepSpec(
+        name,
+        controllers,
+        base_name,
+        settings,
+        repetitions,
+        samples,
+        seed,
+        tuple(parameters),
+        text,
+        str(raw.get("description", "")),
+        identify,
+    )
+    for c in (
+        controllers
+    ):  # every value the spec can give makes a valid Case (grid points; a draw's bounds)
         for k in range(len(spec.grid)):
             try:
                 spec.case_of(k, c)
@@ -329,7 +402,10 @@ def _number(v, key: str, fail) -> float:
 def _in_domain(pname: str, v: float, key: str, fail) -> None:
     low, closed, what = PARAMETERS[pname]
     if v < low or (v == low and not closed):
-        fail(key, f"{v!r} is out of range: {pname} ({what}) must be {'>=' if closed else '>'} {low:g}")
+        fail(
+            key,
+            f"{v!r} is out of range: {pname} ({what}) must be {'>=' if closed else '>'} {low:g}",
+        )
 
 
 def _dimensions(pname: str, entry, key: str, controllers, several: bool, fail) -> list[Dimension]:
@@ -354,13 +430,21 @@ def _dimensions(pname: str, entry, key: str, controllers, several: bool, fail) -
             fail(ckey, "must be a non-empty list of the sweep's controllers")
         for c in applies:
             if c not in controllers:
-                fail(ckey, f"{c!r} is not one of the sweep's controllers ({', '.join(controllers)})")
+                fail(
+                    ckey, f"{c!r} is not one of the sweep's controllers ({', '.join(controllers)})"
+                )
         laws = {SCHEMES[c].law == "pd" for c in applies}
         if len(laws) > 1:
-            fail(ckey if "controllers" in entry else key,
-                 "mixes PD (kp in 1/s) and CT/ECT (kp in 1/s^2); give each family its own entry (a list of entries with controllers)")
+            fail(
+                ckey if "controllers" in entry else key,
+                "mixes PD (kp in 1/s) and CT/ECT (kp in 1/s^2); give each family its own entry (a "
+                "list of entries with controllers)",
+            )
         if pname == "kd" and "pd" in applies:
-            fail(ckey if "controllers" in entry else key, "PD has no kd (its velocity loop is analog); name only CT/ECT controllers")
+            fail(
+                ckey if "controllers" in entry else key,
+                "PD has no kd (its velocity loop is analog); name only CT/ECT controllers",
+            )
         if several:
             label = f"{pname}[{','.join(applies)}]"
     if kind == "grid":
@@ -387,13 +471,20 @@ def _dimensions(pname: str, entry, key: str, controllers, several: bool, fail) -
                 tick = PlantConfig().dt_s
                 ticks = 1.0 / (x * tick)
                 if abs(ticks - round(ticks)) > 1e-9 * ticks:
-                    fail(vkey, f"{x:g} Hz: the period 1/rate = {1 / x:g} s must be a whole number of plant ticks ({tick:g} s)")
+                    fail(
+                        vkey,
+                        f"{x:g} Hz: the period 1/rate = {1 / x:g} s must be a whole number of "
+                        f"plant ticks ({tick:g} s)",
+                    )
             out.append(x)
         if len(set(out)) != len(out):
             fail(f"{key}.grid", "lists a value twice")
         return [Dimension(label, pname, values=tuple(out), controllers=applies)]
     if pname == "command_rate_hz":
-        fail(f"{key}.{kind}", "the command rate takes a grid of whole plant ticks, not a distribution")
+        fail(
+            f"{key}.{kind}",
+            "the command rate takes a grid of whole plant ticks, not a distribution",
+        )
     args = entry[kind]
     dkey = f"{key}.{kind}"
     names = DISTRIBUTIONS[kind]
@@ -418,7 +509,10 @@ def _dimensions(pname: str, entry, key: str, controllers, several: bool, fail) -
         if std <= 0:
             fail(f"{dkey}.std", f"must be > 0, got {std!r}")
         if "low" not in args and not (low_d == -math.inf):
-            fail(f"{dkey}.low", f"required: {pname} ({what}) must be {'>=' if closed else '>'} {low_d:g}")
+            fail(
+                f"{dkey}.low",
+                f"required: {pname} ({what}) must be {'>=' if closed else '>'} {low_d:g}",
+            )
         low = _number(args["low"], f"{dkey}.low", fail)
         high = _number(args["high"], f"{dkey}.high", fail) if "high" in args else math.inf
         values = (mean, std, low, high)
@@ -426,5 +520,7 @@ def _dimensions(pname: str, entry, key: str, controllers, several: bool, fail) -
         fail(f"{dkey}.high", f"must be > low ({low!r}), got {high!r}")
     _in_domain(pname, low, f"{dkey}.low", fail)
     if pname == "kc_factor":
-        return [Dimension(f"{pname}_{j}", pname, kind=kind, args=values, joint=j) for j in range(1, 8)]
+        return [
+            Dimension(f"{pname}_{j}", pname, kind=kind, args=values, joint=j) for j in range(1, 8)
+        ]
     return [Dimension(label, pname, kind=kind, args=values, controllers=applies)]

@@ -1,1 +1,2 @@
-"""Drive and torque-loop theory (transfer functions, pole placement, RST designs), controller gains, the control schemes and the test cases, as plain data; no ROS."""
+"""Drive and torque-loop theory (transfer functions, pole placement, RST designs), controller
+gains, the control schemes and the test cases, as plain data; no ROS."""

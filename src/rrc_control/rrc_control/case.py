@@ -8,6 +8,7 @@ part with the same functions the headless runner uses (`real_drives`, `model_dri
 `payload_of`). Any case a user writes (`dataclasses.replace` of a named one, or a parameter file)
 runs in both.
 """
+
 from __future__ import annotations
 
 import math
@@ -20,8 +21,25 @@ from rrc_description.payload import Payload, load_payload
 from .gains import ControllerGains
 from .schemes import SCHEMES, scheme
 
-__all__ = ["Case", "CASES", "ZEROS", "KC_HARDWARE_FACTOR", "RESOLVER_LSB_RAD", "DAC_BITS", "case", "for_scheme", "real_drives",
-           "model_drives", "payload_of", "NODE_FIELDS", "SETTABLE", "VECTOR_FIELDS", "with_settings", "setting_text", "settings_of"]
+__all__ = [
+    "Case",
+    "CASES",
+    "ZEROS",
+    "KC_HARDWARE_FACTOR",
+    "RESOLVER_LSB_RAD",
+    "DAC_BITS",
+    "case",
+    "for_scheme",
+    "real_drives",
+    "model_drives",
+    "payload_of",
+    "NODE_FIELDS",
+    "SETTABLE",
+    "VECTOR_FIELDS",
+    "with_settings",
+    "setting_text",
+    "settings_of",
+]
 
 ONES = (1.0,) * 7
 ZEROS = (0.0,) * 7
@@ -30,7 +48,8 @@ ZEROS = (0.0,) * 7
 KC_HARDWARE_FACTOR = (1.15, 0.85, 1.10, 0.90, 1.15, 0.85, 1.10)
 # 16-bit resolver-to-digital conversion per joint revolution: 2 pi / 65536 = 9.6e-5 rad.
 RESOLVER_LSB_RAD = 2 * math.pi / 65536
-# 12-bit DAC over +/- the command's limit (tau_max, Tc_max or v_max): lsb = 2 limit / 4096 per joint.
+# 12-bit DAC over +/- the command's limit (tau_max, Tc_max or v_max): lsb = 2 limit / 4096 per
+# joint.
 DAC_BITS = 12
 
 
@@ -43,7 +62,8 @@ class Case:
     model_kc_scale (their Kc / the drive file's, per joint), model_coulomb_nm (their Coulomb
     friction at each gear output, N m; ECT feeds it forward; 0: none, as the thesis's model).
     The arm: payload_scale (the 12.2 kg beam x this at tool0; 0: none), kc_scale (real Kc / the
-    drive file's, per joint), friction_scale (x the drive file's Coulomb friction), resolver_lsb_rad
+    drive file's, per joint), friction_scale (x the drive file's Coulomb friction),
+    resolver_lsb_rad
     (0: ideal), dac_bits (0: ideal)."""
 
     name: str
@@ -68,39 +88,71 @@ class Case:
         for name in ("kc_scale", "model_kc_scale"):
             value = tuple(float(v) for v in getattr(self, name))
             if len(value) != 7 or not all(math.isfinite(v) and v > 0 for v in value):
-                raise ValueError(f"case {self.name}: {name} must be 7 positive finite factors, got {getattr(self, name)!r}")
+                raise ValueError(
+                    f"case {self.name}: {name} must be 7 positive finite factors, got "
+                    f"{getattr(self, name)!r}"
+                )
             object.__setattr__(self, name, value)
         value = tuple(float(v) for v in self.model_coulomb_nm)
         if len(value) != 7 or not all(math.isfinite(v) and v >= 0 for v in value):
-            raise ValueError(f"case {self.name}: model_coulomb_nm must be 7 finite torques >= 0 (N m), got {self.model_coulomb_nm!r}")
+            raise ValueError(
+                f"case {self.name}: model_coulomb_nm must be 7 finite torques >= 0 (N m), got "
+                f"{self.model_coulomb_nm!r}"
+            )
         object.__setattr__(self, "model_coulomb_nm", value)
-        for name in ("payload_scale", "payload_estimate_scale", "friction_scale", "resolver_lsb_rad"):
+        for name in (
+            "payload_scale",
+            "payload_estimate_scale",
+            "friction_scale",
+            "resolver_lsb_rad",
+        ):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"case {self.name}: {name} must be a finite number >= 0, got {value!r}")
+                raise ValueError(
+                    f"case {self.name}: {name} must be a finite number >= 0, got {value!r}"
+                )
         if not (isinstance(self.dac_bits, int) and 0 <= self.dac_bits <= 24):
-            raise ValueError(f"case {self.name}: dac_bits must be an integer in [0, 24] (0: ideal), got {self.dac_bits!r}")
+            raise ValueError(
+                f"case {self.name}: dac_bits must be an integer in [0, 24] (0: ideal), got "
+                f"{self.dac_bits!r}"
+            )
         self.gains.validate(scheme(self.scheme).law)
 
     @property
     def gains(self) -> ControllerGains:
-        return ControllerGains(kp=self.kp, kd=self.kd, hc_s=self.hc_s, use_acceleration=self.use_acceleration,
-                               use_velocity=self.use_velocity)
+        return ControllerGains(
+            kp=self.kp,
+            kd=self.kd,
+            hc_s=self.hc_s,
+            use_acceleration=self.use_acceleration,
+            use_velocity=self.use_velocity,
+        )
 
     def with_gains(self, gains: ControllerGains) -> "Case":
-        return replace(self, kp=gains.kp, kd=gains.kd, hc_s=gains.hc_s, use_acceleration=gains.use_acceleration,
-                       use_velocity=gains.use_velocity)
+        return replace(
+            self,
+            kp=gains.kp,
+            kd=gains.kd,
+            hc_s=gains.hc_s,
+            use_acceleration=gains.use_acceleration,
+            use_velocity=gains.use_velocity,
+        )
 
     def to_parameters(self) -> dict[str, dict]:
         """Each node's ROS parameters for this case ({node: {name: value}}; lists for vectors)."""
         values = asdict(self)
         values["case"] = values.pop("name")
-        return {node: {k: (list(values[k]) if isinstance(values[k], tuple) else values[k]) for k in keys}
-                for node, keys in NODE_FIELDS.items()}
+        return {
+            node: {
+                k: (list(values[k]) if isinstance(values[k], tuple) else values[k]) for k in keys
+            }
+            for node, keys in NODE_FIELDS.items()
+        }
 
     @classmethod
     def from_parameters(cls, parameters: dict[str, dict], description: str = "") -> "Case":
-        """The Case that `to_parameters` gave `parameters` (each field read from the first node that carries it)."""
+        """The Case that `to_parameters` gave `parameters` (each field read from the first node
+        that carries it)."""
         values = {}
         for node, keys in NODE_FIELDS.items():
             for k in keys:
@@ -119,21 +171,52 @@ class Case:
         estimates."""
         coulomb = [self.friction_scale * j.coulomb for j in drives.joints]
         viscous = [j.N**2 * j.Bm for j in drives.joints]
-        return {"case": self.name, "scheme": self.scheme, "hc_s": self.hc_s, "kp": self.kp, "kd": self.kd,
-                "use_acceleration": self.use_acceleration, "use_velocity": self.use_velocity,
-                "payload_scale": self.payload_scale, "payload_estimate_scale": self.payload_estimate_scale,
-                "friction_scale": self.friction_scale, "resolver_lsb_rad": self.resolver_lsb_rad, "dac_bits": self.dac_bits,
-                "kc_scale": list(self.kc_scale), "model_kc_scale": list(self.model_kc_scale), "coulomb_nm": coulomb,
-                "viscous_nm_s": viscous, "model_coulomb_nm": list(self.model_coulomb_nm)}
+        return {
+            "case": self.name,
+            "scheme": self.scheme,
+            "hc_s": self.hc_s,
+            "kp": self.kp,
+            "kd": self.kd,
+            "use_acceleration": self.use_acceleration,
+            "use_velocity": self.use_velocity,
+            "payload_scale": self.payload_scale,
+            "payload_estimate_scale": self.payload_estimate_scale,
+            "friction_scale": self.friction_scale,
+            "resolver_lsb_rad": self.resolver_lsb_rad,
+            "dac_bits": self.dac_bits,
+            "kc_scale": list(self.kc_scale),
+            "model_kc_scale": list(self.model_kc_scale),
+            "coulomb_nm": coulomb,
+            "viscous_nm_s": viscous,
+            "model_coulomb_nm": list(self.model_coulomb_nm),
+        }
 
 
 # Which node carries which field (the plant: the real arm; the controllers: their model and gains).
 NODE_FIELDS = {
     # model_kc_scale: the analog model-following loop (CTCMF) is designed on the controllers' model
-    "arm_sim_node": ("case", "scheme", "hc_s", "payload_scale", "kc_scale", "friction_scale", "resolver_lsb_rad", "dac_bits",
-                     "model_kc_scale"),
-    "ct_controller_node": ("scheme", "kp", "kd", "hc_s", "use_acceleration", "use_velocity", "payload_estimate_scale",
-                           "model_kc_scale", "model_coulomb_nm"),
+    "arm_sim_node": (
+        "case",
+        "scheme",
+        "hc_s",
+        "payload_scale",
+        "kc_scale",
+        "friction_scale",
+        "resolver_lsb_rad",
+        "dac_bits",
+        "model_kc_scale",
+    ),
+    "ct_controller_node": (
+        "scheme",
+        "kp",
+        "kd",
+        "hc_s",
+        "use_acceleration",
+        "use_velocity",
+        "payload_estimate_scale",
+        "model_kc_scale",
+        "model_coulomb_nm",
+    ),
     "torque_loop_node": ("hc_s", "payload_estimate_scale", "model_kc_scale"),
     "trajectory_node": ("hc_s",),
 }
@@ -161,11 +244,26 @@ def payload_of(scale: float) -> Payload | None:
 
 def _base(name: str, scheme_name: str, description: str) -> Case:
     g = SCHEMES[scheme_name].gains
-    return Case(name, scheme_name, g.kp, g.kd, g.hc_s, g.use_acceleration, g.use_velocity, description=description)
+    return Case(
+        name,
+        scheme_name,
+        g.kp,
+        g.kd,
+        g.hc_s,
+        g.use_acceleration,
+        g.use_velocity,
+        description=description,
+    )
 
 
 def _hardware(c: Case) -> Case:
-    return replace(c, kc_scale=KC_HARDWARE_FACTOR, friction_scale=1.0, resolver_lsb_rad=RESOLVER_LSB_RAD, dac_bits=DAC_BITS)
+    return replace(
+        c,
+        kc_scale=KC_HARDWARE_FACTOR,
+        friction_scale=1.0,
+        resolver_lsb_rad=RESOLVER_LSB_RAD,
+        dac_bits=DAC_BITS,
+    )
 
 
 def _no_acc(c: Case) -> Case:
@@ -176,18 +274,35 @@ def _no_acc(c: Case) -> Case:
 CASES = {
     "baseline": ("Table 4.1: 40 Hz, no payload, model exact", lambda c: c),
     "rate100": ("Table 4.1 at 100 Hz (hc = 0.01 s)", lambda c: replace(c, hc_s=0.01)),
-    "payload": ("12.2 kg beam, known to the controllers", lambda c: replace(c, payload_scale=1.0, payload_estimate_scale=1.0)),
-    "payload_under": ("beam on; controllers' model 0.75x its mass and inertia",
-                      lambda c: replace(c, payload_scale=1.0, payload_estimate_scale=0.75)),
-    "payload_over": ("beam on; controllers' model 1.25x its mass and inertia",
-                     lambda c: replace(c, payload_scale=1.0, payload_estimate_scale=1.25)),
+    "payload": (
+        "12.2 kg beam, known to the controllers",
+        lambda c: replace(c, payload_scale=1.0, payload_estimate_scale=1.0),
+    ),
+    "payload_under": (
+        "beam on; controllers' model 0.75x its mass and inertia",
+        lambda c: replace(c, payload_scale=1.0, payload_estimate_scale=0.75),
+    ),
+    "payload_over": (
+        "beam on; controllers' model 1.25x its mass and inertia",
+        lambda c: replace(c, payload_scale=1.0, payload_estimate_scale=1.25),
+    ),
     "no_acc": ("baseline without q_d''", _no_acc),
-    "no_acc_vel": ("baseline without q_d'' and q_d'",
-                   lambda c: c if c.scheme == "pd" else replace(c, use_acceleration=False, use_velocity=False)),
-    "hardware": ("Ch. 5: Kc off nominal, Coulomb friction, 16-bit resolvers, 12-bit DACs, no payload", _hardware),
-    "hardware_payload": ("Ch. 5 with the beam (ECT without q_d'', as the thesis ran it)",
-                         lambda c: (_no_acc if c.scheme == "ect" else (lambda x: x))(
-                             replace(_hardware(c), payload_scale=1.0, payload_estimate_scale=1.0))),
+    "no_acc_vel": (
+        "baseline without q_d'' and q_d'",
+        lambda c: (
+            c if c.scheme == "pd" else replace(c, use_acceleration=False, use_velocity=False)
+        ),
+    ),
+    "hardware": (
+        "Ch. 5: Kc off nominal, Coulomb friction, 16-bit resolvers, 12-bit DACs, no payload",
+        _hardware,
+    ),
+    "hardware_payload": (
+        "Ch. 5 with the beam (ECT without q_d'', as the thesis ran it)",
+        lambda c: (_no_acc if c.scheme == "ect" else (lambda x: x))(
+            replace(_hardware(c), payload_scale=1.0, payload_estimate_scale=1.0)
+        ),
+    ),
 }
 
 
@@ -216,7 +331,8 @@ _FLAGS = ("use_acceleration", "use_velocity")
 
 
 def _value_of(key: str, raw):
-    """A settable field's value from its text (as `setting_text` writes it) or from a plain value."""
+    """A settable field's value from its text (as `setting_text` writes it) or from a plain
+    value."""
     if key not in SETTABLE:
         raise ValueError(f"--set {key}: not a case field; choose one of {', '.join(SETTABLE)}")
     try:
@@ -230,7 +346,9 @@ def _value_of(key: str, raw):
                 return str(raw).lower() == "true"
             raise ValueError("expected true or false")
         if key == "dac_bits":
-            if isinstance(raw, float) or (isinstance(raw, str) and not raw.strip().lstrip("-").isdigit()):
+            if isinstance(raw, float) or (
+                isinstance(raw, str) and not raw.strip().lstrip("-").isdigit()
+            ):
                 raise ValueError("expected an integer")
             return int(raw)
         return float(raw)
@@ -245,7 +363,8 @@ def with_settings(c: Case, settings: Mapping[str, object]) -> Case:
 
 
 def setting_text(key: str, value) -> str:
-    """`value` of field `key` as `--set` reads it back exactly (floats by repr: they round-trip)."""
+    """`value` of field `key` as `--set` reads it back exactly (floats by repr: they
+    round-trip)."""
     value = _value_of(key, value)
     if key in VECTOR_FIELDS:
         return ",".join(repr(float(v)) for v in value)
@@ -256,4 +375,6 @@ def setting_text(key: str, value) -> str:
 
 def settings_of(c: Case, base: Case) -> dict[str, str]:
     """The `--set` texts that turn `base` into `c` (the fields where they differ)."""
-    return {k: setting_text(k, getattr(c, k)) for k in SETTABLE if getattr(c, k) != getattr(base, k)}
+    return {
+        k: setting_text(k, getattr(c, k)) for k in SETTABLE if getattr(c, k) != getattr(base, k)
+    }

@@ -5,6 +5,7 @@ The joint (``drive_tf.single_joint_state_space``) is discretised with a zero-ord
 loop period: Tc and the step inputs are piecewise constant, so the samples are exact. The
 controller R Tc = T Td - S Ts is designed at `design_jl` (gain scheduling: the plant's own Jl).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -14,8 +15,15 @@ from . import drive_tf
 from .model_following import CTDMF_BASELINE, ModelFollowingSpec, discrete_design
 
 
-def simulate_discrete_loop(drive, jl: float, td: float, tdist: float, spec: ModelFollowingSpec = CTDMF_BASELINE,
-                           duration_s: float = 0.2, design_jl: float | None = None):
+def simulate_discrete_loop(
+    drive,
+    jl: float,
+    td: float,
+    tdist: float,
+    spec: ModelFollowingSpec = CTDMF_BASELINE,
+    duration_s: float = 0.2,
+    design_jl: float | None = None,
+):
     """(t s, Ts N m) for steps of demand `td` and link disturbance `tdist` (N m) at t = 0."""
     design = discrete_design(drive, jl if design_jl is None else design_jl, spec)
     a, b, c = drive_tf.single_joint_state_space(drive, jl)
@@ -42,6 +50,8 @@ def simulate_discrete_loop(drive, jl: float, td: float, tdist: float, spec: Mode
     return np.arange(n) * h, out
 
 
-def discrete_disturbance_step(drive, jl: float, spec: ModelFollowingSpec = CTDMF_BASELINE, duration_s: float = 0.2):
+def discrete_disturbance_step(
+    drive, jl: float, spec: ModelFollowingSpec = CTDMF_BASELINE, duration_s: float = 0.2
+):
     """(t s, Ts N m) after a unit step of link disturbance torque, Td = 0 (Figs. 4.8, 4.17)."""
     return simulate_discrete_loop(drive, jl, 0.0, 1.0, spec, duration_s)

@@ -5,12 +5,12 @@ from ``rrc_description.drive_params.JointDrive`` (SI: N m, rad, s, kg m^2).
 Sources: SPEC section 2 (Eqs. 3.2-3.12) and section 3 (Eqs. 3.13, 3.25); disturbance path
 Eq. 3.54; equivalent inertia and damping Eqs. 3.48-3.49.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
-
 
 
 def _mul(*polys) -> np.ndarray:
@@ -21,9 +21,12 @@ def _mul(*polys) -> np.ndarray:
 
 
 def drive_denominator(d, jl: float) -> np.ndarray:
-    """D3(s) = N^2 (Jm s + Bm)(Jl s^2 + (Bl + Bf) s + Kf) + (Jl s + Bl)(Bf s + Kf)   (Eq. 3.10-3.11)."""
+    """D3(s) = N^2 (Jm s + Bm)(Jl s^2 + (Bl + Bf) s + Kf) + (Jl s + Bl)(Bf s + Kf)   (Eq.
+    3.10-3.11)."""
     n2 = d.N**2
-    return np.polyadd(n2 * _mul([d.Jm, d.Bm], [jl, d.Bl + d.Bf, d.Kf]), _mul([jl, d.Bl], [d.Bf, d.Kf]))
+    return np.polyadd(
+        n2 * _mul([d.Jm, d.Bm], [jl, d.Bl + d.Bf, d.Kf]), _mul([jl, d.Bl], [d.Bf, d.Kf])
+    )
 
 
 def drive_numerator(d, jl: float) -> np.ndarray:
@@ -32,7 +35,8 @@ def drive_numerator(d, jl: float) -> np.ndarray:
 
 
 def drive_pole_limit(d) -> np.ndarray:
-    """Roots of N^2 Jm s^2 + (N^2 Bm + Bf) s + Kf (Eq. 3.12): where two drive poles go as Jl grows, rad/s."""
+    """Roots of N^2 Jm s^2 + (N^2 Bm + Bf) s + Kf (Eq. 3.12): where two drive poles go as Jl grows,
+    rad/s."""
     return np.roots([d.N**2 * d.Jm, d.N**2 * d.Bm + d.Bf, d.Kf])
 
 
@@ -46,7 +50,8 @@ class TorqueLoopTF:
 
 
 def rrc_loop(d, jl: float) -> TorqueLoopTF:
-    """B = N Kc (T1 s + 1)(Jl s + Bl)(Bf s + Kf);  A = (T2 s + 1) D3 + B   (Eq. 3.25 with Gc of Eq. 3.13)."""
+    """B = N Kc (T1 s + 1)(Jl s + Bl)(Bf s + Kf);  A = (T2 s + 1) D3 + B   (Eq. 3.25 with Gc of Eq.
+    3.13)."""
     b = d.Kc * _mul([d.T1, 1.0], drive_numerator(d, jl))
     a = np.polyadd(_mul([d.T2, 1.0], drive_denominator(d, jl)), b)
     return TorqueLoopTF(b, a, jl)
@@ -60,7 +65,7 @@ def rrc_disturbance_numerator(d, jl: float) -> np.ndarray:
     Tapp = Ts + Tdist then has Tapp/Tdist = (A + that)/A. At DC a held-free link settles where
     Ts = -N^2 Bm Kf / A(0) per unit disturbance. The link inertia enters through A only.
     """
-    return -d.N**2 * _mul([d.T2, 1.0], [d.Jm, d.Bm], [d.Bf, d.Kf])
+    return -(d.N**2) * _mul([d.T2, 1.0], [d.Jm, d.Bm], [d.Bf, d.Kf])
 
 
 def equivalent_inertia(d, jl: float) -> float:
@@ -89,7 +94,9 @@ def frequency_response(num: np.ndarray, den: np.ndarray, w_rad_s: np.ndarray) ->
     return np.polyval(num, s) / np.polyval(den, s)
 
 
-def bandwidth_rad_s(num: np.ndarray, den: np.ndarray, w_ref: float = 10.0, w_max: float = 1e5) -> float:
+def bandwidth_rad_s(
+    num: np.ndarray, den: np.ndarray, w_ref: float = 10.0, w_max: float = 1e5
+) -> float:
     """Torque-loop bandwidth, rad/s: the first frequency above `w_ref` where |num/den (jw)| falls
     3 dB below its passband value |num/den (j w_ref)|.
 
@@ -117,7 +124,7 @@ def single_joint_state_space(d, jl: float) -> tuple[np.ndarray, np.ndarray, np.n
     """
     n2jm = d.N**2 * d.Jm
     ratio = d.T1 / d.T2
-    c_ts = np.array([-d.Kf, -d.Bf, d.Kf, d.Bf, 0.0])          # Ts = Kf (g - l) + Bf (g' - l')
+    c_ts = np.array([-d.Kf, -d.Bf, d.Kf, d.Bf, 0.0])  # Ts = Kf (g - l) + Bf (g' - l')
     a = np.zeros((5, 5))
     b = np.zeros((5, 2))
     a[0, 1] = 1.0

@@ -1,4 +1,6 @@
-"""Motion-controller gains (Table 4.1) and the law names: plain values, checked by the laws' own rules."""
+"""Motion-controller gains (Table 4.1) and the law names: plain values, checked by the laws' own
+rules."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -23,8 +25,8 @@ class ControllerGains:
     kp: float
     kd: float = 0.0
     hc_s: float = 0.025
-    use_acceleration: bool = True   # False: drop q_d''
-    use_velocity: bool = True       # False: drop q_d' as well (only with use_acceleration False)
+    use_acceleration: bool = True  # False: drop q_d''
+    use_velocity: bool = True  # False: drop q_d' as well (only with use_acceleration False)
 
     def validate(self, law: str) -> None:
         if law not in LAWS:
@@ -39,5 +41,5 @@ class ControllerGains:
             raise GainError(f"{law}: dropping q_d' while keeping q_d'' is not a thesis case")
 
 
-PD_BASELINE = ControllerGains(kp=6.0, hc_s=0.025)           # Table 4.1
+PD_BASELINE = ControllerGains(kp=6.0, hc_s=0.025)  # Table 4.1
 CT_BASELINE = ControllerGains(kp=200.0, kd=20.0, hc_s=0.025)  # Table 4.1 (ECT, CTCMF, CTDMF)

@@ -58,6 +58,7 @@ difference between Ts and the unloaded model's torque is regressed on link 7's c
 from the same filtered derivative applied to both sides; the mass is reported only if its
 interval is narrow (gravity torques must vary with the wrist's pose).
 """
+
 from __future__ import annotations
 
 import math
@@ -68,10 +69,20 @@ from scipy import optimize, signal
 
 from rrc_description.drive_params import DriveSet
 
-__all__ = ["RunSignals", "JointEstimate", "Identification", "IdentificationError", "Thresholds", "identify",
-           "identify_payload", "FILTER_BANDWIDTH_RAD_S", "FRICTION_SMOOTHING_RAD_S"]
+__all__ = [
+    "RunSignals",
+    "JointEstimate",
+    "Identification",
+    "IdentificationError",
+    "Thresholds",
+    "identify",
+    "identify_payload",
+    "FILTER_BANDWIDTH_RAD_S",
+    "FRICTION_SMOOTHING_RAD_S",
+]
 
-# lambda of L(s): below the drive and loop modes (150-450 rad/s), above the excitation (<= 23 rad/s).
+# lambda of L(s): below the drive and loop modes (150-450 rad/s), above the excitation (<= 23
+# rad/s).
 FILTER_BANDWIDTH_RAD_S = 150.0
 FILTER_ORDER = 4
 # w of the Coulomb model tanh(g'/w) is estimated per joint (the residual's minimum over this
@@ -135,7 +146,10 @@ class RunSignals:
             raise IdentificationError(f"{n} ticks: too short a run to identify anything")
         steps = np.diff(self.t_s)
         if np.any(np.abs(steps - np.median(steps)) > 1e-6 * np.median(steps) + 1e-9):
-            raise IdentificationError("the ticks are not uniform (a gap in /joint_states?): identification needs every tick")
+            raise IdentificationError(
+                "the ticks are not uniform (a gap in /joint_states?): identification needs every "
+                "tick"
+            )
 
 
 @dataclass(frozen=True)
@@ -153,17 +167,27 @@ class JointEstimate:
     fit_r2: float
     reversals: int
     side_share: tuple[float, float]
-    ts_share: float = float("nan")  # rms of L (T2 s+1) Ts over that of y: how much of the motor side Ts carries
+    ts_share: float = float(
+        "nan"
+    )  # rms of L (T2 s+1) Ts over that of y: how much of the motor side Ts carries
     problems: tuple[str, ...] = ()
     motor_inertia_scale: float | None = None  # fit_motor_inertia: Jm / the drive file's
     motor_inertia_scale_ci95: tuple[float, float] | None = None
 
     def record(self) -> dict:
-        return {"kc_scale": self.kc_scale, "kc_scale_ci95": list(self.kc_scale_ci95),
-                "coulomb_nm": self.coulomb_nm, "coulomb_nm_ci95": list(self.coulomb_nm_ci95),
-                "viscous_nm_s": self.viscous_nm_s, "viscous_nm_s_ci95": list(self.viscous_nm_s_ci95),
-                "coulomb_smoothing_rad_s": self.coulomb_smoothing_rad_s, "rms_residual_nm": self.rms_residual_nm, "fit_r2": self.fit_r2, "reversals": self.reversals,
-                "side_share": list(self.side_share)}
+        return {
+            "kc_scale": self.kc_scale,
+            "kc_scale_ci95": list(self.kc_scale_ci95),
+            "coulomb_nm": self.coulomb_nm,
+            "coulomb_nm_ci95": list(self.coulomb_nm_ci95),
+            "viscous_nm_s": self.viscous_nm_s,
+            "viscous_nm_s_ci95": list(self.viscous_nm_s_ci95),
+            "coulomb_smoothing_rad_s": self.coulomb_smoothing_rad_s,
+            "rms_residual_nm": self.rms_residual_nm,
+            "fit_r2": self.fit_r2,
+            "reversals": self.reversals,
+            "side_share": list(self.side_share),
+        }
 
 
 @dataclass(frozen=True)
@@ -172,17 +196,24 @@ class Identification:
     payload: dict
     samples: int
     source: str = ""
-    residuals: dict = field(default_factory=dict, compare=False, repr=False)  # joint -> (t, y, fit)
+    residuals: dict = field(
+        default_factory=dict, compare=False, repr=False
+    )  # joint -> (t, y, fit)
 
     def record(self) -> dict:
         """{joint_i: {kc_scale, coulomb_nm, viscous_nm_s, ...}, payload, method}: the keys of
         `rrcsim run --json`'s parameters, per joint."""
         out = {f"joint_{j + 1}": e.record() for j, e in enumerate(self.joints)}
         out["payload"] = self.payload
-        out["method"] = {"source": self.source, "samples": self.samples, "filter_bandwidth_rad_s": FILTER_BANDWIDTH_RAD_S,
-                         "smoothing_range_rad_s": list(SMOOTHING_RANGE_RAD_S),
-                         "regression": "(T2 s+1)[N^2 Jm s g' + Ts] = N Kc (T1 s+1)(Tc-Ts) - Bv (T2 s+1) g' - Fc (T2 s+1) tanh(g'/w), "
-                                       "g' = q' + s Ts/(Bf s+Kf), all through lambda^4/(s+lambda)^4"}
+        out["method"] = {
+            "source": self.source,
+            "samples": self.samples,
+            "filter_bandwidth_rad_s": FILTER_BANDWIDTH_RAD_S,
+            "smoothing_range_rad_s": list(SMOOTHING_RANGE_RAD_S),
+            "regression": "(T2 s+1)[N^2 Jm s g' + Ts] = N Kc (T1 s+1)(Tc-Ts) - Bv (T2 s+1) g' - "
+            "Fc (T2 s+1) tanh(g'/w), "
+            "g' = q' + s Ts/(Bf s+Kf), all through lambda^4/(s+lambda)^4",
+        }
         return out
 
     @property
@@ -195,13 +226,17 @@ class Identification:
 
 
 def _lowpass() -> np.ndarray:
-    return np.poly([-FILTER_BANDWIDTH_RAD_S] * FILTER_ORDER) / FILTER_BANDWIDTH_RAD_S**FILTER_ORDER  # 1/L(s)
+    return (
+        np.poly([-FILTER_BANDWIDTH_RAD_S] * FILTER_ORDER) / FILTER_BANDWIDTH_RAD_S**FILTER_ORDER
+    )  # 1/L(s)
 
 
 def _filter(num, den, x: np.ndarray, dt: float, hold: str) -> np.ndarray:
     """num/den (s) applied to samples x (n,) with hold 'foh' (linear between samples) or 'zoh',
     started at rest at x[0] (steady state)."""
-    num_d, den_d, _ = signal.cont2discrete((np.atleast_1d(num), np.atleast_1d(den)), dt, method=hold)
+    num_d, den_d, _ = signal.cont2discrete(
+        (np.atleast_1d(num), np.atleast_1d(den)), dt, method=hold
+    )
     num_d = np.ravel(num_d)
     zi = signal.lfilter_zi(num_d, den_d) * x[0]
     return signal.lfilter(num_d, den_d, x, zi=zi)[0]
@@ -229,24 +264,41 @@ def _regressors(sig: RunSignals, d, j: int):
     ts, qd, tc = sig.ts[:, j], sig.qd[:, j], sig.tc[:, j]
     gd = qd + _filter([1.0, 0.0], spring, ts, dt, "foh")  # g' from the spring relation (3.9)
     # y = L (T2 s+1)[N^2 Jm s (q' + s Ts/(Bf s+Kf)) + Ts]
-    y = (_filter(np.polymul(lead2, [n2jm, 0.0]), inv_l, qd, dt, "foh")
-         + _filter(np.polymul(lead2, np.polyadd([n2jm, 0.0, 0.0], spring)), np.polymul(inv_l, spring), ts, dt, "foh"))
+    y = _filter(np.polymul(lead2, [n2jm, 0.0]), inv_l, qd, dt, "foh") + _filter(
+        np.polymul(lead2, np.polyadd([n2jm, 0.0, 0.0], spring)),
+        np.polymul(inv_l, spring),
+        ts,
+        dt,
+        "foh",
+    )
     a_kc = _filter(lead1, inv_l, tc, dt, "zoh") - _filter(lead1, inv_l, ts, dt, "foh")
-    a_bv = -(_filter(lead2, inv_l, qd, dt, "foh") + _filter(np.polymul(lead2, [1.0, 0.0]), np.polymul(inv_l, spring), ts, dt, "foh"))
+    a_bv = -(
+        _filter(lead2, inv_l, qd, dt, "foh")
+        + _filter(np.polymul(lead2, [1.0, 0.0]), np.polymul(inv_l, spring), ts, dt, "foh")
+    )
     # L (T2 s+1) s g': the motor-inertia term over N^2 Jm (a regressor when Jm is fitted too)
-    a_jm = (_filter(np.polymul(lead2, [1.0, 0.0]), inv_l, qd, dt, "foh")
-            + _filter(np.polymul(lead2, [1.0, 0.0, 0.0]), np.polymul(inv_l, spring), ts, dt, "foh"))
+    a_jm = _filter(np.polymul(lead2, [1.0, 0.0]), inv_l, qd, dt, "foh") + _filter(
+        np.polymul(lead2, [1.0, 0.0, 0.0]), np.polymul(inv_l, spring), ts, dt, "foh"
+    )
     keep = sig.t_s - sig.t_s[0] >= SETTLE_S
 
     def coulomb_regressor(w: float) -> np.ndarray:
         return -_filter(lead2, inv_l, np.tanh(gd / w), dt, "zoh")[keep]
 
-    return y[keep], np.column_stack([a_kc, a_bv])[keep], coulomb_regressor, sig.t_s[keep], gd, n2jm * a_jm[keep]
+    return (
+        y[keep],
+        np.column_stack([a_kc, a_bv])[keep],
+        coulomb_regressor,
+        sig.t_s[keep],
+        gd,
+        n2jm * a_jm[keep],
+    )
 
 
 def _fit_smoothing(y: np.ndarray, a2: np.ndarray, coulomb_regressor) -> tuple[float, np.ndarray]:
     """The friction smoothing w that minimises the residual (a 1-D search on log w over
     SMOOTHING_RANGE_RAD_S: the model is linear in theta for each w) and the regressors at it."""
+
     def rss(log_w: float) -> float:
         a = np.column_stack([a2, coulomb_regressor(math.exp(log_w))])
         theta, *_ = np.linalg.lstsq(a, y, rcond=None)
@@ -255,13 +307,20 @@ def _fit_smoothing(y: np.ndarray, a2: np.ndarray, coulomb_regressor) -> tuple[fl
     grid = np.log(np.geomspace(*SMOOTHING_RANGE_RAD_S, 13))
     k = int(np.argmin([rss(v) for v in grid]))
     lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
-    best = optimize.minimize_scalar(rss, bounds=(lo, hi), method="bounded", options={"xatol": 1e-3}).x
+    best = optimize.minimize_scalar(
+        rss, bounds=(lo, hi), method="bounded", options={"xatol": 1e-3}
+    ).x
     w = float(math.exp(best))
     return w, np.column_stack([a2, coulomb_regressor(w)])
 
 
-def identify(sig: RunSignals, drives: DriveSet, thresholds: Thresholds = Thresholds(), payload: bool = True,
-             fit_motor_inertia: bool = False) -> Identification:
+def identify(
+    sig: RunSignals,
+    drives: DriveSet,
+    thresholds: Thresholds = Thresholds(),
+    payload: bool = True,
+    fit_motor_inertia: bool = False,
+) -> Identification:
     """Per-joint estimates from `sig` (the drive file's `drives` is the model's prior: N, Jm,
     Kf, Bf, T1, T2 known, Kc nominal). fit_motor_inertia: Jm is a fourth unknown (its term
     N^2 Jm s g' moves to the regressors); then only Kc/Jm is identifiable where Ts carries little
@@ -273,7 +332,9 @@ def identify(sig: RunSignals, drives: DriveSet, thresholds: Thresholds = Thresho
     for j, d in enumerate(drives.joints):
         name = f"joint_{j + 1}"
         y, a2, coulomb_regressor, t, gd[:, j], a_jm = _regressors(sig, d, j)
-        ts_share = float(np.std(y - a_jm) / np.std(y)) if np.std(y) > 0 else 0.0  # L (T2 s+1) Ts in y
+        ts_share = (
+            float(np.std(y - a_jm) / np.std(y)) if np.std(y) > 0 else 0.0
+        )  # L (T2 s+1) Ts in y
         if fit_motor_inertia:
             y, a2 = y - a_jm, np.column_stack([a2, -a_jm])
         w, a = _fit_smoothing(y, a2, coulomb_regressor)
@@ -285,45 +346,83 @@ def identify(sig: RunSignals, drives: DriveSet, thresholds: Thresholds = Thresho
         kc, bv, fc = theta[0] / nkc0, theta[1], theta[-1]
         kc_half = half[0] / nkc0
         half = np.array([half[0], half[1], half[-1], half[2] if fit_motor_inertia else np.nan])
-        jm = (float(theta[2]), (float(theta[2] - half[3]), float(theta[2] + half[3]))) if fit_motor_inertia else None
+        jm = (
+            (float(theta[2]), (float(theta[2] - half[3]), float(theta[2] + half[3])))
+            if fit_motor_inertia
+            else None
+        )
         fast = 5 * max(w, FRICTION_SMOOTHING_RAD_S)
         signs = np.sign(gd[np.abs(gd[:, j]) > fast, j])
         reversals = int(np.count_nonzero(np.diff(signs) != 0)) if signs.size else 0
         share = (float(np.mean(gd[:, j] > fast)), float(np.mean(gd[:, j] < -fast)))
         mine = []
         if reversals < thresholds.reversals or min(share) < thresholds.side_share:
-            mine.append(f"{name}: Coulomb friction not excited: the gear reversed {reversals} times above "
-                        f"{fast:.3g} rad/s and ran {share[0]:.0%}/{share[1]:.0%} of the run each way "
-                        f"(needs >= {thresholds.reversals} and >= {thresholds.side_share:.0%})")
+            mine.append(
+                f"{name}: Coulomb friction not excited: the gear reversed {reversals} times above "
+                f"{fast:.3g} rad/s and ran {share[0]:.0%}/{share[1]:.0%} of the run each way "
+                f"(needs >= {thresholds.reversals} and >= {thresholds.side_share:.0%})"
+            )
         if not kc_half <= thresholds.kc_rel * abs(kc):
-            mine.append(f"{name}: Kc not excited enough: 95% interval +/-{kc_half:.3g} on the factor {kc:.4g} "
-                        f"(needs <= {thresholds.kc_rel:.0%}; Tc - Ts must vary apart from the gear rate"
-                        + (f"; with Jm fitted too only Kc/Jm is identifiable when Ts carries little of the motor side's "
-                           f"torque: here {ts_share:.1%} of it" if fit_motor_inertia else "") + ")")
+            mine.append(
+                f"{name}: Kc not excited enough: 95% interval +/-{kc_half:.3g} on the factor "
+                f"{kc:.4g} "
+                f"(needs <= {thresholds.kc_rel:.0%}; Tc - Ts must vary apart from the gear rate"
+                + (
+                    f"; with Jm fitted too only Kc/Jm is identifiable when Ts carries little of "
+                    f"the motor side's "
+                    f"torque: here {ts_share:.1%} of it"
+                    if fit_motor_inertia
+                    else ""
+                )
+                + ")"
+            )
         if not half[2] <= thresholds.coulomb_of_nominal * max(d.coulomb, 1e-9):
-            mine.append(f"{name}: Coulomb friction not identified: 95% interval +/-{half[2]:.3g} N m "
-                        f"(needs <= {thresholds.coulomb_of_nominal:.0%} of the nominal {d.coulomb:g} N m)")
+            mine.append(
+                f"{name}: Coulomb friction not identified: 95% interval +/-{half[2]:.3g} N m "
+                f"(needs <= {thresholds.coulomb_of_nominal:.0%} of the nominal {d.coulomb:g} N m)"
+            )
         bv0 = d.N**2 * d.Bm
         if not half[1] <= thresholds.viscous_of_nominal * bv0:
-            mine.append(f"{name}: viscous friction not identified: 95% interval +/-{half[1]:.3g} N m s/rad "
-                        f"(needs <= {thresholds.viscous_of_nominal:.0%} of the nominal {bv0:.3g})")
+            mine.append(
+                f"{name}: viscous friction not identified: 95% interval +/-{half[1]:.3g} N m "
+                f"s/rad "
+                f"(needs <= {thresholds.viscous_of_nominal:.0%} of the nominal {bv0:.3g})"
+            )
         problems += mine
         ss = float(np.sum((y - y.mean()) ** 2))
-        estimates.append(JointEstimate(
-            kc_scale=float(kc), kc_scale_ci95=(float(kc - kc_half), float(kc + kc_half)),
-            coulomb_nm=float(fc), coulomb_nm_ci95=(float(fc - half[2]), float(fc + half[2])),
-            viscous_nm_s=float(bv), viscous_nm_s_ci95=(float(bv - half[1]), float(bv + half[1])),
-            coulomb_smoothing_rad_s=w, rms_residual_nm=float(np.sqrt(np.mean(r**2))), fit_r2=float(1 - np.sum(r**2) / ss) if ss > 0 else float("nan"),
-            reversals=reversals, side_share=share, ts_share=ts_share, problems=tuple(mine),
-            motor_inertia_scale=None if jm is None else jm[0], motor_inertia_scale_ci95=None if jm is None else jm[1]))
+        estimates.append(
+            JointEstimate(
+                kc_scale=float(kc),
+                kc_scale_ci95=(float(kc - kc_half), float(kc + kc_half)),
+                coulomb_nm=float(fc),
+                coulomb_nm_ci95=(float(fc - half[2]), float(fc + half[2])),
+                viscous_nm_s=float(bv),
+                viscous_nm_s_ci95=(float(bv - half[1]), float(bv + half[1])),
+                coulomb_smoothing_rad_s=w,
+                rms_residual_nm=float(np.sqrt(np.mean(r**2))),
+                fit_r2=float(1 - np.sum(r**2) / ss) if ss > 0 else float("nan"),
+                reversals=reversals,
+                side_share=share,
+                ts_share=ts_share,
+                problems=tuple(mine),
+                motor_inertia_scale=None if jm is None else jm[0],
+                motor_inertia_scale_ci95=None if jm is None else jm[1],
+            )
+        )
         residuals[name] = (t, y, a @ theta)
     if problems:
-        raise IdentificationError("the run does not excite what identification needs:\n  " + "\n  ".join(problems))
-    pay = identify_payload(sig, drives) if payload else {"identified": False, "reason": "not asked"}
+        raise IdentificationError(
+            "the run does not excite what identification needs:\n  " + "\n  ".join(problems)
+        )
+    pay = (
+        identify_payload(sig, drives) if payload else {"identified": False, "reason": "not asked"}
+    )
     return Identification(tuple(estimates), pay, len(sig.t_s), sig.source, residuals)
 
 
-def identify_payload(sig: RunSignals, drives: DriveSet, decimate: int = 10, max_rel_ci: float = 0.1) -> dict:
+def identify_payload(
+    sig: RunSignals, drives: DriveSet, decimate: int = 10, max_rel_ci: float = 0.1
+) -> dict:
     """The payload's mass (kg) from the link equation, if the run excites it (see the module
     docstring); {"identified": False, "reason": ...} otherwise."""
     import pinocchio as pin
@@ -352,12 +451,21 @@ def identify_payload(sig: RunSignals, drives: DriveSet, decimate: int = 10, max_
     theta, *_ = np.linalg.lstsq(a, y, rcond=None)
     r = y - a @ theta
     try:
-        cov = _hac_covariance(a, r, lags=7 * max(1, int(math.ceil(10.0 / (FILTER_BANDWIDTH_RAD_S * dt * decimate)))))
+        cov = _hac_covariance(
+            a, r, lags=7 * max(1, int(math.ceil(10.0 / (FILTER_BANDWIDTH_RAD_S * dt * decimate))))
+        )
     except np.linalg.LinAlgError:
-        return {"identified": False, "reason": "link 7's inertial parameters are not excited (singular regressor)"}
+        return {
+            "identified": False,
+            "reason": "link 7's inertial parameters are not excited (singular regressor)",
+        }
     mass, half = float(theta[0]), float(Z95 * math.sqrt(max(cov[0, 0], 0.0)))
     record = {"mass_kg": mass, "mass_kg_ci95": [mass - half, mass + half]}
     if half > max_rel_ci * max(abs(mass), 1.0):
-        return dict(record, identified=False,
-                    reason=f"payload mass not excited: 95% interval +/-{half:.3g} kg (needs <= {max_rel_ci:.0%} of max(mass, 1 kg))")
+        return dict(
+            record,
+            identified=False,
+            reason=f"payload mass not excited: 95% interval +/-{half:.3g} kg (needs <= "
+            f"{max_rel_ci:.0%} of max(mass, 1 kg))",
+        )
     return dict(record, identified=True)

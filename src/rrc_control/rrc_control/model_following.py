@@ -1,10 +1,12 @@
-"""Model-following torque loop designs R Tc = T Td - S Ts (SPEC section 4, Eqs. 3.14-3.24, 3.37-3.44).
+"""Model-following torque loop designs R Tc = T Td - S Ts (SPEC section 4, Eqs. 3.14-3.24,
+3.37-3.44).
 
 The plant is the closed RRC loop B/A of one joint (``drive_tf.rrc_loop``). Both designs solve
 A R' + B- S = A0 Am (Eq. 3.23) with ``pole_placement.solve_diophantine``, then R = R' B+,
 T = A0 Bm' with Bm = B- Bm'. Polynomials are highest-power first; continuous in s (rad/s),
 discrete in z at period h (s).
 """
+
 from __future__ import annotations
 
 import math
@@ -18,7 +20,8 @@ from .pole_placement import DesignError, solve_diophantine, trim, tustin_polynom
 
 @dataclass(frozen=True)
 class ModelFollowingSpec:
-    """Model wn^2/(s^2 + 2 zeta wn s + wn^2) (wn rad/s), observer (s + a)^2 (a rad/s); h_s = 0 for continuous."""
+    """Model wn^2/(s^2 + 2 zeta wn s + wn^2) (wn rad/s), observer (s + a)^2 (a rad/s); h_s = 0 for
+    continuous."""
 
     wn: float
     zeta: float
@@ -29,18 +32,21 @@ class ModelFollowingSpec:
         for name in ("wn", "zeta", "a"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
-                raise DesignError(f"model-following {name} must be positive and finite, got {value!r}")
+                raise DesignError(
+                    f"model-following {name} must be positive and finite, got {value!r}"
+                )
         if self.h_s < 0.0 or not math.isfinite(self.h_s):
             raise DesignError(f"model-following period h_s must be >= 0, got {self.h_s!r}")
 
 
-CTCMF_BASELINE = ModelFollowingSpec(wn=400.0, zeta=1.0, a=800.0)             # Table 4.1
+CTCMF_BASELINE = ModelFollowingSpec(wn=400.0, zeta=1.0, a=800.0)  # Table 4.1
 CTDMF_BASELINE = ModelFollowingSpec(wn=300.0, zeta=1.0, a=600.0, h_s=0.001)  # Table 4.1
 
 
 @dataclass(frozen=True)
 class RSTDesign:
-    """R Tc = T Td - S Ts; `plant_num/den` is the B/A the design was made for; `model_num/den` is Bm/Am."""
+    """R Tc = T Td - S Ts; `plant_num/den` is the B/A the design was made for; `model_num/den` is
+    Bm/Am."""
 
     R: np.ndarray
     S: np.ndarray
@@ -67,7 +73,8 @@ def _check_stable(poly: np.ndarray, discrete: bool, what: str) -> None:
 
 
 def continuous_design(drive, jl: float, spec: ModelFollowingSpec = CTCMF_BASELINE) -> RSTDesign:
-    """CTCMF (SPEC section 4): every zero of B cancelled (B+ = B/b3, B- = b3), R' = 1/A4, deg S = 3, deg T = 2."""
+    """CTCMF (SPEC section 4): every zero of B cancelled (B+ = B/b3, B- = b3), R' = 1/A4, deg S =
+    3, deg T = 2."""
     spec.validate()
     loop = drive_tf.rrc_loop(drive, jl)
     b, a = trim(loop.num), trim(loop.den)
@@ -78,13 +85,16 @@ def continuous_design(drive, jl: float, spec: ModelFollowingSpec = CTCMF_BASELIN
     a0 = np.polymul([1.0, spec.a], [1.0, spec.a])
     r_prime, s = solve_diophantine(a, [b_lead], np.polymul(a0, am), deg_x=0, deg_y=3)
     t = a0 * (spec.wn**2 / b_lead)  # Bm = B- Bm', Bm = wn^2
-    design = RSTDesign(np.polymul(r_prime, b_plus), s, t, b, a, np.array([spec.wn**2]), am, jl, 0.0)
+    design = RSTDesign(
+        np.polymul(r_prime, b_plus), s, t, b, a, np.array([spec.wn**2]), am, jl, 0.0
+    )
     _check_stable(design.closed_loop()[1], False, f"{drive.name}: CTCMF closed loop")
     return design
 
 
 def zoh_model(spec: ModelFollowingSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(Bm'(z) times b-, Am(z), A0(z)) of SPEC section 4: ZOH equivalents of wn^2/(s + wn)^2 and (s + a)^2."""
+    """(Bm'(z) times b-, Am(z), A0(z)) of SPEC section 4: ZOH equivalents of wn^2/(s + wn)^2 and (s
+    + a)^2."""
     h, wn = spec.h_s, spec.wn
     e = math.exp(-wn * h)
     bm1 = 1.0 - e * (1.0 + wn * h)
@@ -96,7 +106,8 @@ def zoh_model(spec: ModelFollowingSpec) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 
 def discrete_design(drive, jl: float, spec: ModelFollowingSpec = CTDMF_BASELINE) -> RSTDesign:
-    """CTDMF (SPEC section 4): Tustin plant, B- = b (z + 1) kept, B+ monic cubic cancelled; deg R = S = T = 3."""
+    """CTDMF (SPEC section 4): Tustin plant, B- = b (z + 1) kept, B+ monic cubic cancelled; deg R =
+    S = T = 3."""
     spec.validate()
     if spec.h_s <= 0.0:
         raise DesignError("discrete model-following design needs a period h_s > 0")
@@ -106,7 +117,9 @@ def discrete_design(drive, jl: float, spec: ModelFollowingSpec = CTDMF_BASELINE)
     # B(z) = b_lead (z + 1) B+(z): divide out the Tustin zero at z = -1 exactly.
     quotient, remainder = np.polydiv(bz, np.array([1.0, 1.0]))
     if abs(remainder[-1]) > 1e-9 * np.abs(bz).max():
-        raise DesignError(f"{drive.name}: Tustin numerator has no zero at z = -1 (relative degree is not 1)")
+        raise DesignError(
+            f"{drive.name}: Tustin numerator has no zero at z = -1 (relative degree is not 1)"
+        )
     b_lead = quotient[0]
     b_plus = quotient / b_lead
     _check_stable(b_plus, True, f"{drive.name}: cancelled zeros B+ of the discrete RRC loop")

@@ -4,6 +4,7 @@ One solver serves the continuous (s) and the discrete (z) model-following design
 section 4 (Astrom & Wittenmark; thesis Eqs. 3.14-3.24, 3.42-3.44). Polynomials are numpy
 coefficient arrays, highest power first.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -17,28 +18,31 @@ def trim(p) -> np.ndarray:
     """Drop leading zero coefficients (keeps at least one)."""
     p = np.atleast_1d(np.asarray(p, dtype=float))
     nz = np.flatnonzero(p)
-    return p[nz[0]:] if nz.size else p[-1:]
+    return p[nz[0] :] if nz.size else p[-1:]
 
 
 def sylvester_matrix(a: np.ndarray, b: np.ndarray, deg_x: int, deg_y: int) -> np.ndarray:
-    """Matrix S with S @ [x; y] = coefficients of a x + b y (highest first), deg a x = deg_x + deg a."""
+    """Matrix S with S @ [x; y] = coefficients of a x + b y (highest first), deg a x = deg_x + deg
+    a."""
     a, b = trim(a), trim(b)
     rows = max(len(a) - 1 + deg_x, len(b) - 1 + deg_y) + 1
     cols = []
-    for k in range(deg_x + 1):          # x_k multiplies a * s^(deg_x - k)
+    for k in range(deg_x + 1):  # x_k multiplies a * s^(deg_x - k)
         col = np.zeros(rows)
         shift = deg_x - k
-        col[rows - len(a) - shift: rows - shift] = a
+        col[rows - len(a) - shift : rows - shift] = a
         cols.append(col)
     for k in range(deg_y + 1):
         col = np.zeros(rows)
         shift = deg_y - k
-        col[rows - len(b) - shift: rows - shift] = b
+        col[rows - len(b) - shift : rows - shift] = b
         cols.append(col)
     return np.column_stack(cols)
 
 
-def solve_diophantine(a, b, c, deg_x: int, deg_y: int, cond_limit: float = 1e13) -> tuple[np.ndarray, np.ndarray]:
+def solve_diophantine(
+    a, b, c, deg_x: int, deg_y: int, cond_limit: float = 1e13
+) -> tuple[np.ndarray, np.ndarray]:
     """Solve a x + b y = c for x (degree deg_x) and y (degree deg_y).
 
     Raises DesignError when the Sylvester matrix is not square, is singular (a and b share a
@@ -48,11 +52,14 @@ def solve_diophantine(a, b, c, deg_x: int, deg_y: int, cond_limit: float = 1e13)
     syl = sylvester_matrix(a, b, deg_x, deg_y)
     n_rows, n_cols = syl.shape
     if n_rows != n_cols:
-        raise DesignError(f"Sylvester matrix is {n_rows}x{n_cols}: degrees deg x={deg_x}, deg y={deg_y} do not fit deg c={len(c) - 1}")
+        raise DesignError(
+            f"Sylvester matrix is {n_rows}x{n_cols}: degrees deg x={deg_x}, deg y={deg_y} do not "
+            f"fit deg c={len(c) - 1}"
+        )
     if len(c) > n_rows:
         raise DesignError(f"deg c = {len(c) - 1} exceeds deg(a x + b y) = {n_rows - 1}")
     rhs = np.zeros(n_rows)
-    rhs[n_rows - len(c):] = c
+    rhs[n_rows - len(c) :] = c
     # column scaling keeps the condition number meaningful across very different magnitudes
     scale = np.linalg.norm(syl, axis=0)
     if np.any(scale == 0.0):
@@ -60,15 +67,20 @@ def solve_diophantine(a, b, c, deg_x: int, deg_y: int, cond_limit: float = 1e13)
     scaled = syl / scale
     cond = np.linalg.cond(scaled)
     if not np.isfinite(cond) or cond > cond_limit:
-        raise DesignError(f"Sylvester matrix is singular (condition {cond:.3g}): a and b share a root, the poles cannot be placed")
+        raise DesignError(
+            f"Sylvester matrix is singular (condition {cond:.3g}): a and b share a root, the "
+            f"poles cannot be placed"
+        )
     sol = np.linalg.solve(scaled, rhs) / scale
-    return sol[: deg_x + 1], sol[deg_x + 1:]
+    return sol[: deg_x + 1], sol[deg_x + 1 :]
 
 
 def tustin_polynomials(num_s, den_s, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """Tustin substitution s = (2/h)(z - 1)/(z + 1) of num_s/den_s (Eq. 3.37), deg num_s <= deg den_s.
+    """Tustin substitution s = (2/h)(z - 1)/(z + 1) of num_s/den_s (Eq. 3.37), deg num_s <= deg
+    den_s.
 
-    Both results are multiplied by (z + 1)^deg(den_s); a relative degree r leaves r zeros at z = -1.
+    Both results are multiplied by (z + 1)^deg(den_s); a relative degree r leaves r zeros at z =
+    -1.
     """
     num_s, den_s = trim(num_s), trim(den_s)
     n = len(den_s) - 1

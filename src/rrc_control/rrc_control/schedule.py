@@ -12,6 +12,7 @@ Within tick k (time k tick_s):
      Ts into Tc;
   4. the plant advances one tick with that command held (DAC + zero-order hold).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -27,7 +28,10 @@ def whole_ticks(period_s: float, tick_s: float, name: str = "hc_s") -> int:
     """period_s as a whole number of ticks (>= 1); ValueError naming `name` otherwise."""
     ticks = period_s / tick_s
     if not (ticks >= 1 - 1e-9) or abs(ticks - round(ticks)) > 1e-9 * max(1.0, ticks):
-        raise ValueError(f"{name} = {period_s:g} s must be a whole number of plant ticks (tick_s = {tick_s:g} s)")
+        raise ValueError(
+            f"{name} = {period_s:g} s must be a whole number of plant ticks (tick_s = {tick_s:g} "
+            f"s)"
+        )
     return int(round(ticks))
 
 

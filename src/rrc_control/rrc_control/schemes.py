@@ -3,6 +3,7 @@ reads: the motion law at 1/hc, the plant's analog loop, the command the plant ta
 message field), the topic the law publishes on, the lifecycle nodes that run it, the period at
 which a command is due. Adding a scheme means adding one record here (CONVENTIONS.md,
 "Controllers and switching"; node names follow `rrcsim bringup --standby`)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -10,8 +11,21 @@ from dataclasses import dataclass
 from .gains import CT_BASELINE, LAW_OUTPUT, PD_BASELINE, ControllerGains
 from .model_following import CTCMF_BASELINE, CTDMF_BASELINE, ModelFollowingSpec
 
-__all__ = ["Command", "COMMANDS", "PLANT_LOOPS", "Scheme", "SCHEMES", "CONTROLLERS", "scheme", "plant_command", "swap_steps", "LIFECYCLE_NODES", "TORQUE_DEMAND_TOPIC",
-           "PLANT_COMMAND_TOPICS", "COMMAND_TOPICS"]
+__all__ = [
+    "Command",
+    "COMMANDS",
+    "PLANT_LOOPS",
+    "Scheme",
+    "SCHEMES",
+    "CONTROLLERS",
+    "scheme",
+    "plant_command",
+    "swap_steps",
+    "LIFECYCLE_NODES",
+    "TORQUE_DEMAND_TOPIC",
+    "PLANT_COMMAND_TOPICS",
+    "COMMAND_TOPICS",
+]
 
 
 @dataclass(frozen=True)
@@ -31,17 +45,27 @@ COMMANDS = {
 }
 # The 1 kHz loop takes Td on a topic of its own and hands Tc to the plant on /torque_command.
 TORQUE_DEMAND_TOPIC = "/torque_demand"
-PLANT_COMMAND_TOPICS = tuple(dict.fromkeys(c.topic for c in COMMANDS.values()))  # what the plant listens to
+PLANT_COMMAND_TOPICS = tuple(
+    dict.fromkeys(c.topic for c in COMMANDS.values())
+)  # what the plant listens to
 COMMAND_TOPICS = PLANT_COMMAND_TOPICS + (TORQUE_DEMAND_TOPIC,)  # every command on the wire
 
-# The plant's analog loops and the command kind each takes (rigid: no drives, Td straight to the links).
-PLANT_LOOPS = {"torque": "torque", "velocity": "velocity", "cmf": "torque_demand", "rigid": "torque_demand"}
+# The plant's analog loops and the command kind each takes (rigid: no drives, Td straight to the
+# links).
+PLANT_LOOPS = {
+    "torque": "torque",
+    "velocity": "velocity",
+    "cmf": "torque_demand",
+    "rigid": "torque_demand",
+}
 
 
 def plant_command(plant_loop: str) -> Command:
     """What the plant's `plant_loop` takes on the wire."""
     if plant_loop not in PLANT_LOOPS:
-        raise ValueError(f"unknown plant loop {plant_loop!r}; choose one of {', '.join(PLANT_LOOPS)}")
+        raise ValueError(
+            f"unknown plant loop {plant_loop!r}; choose one of {', '.join(PLANT_LOOPS)}"
+        )
     return COMMANDS[PLANT_LOOPS[plant_loop]]
 
 

@@ -8,6 +8,7 @@ torque constant lumped in); T1 > T2 lead time constants (s); Kv (N m s/rad) and 
 analog PI velocity loop of the PD stack; coulomb: Coulomb friction at the gear output (N m);
 q_min < 0 < q_max (rad), v_max (rad/s), tau_max (N m): safety limits.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
@@ -16,7 +17,14 @@ from pathlib import Path
 import numpy as np
 
 from .k1607_reference import JOINT_NAMES
-from .validation import ParameterError, read_yaml_mapping, require_keys, require_non_negative, require_number, require_positive
+from .validation import (
+    ParameterError,
+    read_yaml_mapping,
+    require_keys,
+    require_non_negative,
+    require_number,
+    require_positive,
+)
 
 DRIVES_PATH = Path(__file__).parent / "data" / "drives.yaml"
 
@@ -83,16 +91,26 @@ def parse_joint(name: str, raw) -> JointDrive:
         else:
             values[key] = require_number(raw[key], name, key)
     if values["T1"] <= values["T2"]:
-        raise ParameterError(f"{name}: T1 ({values['T1']:g} s) must exceed T2 ({values['T2']:g} s): the RRC compensator is a phase lead")
+        raise ParameterError(
+            f"{name}: T1 ({values['T1']:g} s) must exceed T2 ({values['T2']:g} s): the RRC "
+            f"compensator is a phase lead"
+        )
     if values["q_min"] >= 0.0:
-        raise ParameterError(f"{name}: q_min must be negative (limits straddle the zero pose), got {values['q_min']:g}")
+        raise ParameterError(
+            f"{name}: q_min must be negative (limits straddle the zero pose), got "
+            f"{values['q_min']:g}"
+        )
     if values["q_max"] <= 0.0:
-        raise ParameterError(f"{name}: q_max must be positive (limits straddle the zero pose), got {values['q_max']:g}")
+        raise ParameterError(
+            f"{name}: q_max must be positive (limits straddle the zero pose), got "
+            f"{values['q_max']:g}"
+        )
     return JointDrive(name=name, **values)
 
 
 def load_drives(path: Path | str = DRIVES_PATH) -> DriveSet:
-    """Load `path` (default: the packaged drives.yaml): a mapping joint_1..joint_7 -> parameters."""
+    """Load `path` (default: the packaged drives.yaml): a mapping joint_1..joint_7 ->
+    parameters."""
     raw = read_yaml_mapping(path, "drive parameter file", "a mapping of joint_1..joint_7")
     require_keys(raw, JOINT_NAMES, str(path))
     extra = sorted(set(raw) - set(JOINT_NAMES))

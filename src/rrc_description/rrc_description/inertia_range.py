@@ -6,6 +6,7 @@ which the inverse kinematics never enters. A seeded uniform sample of that set g
 statistics; the minimum and maximum are then polished by a bounded local search from the best
 samples. Units: kg m^2.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -56,7 +57,8 @@ def sample_configurations(drives: DriveSet, n: int, seed: int = 0) -> np.ndarray
 
 
 def _cell_bounds(q0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[tuple[float, float]]:
-    """The box around q0 inside the joint limits that no singular region cuts (a non-singular cell)."""
+    """The box around q0 inside the joint limits that no singular region cuts (a non-singular
+    cell)."""
     bounds = list(zip(lo, hi))
     half_pi, m3 = np.pi / 2, ref.SINGULAR_Q3_MARGIN_RAD
     edges3 = [lo[2], -half_pi - m3, -half_pi + m3, half_pi - m3, half_pi + m3, hi[2]]
@@ -67,8 +69,11 @@ def _cell_bounds(q0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[tuple[f
     return bounds
 
 
-def _polish(model: pin.Model, joint: int, starts: np.ndarray, lo: np.ndarray, hi: np.ndarray, sign: float) -> float:
-    """Best of sign * M_jj over bounded local searches from `starts`, each kept in its non-singular cell."""
+def _polish(
+    model: pin.Model, joint: int, starts: np.ndarray, lo: np.ndarray, hi: np.ndarray, sign: float
+) -> float:
+    """Best of sign * M_jj over bounded local searches from `starts`, each kept in its non-singular
+    cell."""
     data = model.createData()
 
     def f(q):
@@ -76,13 +81,20 @@ def _polish(model: pin.Model, joint: int, starts: np.ndarray, lo: np.ndarray, hi
 
     best = min(f(q) for q in starts)
     for q0 in starts:
-        res = minimize(f, q0, method="L-BFGS-B", bounds=_cell_bounds(q0, lo, hi), options={"maxiter": 80})
+        res = minimize(
+            f, q0, method="L-BFGS-B", bounds=_cell_bounds(q0, lo, hi), options={"maxiter": 80}
+        )
         best = min(best, float(res.fun))
     return sign * best
 
 
-def compute_inertia_range(payload: Payload | None = None, drives: DriveSet | None = None, n: int = 3000, seed: int = 0,
-                          polish: tuple[str, ...] = ("min", "max")) -> InertiaRange:
+def compute_inertia_range(
+    payload: Payload | None = None,
+    drives: DriveSet | None = None,
+    n: int = 3000,
+    seed: int = 0,
+    polish: tuple[str, ...] = ("min", "max"),
+) -> InertiaRange:
     """Statistics of M_ii(q) over `n` sampled non-singular configurations; the extremes named
     in `polish` are refined by local search (the others are the sample extremes)."""
     drives = drives or load_drives()
@@ -98,7 +110,13 @@ def compute_inertia_range(payload: Payload | None = None, drives: DriveSet | Non
             minimum[j] = _polish(model, j, qs[order[:4]], lo, hi, +1.0)
         if "max" in polish:
             maximum[j] = _polish(model, j, qs[order[-4:]], lo, hi, -1.0)
-    return InertiaRange(minimum, np.median(diag, axis=0), maximum, np.percentile(diag, 5, axis=0), np.percentile(diag, 95, axis=0))
+    return InertiaRange(
+        minimum,
+        np.median(diag, axis=0),
+        maximum,
+        np.percentile(diag, 5, axis=0),
+        np.percentile(diag, 95, axis=0),
+    )
 
 
 @dataclass(frozen=True)
@@ -119,7 +137,9 @@ def inertia_envelope(n: int = 3000, seed: int = 0) -> JointInertiaEnvelope:
     """Cached envelope for the packaged drive file and payload (about 1 s to compute)."""
     beam = load_payload()
     unloaded = compute_inertia_range(None, n=n, seed=seed, polish=("min",))
-    rated = compute_inertia_range(beam.scaled(RATED_PAYLOAD_FACTOR), n=n, seed=seed, polish=("max",))
+    rated = compute_inertia_range(
+        beam.scaled(RATED_PAYLOAD_FACTOR), n=n, seed=seed, polish=("max",)
+    )
     median = unloaded.median.copy()
     # joint 7's Jl does not vary with pose (its axis carries only the tool roll and the beam);
     # Fig. 3.11 varies the payload instead: its median case is the thesis beam.

@@ -7,6 +7,7 @@ built from them is the project's own (see ``urdf_builder``).
 
 RRC units are pounds, inches and lb in s^2; everything leaving this module is SI.
 """
+
 from __future__ import annotations
 
 import math
@@ -24,15 +25,32 @@ N_JOINTS = 7
 JOINT_NAMES = tuple(f"joint_{i}" for i in range(1, N_JOINTS + 1))
 LINK_NAMES = tuple(f"link_{i}" for i in range(1, N_JOINTS + 1))
 
-# Craig's modified DH, T(i-1, i) = Rx(alpha[i-1]) Tx(a[i-1]) Rz(theta[i]) Tz(d[i]); (a m, alpha rad, d m).
-DH_A_M = (0.0, 0.0, -5.625 * INCH_M, -4.250 * INCH_M, 4.250 * INCH_M, -3.125 * INCH_M, 3.125 * INCH_M)
-DH_ALPHA_RAD = (0.0, math.pi / 2, -math.pi / 2, math.pi / 2, -math.pi / 2, math.pi / 2, -math.pi / 2)
+# Craig's modified DH, T(i-1, i) = Rx(alpha[i-1]) Tx(a[i-1]) Rz(theta[i]) Tz(d[i]); (a m, alpha
+# rad, d m).
+DH_A_M = (
+    0.0,
+    0.0,
+    -5.625 * INCH_M,
+    -4.250 * INCH_M,
+    4.250 * INCH_M,
+    -3.125 * INCH_M,
+    3.125 * INCH_M,
+)
+DH_ALPHA_RAD = (
+    0.0,
+    math.pi / 2,
+    -math.pi / 2,
+    math.pi / 2,
+    -math.pi / 2,
+    math.pi / 2,
+    -math.pi / 2,
+)
 DH_D_M = (0.0, 0.0, 27.0 * INCH_M, 0.0, 27.0 * INCH_M, 0.0, 0.0)
 
 # Tool plate along z7: the check values use the original aluminium plate (6.6 in); the arm as
 # delivered adds 5 mm (reference: "6.6 in + 0.005 m").
-FLANGE_Z_M = 6.6 * INCH_M            # 0.16764 m, frame `flange`
-TOOL0_Z_M = 6.6 * INCH_M + 0.005     # 0.17264 m, frame `tool0`
+FLANGE_Z_M = 6.6 * INCH_M  # 0.16764 m, frame `flange`
+TOOL0_Z_M = 6.6 * INCH_M + 0.005  # 0.17264 m, frame `tool0`
 
 GRAVITY_M_S2 = 9.80665
 
@@ -62,11 +80,23 @@ _ROT = -math.pi / 2
 # Bodies 1..7 (moving with joint i), assembled as SAL does (reference table "Mass properties").
 BODIES: tuple[tuple[MassPart, ...], ...] = (
     (MassPart(53.0, (0.0, -1.90, -1.0), (5.7, 5.5 + 4.1, 3.6), rot_x_rad=_ROT),),
-    (MassPart(67.5, (-0.70, 0.40, 1.20), (3.6, 2.1, 3.0)),
-     MassPart(64.0, (0.0, 0.0, 13.25), (5.0, 5.0, 1.4), origin_in=(-5.625, 0.0, 0.0), rot_x_rad=_ROT)),
+    (
+        MassPart(67.5, (-0.70, 0.40, 1.20), (3.6, 2.1, 3.0)),
+        MassPart(
+            64.0, (0.0, 0.0, 13.25), (5.0, 5.0, 1.4), origin_in=(-5.625, 0.0, 0.0), rot_x_rad=_ROT
+        ),
+    ),
     (MassPart(19.0, (1.50, -0.90, -0.50), (1.1, 1.3 + 0.8, 0.94), rot_x_rad=_ROT),),
-    (MassPart(25.0, (1.25, 0.50, 0.75), (1.0, 1.2, 0.92)),
-     MassPart(25.5, (0.0, 0.0, 11.25), (2.07, 2.07, 0.15), origin_in=(4.250, 0.0, 0.0), rot_x_rad=_ROT)),
+    (
+        MassPart(25.0, (1.25, 0.50, 0.75), (1.0, 1.2, 0.92)),
+        MassPart(
+            25.5,
+            (0.0, 0.0, 11.25),
+            (2.07, 2.07, 0.15),
+            origin_in=(4.250, 0.0, 0.0),
+            rot_x_rad=_ROT,
+        ),
+    ),
     (MassPart(7.5, (1.10, -0.70, -0.40), (0.33, 0.39 + 0.8, 0.28), rot_x_rad=_ROT),),
     (MassPart(15.5, (1.50, 0.35, 0.20), (0.58, 0.44, 0.62), extra_mass_kg=-0.5),),
     (MassPart(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.014), extra_mass_kg=0.5),),
@@ -80,8 +110,14 @@ CHECK_INERTIA_DIAG_ZERO = (3.76650, 47.25070, 0.64986, 6.71104, 0.18957, 0.08320
 # Torque gravity exerts on each joint (= minus Pinocchio's holding torque g(q)), N m.
 CHECK_GRAVITY = {
     "zero": ((0.0,) * 7, (0, 111.76547, 0, -25.10846, 0, -2.82928, 0)),
-    "shoulder": ((0, 1.5708, 0, 0, 0, 0, 0), (0, 488.12375, -3.85611, 105.15102, -0.66430, 0.56936, 0)),
-    "shoulder_elbow": ((0, 1.5708, 0, -1.5708, 0, 0, 0), (0, 357.86423, -3.85612, -25.1085, 0, -2.82928, 0)),
+    "shoulder": (
+        (0, 1.5708, 0, 0, 0, 0, 0),
+        (0, 488.12375, -3.85611, 105.15102, -0.66430, 0.56936, 0),
+    ),
+    "shoulder_elbow": (
+        (0, 1.5708, 0, -1.5708, 0, 0, 0),
+        (0, 357.86423, -3.85612, -25.1085, 0, -2.82928, 0),
+    ),
 }
 CHECK_GRAVITY_TOL_NM = 5e-3
 CHECK_INERTIA_TOL_KG_M2 = 0.15

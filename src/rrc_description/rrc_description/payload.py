@@ -3,6 +3,7 @@
 A hollow steel beam, 1.2 m long, 51 x 76 mm section, 6.5 mm wall, 12.2 kg, with inertia
 diag(1.5, 0.12, 1.5) kg m^2 about its CM in the end-effector frame (long axis along y).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
@@ -33,7 +34,12 @@ class Payload:
         under- and over-estimated controller models); the CM stays where it is."""
         require_positive(factor, "payload", "scale factor")
         inertia = tuple(tuple(factor * v for v in row) for row in self.inertia_kg_m2)
-        return replace(self, name=f"{self.name} x{factor:g}", mass_kg=factor * self.mass_kg, inertia_kg_m2=inertia)
+        return replace(
+            self,
+            name=f"{self.name} x{factor:g}",
+            mass_kg=factor * self.mass_kg,
+            inertia_kg_m2=inertia,
+        )
 
 
 def load_payload(path: Path | str = PAYLOAD_PATH) -> Payload:

@@ -2,6 +2,7 @@
 joint housing along its axis and one per link segment from its joint to the next. Sizes are
 rough (the reference publishes kinematics and masses, no geometry): they make the arm visible,
 they are not its CAD and nothing computes with them (Pinocchio's model ignores visuals)."""
+
 from __future__ import annotations
 
 import math
@@ -9,9 +10,21 @@ import math
 __all__ = ["MATERIALS", "link_visuals", "base_visuals"]
 
 # name -> rgba: the arm's housings grey, its links orange, the tool plate dark
-MATERIALS = {"rrc_grey": (0.62, 0.64, 0.68, 1.0), "rrc_orange": (0.93, 0.47, 0.13, 1.0), "rrc_dark": (0.2, 0.2, 0.22, 1.0)}
+MATERIALS = {
+    "rrc_grey": (0.62, 0.64, 0.68, 1.0),
+    "rrc_orange": (0.93, 0.47, 0.13, 1.0),
+    "rrc_dark": (0.2, 0.2, 0.22, 1.0),
+}
 # per joint 1..7: housing radius and length (m), link segment radius (m); wrist joints smaller
-HOUSING_M = ((0.095, 0.20), (0.095, 0.20), (0.075, 0.16), (0.075, 0.16), (0.06, 0.13), (0.06, 0.13), (0.045, 0.10))
+HOUSING_M = (
+    (0.095, 0.20),
+    (0.095, 0.20),
+    (0.075, 0.16),
+    (0.075, 0.16),
+    (0.06, 0.13),
+    (0.06, 0.13),
+    (0.045, 0.10),
+)
 SEGMENT_RADIUS_M = (0.07, 0.07, 0.055, 0.055, 0.045, 0.045, 0.035)
 PEDESTAL_M = (0.12, 0.40)  # radius, height of the stand under base_link (the shoulder)
 FLANGE_DISK_M = (0.05, 0.012)
@@ -43,12 +56,17 @@ def _segment(end_m, radius_m: float, material: str) -> list[str]:
 
 
 def material_lines() -> list[str]:
-    return [f'  <material name="{n}"><color rgba="{_fmt(c)}"/></material>' for n, c in MATERIALS.items()]
+    return [
+        f'  <material name="{n}"><color rgba="{_fmt(c)}"/></material>'
+        for n, c in MATERIALS.items()
+    ]
 
 
 def base_visuals() -> list[str]:
     radius, height = PEDESTAL_M
-    return _cylinder((0.0, 0.0, -height / 2 - HOUSING_M[0][1] / 2), (0.0, 0.0, 0.0), radius, height, "rrc_grey")
+    return _cylinder(
+        (0.0, 0.0, -height / 2 - HOUSING_M[0][1] / 2), (0.0, 0.0, 0.0), radius, height, "rrc_grey"
+    )
 
 
 def link_visuals(joint_index: int, end_m) -> list[str]:

@@ -1,4 +1,5 @@
 """Shared checks for parameter files: every refusal names the joint (or block) and the key."""
+
 from __future__ import annotations
 
 import math
@@ -16,7 +17,11 @@ def read_yaml_mapping(path: Path | str, what: str, shape: str = "a mapping") -> 
     """Parse a YAML file that must hold a mapping; `what` names the file kind in errors."""
     try:
         raw = yaml.safe_load(Path(path).read_text())
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:  # not UTF-8 text (found by a property test)
+    except (
+        OSError,
+        UnicodeDecodeError,
+        yaml.YAMLError,
+    ) as exc:  # not UTF-8 text (found by a property test)
         raise ParameterError(f"{path}: cannot read {what}: {exc}") from exc
     if not isinstance(raw, dict):
         raise ParameterError(f"{path}: {what} must be {shape}")

@@ -3,6 +3,7 @@ measurement a command answers. Conversion and validation, shared by every node.
 
 Imports ROS message types only (no rclpy): plain data in, plain data out.
 """
+
 from __future__ import annotations
 
 import math
@@ -17,7 +18,8 @@ NS = 1_000_000_000
 
 
 def to_time(t_s: float) -> Time:
-    """Sim time in s -> builtin_interfaces/Time, rounded to the nanosecond (stamps must match exactly)."""
+    """Sim time in s -> builtin_interfaces/Time, rounded to the nanosecond (stamps must match
+    exactly)."""
     ns = int(round(t_s * NS))
     return Time(sec=ns // NS, nanosec=ns % NS)
 

@@ -7,6 +7,7 @@ RLIMIT_RTPRIO, RLIMIT_MEMLOCK) is reported, never fatal: `status()` says what wa
 Off by default: on a shared host a SCHED_FIFO process preempts everyone else's work (the kernel's
 RT throttling, sched_rt_runtime_us, still leaves others 5% of each core).
 """
+
 from __future__ import annotations
 
 import ctypes

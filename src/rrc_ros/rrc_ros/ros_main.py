@@ -2,6 +2,7 @@
 try/finally try_shutdown, Ctrl-C and external shutdown taken quietly, bad parameters (a value
 refused by the node's table, a name it does not take, a parameter file rcl cannot parse)
 reported in one line on stderr (exit 2) instead of a traceback."""
+
 from __future__ import annotations
 
 import gc
@@ -17,9 +18,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from . import realtime
-
 from .ros_parameters import refuse_unknown
-
 
 SHUTDOWN_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 SIGNALLED = threading.Event()  # set once a shutdown signal has arrived
@@ -44,7 +43,9 @@ def shutdown_on_signals() -> None:
     threading.Thread(target=wait, name="shutdown-on-signal", daemon=True).start()
 
 
-def run_node(make_node: Callable, body: Callable | None = None, argv=None, own_signals: bool = False) -> int:
+def run_node(
+    make_node: Callable, body: Callable | None = None, argv=None, own_signals: bool = False
+) -> int:
     """Build the node with make_node(); run body(node) -> exit code, or spin until shut down.
     SIGINT/SIGTERM at any moment end it with exit code 130 (`shutdown_on_signals`), unless the
     body handles them itself (`own_signals`: the recorder drains and closes its bag first)."""
@@ -54,8 +55,12 @@ def run_node(make_node: Callable, body: Callable | None = None, argv=None, own_s
     if not own_signals:
         shutdown_on_signals()
     try:
-        rclpy.init(args=argv if argv is not None else sys.argv,
-                   signal_handler_options=SignalHandlerOptions.ALL if own_signals else SignalHandlerOptions.NO)
+        rclpy.init(
+            args=argv if argv is not None else sys.argv,
+            signal_handler_options=SignalHandlerOptions.ALL
+            if own_signals
+            else SignalHandlerOptions.NO,
+        )
     except RuntimeError as exc:  # rclpy's RCLError: e.g. a --params-file rcl cannot parse
         print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2
@@ -82,7 +87,9 @@ def run_node(make_node: Callable, body: Callable | None = None, argv=None, own_s
 def graph_subscribers(node, topic: str, ignore: tuple[str, ...] = ("recorder",)) -> int:
     """Subscriptions to `topic` from nodes of the graph, not counting a recorder: a node that
     waits for its consumers must not take the recorder for one."""
-    return sum(1 for info in node.get_subscriptions_info_by_topic(topic) if info.node_name not in ignore)
+    return sum(
+        1 for info in node.get_subscriptions_info_by_topic(topic) if info.node_name not in ignore
+    )
 
 
 # The executor every node spins (a process-wide choice, like a component container's): rclpy's

@@ -9,6 +9,7 @@ A refusal names the node, the parameter, the value and what is allowed, e.g.
 The checks beyond type, finiteness, range and choices are the numerics' own validation (a
 `check(value, values)` that raises ValueError), never a copy of it.
 """
+
 from __future__ import annotations
 
 import array
@@ -17,7 +18,12 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 
 from rrc_description.validation import ParameterError
 
@@ -44,7 +50,9 @@ class Param:
     check: Callable[[object, dict], None] | None = None
     constraint: str = ""  # what `check` demands, in words
     dynamic_typing: bool = False  # e.g. autostart: true/false/configure
-    deferrable: bool = True  # with NodeParameters(defer_values=True): False refuses it at start all the same
+    deferrable: bool = (
+        True  # with NodeParameters(defer_values=True): False refuses it at start all the same
+    )
 
     @property
     def kind(self) -> type:
@@ -55,14 +63,20 @@ class Param:
 
     @property
     def element(self) -> type | None:
-        return type(self.default[0]) if isinstance(self.default, (list, tuple)) and self.default else None
+        return (
+            type(self.default[0])
+            if isinstance(self.default, (list, tuple)) and self.default
+            else None
+        )
 
     def allowed(self) -> str:
         """What the parameter takes, in words (also the descriptor's additional_constraints)."""
         unit = f" {self.unit}" if self.unit else ""
         parts = []
         if self.choices is not None:
-            parts.append("one of " + ", ".join(repr(c) if c == "" else str(c) for c in self.choices))
+            parts.append(
+                "one of " + ", ".join(repr(c) if c == "" else str(c) for c in self.choices)
+            )
         if self.low is not None or self.high is not None:
             lo = "-inf" if self.low is None else f"{self.low:g}"
             hi = "inf" if self.high is None else f"{self.high:g}"
@@ -74,20 +88,38 @@ class Param:
         if self.constraint:
             parts.append(self.constraint)
         if not parts:
-            parts.append({bool: "true or false", str: "a string", list: "a list", int: "an integer",
-                          float: "a number"}.get(self.kind, str(self.kind)) + unit)
+            parts.append(
+                {
+                    bool: "true or false",
+                    str: "a string",
+                    list: "a list",
+                    int: "an integer",
+                    float: "a number",
+                }.get(self.kind, str(self.kind))
+                + unit
+            )
         return "; ".join(parts)
 
     def descriptor(self) -> ParameterDescriptor:
         unit = f" ({self.unit})" if self.unit else ""
-        d = ParameterDescriptor(description=self.description + unit, read_only=self.read_only,
-                                additional_constraints=self.allowed(), dynamic_typing=self.dynamic_typing)
+        d = ParameterDescriptor(
+            description=self.description + unit,
+            read_only=self.read_only,
+            additional_constraints=self.allowed(),
+            dynamic_typing=self.dynamic_typing,
+        )
         lo = -math.inf if self.low is None else self.low
         hi = math.inf if self.high is None else self.high
         if self.kind is float and (self.low is not None or self.high is not None):
-            d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+            d.floating_point_range = [
+                FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)
+            ]
         elif self.kind is int and (self.low is not None or self.high is not None):
-            d.integer_range = [IntegerRange(from_value=int(max(lo, -INT64_MAX)), to_value=int(min(hi, INT64_MAX)), step=1)]
+            d.integer_range = [
+                IntegerRange(
+                    from_value=int(max(lo, -INT64_MAX)), to_value=int(min(hi, INT64_MAX)), step=1
+                )
+            ]
         return d
 
     @staticmethod
@@ -97,8 +129,11 @@ class Param:
         if kind is int and (isinstance(v, bool) or not isinstance(v, int)):
             return "must be an integer"
         if kind is float and (isinstance(v, bool) or not isinstance(v, float)):
-            return f"must be a floating-point number (write {v}.0)" if isinstance(v, int) and not isinstance(v, bool) \
+            return (
+                f"must be a floating-point number (write {v}.0)"
+                if isinstance(v, int) and not isinstance(v, bool)
                 else "must be a floating-point number"
+            )
         if kind is str and not isinstance(v, str):
             return "must be a string"
         return None
@@ -178,15 +213,22 @@ class NodeParameters:
     def __init__(self, node, table: tuple[Param, ...] | list[Param], defer_values: bool = False):
         self.node_name = node.get_name()
         self.table = {p.name: p for p in table}
-        overrides = getattr(node, "_parameter_overrides", {})  # rclpy: -p and --params-file values for this node
-        values = {p.name: (overrides[p.name].value if p.name in overrides else p.default) for p in table}
+        overrides = getattr(
+            node, "_parameter_overrides", {}
+        )  # rclpy: -p and --params-file values for this node
+        values = {
+            p.name: (overrides[p.name].value if p.name in overrides else p.default) for p in table
+        }
         # checked before anything is declared, the given ones first: one line naming the first bad
         # parameter, the one the user set when a value is wrong only together with another
         deferred = set()
         for p in sorted(table, key=lambda p: p.name not in overrides):
             message = self._message(p, values[p.name], values)
             if message is not None:
-                if not (defer_values and p.deferrable) or p.type_refusal(values[p.name]) is not None:
+                if (
+                    not (defer_values and p.deferrable)
+                    or p.type_refusal(values[p.name]) is not None
+                ):
                     raise ParameterError(message)
                 deferred.add(p.name)
         for p in table:
@@ -200,7 +242,11 @@ class NodeParameters:
 
     def refusals(self) -> list[str]:
         """The refusal of every present value that is refused (only with defer_values)."""
-        return [m for p in self.table.values() if (m := self._message(p, self.values[p.name], self.values)) is not None]
+        return [
+            m
+            for p in self.table.values()
+            if (m := self._message(p, self.values[p.name], self.values)) is not None
+        ]
 
     def __getitem__(self, name: str):
         return self.values[name]
@@ -209,7 +255,10 @@ class NodeParameters:
         why = p.refusal(value, values)
         if why is None:
             return None
-        return f"{self.node_name}: parameter {p.name} = {_show(value)} refused: {why}; allowed {p.allowed()}"
+        return (
+            f"{self.node_name}: parameter {p.name} = {_show(value)} refused: {why}; allowed "
+            f"{p.allowed()}"
+        )
 
     def _on_set(self, parameters) -> SetParametersResult:
         mine = [x for x in parameters if x.name in self.table]
@@ -219,13 +268,18 @@ class NodeParameters:
             if message is not None:
                 return SetParametersResult(successful=False, reason=message)
         changed = {x.name for x in mine}
-        for p in self.table.values():  # a change may make another value wrong (kd = 0 once law is ct)
+        for (
+            p
+        ) in self.table.values():  # a change may make another value wrong (kd = 0 once law is ct)
             if p.name in changed or p.refusal(self.values[p.name], self.values) is not None:
                 continue  # (one already refused, deferred to configure, does not block other sets)
             if (why := p.refusal(candidate[p.name], candidate)) is not None:
                 names = ", ".join(f"{x.name} = {_show(x.value)}" for x in mine)
-                return SetParametersResult(successful=False, reason=f"{self.node_name}: parameter {names} refused: with it, "
-                                           f"{p.name} = {_show(candidate[p.name])} is refused: {why}")
+                return SetParametersResult(
+                    successful=False,
+                    reason=f"{self.node_name}: parameter {names} refused: with it, "
+                    f"{p.name} = {_show(candidate[p.name])} is refused: {why}",
+                )
         self.values = candidate
         return SetParametersResult(successful=True)
 
@@ -238,10 +292,18 @@ def refuse_unknown(node) -> None:
     unknown = sorted(name for name in overrides if name not in declared)
     if not unknown:
         return
-    takes = sorted(n for n in declared if not n.startswith("qos_overrides.") and n not in ("use_sim_time", "start_type_description_service"))
+    takes = sorted(
+        n
+        for n in declared
+        if not n.startswith("qos_overrides.")
+        and n not in ("use_sim_time", "start_type_description_service")
+    )
     hints = []
     for name in unknown:
         close = difflib.get_close_matches(name, takes, n=1)
         hints.append(f"{name} (did you mean {close[0]}?)" if close else name)
-    raise ParameterError(f"{node.get_name()}: unknown parameter{'s' if len(unknown) > 1 else ''} {', '.join(hints)}; "
-                         f"it takes {', '.join(takes)}")
+    raise ParameterError(
+        f"{node.get_name()}: unknown parameter{'s' if len(unknown) > 1 else ''} "
+        f"{', '.join(hints)}; "
+        f"it takes {', '.join(takes)}"
+    )

@@ -5,14 +5,27 @@ the file its `summary_path` (`json_path` for metrics_node) names; bring-up and t
 those files, never grepped log lines. /diagnostics carries the same words: a plant's last status
 is DONE or DISABLED; a swap's is SWAP_DONE or SWAP_REFUSED.
 """
+
 from __future__ import annotations
 
 import json
 import os
 from pathlib import Path
 
-__all__ = ["DONE", "DISABLED", "RUNNING", "SWAP_DONE", "SWAP_REFUSED", "LEVEL_NAMES", "ERROR_LEVEL", "level_int", "level_of", "finished",
-           "write_summary", "read_summary"]
+__all__ = [
+    "DONE",
+    "DISABLED",
+    "RUNNING",
+    "SWAP_DONE",
+    "SWAP_REFUSED",
+    "LEVEL_NAMES",
+    "ERROR_LEVEL",
+    "level_int",
+    "level_of",
+    "finished",
+    "write_summary",
+    "read_summary",
+]
 
 DONE, DISABLED, RUNNING = "done", "disabled", "running"
 SWAP_DONE, SWAP_REFUSED = "controller swap", "controller swap refused"
@@ -22,7 +35,8 @@ ERROR_LEVEL = 2
 
 
 def level_int(level) -> int:
-    """A diagnostic level as an int (rclpy gives the byte field, and DiagnosticStatus.OK..., as bytes)."""
+    """A diagnostic level as an int (rclpy gives the byte field, and DiagnosticStatus.OK..., as
+    bytes)."""
     return level[0] if isinstance(level, (bytes, bytearray)) else int(level)
 
 

@@ -7,9 +7,11 @@ polynomials are recomputed from Jl = M_ii(q) by `schedule` at the computed-torqu
 
 Scheduling is vectorised over the seven joints: A(s) and B(s) of the RRC loop are affine in Jl,
 so their Tustin images are too, and the Diophantine equation (Eq. 3.23) is solved as a batch of
-5x5 Sylvester systems (the batched form of ``pole_placement.sylvester_matrix``). `tests/` checks it against
+5x5 Sylvester systems (the batched form of ``pole_placement.sylvester_matrix``). `tests/` checks it
+against
 ``model_following.discrete_design`` joint by joint.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -22,7 +24,8 @@ NJ = 7
 
 
 class DiscreteModelFollowingLoop:
-    """R(q^-1) Tc[k] = T(q^-1) Td[k] - S(q^-1) Ts[k] per joint, with coefficients scheduled on Jl."""
+    """R(q^-1) Tc[k] = T(q^-1) Td[k] - S(q^-1) Ts[k] per joint, with coefficients scheduled on
+    Jl."""
 
     def __init__(self, drives, spec: ModelFollowingSpec = CTDMF_BASELINE):
         spec.validate()
@@ -41,7 +44,7 @@ class DiscreteModelFollowingLoop:
         self._a1, self._b1 = a_at2 - a_at1, b_at2 - b_at1
         self._a0, self._b0 = a_at1 - self._a1, b_at1 - self._b1
         bm_prime, am, a0 = zoh_model(spec)
-        self._target = np.polymul(a0, am)      # A0 Am, degree 4
+        self._target = np.polymul(a0, am)  # A0 Am, degree 4
         self._t_unit = np.polymul(a0, bm_prime)  # A0 Bm' before division by b_lead, degree 3
         self.R = np.zeros((NJ, 4))
         self.S = np.zeros((NJ, 4))
@@ -49,7 +52,9 @@ class DiscreteModelFollowingLoop:
         self.jl = np.full(NJ, np.nan)
         self._hist = np.zeros((NJ, 12))
         self._coef = np.zeros((NJ, 12))
-        self._hold_scale = np.array([drive_tf.disturbance_scale(d) for d in drives.joints])  # S of Eq. 3.55
+        self._hold_scale = np.array(
+            [drive_tf.disturbance_scale(d) for d in drives.joints]
+        )  # S of Eq. 3.55
 
     def schedule(self, jl: np.ndarray) -> None:
         """Recompute R, S, T for link inertias jl (kg m^2, one per joint). Raises DesignError if
@@ -57,10 +62,15 @@ class DiscreteModelFollowingLoop:
         jl = np.asarray(jl, dtype=float)
         if jl.shape != (NJ,) or not np.all(np.isfinite(jl)) or np.any(jl <= 0.0):
             raise DesignError(f"link inertias must be 7 positive finite values, got {jl!r}")
-        r, s, t, coef, cond = schedule_design(self._a0, self._a1, self._b0, self._b1, self._target, self._t_unit, jl)
+        r, s, t, coef, cond = schedule_design(
+            self._a0, self._a1, self._b0, self._b1, self._target, self._t_unit, jl
+        )
         if not np.all(np.isfinite(cond) & (cond < 1e13)):
             j = int(np.argmax(np.where(np.isfinite(cond), cond, np.inf)))
-            raise DesignError(f"{self.drives[j].name}: Sylvester matrix singular at Jl={jl[j]:g} kg m^2 (condition {cond[j]:.3g})")
+            raise DesignError(
+                f"{self.drives[j].name}: Sylvester matrix singular at Jl={jl[j]:g} kg m^2 "
+                f"(condition {cond[j]:.3g})"
+            )
         self.R, self.S, self.T, self._coef = r, s, t, coef
         self.jl = jl
 
@@ -122,7 +132,10 @@ def schedule_design(a0, a1, b0, b1, target, t_unit, jl):
     scale = np.linalg.norm(syl, axis=-2, keepdims=True)
     scaled = syl / scale
     cond = np.linalg.cond(scaled)
-    sol = np.linalg.solve(scaled, np.broadcast_to(target, az.shape[:-1] + (5,))[..., None])[..., 0] / scale[..., 0, :]
+    sol = (
+        np.linalg.solve(scaled, np.broadcast_to(target, az.shape[:-1] + (5,))[..., None])[..., 0]
+        / scale[..., 0, :]
+    )
     r_prime, s = sol[..., 0], sol[..., 1:]
     r = r_prime[..., None] * b_plus
     t = t_unit / b_lead[..., None]

@@ -5,49 +5,79 @@ from M_ii(q) of the controllers' model whenever a new Td arrives (the computed-t
 Lockstep: at a control instant it waits for the Td of that instant before answering.
 A lifecycle node like the motion controllers (CTDMF is the pair): inactive it answers nothing;
 on activation it hands over at its first control instant from the measured Ts (Tc = S Ts, the
-command that holds the link, with the filter histories at rest). autostart: true, configure or false.
+command that holds the link, with the filter histories at rest). autostart: true, configure or
+false.
 """
+
 from __future__ import annotations
 
 import sys
 
 import numpy as np
-from sensor_msgs.msg import JointState
-
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 from rclpy.qos_overriding_options import QoSOverridingOptions
+from sensor_msgs.msg import JointState
 
-from rrc_description.drive_params import load_drives
-from rrc_ros.ros_qos import COMMAND_QOS, STATE_QOS
-from rrc_ros.ros_main import run_node, spin
-from rrc_ros.messages import MessageError, joint_state, joint_vector, to_ns
 from rrc_control.case import model_drives, payload_of
 from rrc_control.schemes import SCHEMES, TORQUE_DEMAND_TOPIC
-from rrc_ros.ros_parameters import NodeParameters, Param
+from rrc_description.drive_params import load_drives
 from rrc_description.robot_model import build_model, inertia_matrix
+from rrc_ros.messages import MessageError, joint_state, joint_vector, to_ns
+from rrc_ros.ros_main import run_node, spin
+from rrc_ros.ros_parameters import NodeParameters, Param
+from rrc_ros.ros_qos import COMMAND_QOS, STATE_QOS
 
 from .discrete_loop import DiscreteModelFollowingLoop
 
 NS = 1_000_000_000
 
 PARAMETERS = (  # read once at start
-    Param("autostart", "true", "true (configure + activate), configure (standby) or false", dynamic_typing=True,
-          choices=("true", "false", "configure")),
-    Param("hc_s", 0.025, "the motion controller's period: Td arrives at its multiples", "s", low=0.0, low_open=True),
+    Param(
+        "autostart",
+        "true",
+        "true (configure + activate), configure (standby) or false",
+        dynamic_typing=True,
+        choices=("true", "false", "configure"),
+    ),
+    Param(
+        "hc_s",
+        0.025,
+        "the motion controller's period: Td arrives at its multiples",
+        "s",
+        low=0.0,
+        low_open=True,
+    ),
     # rclpy declares a publisher's QoS override parameters only when the publisher is made (at
     # configure here); declared at start instead, so bring-up's keep_all (a recorded run) is a
     # known parameter when the node starts, and the publisher made at configure takes it
-    Param("qos_overrides./torque_command.publisher.history", "keep_last", "the 1 kHz command publisher's history (keep_all "
-          "when recorded: no sample dropped)", choices=("keep_last", "keep_all")),
-    Param("payload_estimate_scale", 0.0, "the controllers' model of the payload (M_ii(q) for R, S, T): the 12.2 kg beam's "
-          "mass and inertia x this (0: none)", low=0.0),
-    Param("model_kc_scale", [1.0] * 7, "the controllers' model of each torque loop's Kc, x the drive file's", low=0.0,
-          low_open=True, length=7),
+    Param(
+        "qos_overrides./torque_command.publisher.history",
+        "keep_last",
+        "the 1 kHz command publisher's history (keep_all when recorded: no sample dropped)",
+        choices=("keep_last", "keep_all"),
+    ),
+    Param(
+        "payload_estimate_scale",
+        0.0,
+        "the controllers' model of the payload (M_ii(q) for R, S, T): the 12.2 kg beam's "
+        "mass and inertia x this (0: none)",
+        low=0.0,
+    ),
+    Param(
+        "model_kc_scale",
+        [1.0] * 7,
+        "the controllers' model of each torque loop's Kc, x the drive file's",
+        low=0.0,
+        low_open=True,
+        length=7,
+    ),
 )
 
 
 class TorqueLoopNode(LifecycleNode):
-    def __init__(self, **node_kwargs):  # node_kwargs: e.g. cli_args of a composed process (rrc_bringup.ros_compose)
+    def __init__(
+        self, **node_kwargs
+    ):  # node_kwargs: e.g. cli_args of a composed process (rrc_bringup.ros_compose)
         super().__init__("torque_loop_node", **node_kwargs)
         self.params = NodeParameters(self, PARAMETERS)
         self.active = False
@@ -68,9 +98,15 @@ class TorqueLoopNode(LifecycleNode):
         self.data = self.model.createData()
         self.loop = DiscreteModelFollowingLoop(drives)
         # 1 kHz: a KEEP_ALL history when recorded (qos_overrides./torque_command.publisher.history)
-        self.pub = self.create_publisher(JointState, SCHEMES["ctdmf"].command.topic, COMMAND_QOS,
-                                         qos_overriding_options=QoSOverridingOptions.with_default_policies())
-        self.demand_sub = self.create_subscription(JointState, TORQUE_DEMAND_TOPIC, self._on_demand, STATE_QOS)
+        self.pub = self.create_publisher(
+            JointState,
+            SCHEMES["ctdmf"].command.topic,
+            COMMAND_QOS,
+            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
+        )
+        self.demand_sub = self.create_subscription(
+            JointState, TORQUE_DEMAND_TOPIC, self._on_demand, STATE_QOS
+        )
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: State) -> TransitionCallbackReturn:
@@ -78,7 +114,9 @@ class TorqueLoopNode(LifecycleNode):
         self.states.clear()
         self.demands.clear()
         # the 1 kHz state only while active: a standby loop costs the host nothing
-        self.state_sub = self.create_subscription(JointState, "/joint_states", self._on_state, STATE_QOS)
+        self.state_sub = self.create_subscription(
+            JointState, "/joint_states", self._on_state, STATE_QOS
+        )
         self.get_logger().info("active: hands over at its next control instant")
         return super().on_activate(state)
 
@@ -89,7 +127,8 @@ class TorqueLoopNode(LifecycleNode):
         return super().on_deactivate(state)
 
     def on_cleanup(self, state: State) -> TransitionCallbackReturn:
-        """Back to unconfigured: the loop, its publisher and subscription go (a new configure makes them again)."""
+        """Back to unconfigured: the loop, its publisher and subscription go (a new configure makes
+        them again)."""
         self._release()
         return TransitionCallbackReturn.SUCCESS
 
@@ -110,8 +149,10 @@ class TorqueLoopNode(LifecycleNode):
         if not self.active:
             return
         if not self.started and not self.demands:
-            self.get_logger().info(f"first Td after activation: t={to_ns(msg.header.stamp) / NS:.3f} s, "
-                                   f"states waiting: {sorted(self.states)[:3]}")
+            self.get_logger().info(
+                f"first Td after activation: t={to_ns(msg.header.stamp) / NS:.3f} s, "
+                f"states waiting: {sorted(self.states)[:3]}"
+            )
         try:
             self.demands[to_ns(msg.header.stamp)] = joint_vector(msg, "effort")
         except MessageError as exc:
@@ -134,7 +175,8 @@ class TorqueLoopNode(LifecycleNode):
         if not self.started:
             # Activated by a swap, the node may still be handed states that were queued before
             # (seen: 1.775-2.0 s for a swap at 2.0 s); its first instant is its first Td's, and
-            # every state before that is dropped, so none can block it waiting for a Td that never comes.
+            # every state before that is dropped, so none can block it waiting for a Td that never
+            # comes.
             if not self.demands:
                 return
             first = min(self.demands)
@@ -142,7 +184,11 @@ class TorqueLoopNode(LifecycleNode):
                 self.states.pop(stale)
         for stamp in sorted(self.states):
             is_control = stamp % self.hc_ns == 0
-            if is_control and stamp not in self.demands and not (self.started and max(self.states) > stamp):
+            if (
+                is_control
+                and stamp not in self.demands
+                and not (self.started and max(self.states) > stamp)
+            ):
                 # wait for this instant's Td. Lockstep always waits here (the plant sends no later
                 # state before this one is answered); in real time, once a later state is in, the
                 # Td is late: the loop keeps the last one and takes the late Td when it comes
@@ -158,7 +204,9 @@ class TorqueLoopNode(LifecycleNode):
                 if not self.started:
                     self.loop.hand_over(ts)
                     self.started = True
-                    self.get_logger().info(f"handed over at t={stamp / NS:.3f} s (Tc = S Ts, histories at rest)")
+                    self.get_logger().info(
+                        f"handed over at t={stamp / NS:.3f} s (Tc = S Ts, histories at rest)"
+                    )
             tc = self.loop.update(self.td, ts)
             out = joint_state(stamp / NS, effort=tc)
             self.pub.publish(out)
@@ -188,6 +236,7 @@ def _serve(node: TorqueLoopNode) -> int:
 
 def main(argv=None) -> int:
     return run_node(TorqueLoopNode, _serve, argv)
+
 
 if __name__ == "__main__":
     sys.exit(main())

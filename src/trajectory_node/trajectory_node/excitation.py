@@ -17,6 +17,7 @@ command period hc, like the ISO path; q_d is held at q_start after the end.
 Refuses (ExcitationError) a spec whose path would leave the joint limits or come near the
 reference's singular regions (the same margins as the ISO path), naming the joint and time.
 """
+
 from __future__ import annotations
 
 import math
@@ -30,7 +31,13 @@ from rrc_description.robot_model import build_model, tool_pose
 from .inverse_kinematics import singular_margins
 from .joint_path import LIMIT_MARGIN_RAD, START_POSTURE
 
-__all__ = ["ExcitationSpec", "ExcitationPath", "ExcitationError", "plan_excitation", "PEAK_RATE_RAD_S"]
+__all__ = [
+    "ExcitationSpec",
+    "ExcitationPath",
+    "ExcitationError",
+    "plan_excitation",
+    "PEAK_RATE_RAD_S",
+]
 
 # Peak joint rate per joint (rad/s): shoulder and elbow slower (their torques reach hundreds of
 # N m; 0.35 rad/s keeps ECT's commands < 30% of tau_max), the wrist faster (its drives are
@@ -66,7 +73,10 @@ class ExcitationSpec:
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ExcitationError(f"excitation: {name} must be >= 0, got {v!r}")
         if 2 * self.ramp_s > self.duration_s:
-            raise ExcitationError(f"excitation: duration_s ({self.duration_s:g}) must be at least twice ramp_s ({self.ramp_s:g})")
+            raise ExcitationError(
+                f"excitation: duration_s ({self.duration_s:g}) must be at least twice ramp_s "
+                f"({self.ramp_s:g})"
+            )
 
 
 @dataclass(frozen=True)
@@ -89,9 +99,18 @@ class ExcitationPath:
     def run_info(self) -> dict:
         """What /run_info says about this path (no ISO segments: `rrcsim score` refuses it)."""
         s = self.spec
-        return {"path": "excitation: per-joint multi-sine (trajectory_node.excitation)", "hc_s": s.hc_s,
-                "excitation": {"duration_s": s.duration_s, "hold_s": s.hold_s, "ramp_s": s.ramp_s, "rate_scale": s.rate_scale},
-                "q_start": [float(v) for v in self.q[0]], "duration_s": self.duration_s}
+        return {
+            "path": "excitation: per-joint multi-sine (trajectory_node.excitation)",
+            "hc_s": s.hc_s,
+            "excitation": {
+                "duration_s": s.duration_s,
+                "hold_s": s.hold_s,
+                "ramp_s": s.ramp_s,
+                "rate_scale": s.rate_scale,
+            },
+            "q_start": [float(v) for v in self.q[0]],
+            "duration_s": self.duration_s,
+        }
 
 
 def _window(t: np.ndarray, spec: ExcitationSpec) -> np.ndarray:
@@ -104,7 +123,9 @@ def _window(t: np.ndarray, spec: ExcitationSpec) -> np.ndarray:
     return np.where((tau >= 0) & (tau <= spec.duration_s), w, 0.0)
 
 
-def excitation_angles(spec: ExcitationSpec, t: np.ndarray, q_start: np.ndarray = START_POSTURE) -> np.ndarray:
+def excitation_angles(
+    spec: ExcitationSpec, t: np.ndarray, q_start: np.ndarray = START_POSTURE
+) -> np.ndarray:
     """q_d (len(t), 7) rad at times t (s)."""
     w = _window(np.asarray(t, float), spec)
     tau = np.asarray(t, float) - spec.hold_s
@@ -119,23 +140,35 @@ def excitation_angles(spec: ExcitationSpec, t: np.ndarray, q_start: np.ndarray =
     return q
 
 
-def plan_excitation(spec: ExcitationSpec, drives: DriveSet, q_start: np.ndarray = START_POSTURE) -> ExcitationPath:
-    """The whole path, checked against the joint limits and singular regions before anything moves."""
+def plan_excitation(
+    spec: ExcitationSpec, drives: DriveSet, q_start: np.ndarray = START_POSTURE
+) -> ExcitationPath:
+    """The whole path, checked against the joint limits and singular regions before anything
+    moves."""
     spec.validate()
-    n = int(round((spec.hold_s + spec.duration_s + 0.5) / spec.hc_s)) + 1  # 0.5 s of rest at the end
+    n = (
+        int(round((spec.hold_s + spec.duration_s + 0.5) / spec.hc_s)) + 1
+    )  # 0.5 s of rest at the end
     t = np.arange(n) * spec.hc_s
     q = excitation_angles(spec, t, q_start)
     q_min, q_max = drives.vector("q_min"), drives.vector("q_max")
     for j in range(7):
         low, high = q[:, j].min(), q[:, j].max()
         if low < q_min[j] + LIMIT_MARGIN_RAD or high > q_max[j] - LIMIT_MARGIN_RAD:
-            k = int(np.argmin(q[:, j]) if low < q_min[j] + LIMIT_MARGIN_RAD else np.argmax(q[:, j]))
-            raise ExcitationError(f"excitation: joint_{j + 1} would reach {q[k, j]:.4f} rad at t={t[k]:.3f} s, "
-                                  f"limits [{q_min[j]:g}, {q_max[j]:g}] (lower rate_scale)")
+            k = int(
+                np.argmin(q[:, j]) if low < q_min[j] + LIMIT_MARGIN_RAD else np.argmax(q[:, j])
+            )
+            raise ExcitationError(
+                f"excitation: joint_{j + 1} would reach {q[k, j]:.4f} rad at t={t[k]:.3f} s, "
+                f"limits [{q_min[j]:g}, {q_max[j]:g}] (lower rate_scale)"
+            )
     for k in range(n):
         for joint, margin in singular_margins(q[k]).items():
             if margin < LIMIT_MARGIN_RAD:
-                raise ExcitationError(f"excitation: singular configuration at {joint} at t={t[k]:.3f} s (lower rate_scale)")
+                raise ExcitationError(
+                    f"excitation: singular configuration at {joint} at t={t[k]:.3f} s (lower "
+                    f"rate_scale)"
+                )
     model = build_model()
     data = model.createData()
     p = np.array([tool_pose(model, data, qk).translation for qk in q])

@@ -7,6 +7,7 @@ resolved explicitly: z = -k hc (q - q_ref) = -(k hc/2) grad H, H = |q - q_ref|^2
 reference posture (the path's start posture, chosen away from the reference's singularities and
 the joint limits), so the elbow and wrist stay where they started instead of drifting.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -17,9 +18,9 @@ import pinocchio as pin
 from rrc_description import k1607_reference as ref
 from rrc_description.robot_model import TOOL_FRAME
 
-POSITION_TOL_M = 1e-10       # Newton stops here
+POSITION_TOL_M = 1e-10  # Newton stops here
 ORIENTATION_TOL_RAD = 1e-10
-REACHED_TOL_M = 1e-6          # a point whose residual stays above this is unreachable
+REACHED_TOL_M = 1e-6  # a point whose residual stays above this is unreachable
 REACHED_TOL_RAD = 1e-6
 
 
@@ -33,14 +34,24 @@ class IkSettings:
     # rate (1/s) at which the posture error decays in the null space: 2 1/s (0.05 per 40 Hz
     # point) pulls back within ~0.5 s without fighting the task; per point it is rate * period
     nullspace_rate_per_s: float = 2.0
-    damping: float = 1e-8           # Tikhonov term of the pseudo-inverse (m^2): regularises only near singularities
+    damping: float = (
+        1e-8  # Tikhonov term of the pseudo-inverse (m^2): regularises only near singularities
+    )
 
 
 class RecursiveIk:
     """Stateful solver: `solve(p, R)` starts from the last solution (the recursive scheme)."""
 
-    def __init__(self, model: pin.Model, q_start: np.ndarray, q_min: np.ndarray, q_max: np.ndarray,
-                 q_ref: np.ndarray | None = None, settings: IkSettings = IkSettings(), period_s: float = 0.025):
+    def __init__(
+        self,
+        model: pin.Model,
+        q_start: np.ndarray,
+        q_min: np.ndarray,
+        q_max: np.ndarray,
+        q_ref: np.ndarray | None = None,
+        settings: IkSettings = IkSettings(),
+        period_s: float = 0.025,
+    ):
         self.model, self.data = model, model.createData()
         self.frame = model.getFrameId(TOOL_FRAME)
         self.q = np.asarray(q_start, dtype=float).copy()
@@ -59,19 +70,27 @@ class RecursiveIk:
         return np.concatenate([p_d - pose.translation, pin.log3(r_d @ pose.rotation.T)])
 
     def solve(self, p_d: np.ndarray, r_d: np.ndarray) -> tuple[np.ndarray, float, float]:
-        """Joint angles (rad) for tool position p_d (m) and rotation r_d; returns (q, |dp| m, |dR| rad)."""
+        """Joint angles (rad) for tool position p_d (m) and rotation r_d; returns (q, |dp| m, |dR|
+        rad)."""
         q = self.q.copy()
         s = self.settings
         for it in range(s.max_iterations):
             e = self.error(q, p_d, r_d)
-            if np.linalg.norm(e[:3]) < POSITION_TOL_M and np.linalg.norm(e[3:]) < ORIENTATION_TOL_RAD:
+            if (
+                np.linalg.norm(e[:3]) < POSITION_TOL_M
+                and np.linalg.norm(e[3:]) < ORIENTATION_TOL_RAD
+            ):
                 break
-            jac = pin.computeFrameJacobian(self.model, self.data, q, self.frame, pin.LOCAL_WORLD_ALIGNED)
+            jac = pin.computeFrameJacobian(
+                self.model, self.data, q, self.frame, pin.LOCAL_WORLD_ALIGNED
+            )
             jjt = jac @ jac.T + s.damping * np.eye(6)
             j_pinv = jac.T @ np.linalg.solve(jjt, np.eye(6))
             q = q + j_pinv @ e
             if it == 0:  # the posture pull once per point, in the null space of the task
-                q = q + (np.eye(7) - j_pinv @ jac) @ (-s.nullspace_rate_per_s * self.period_s * (q - self.q_ref))
+                q = q + (np.eye(7) - j_pinv @ jac) @ (
+                    -s.nullspace_rate_per_s * self.period_s * (q - self.q_ref)
+                )
         e = self.error(q, p_d, r_d)
         self.q = q
         return q, float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))

@@ -15,6 +15,7 @@ circle centre C = (0, -0.2, 1.2) m, with in-plane coordinates p = C + a u + b v:
   repetition has the same m commanded points.
 Tool orientation R = I throughout (tool z up, "parallel to the base frame").
 """
+
 from __future__ import annotations
 
 import math
@@ -44,7 +45,9 @@ class PathSpec:
         if not (self.hc_s > 0 and math.isfinite(self.hc_s)):
             raise ValueError(f"path: hc_s must be positive, got {self.hc_s!r}")
         if not (isinstance(self.repetitions, int) and self.repetitions >= 1):
-            raise ValueError(f"path: repetitions must be an integer >= 1, got {self.repetitions!r}")
+            raise ValueError(
+                f"path: repetitions must be an integer >= 1, got {self.repetitions!r}"
+            )
         if not (self.speed_m_s > 0 and math.isfinite(self.speed_m_s)):
             raise ValueError(f"path: speed must be positive, got {self.speed_m_s!r}")
         if not (self.settle_s >= 0):
@@ -67,9 +70,9 @@ class PathPoint:
     k: int
     t_s: float
     p: np.ndarray
-    segment: str          # settle | edge1 | corner | circle
-    repetition: int       # 1..n on the circle, 0 elsewhere
-    index_in_rep: int     # 0..m-1 on the circle
+    segment: str  # settle | edge1 | corner | circle
+    repetition: int  # 1..n on the circle, 0 elsewhere
+    index_in_rep: int  # 0..m-1 on the circle
 
 
 def in_plane(a: float, b: float) -> np.ndarray:
@@ -98,14 +101,21 @@ def cartesian_points(spec: PathSpec) -> Iterator[PathPoint]:
     for _ in range(*seg["settle"]):
         yield PathPoint(k, k * spec.hc_s, in_plane(0.0, -r), "settle", 0, 0)
         k += 1
-    for i in range(1, n_edge + 1):          # S -> K along +u, K reached at the last sample
+    for i in range(1, n_edge + 1):  # S -> K along +u, K reached at the last sample
         yield PathPoint(k, k * spec.hc_s, in_plane(r * i / n_edge, -r), "edge1", 0, 0)
         k += 1
-    for i in range(1, n_edge + 1):          # K -> P0 along +v
+    for i in range(1, n_edge + 1):  # K -> P0 along +v
         yield PathPoint(k, k * spec.hc_s, in_plane(r, -r + r * i / n_edge), "corner", 0, 0)
         k += 1
     for rep in range(1, spec.repetitions + 1):
-        for i in range(1, m + 1):           # counter-clockwise from P0: (r cos th, r sin th)
+        for i in range(1, m + 1):  # counter-clockwise from P0: (r cos th, r sin th)
             th = 2 * math.pi * i / m
-            yield PathPoint(k, k * spec.hc_s, in_plane(r * math.cos(th), r * math.sin(th)), "circle", rep, i - 1)
+            yield PathPoint(
+                k,
+                k * spec.hc_s,
+                in_plane(r * math.cos(th), r * math.sin(th)),
+                "circle",
+                rep,
+                i - 1,
+            )
             k += 1

@@ -5,6 +5,7 @@ code (the teleoperation case: the path is not known ahead). Either refuses, befo
 moves, a point that cannot be reached, a joint limit that would be crossed or a singular
 configuration, naming the point, its time and the joint.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -14,7 +15,13 @@ import numpy as np
 from rrc_description.drive_params import DriveSet
 from rrc_description.robot_model import build_model
 
-from .inverse_kinematics import REACHED_TOL_M, REACHED_TOL_RAD, PathError, RecursiveIk, singular_margins
+from .inverse_kinematics import (
+    REACHED_TOL_M,
+    REACHED_TOL_RAD,
+    PathError,
+    RecursiveIk,
+    singular_margins,
+)
 from .iso_path import PathPoint, PathSpec, cartesian_points, segments
 
 # Start posture at S with R = I, found by a seeded search (200 random seeds within the limits,
@@ -53,7 +60,9 @@ class StreamingPath:
         self.spec = spec
         self.model = build_model()
         self.q_min, self.q_max = drives.vector("q_min"), drives.vector("q_max")
-        self.ik = RecursiveIk(self.model, q_start, self.q_min, self.q_max, q_ref=q_start, period_s=spec.hc_s)
+        self.ik = RecursiveIk(
+            self.model, q_start, self.q_min, self.q_max, q_ref=q_start, period_s=spec.hc_s
+        )
         self._points = cartesian_points(spec)
 
     def __iter__(self):
@@ -62,15 +71,23 @@ class StreamingPath:
     def __next__(self) -> tuple[PathPoint, np.ndarray]:
         point = next(self._points)
         q, err_p, err_r = self.ik.solve(point.p, TOOL_ROTATION)
-        where = f"path point {point.k} ({point.segment}) at t={point.t_s:.3f} s, p={np.round(point.p, 4).tolist()} m"
+        where = (
+            f"path point {point.k} ({point.segment}) at t={point.t_s:.3f} s, "
+            f"p={np.round(point.p, 4).tolist()} m"
+        )
         if err_p > REACHED_TOL_M or err_r > REACHED_TOL_RAD:
             raise PathError(f"{where}: unreachable, IK residual {err_p:.3g} m / {err_r:.3g} rad")
         for j in range(7):
             if q[j] < self.q_min[j] + LIMIT_MARGIN_RAD or q[j] > self.q_max[j] - LIMIT_MARGIN_RAD:
-                raise PathError(f"{where}: joint_{j + 1} would reach {q[j]:.4f} rad, limits [{self.q_min[j]:g}, {self.q_max[j]:g}]")
+                raise PathError(
+                    f"{where}: joint_{j + 1} would reach {q[j]:.4f} rad, limits "
+                    f"[{self.q_min[j]:g}, {self.q_max[j]:g}]"
+                )
         for joint, margin in singular_margins(q).items():
             if margin < LIMIT_MARGIN_RAD:
-                raise PathError(f"{where}: singular configuration at {joint} (q = {np.round(q, 4).tolist()})")
+                raise PathError(
+                    f"{where}: singular configuration at {joint} (q = {np.round(q, 4).tolist()})"
+                )
         return point, q.copy()
 
 
@@ -80,4 +97,10 @@ def plan(spec: PathSpec, drives: DriveSet, q_start: np.ndarray = START_POSTURE) 
     for point, q in StreamingPath(spec, drives, q_start):
         pts.append(point)
         qs.append(q)
-    return JointPath(spec, np.array([p.t_s for p in pts]), np.array([p.p for p in pts]), np.array(qs), segments(spec))
+    return JointPath(
+        spec,
+        np.array([p.t_s for p in pts]),
+        np.array([p.p for p in pts]),
+        np.array(qs),
+        segments(spec),
+    )

@@ -1,11 +1,14 @@
 """ROS 2 node: the ISO path (a thin wrapper over ``joint_path``), or with path:=excitation the
-identification path of ``excitation`` (a per-joint multi-sine; its /run_info has no ISO segments). Publishes the latched
+identification path of ``excitation`` (a per-joint multi-sine; its /run_info has no ISO segments).
+Publishes the latched
 /run_info (YAML: q_start, rates, repetitions, segments) once, then on each /clock tick that is a
 control instant /desired_joint_states (position = q_d) and /desired_pose, stamped with that tick,
 and the same pose as frame base_link -> tool0_desired on /tf (with each /desired_pose, a re-sent
-one too, so Foxglove and RViz show the commanded tool beside the arm's own frames); "done" on /diagnostics when the last
+one too, so Foxglove and RViz show the commanded tool beside the arm's own frames); "done" on
+/diagnostics when the last
 repetition is over (q_d is then held at the path's end).
 """
+
 from __future__ import annotations
 
 import sys
@@ -13,19 +16,18 @@ import sys
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TransformStamped
+from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
-from rclpy.node import Node
-
 from rrc_description.drive_params import load_drives
-from rrc_ros.ros_qos import STATE_QOS, CLOCK_QOS, LATCHED_QOS, TF_QOS
 from rrc_description.robot_model import DESIRED_TOOL_FRAME
+from rrc_ros.messages import joint_state, to_ns, to_time
 from rrc_ros.ros_main import graph_subscribers, run_node
 from rrc_ros.ros_parameters import NodeParameters, Param
-from rrc_ros.messages import joint_state, to_ns, to_time
+from rrc_ros.ros_qos import CLOCK_QOS, LATCHED_QOS, STATE_QOS, TF_QOS
 
 from .excitation import ExcitationError, ExcitationSpec, plan_excitation
 from .iso_path import PathSpec
@@ -36,19 +38,52 @@ NS = 1_000_000_000
 
 def _path_check(value, values: dict) -> None:
     """The path's own validation (PathSpec.validate)."""
-    PathSpec(hc_s=values["hc_s"], repetitions=values["repetitions"], speed_m_s=values["speed_m_s"]).validate()
+    PathSpec(
+        hc_s=values["hc_s"], repetitions=values["repetitions"], speed_m_s=values["speed_m_s"]
+    ).validate()
 
 
 PARAMETERS = (  # read once at start
-    Param("hc_s", 0.025, "the control period: a path point every hc_s", "s", low=0.0, low_open=True),
+    Param(
+        "hc_s", 0.025, "the control period: a path point every hc_s", "s", low=0.0, low_open=True
+    ),
     Param("repetitions", 5, "turns of the ISO circle", low=1),
-    Param("speed_m_s", 0.25, "tool speed on the circle", "m/s", low=0.0, low_open=True, check=_path_check),
+    Param(
+        "speed_m_s",
+        0.25,
+        "tool speed on the circle",
+        "m/s",
+        low=0.0,
+        low_open=True,
+        check=_path_check,
+    ),
     Param("controller", "", "the controller's name, for /run_info (a label)"),
-    Param("require_pose_subscriber", False, "hold /run_info (which starts the plant) until a metrics node listens"),
-    Param("path", "iso", "which path: the ISO 9283 test or the identification excitation (issue 14)", choices=("iso", "excitation")),
-    Param("excitation_duration_s", 15.0, "path excitation: how long the multi-sine runs", "s", low=0.0, low_open=True),
-    Param("excitation_rate_scale", 1.0, "path excitation: peak joint rates x trajectory_node.excitation.PEAK_RATE_RAD_S",
-          low=0.0, low_open=True),
+    Param(
+        "require_pose_subscriber",
+        False,
+        "hold /run_info (which starts the plant) until a metrics node listens",
+    ),
+    Param(
+        "path",
+        "iso",
+        "which path: the ISO 9283 test or the identification excitation (issue 14)",
+        choices=("iso", "excitation"),
+    ),
+    Param(
+        "excitation_duration_s",
+        15.0,
+        "path excitation: how long the multi-sine runs",
+        "s",
+        low=0.0,
+        low_open=True,
+    ),
+    Param(
+        "excitation_rate_scale",
+        1.0,
+        "path excitation: peak joint rates x trajectory_node.excitation.PEAK_RATE_RAD_S",
+        low=0.0,
+        low_open=True,
+    ),
 )
 
 
@@ -61,16 +96,25 @@ class TrajectoryNode(Node):
         # metrics node listens, so no commanded pose is published into the void
         self.require_pose_subscriber = v["require_pose_subscriber"]
         if v["path"] == "excitation":
-            spec = ExcitationSpec(hc_s=hc, duration_s=v["excitation_duration_s"], rate_scale=v["excitation_rate_scale"])
+            spec = ExcitationSpec(
+                hc_s=hc,
+                duration_s=v["excitation_duration_s"],
+                rate_scale=v["excitation_rate_scale"],
+            )
             try:
                 self.path = plan_excitation(spec, load_drives())
             except ExcitationError as exc:
                 raise ValueError(f"trajectory_node: no excitation path: {exc}") from None
         else:
             try:
-                self.path = plan(PathSpec(hc_s=hc, repetitions=reps, speed_m_s=speed), load_drives())
+                self.path = plan(
+                    PathSpec(hc_s=hc, repetitions=reps, speed_m_s=speed), load_drives()
+                )
             except ValueError as exc:  # e.g. a speed whose path leaves the joint limits
-                raise ValueError(f"trajectory_node: no path for hc_s = {hc!r}, repetitions = {reps!r}, speed_m_s = {speed!r}: {exc}") from None
+                raise ValueError(
+                    f"trajectory_node: no path for hc_s = {hc!r}, repetitions = {reps!r}, "
+                    f"speed_m_s = {speed!r}: {exc}"
+                ) from None
         self.period_ns = int(round(hc * NS))
         self.pub_q = self.create_publisher(JointState, "/desired_joint_states", STATE_QOS)
         self.pub_tf = self.create_publisher(TFMessage, "/tf", TF_QOS)
@@ -83,11 +127,19 @@ class TrajectoryNode(Node):
         if v["path"] == "excitation":
             self.info_text = yaml.safe_dump(dict(self.path.run_info(), controller=controller))
         else:
-            self.info_text = yaml.safe_dump({
-                "path": "ISO 9283 corner + circle (trajectory_node.iso_path)", "hc_s": hc, "repetitions": reps, "speed_m_s": speed,
-                "controller": controller, "q_start": [float(v) for v in self.path.q[0]],
-                "segments": {k: list(v) for k, v in self.path.segment_ranges.items()},
-                "circle_points": self.path.spec.circle_points, "duration_s": self.path.duration_s})
+            self.info_text = yaml.safe_dump(
+                {
+                    "path": "ISO 9283 corner + circle (trajectory_node.iso_path)",
+                    "hc_s": hc,
+                    "repetitions": reps,
+                    "speed_m_s": speed,
+                    "controller": controller,
+                    "q_start": [float(v) for v in self.path.q[0]],
+                    "segments": {k: list(v) for k, v in self.path.segment_ranges.items()},
+                    "circle_points": self.path.spec.circle_points,
+                    "duration_s": self.path.duration_s,
+                }
+            )
         self.create_subscription(Clock, "/clock", self._on_clock, CLOCK_QOS)
         self.info_sent = False
         self.info_timer = self.create_timer(0.05, self._publish_info_when_ready)
@@ -95,7 +147,10 @@ class TrajectoryNode(Node):
     def _publish_info_when_ready(self) -> None:
         if self.info_sent:
             return
-        if self.require_pose_subscriber and (graph_subscribers(self, "/desired_pose") < 1 or graph_subscribers(self, "/desired_joint_states") < 1):
+        if self.require_pose_subscriber and (
+            graph_subscribers(self, "/desired_pose") < 1
+            or graph_subscribers(self, "/desired_joint_states") < 1
+        ):
             return
         self.pub_info.publish(String(data=self.info_text))
         self.info_sent = True
@@ -105,9 +160,14 @@ class TrajectoryNode(Node):
         """Publish every control instant up to the clock's time (a dropped /clock message, at
         depth 1 in real time, must not lose a point of the path)."""
         stamp = to_ns(msg.clock)
-        if stamp == self.last_clock_ns and self.next_k > 0 and stamp == (self.next_k - 1) * self.period_ns:
+        if (
+            stamp == self.last_clock_ns
+            and self.next_k > 0
+            and stamp == (self.next_k - 1) * self.period_ns
+        ):
             # the plant re-sends a control instant's clock while it waits (lockstep): a controller
-            # matched late may have missed this point, so it goes out again (consumers key by stamp)
+            # matched late may have missed this point, so it goes out again (consumers key by
+            # stamp)
             self._publish_point(self.next_k - 1)
         self.last_clock_ns = stamp
         while self.next_k * self.period_ns <= stamp:
@@ -119,8 +179,18 @@ class TrajectoryNode(Node):
         if t_s >= self.path.duration_s - 1e-9 and not self.done_sent:
             arr = DiagnosticArray()
             arr.header.stamp = to_time(t_s)
-            arr.status = [DiagnosticStatus(level=DiagnosticStatus.OK, name="trajectory_node", message="done",
-                                           values=[KeyValue(key="repetitions", value=str(getattr(self.path.spec, "repetitions", 0)))])]
+            arr.status = [
+                DiagnosticStatus(
+                    level=DiagnosticStatus.OK,
+                    name="trajectory_node",
+                    message="done",
+                    values=[
+                        KeyValue(
+                            key="repetitions", value=str(getattr(self.path.spec, "repetitions", 0))
+                        )
+                    ],
+                )
+            ]
             self.pub_diag.publish(arr)
             self.done_sent = True
         self.pub_q.publish(joint_state(t_s, position=self.path.desired(t_s)))
@@ -128,18 +198,24 @@ class TrajectoryNode(Node):
         pose = PoseStamped()
         pose.header.stamp = to_time(t_s)
         pose.header.frame_id = "base_link"
-        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in self.path.p_m[idx])
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (
+            float(v) for v in self.path.p_m[idx]
+        )
         pose.pose.orientation.w = 1.0
         self.pub_p.publish(pose)
         frame = TransformStamped(header=pose.header, child_frame_id=DESIRED_TOOL_FRAME)
-        frame.transform.translation.x, frame.transform.translation.y, frame.transform.translation.z = (
-            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z)
+        (
+            frame.transform.translation.x,
+            frame.transform.translation.y,
+            frame.transform.translation.z,
+        ) = (pose.pose.position.x, pose.pose.position.y, pose.pose.position.z)
         frame.transform.rotation = pose.pose.orientation
         self.pub_tf.publish(TFMessage(transforms=[frame]))
 
 
 def main(argv=None) -> int:
     return run_node(TrajectoryNode, argv=argv)
+
 
 if __name__ == "__main__":
     sys.exit(main())
