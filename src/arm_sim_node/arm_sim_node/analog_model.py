@@ -25,6 +25,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+__all__ = [
+    "MODES",
+    "EXTRA_STATES",
+    "NJ",
+    "StateLayout",
+    "N_INPUTS",
+    "miso_realisation",
+    "AnalogStack",
+    "frozen_matrices",
+]
+
 MODES = ("torque", "velocity", "cmf", "rigid")
 EXTRA_STATES = {"torque": 0, "velocity": 1, "cmf": 3, "rigid": 0}
 NJ = 7

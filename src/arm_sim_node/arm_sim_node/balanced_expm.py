@@ -25,6 +25,8 @@ import math
 import numpy as np
 from scipy.linalg import matrix_balance
 
+__all__ = ["BalancedExpm", "expm_top_rows"]
+
 _TAYLOR = [1.0 / math.factorial(k) for k in range(13)]
 _SCALED_NORM = 0.5  # after scaling; the degree-12 remainder is below 0.5^13 / 13! ~ 2e-14
 

@@ -39,6 +39,19 @@ from .analog_model import BIAS_LINK, CMD, N_INPUTS, AnalogStack, miso_realisatio
 from .balanced_expm import BalancedExpm
 from .safety import Fault, SafetyLimits
 
+__all__ = [
+    "quantise",
+    "bias_input",
+    "refresh_configuration",
+    "step_matrix",
+    "coulomb_input",
+    "PlantConfig",
+    "Measurement",
+    "FlexibleArmPlant",
+    "dac_lsb",
+    "arm_of_case",
+]
+
 
 # The per-tick formulas of `FlexibleArmPlant.step`, written once for any leading lane axes: the
 # single plant calls them on (7,) vectors, `lanes.PlantLanes` on (lanes, 7) arrays.

@@ -13,6 +13,8 @@ from rrc_description.robot_model import inertia_matrix
 from .analog_model import BIAS_GEAR, BIAS_LINK, CMD, N_INPUTS
 from .plant import FlexibleArmPlant
 
+__all__ = ["continuous_rhs", "rk4_run"]
+
 
 def continuous_rhs(plant: FlexibleArmPlant, x: np.ndarray, cmd: np.ndarray) -> np.ndarray:
     """x' (state layout of plant.stack) for command `cmd` held, everything evaluated at x."""

@@ -45,6 +45,16 @@ from rrc_ros.messages import to_ns, to_time
 from rrc_ros.ros_qos import STATE_QOS
 from rrc_ros.summary import ERROR_LEVEL, SWAP_DONE, SWAP_REFUSED, level_of
 
+__all__ = [
+    "CALL_TIMEOUT_S",
+    "REASON_WAIT_S",
+    "SwapError",
+    "SwapRequest",
+    "ControllerSwitch",
+    "Hardware",
+    "ControllerManager",
+]
+
 CALL_TIMEOUT_S = (
     5.0  # real time: longest wait for a lifecycle service (lockstep: the plant's hang guard)
 )

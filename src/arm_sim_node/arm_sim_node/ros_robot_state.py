@@ -24,6 +24,8 @@ from rrc_ros.ros_qos import LATCHED_QOS, TF_QOS, TF_STATIC_QOS
 
 from .robot_state import RobotStateTree, TfCdr
 
+__all__ = ["NS", "TOPICS", "RobotStatePublishers"]
+
 NS = 1_000_000_000
 TOPICS = ("/robot_description", "/tf_static", "/tf")
 

@@ -13,6 +13,8 @@ import numpy as np
 from rrc_control.drive_tf import disturbance_scale
 from rrc_description.k1607_reference import JOINT_NAMES
 
+__all__ = ["Fault", "SafetyLimits"]
+
 
 @dataclass(frozen=True)
 class Fault:

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+__all__ = ["BackwardDifference"]
+
 
 class BackwardDifference:
     """State: the previous q_d (rad) and q_d' (rad/s). Sampled at period hc_s (s)."""

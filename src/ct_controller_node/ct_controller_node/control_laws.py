@@ -26,6 +26,14 @@ from rrc_description.robot_model import build_model, inertia_matrix
 
 from .backward_difference import BackwardDifference
 
+__all__ = [
+    "FRICTION_FF_RAD_S",
+    "MotionController",
+    "servo_acceleration",
+    "model_based_command",
+    "friction_feed_forward",
+]
+
 # tanh(q_d'/w) for the friction feed-forward: 0.02 rad/s, the plant's own smoothing of sign(g').
 FRICTION_FF_RAD_S = 0.02
 

@@ -34,6 +34,8 @@ from rrc_ros.ros_qos import COMMAND_QOS, STATE_QOS
 
 from .control_laws import MotionController
 
+__all__ = ["NS", "PARAMETERS", "CtControllerNode", "main"]
+
 NS = 1_000_000_000
 
 

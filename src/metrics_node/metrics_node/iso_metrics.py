@@ -11,6 +11,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+__all__ = [
+    "KEYS",
+    "MetricsError",
+    "rotation_angle",
+    "quaternion_matrix",
+    "orientation_error",
+    "PathSamples",
+    "cornering_overshoot_mm",
+    "circle_metrics",
+    "iso_metrics",
+    "score_path",
+]
+
 KEYS = ("L2_T_mm", "Linf_T_mm", "L2_O_mrad", "Linf_O_mrad", "CO_mm")
 
 

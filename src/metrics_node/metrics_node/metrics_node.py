@@ -28,6 +28,8 @@ from rrc_ros.ros_qos import LATCHED_QOS
 
 from .iso_metrics import MetricsError, quaternion_matrix, score_path
 
+__all__ = ["POSE_QOS", "NS", "PARAMETERS", "pose_arrays", "MetricsNode", "main"]
+
 POSE_QOS = QoSProfile(
     depth=1000, reliability=ReliabilityPolicy.RELIABLE
 )  # a deep queue: nothing is dropped while scoring

@@ -9,6 +9,8 @@ from pathlib import Path
 import control
 import matplotlib
 
+__all__ = ["figures", "stability_table", "write_analysis"]
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402

@@ -25,6 +25,30 @@ from rrc_description.k1607_reference import JOINT_NAMES
 
 from .bag_writer import BagWriter
 
+__all__ = [
+    "TYPESTORE",
+    "qos",
+    "GRAPH_TOPICS",
+    "UNSTAMPED",
+    "BagError",
+    "header_stamp_ns",
+    "message_stamp_ns",
+    "MCAP_MAGIC",
+    "bag_messages",
+    "info",
+    "bag_distro",
+    "tick_gaps",
+    "TICK_TOPICS",
+    "stamp_gaps",
+    "recording_losses",
+    "swaps",
+    "path_errors",
+    "segment_scores",
+    "score",
+    "write_run_bag",
+    "recover",
+]
+
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 _NEVER = QosTime(sec=9223372036, nsec=854775807)
 

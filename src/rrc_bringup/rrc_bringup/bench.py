@@ -27,6 +27,16 @@ from rrc_description.drive_params import load_drives
 
 from .closed_loop import ArmSetup, simulate
 
+__all__ = [
+    "BENCH_POSE",
+    "plant_rtf",
+    "closed_loop_rtf",
+    "rhs_us",
+    "BATCH_LANES",
+    "batch_rtf",
+    "run_bench",
+]
+
 BENCH_POSE = np.array(ref.CHECK_POSE_NOMINAL)
 
 

@@ -27,6 +27,26 @@ from trajectory_node.joint_path import plan
 from .cases import CASES
 from .cases import case as named_case
 
+__all__ = [
+    "GRAPH_CASES",
+    "ros_value",
+    "graph_nodes",
+    "CONFIG_DIR",
+    "FROM_COMMAND_LINE",
+    "case_parameters",
+    "GRAPH_WIDE",
+    "write_config",
+    "apply_params_file",
+    "ros_args",
+    "Graph",
+    "METRICS_HANG_GUARD_S",
+    "RECORD_HISTORY",
+    "RECORDER_LAG_S",
+    "recording_params",
+    "error_lines",
+    "run_graph",
+]
+
 GRAPH_CASES = tuple(CASES)
 
 

@@ -7,6 +7,25 @@ import json
 import sys
 from pathlib import Path
 
+__all__ = [
+    "cmd_model",
+    "cmd_analyze",
+    "cmd_bench",
+    "cmd_run",
+    "cmd_identify",
+    "cmd_demo",
+    "DEFAULT_RT_PRIORITY",
+    "cmd_bringup",
+    "cmd_record",
+    "cmd_score",
+    "cmd_info",
+    "cmd_recover",
+    "cmd_reproduce",
+    "cmd_sweep",
+    "build_parser",
+    "main",
+]
+
 
 def _plain(obj):
     """numpy scalars and arrays as plain JSON values."""

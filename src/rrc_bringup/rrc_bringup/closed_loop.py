@@ -24,6 +24,8 @@ from rrc_description.drive_params import DriveSet
 from rrc_description.payload import Payload
 from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
 
+__all__ = ["RunLog", "RunResult", "ArmSetup", "build", "simulate", "start"]
+
 DesiredSource = Callable[[float], np.ndarray]  # t (s) -> q_d (rad)
 
 

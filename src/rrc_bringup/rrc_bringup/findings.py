@@ -12,6 +12,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+__all__ = ["DIRECTION", "KEYS_T", "KEYS_O", "ALL", "FINDINGS", "REASONS", "evaluate"]
+
 DIRECTION = "direction"  # the change has the thesis's sign, its size is outside the stated range
 KEYS_T = ("L2_T_mm", "Linf_T_mm")
 KEYS_O = ("L2_O_mrad", "Linf_O_mrad")

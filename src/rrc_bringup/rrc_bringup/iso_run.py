@@ -22,6 +22,8 @@ from .cases import Case, arm_setup
 from .cases import case as named_case
 from .closed_loop import RunResult, simulate
 
+__all__ = ["IsoRun", "score", "as_case", "run_iso", "iso_result"]
+
 
 @dataclass(frozen=True)
 class IsoRun:

@@ -19,6 +19,19 @@ from rrc_description.inertia_range import inertia_envelope
 from rrc_description.payload import load_payload
 from rrc_description.robot_model import build_model, holding_torque, inertia_matrix
 
+__all__ = [
+    "THESIS_POLE",
+    "THESIS_DAMPING_RATIO",
+    "BANDWIDTH_RANGE",
+    "ROBUSTNESS_W",
+    "DISTURBANCE_RATIO",
+    "NOMINAL_POSE",
+    "Check",
+    "facts",
+    "min_inverse_M",
+    "disturbance_inertias",
+]
+
 THESIS_POLE = complex(-12.0, 154.0)  # Eq. 3.12, joint 1
 THESIS_DAMPING_RATIO = (0.06, 0.6)  # -Bl/Jl of joint 1, thesis Ch. 3.2
 BANDWIDTH_RANGE = (300.0, 500.0)  # rad/s, Figs. 3.15-3.16

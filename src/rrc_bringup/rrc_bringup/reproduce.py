@@ -20,6 +20,8 @@ from .cases import CASES
 from .findings import evaluate
 from .plots import LABELS, case_bar_chart
 
+__all__ = ["THESIS_FIGURES", "run_record", "run_matrix", "write_report"]
+
 THESIS_FIGURES = {
     "baseline": "Fig. 4.6",
     "rate100": "Figs. 4.9-4.11",

@@ -18,6 +18,8 @@ import sys
 from rrc_ros.ros_main import run_node
 from rrc_ros.ros_parameters import refuse_unknown
 
+__all__ = ["COMPOSABLE", "main"]
+
 COMPOSABLE = ("torque_loop_node.torque_loop_node",)
 
 

@@ -60,6 +60,8 @@ from rrc_ros.summary import finished, write_summary
 from .bag_tools import GRAPH_TOPICS, TICK_TOPICS, TYPESTORE, message_stamp_ns, stamp_gaps
 from .bag_writer import BagWriter
 
+__all__ = ["PROGRESS_TOPIC", "PROGRESS_EVERY_NS", "CUSTOM_KEY", "PARAMETERS", "Recorder", "main"]
+
 PROGRESS_TOPIC = "/recorder/written"
 PROGRESS_EVERY_NS = 5_000_000  # report progress every 5 ms of sim time written
 DRAIN_QUIET_S, DRAIN_MAX_S = (

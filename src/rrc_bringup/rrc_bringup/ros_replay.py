@@ -28,6 +28,8 @@ from rrc_ros.ros_qos import CLOCK_QOS, COMMAND_QOS
 
 from .bag_tools import GRAPH_TOPICS, BagError, bag_messages
 
+__all__ = ["ACK_HANG_GUARD_S", "DEPTH", "Replayer", "main"]
+
 ACK_HANG_GUARD_S = 120.0  # longest wait for every subscriber to acknowledge the last messages
 DEPTH = 1000  # best-effort topics only: a whole second at 1 kHz
 # reliable topics keep every message until each subscriber has acknowledged it (KEEP_ALL): a

@@ -28,6 +28,8 @@ from rcl_interfaces.srv import SetParameters
 
 from rrc_control.schemes import CONTROLLERS
 
+__all__ = ["SERVICE", "parse_plan", "request", "swap", "main"]
+
 SERVICE = "/arm_sim_node/switch_controller"
 
 

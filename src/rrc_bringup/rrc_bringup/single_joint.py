@@ -35,6 +35,17 @@ from rrc_control.schemes import SCHEMES
 from rrc_description.drive_params import DriveSet
 from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
 
+__all__ = [
+    "NJ",
+    "TICK_S",
+    "PeriodMap",
+    "period_map",
+    "DisturbanceGain",
+    "discrete_disturbance_gain",
+    "StabilityMap",
+    "stability_map",
+]
+
 NJ = 7
 TICK_S = 1e-3  # the plant tick and the 1 kHz loop's period
 

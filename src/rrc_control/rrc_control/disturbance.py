@@ -14,6 +14,8 @@ from scipy.linalg import expm
 from . import drive_tf
 from .model_following import CTDMF_BASELINE, ModelFollowingSpec, discrete_design
 
+__all__ = ["simulate_discrete_loop", "discrete_disturbance_step"]
+
 
 def simulate_discrete_loop(
     drive,

@@ -12,6 +12,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
+__all__ = [
+    "drive_denominator",
+    "drive_numerator",
+    "drive_pole_limit",
+    "TorqueLoopTF",
+    "rrc_loop",
+    "rrc_disturbance_numerator",
+    "equivalent_inertia",
+    "equivalent_damping",
+    "disturbance_scale",
+    "is_hurwitz",
+    "frequency_response",
+    "bandwidth_rad_s",
+    "single_joint_state_space",
+]
+
 
 def _mul(*polys) -> np.ndarray:
     out = np.array([1.0])

@@ -17,6 +17,17 @@ import numpy as np
 from . import drive_tf
 from .pole_placement import DesignError, solve_diophantine, trim, tustin_polynomials
 
+__all__ = [
+    "ModelFollowingSpec",
+    "CTCMF_BASELINE",
+    "CTDMF_BASELINE",
+    "RSTDesign",
+    "continuous_design",
+    "zoh_model",
+    "discrete_design",
+    "robustness_M",
+]
+
 
 @dataclass(frozen=True)
 class ModelFollowingSpec:

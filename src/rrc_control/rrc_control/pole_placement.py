@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+__all__ = ["DesignError", "trim", "sylvester_matrix", "solve_diophantine", "tustin_polynomials"]
+
 
 class DesignError(ValueError):
     """A pole-placement design that cannot be used; the message says why."""

@@ -26,6 +26,8 @@ from .validation import (
     require_positive,
 )
 
+__all__ = ["DRIVES_PATH", "JointDrive", "PARAMETER_KEYS", "DriveSet", "parse_joint", "load_drives"]
+
 DRIVES_PATH = Path(__file__).parent / "data" / "drives.yaml"
 
 _POSITIVE = ("N", "Jm", "Bm", "Kf", "Bf", "Bl", "Kc", "T1", "T2", "Kv", "v_max", "tau_max")

@@ -21,6 +21,16 @@ from .drive_params import DriveSet, load_drives
 from .payload import Payload, load_payload
 from .robot_model import build_model, inertia_matrix
 
+__all__ = [
+    "RATED_PAYLOAD_FACTOR",
+    "InertiaRange",
+    "non_singular",
+    "sample_configurations",
+    "compute_inertia_range",
+    "JointInertiaEnvelope",
+    "inertia_envelope",
+]
+
 RATED_PAYLOAD_FACTOR = 2.0  # thesis: the 12.2 kg beam is "about half the rated payload"
 
 

@@ -13,6 +13,36 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+__all__ = [
+    "INCH_M",
+    "LB_KG",
+    "LB_IN_S2_KG_M2",
+    "TABLE_INERTIA_UNIT_KG_M2",
+    "N_JOINTS",
+    "JOINT_NAMES",
+    "LINK_NAMES",
+    "DH_A_M",
+    "DH_ALPHA_RAD",
+    "DH_D_M",
+    "FLANGE_Z_M",
+    "TOOL0_Z_M",
+    "GRAVITY_M_S2",
+    "SINGULAR_Q3_MARGIN_RAD",
+    "SINGULAR_Q4_RAD",
+    "SINGULAR_Q6_RAD",
+    "MassPart",
+    "BODIES",
+    "CHECK_POSE_NOMINAL",
+    "CHECK_INERTIA_DIAG_NOMINAL",
+    "CHECK_INERTIA_OFFDIAG_NOMINAL",
+    "CHECK_INERTIA_DIAG_ZERO",
+    "CHECK_GRAVITY",
+    "CHECK_GRAVITY_TOL_NM",
+    "CHECK_INERTIA_TOL_KG_M2",
+    "CHECK_WRIST_JOINTS",
+    "CHECK_WRIST_REL_TOL",
+]
+
 INCH_M = 0.0254
 LB_KG = 0.453592
 LB_IN_S2_KG_M2 = 0.1129848

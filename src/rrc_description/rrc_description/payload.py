@@ -13,6 +13,8 @@ import numpy as np
 
 from .validation import ParameterError, read_yaml_mapping, require_keys, require_positive
 
+__all__ = ["PAYLOAD_PATH", "Payload", "load_payload"]
+
 PAYLOAD_PATH = Path(__file__).parent / "data" / "payload.yaml"
 
 

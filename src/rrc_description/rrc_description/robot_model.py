@@ -13,6 +13,17 @@ from . import k1607_reference as ref
 from .payload import Payload
 from .urdf_builder import URDF_PATH
 
+__all__ = [
+    "FLANGE_FRAME",
+    "TOOL_FRAME",
+    "DESIRED_TOOL_FRAME",
+    "build_model",
+    "inertia_matrix",
+    "symmetric_from_upper",
+    "holding_torque",
+    "tool_pose",
+]
+
 FLANGE_FRAME = "flange"
 TOOL_FRAME = "tool0"
 DESIRED_TOOL_FRAME = (

@@ -20,6 +20,8 @@ import numpy as np
 from . import k1607_reference as ref
 from .urdf_visuals import base_visuals, flange_visuals, link_visuals, material_lines
 
+__all__ = ["URDF_PATH", "body_inertia", "joint_origin_m", "build_urdf"]
+
 URDF_PATH = Path(__file__).parent / "data" / "rrc_k1607.urdf"
 
 

@@ -8,6 +8,15 @@ from pathlib import Path
 
 import yaml
 
+__all__ = [
+    "ParameterError",
+    "read_yaml_mapping",
+    "require_keys",
+    "require_number",
+    "require_positive",
+    "require_non_negative",
+]
+
 
 class ParameterError(ValueError):
     """A parameter file or value that cannot be used; the message names what is wrong."""

@@ -14,6 +14,8 @@ from sensor_msgs.msg import JointState
 
 from rrc_description.k1607_reference import JOINT_NAMES
 
+__all__ = ["NS", "to_time", "to_ns", "joint_state", "MessageError", "joint_vector", "message_type"]
+
 NS = 1_000_000_000
 
 

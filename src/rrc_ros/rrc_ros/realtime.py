@@ -14,6 +14,8 @@ import ctypes
 import ctypes.util
 import os
 
+__all__ = ["try_sched_fifo", "try_mlockall", "apply_from_environment", "status"]
+
 SCHED_ENV, MLOCK_ENV = "RRCSIM_SCHED_FIFO", "RRCSIM_MLOCKALL"
 MCL_CURRENT, MCL_FUTURE = 1, 2
 

@@ -20,6 +20,21 @@ from rclpy.signals import SignalHandlerOptions
 from . import realtime
 from .ros_parameters import refuse_unknown
 
+__all__ = [
+    "SHUTDOWN_SIGNALS",
+    "SIGNALLED",
+    "shutdown_on_signals",
+    "run_node",
+    "graph_subscribers",
+    "EXECUTORS",
+    "EXECUTOR_ENV",
+    "SPIN_TIMEOUT_S",
+    "executor_kind",
+    "make_executor",
+    "spin",
+    "QuietCollector",
+]
+
 SHUTDOWN_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 SIGNALLED = threading.Event()  # set once a shutdown signal has arrived
 

@@ -27,6 +27,8 @@ from rcl_interfaces.msg import (
 
 from rrc_description.validation import ParameterError
 
+__all__ = ["INT64_MAX", "Param", "NodeParameters", "refuse_unknown"]
+
 INT64_MAX = 2**63 - 1
 
 

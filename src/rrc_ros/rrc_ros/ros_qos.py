@@ -11,6 +11,17 @@ offering one at most as long)."""
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
+__all__ = [
+    "LIVELINESS_LEASE_S",
+    "STATE_QOS",
+    "CLOCK_QOS",
+    "LATCHED_QOS",
+    "COMMAND_QOS",
+    "PROGRESS_QOS",
+    "TF_QOS",
+    "TF_STATIC_QOS",
+]
+
 # long against any scheduling stall of DDS's own threads on a loaded host, short enough that a
 # killed controller is noticed within seconds
 LIVELINESS_LEASE_S = 3.0

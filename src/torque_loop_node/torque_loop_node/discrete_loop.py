@@ -20,6 +20,8 @@ from rrc_control import drive_tf
 from rrc_control.model_following import CTDMF_BASELINE, ModelFollowingSpec, zoh_model
 from rrc_control.pole_placement import DesignError, tustin_polynomials
 
+__all__ = ["NJ", "DiscreteModelFollowingLoop", "schedule_design", "loop_tick"]
+
 NJ = 7
 
 

@@ -29,6 +29,8 @@ from rrc_ros.ros_qos import COMMAND_QOS, STATE_QOS
 
 from .discrete_loop import DiscreteModelFollowingLoop
 
+__all__ = ["NS", "PARAMETERS", "TorqueLoopNode", "autostart", "main"]
+
 NS = 1_000_000_000
 
 PARAMETERS = (  # read once at start

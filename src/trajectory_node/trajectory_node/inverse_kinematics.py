@@ -18,6 +18,17 @@ import pinocchio as pin
 from rrc_description import k1607_reference as ref
 from rrc_description.robot_model import TOOL_FRAME
 
+__all__ = [
+    "POSITION_TOL_M",
+    "ORIENTATION_TOL_RAD",
+    "REACHED_TOL_M",
+    "REACHED_TOL_RAD",
+    "PathError",
+    "IkSettings",
+    "RecursiveIk",
+    "singular_margins",
+]
+
 POSITION_TOL_M = 1e-10  # Newton stops here
 ORIENTATION_TOL_RAD = 1e-10
 REACHED_TOL_M = 1e-6  # a point whose residual stays above this is unreachable

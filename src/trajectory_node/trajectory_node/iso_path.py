@@ -24,6 +24,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+__all__ = [
+    "CENTRE_M",
+    "RADIUS_M",
+    "U",
+    "V",
+    "SPEED_M_S",
+    "SETTLE_S",
+    "PathSpec",
+    "PathPoint",
+    "in_plane",
+    "segments",
+    "cartesian_points",
+]
+
 CENTRE_M = np.array([0.0, -0.2, 1.2])
 RADIUS_M = 0.5
 U = np.array([1.0, 0.0, 0.0])

@@ -24,6 +24,15 @@ from .inverse_kinematics import (
 )
 from .iso_path import PathPoint, PathSpec, cartesian_points, segments
 
+__all__ = [
+    "START_POSTURE",
+    "TOOL_ROTATION",
+    "LIMIT_MARGIN_RAD",
+    "JointPath",
+    "StreamingPath",
+    "plan",
+]
+
 # Start posture at S with R = I, found by a seeded search (200 random seeds within the limits,
 # keeping the IK solution whose whole path stays farthest from the reference's singular regions
 # and the joint limits: 0.19 rad at worst, at joint 4). It is also the null-space reference.

@@ -33,6 +33,8 @@ from .excitation import ExcitationError, ExcitationSpec, plan_excitation
 from .iso_path import PathSpec
 from .joint_path import plan
 
+__all__ = ["NS", "PARAMETERS", "TrajectoryNode", "main"]
+
 NS = 1_000_000_000
 
 
