@@ -320,8 +320,8 @@ from rrc_ros.ros_qos import CLOCK_QOS
 rclpy.init()
 node = rclpy.create_node("sim_time_probe")
 seen = []
-node.create_subscription(Clock, "/clock", lambda m: seen.append(m.clock.sec + m.clock.nanosec *
-1e-9), CLOCK_QOS)
+node.create_subscription(Clock, "/clock",
+                         lambda m: seen.append(m.clock.sec + m.clock.nanosec * 1e-9), CLOCK_QOS)
 end = time.monotonic() + {hang_guard_s}
 while not (seen and max(seen) >= {t_s}) and time.monotonic() < end:
     rclpy.spin_once(node, timeout_sec=0.05)

@@ -114,12 +114,12 @@ from rrc_ros.messages import joint_state, to_time
 rclpy.init()
 node = rclpy.create_node("burst")
 qos = QoSProfile(history=HistoryPolicy.{RECORD_HISTORY.upper()}, depth=1000,
-reliability=ReliabilityPolicy.RELIABLE)
-pc, ps = node.create_publisher(Clock, "/clock", qos), node.create_publisher(JointState,
-"/joint_states", qos)
+                 reliability=ReliabilityPolicy.RELIABLE)
+pc = node.create_publisher(Clock, "/clock", qos)
+ps = node.create_publisher(JointState, "/joint_states", qos)
 t0 = time.monotonic()
-while (ps.get_subscription_count() < 1 or pc.get_subscription_count() < 1) and time.monotonic() -
-t0 < 20:
+while ((ps.get_subscription_count() < 1 or pc.get_subscription_count() < 1)
+       and time.monotonic() - t0 < 20):
     rclpy.spin_once(node, timeout_sec=0.05)
 time.sleep(0.5)
 skip = set({list(skip)!r})

@@ -53,7 +53,14 @@ def test_tfmessage_over_dds_has_jazzys_hash_and_bytes():
         back.transforms[1].transform.rotation.z == 0.6
         and back.transforms[0].header.stamp.nanosec == 25_000_000
     )
-    assert store.serialize_cdr(back, "tf2_msgs/msg/TFMessage") == raw
+    # and back through rosbags' serializer to rclpy: the same message (bytes are not compared: the
+    # alignment padding rclpy's CDR writer leaves is not zeroed, seen as 0x20 at a string's end)
+    from rclpy.serialization import deserialize_message
+
+    again = deserialize_message(
+        bytes(store.serialize_cdr(back, "tf2_msgs/msg/TFMessage")), TFMessage
+    )
+    assert again == TFMessage(transforms=[t, t])
     done = rclpy_in_test(ros_env())
     try:
         node = rclpy.create_node("tf2_msgs_probe")

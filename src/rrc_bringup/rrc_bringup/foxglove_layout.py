@@ -37,15 +37,20 @@ import { Input } from "./types";
 export const inputs = ["/desired_pose", "/tool_pose"];
 export const output = "%(output)s";
 
-type Pose = { position: { x: number; y: number; z: number }; orientation: { x: number; y: number;
-z: number; w: number } };
+type Pose = {
+  position: { x: number; y: number; z: number };
+  orientation: { x: number; y: number; z: number; w: number };
+};
 type PathError = { t_s: number; translation_mm: number; orientation_mrad: number };
 
-const waiting: Record<string, Map<number, Pose>> = { "/desired_pose": new Map(), "/tool_pose": new
-Map() };
+const waiting: Record<string, Map<number, Pose>> = {
+  "/desired_pose": new Map(),
+  "/tool_pose": new Map(),
+};
 
-export default function script(event: Input<"/desired_pose"> | Input<"/tool_pose">): PathError |
-undefined {
+export default function script(
+  event: Input<"/desired_pose"> | Input<"/tool_pose">,
+): PathError | undefined {
   const msg = event.message as { header: { stamp: { sec: number; nanosec: number } }; pose: Pose };
   const stamp = msg.header.stamp.sec * 1e9 + msg.header.stamp.nanosec;
   const other = event.topic === "/desired_pose" ? "/tool_pose" : "/desired_pose";
@@ -62,8 +67,11 @@ undefined {
   const dz = desired.position.z - actual.position.z;
   const a = desired.orientation, b = actual.orientation;
   const dot = Math.min(1, Math.abs(a.x * b.x + a.y * b.y + a.z * b.z + a.w * b.w));
-  return { t_s: stamp / 1e9, translation_mm: 1000 * Math.sqrt(dx * dx + dy * dy + dz * dz),
-  orientation_mrad: 2000 * Math.acos(dot) };
+  return {
+    t_s: stamp / 1e9,
+    translation_mm: 1000 * Math.sqrt(dx * dx + dy * dy + dz * dz),
+    orientation_mrad: 2000 * Math.acos(dot),
+  };
 }
 """ % {"output": PATH_ERROR_TOPIC}
 
