@@ -530,20 +530,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--json", metavar="FILE|-", help="write the run record as JSON to FILE or stdout"
     )
     p.add_argument("--plot", metavar="DIR", help="write path and error plots (PNG) into DIR")
-    p.add_argument(
-        "--model-from",
-        metavar="IDENT.json",
-        help="the controllers' model of Kc and friction from `rrcsim identify --json`",
-    )
-    p.add_argument(
-        "--set",
-        nargs="+",
-        action="extend",
-        metavar="KEY=VALUE",
-        help="change fields of the case (e.g. friction_scale=0.5 kc_scale=1.1,0.9,1,1,1,1,1); a "
-        "sweep's "
-        "row gives the exact command in its `command` column",
-    )
+    _case_arguments(p)
     p.set_defaults(func=cmd_run)
     p = sub.add_parser(
         "sweep",
@@ -593,19 +580,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="ros__parameters YAML (see src/rrc_bringup/config/); its keys win over the case's",
     )
     p.set_defaults(func=cmd_bringup)
-    p.add_argument(
-        "--model-from",
-        metavar="IDENT.json",
-        help="the controllers' model of Kc and friction from `rrcsim identify --json`",
-    )
-    p.add_argument(
-        "--set",
-        nargs="+",
-        action="extend",
-        metavar="KEY=VALUE",
-        help="change fields of the case, as `rrcsim run --set` (any case runs in the graph as "
-        "headless)",
-    )
+    _case_arguments(p)
     p.add_argument(
         "--excitation",
         action="store_true",
@@ -777,6 +752,25 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=cmd_reproduce)
     return parser
+
+
+def _case_arguments(p) -> None:
+    """--model-from and --set: the controllers' model from an identification, and any change of
+    the case's fields (`rrcsim run` and `rrcsim bringup` take both: any case runs in the graph as
+    headless)."""
+    p.add_argument(
+        "--model-from",
+        metavar="IDENT.json",
+        help="the controllers' model of Kc and friction from `rrcsim identify --json`",
+    )
+    p.add_argument(
+        "--set",
+        nargs="+",
+        action="extend",
+        metavar="KEY=VALUE",
+        help="change fields of the case (e.g. friction_scale=0.5 kc_scale=1.1,0.9,1,1,1,1,1); "
+        "a sweep's row gives the exact command in its `command` column",
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
