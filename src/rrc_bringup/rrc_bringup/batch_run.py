@@ -140,16 +140,9 @@ def simulate_lanes(
             batch.retire(done)
             for lane in done:
                 finish(int(lane), None)
-            keep = np.isin(before, batch.lanes)
-            cmd, demand, has_loop, hist, coef = (
-                cmd[keep],
-                demand[keep],
-                has_loop[keep],
-                hist[keep],
-                coef[keep],
+            cmd, demand, has_loop, hist, coef, design = _compress(
+                np.isin(before, batch.lanes), laws, cmd, demand, has_loop, hist, coef, design
             )
-            design = [d[keep] for d in design]
-            laws.drop(keep)
         if not len(batch):
             break
         if schedule.control_instant(k):
@@ -185,16 +178,9 @@ def simulate_lanes(
         if stopped:
             for lane, fault in stopped:
                 finish(lane, fault)
-            keep = np.isin(before, batch.lanes)
-            cmd, demand, has_loop, hist, coef = (
-                cmd[keep],
-                demand[keep],
-                has_loop[keep],
-                hist[keep],
-                coef[keep],
+            cmd, demand, has_loop, hist, coef, design = _compress(
+                np.isin(before, batch.lanes), laws, cmd, demand, has_loop, hist, coef, design
             )
-            design = [d[keep] for d in design]
-            laws.drop(keep)
     if len(batch):
         rest = batch.lanes.copy()
         batch.retire(rest)
@@ -214,6 +200,20 @@ def _schedule(jl: np.ndarray, design: list, loops: list) -> np.ndarray:
     for r in np.flatnonzero(~good):
         loops[r].schedule(jl[r])  # raises, naming the joint, as the single run does
     return coef
+
+
+def _compress(keep, laws, cmd, demand, has_loop, hist, coef, design):
+    """The per-row arrays of the lanes still running (`keep`: rows that stay; the controller
+    lanes drop theirs too)."""
+    laws.drop(keep)
+    return (
+        cmd[keep],
+        demand[keep],
+        has_loop[keep],
+        hist[keep],
+        coef[keep],
+        [d[keep] for d in design],
+    )
 
 
 def simulate_batch(lanes: Sequence[Lane], max_lanes: int = MAX_LANES) -> list[RunResult]:

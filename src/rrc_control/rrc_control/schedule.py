@@ -15,7 +15,7 @@ Within tick k (time k tick_s):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from .schemes import Scheme
 
@@ -42,21 +42,18 @@ class TickSchedule:
     tick_s: float
     hc_s: float
     command_every_tick: bool = False
+    # derived once (they are read every tick by the runners): ticks per hc and per command
+    hc_ticks: int = field(init=False, repr=False, compare=False)
+    command_ticks: int = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        whole_ticks(self.hc_s, self.tick_s)
+        hc_ticks = whole_ticks(self.hc_s, self.tick_s)
+        object.__setattr__(self, "hc_ticks", hc_ticks)
+        object.__setattr__(self, "command_ticks", 1 if self.command_every_tick else hc_ticks)
 
     @classmethod
     def of(cls, scheme: Scheme, hc_s: float, tick_s: float = 1e-3) -> "TickSchedule":
         return cls(tick_s, hc_s, scheme.command_every_tick)
-
-    @property
-    def hc_ticks(self) -> int:
-        return whole_ticks(self.hc_s, self.tick_s)
-
-    @property
-    def command_ticks(self) -> int:
-        return 1 if self.command_every_tick else self.hc_ticks
 
     @property
     def command_period_s(self) -> float:
