@@ -158,34 +158,50 @@ def test_the_1khz_loop_tick_on_stacked_lanes_equals_each_loop(rng):
 
 
 @pytest.mark.parametrize("mode", ["torque", "velocity", "cmf"])
-def test_top_rows_exponential_equals_the_full_one_bit_for_bit(drives, rng, mode):
-    """The plant's exact discretisation forms only the top rows (`BalancedExpm.top_rows`, one
-    lane or stacked with each lane's own squaring count); it must be the full algorithm's rows."""
+def test_compiled_discretisation_is_the_full_algorithm_bit_for_bit(drives, rng, mode):
+    """The plant's exact discretisation (`plant_kernels.discretise`) forms only the top rows of
+    the exponential, compiled; they must be the full algorithm's (`BalancedExpm`), and the Ts
+    rows ts_x [Phi Gamma] + [0 ts_u], for any inertia and squaring count, one lane or stacked."""
     import pinocchio as pin
 
-    from arm_sim_node.analog_model import N_INPUTS
-    from arm_sim_node.balanced_expm import expm_top_rows
+    from arm_sim_node import plant_kernels
     from arm_sim_node.plant import symmetric
 
     plant = FlexibleArmPlant(drives, PlantConfig(mode=mode))
     plant.reset(POSE)
-    blocks = []
-    for _ in range(6):
-        minv = symmetric(
-            pin.computeMinverse(plant.model, plant.data, POSE + rng.normal(size=7) * 0.5)
-        )
-        a_mat, b_mat = plant.stack.matrices(minv * 10 ** rng.uniform(-2, 1))
-        n = a_mat.shape[0]
-        block = np.zeros((n + N_INPUTS, n + N_INPUTS))
-        block[:n, :n], block[:n, n:] = a_mat * 1e-3 * 10 ** rng.uniform(-1, 1.5), b_mat * 1e-3
-        blocks.append(block)
-    blocks = np.array(blocks)
-    expm = plant._expm
-    stacked = expm_top_rows(
-        blocks[:, :n],
-        np.broadcast_to(expm._outer, blocks.shape),
-        np.broadcast_to(expm._unscale, blocks.shape),
+    k = plant.kernel_constants()
+    stack, n = plant.stack, plant.layout.size
+    size = n + stack.b_const.shape[1]
+    minvs = np.array(
+        [
+            symmetric(pin.computeMinverse(plant.model, plant.data, POSE + rng.normal(size=7) / 2))
+            * 10 ** rng.uniform(-2, 1)
+            for _ in range(6)
+        ]
     )
-    for block, top in zip(blocks, stacked):
-        assert np.array_equal(expm.top_rows(block[:n]), expm(block)[:n])
-        assert np.array_equal(top, expm(block)[:n])
+    squarings = set()
+    for minv in minvs:
+        for dt_s in 1e-3 * 10 ** rng.uniform(-1, 1.5, size=2):
+            step = np.empty((1, n + 7, size))
+            plant_kernels.discretise(
+                minv[None], *k.matrices, k.qd_rows, dt_s, k.outer, k.unscale, step
+            )
+            a_mat, b_mat = stack.matrices(minv)
+            block = np.zeros((size, size))
+            block[:n] = np.concatenate([a_mat * dt_s, b_mat * dt_s], axis=1)
+            full = k.expm(block)[:n]
+            ts_rows = stack.ts_x @ full
+            ts_rows[:, n:] += stack.ts_u
+            assert np.array_equal(step[0, :n], full)
+            assert np.array_equal(step[0, n:], ts_rows)
+            norm = np.abs(block * k.expm._outer).sum(axis=0).max()
+            squarings.add(int(np.ceil(np.log2(norm / 0.5))))
+    assert len(squarings) >= 3  # the cases differ in their squaring count
+    stacked = np.empty((len(minvs), n + 7, size))
+    lanes = [np.concatenate([m] * len(minvs)) for m in k.matrices]
+    outer, unscale = (np.concatenate([a] * len(minvs)) for a in (k.outer, k.unscale))
+    plant_kernels.discretise(minvs, *lanes, k.qd_rows, 1e-3, outer, unscale, stacked)
+    for minv, lane in zip(minvs, stacked):
+        one = np.empty((1, n + 7, size))
+        plant_kernels.discretise(minv[None], *k.matrices, k.qd_rows, 1e-3, k.outer, k.unscale, one)
+        assert np.array_equal(one[0], lane)

@@ -28,25 +28,12 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from .analog_model import N_INPUTS, frozen_matrices
-from .balanced_expm import expm_top_rows
-from .plant import (
-    FlexibleArmPlant,
-    bias_input,
-    coulomb_input,
-    quantise,
-    refresh_configuration,
-    step_matrix,
-    symmetric,
-)
+from . import plant_kernels
+from .analog_model import N_INPUTS
+from .plant import FlexibleArmPlant, quantise, refresh_configuration, symmetric
 from .safety import Fault
 
 __all__ = ["PlantLanes"]
-
-# Lanes per stacked matrix exponential: 8 lanes of 56 x 56 blocks stay in this host's L2 cache;
-# against one lane at a time 8 took 0.70x the CPU time, 4 and 16 0.71-0.73x, 64 1.05x (torque
-# mode).
-EXPM_CHUNK = 8
 
 
 class PlantLanes:
@@ -82,12 +69,12 @@ class PlantLanes:
         self._refresh_every = p0._refresh_every
         self._check_index = p0._check_index
         self._friction = any(p._friction_on for p in plants)
+        self._size = self._n + N_INPUTS
         no_dac = np.ones(7)
+        kernels = [p.kernel_constants() for p in plants]
+        self._qd_rows, self._check_index = kernels[0].qd_rows, kernels[0].check_index
         self._rows: dict[str, np.ndarray] = {
-            "x": np.array([p.x for p in plants]),
-            "u": np.array([p._u for p in plants]),
-            "ts": np.array([p._ts for p in plants]),
-            "h_prev": np.array([p._h_prev for p in plants]),
+            "state": np.array([np.concatenate((p.x, p._u, p._ts, p._h_prev)) for p in plants]),
             "disturbance": np.array([p.link_disturbance for p in plants]),
             "coulomb": np.array([p._coulomb * np.ones(7) for p in plants]),
             "smoothing": np.array([[p.config.coulomb_smoothing_rad_s] for p in plants]),
@@ -97,24 +84,17 @@ class PlantLanes:
             "bound": np.array([p._cmd_bound for p in plants]),
             "q_min": np.array([p.limits.q_min for p in plants]),
             "q_max": np.array([p.limits.q_max for p in plants]),
-            "mid": np.array([p._state_mid for p in plants]),
-            "half": np.array([p._state_half for p in plants]),
-            "step": np.array([p._step_matrix for p in plants]),
-            "a_const": np.array([p.stack.a_const for p in plants]),
-            "b_const": np.array([p.stack.b_const for p in plants]),
-            "link_x": np.array([p.stack.link_x for p in plants]),
-            "link_u": np.array([p.stack.link_u for p in plants]),
-            "ts_x": np.array([p.stack.ts_x for p in plants]),
-            "ts_u": np.array([p.stack.ts_u for p in plants]),
-            "expm_outer": np.array([p._expm._outer for p in plants]),
-            "expm_unscale": np.array([p._expm._unscale for p in plants]),
+            "mid": np.concatenate([p._state_mid for p in plants]),
+            "half": np.concatenate([p._state_half for p in plants]),
+            "step": np.concatenate([p._step_matrix for p in plants]),
+            "outer": np.concatenate([k.outer for k in kernels]),
+            "unscale": np.concatenate([k.unscale for k in kernels]),
         }
-        self._expm_work: dict = {}
-        self._qd_rows = p0.stack._qd_rows
+        for i, name in enumerate(("a_const", "b_const", "link_x", "link_u", "ts_x", "ts_u")):
+            self._rows[name] = np.concatenate([k.matrices[i] for k in kernels])
         self._active_plants = list(self.plants)
         self._any_dac = bool(self._rows["has_dac"].any())
         self._maybe_latched = False
-        self._z = np.zeros((0, self._n + N_INPUTS))
 
     # ----------------------------------------------------------------- lanes
     def __len__(self) -> int:
@@ -140,16 +120,17 @@ class PlantLanes:
         """t (s) and, per active lane, what `FlexibleArmPlant.measurement` reads: resolver
         angles (rad, quantised where the lane's resolvers are), rates (rad/s), Ts (N m)."""
         rows = self._rows
-        q = rows["x"][:, :7].copy()
+        state = rows["state"]
+        q = state[:, :7].copy()
         lsb = rows["resolver_lsb"]
         quantised = lsb[:, 0] > 0.0
         if quantised.any():
             q[quantised] = quantise(q[quantised], lsb[quantised])
-        return self.t, q, rows["x"][:, 7:14].copy(), rows["ts"].copy()
+        return self.t, q, state[:, 7:14].copy(), self.transducer_torque()
 
     def transducer_torque(self) -> np.ndarray:
         """Ts (N m) of the active lanes at the current instant."""
-        return self._rows["ts"].copy()
+        return self._rows["state"][:, self._size : self._size + 7].copy()
 
     def check_targets(self, q_target: np.ndarray) -> list[tuple[int, Fault]]:
         """`FlexibleArmPlant.check_targets` for every active lane (rows of q_target, rad): a lane
@@ -202,26 +183,24 @@ class PlantLanes:
             cmd = np.where(rows["has_dac"][:, None], quantise(cmd, rows["dac_lsb"]), cmd)
         if self._tick % self._refresh_every == 0:
             self._refresh()
-        n = self._n
-        x = rows["x"]
-        if self._z.shape[0] != len(self.lanes):
-            self._z = np.zeros(
-                (len(self.lanes), n + N_INPUTS)
-            )  # friction inputs stay 0 without friction
-        z = self._z
-        z[:, :n] = x
-        z[:, n : n + 7] = cmd
-        h = self._bias(x)
-        z[:, n + 7 : n + 14] = bias_input(h, rows["h_prev"], rows["disturbance"])
-        rows["h_prev"] = h
+        state = rows["state"]
         if self._friction:
-            z[:, n + 14 :] = coulomb_input(rows["coulomb"], x[:, 21:28], rows["smoothing"])
-        out = np.matmul(rows["step"], z[:, :, None])[:, :, 0]  # [x_{k+1}; Ts_{k+1}] per lane
-        rows["x"] = out[:, :n]
-        rows["ts"] = out[:, n:]
-        rows["u"] = z[:, n:].copy()
+            plant_kernels.friction_input(state, self._n, rows["coulomb"], rows["smoothing"])
+        h = self._bias(state)
+        good = np.empty(len(self.lanes), dtype=np.bool_)
+        plant_kernels.tick(
+            rows["step"],
+            state,
+            h,
+            np.ascontiguousarray(cmd),
+            rows["disturbance"],
+            self._check_index,
+            rows["mid"],
+            rows["half"],
+            np.empty((len(self.lanes), self._n + 7)),
+            good,
+        )
         self._advance()
-        good = (np.abs(out[:, self._check_index] - rows["mid"]) <= rows["half"]).all(axis=1)
         if not good.all():
             bad = [int(r) for r in np.flatnonzero(~good)]
             for r in bad:
@@ -240,10 +219,10 @@ class PlantLanes:
         self.t = self._t0 + self._tick * self._dt  # the single plant's clock, same expression
 
     def _refresh(self) -> None:
-        """Every lane's exact discretisation at its present state, the single plant's
-        `_discretise` on stacked arrays (plant.py's functions; each lane's own BalancedExpm)."""
+        """Every lane's exact discretisation at its present state: the single plant's
+        `_discretise` (`plant_kernels.discretise`) over the stacked lanes."""
         rows = self._rows
-        q = refresh_configuration(rows["x"], self._refresh_every * self._dt)
+        q = refresh_configuration(rows["state"][:, : self._n], self._refresh_every * self._dt)
         minv = symmetric(
             np.array(
                 [
@@ -252,45 +231,28 @@ class PlantLanes:
                 ]
             )
         )
-        a_mat, b_mat = frozen_matrices(
-            rows["a_const"], rows["b_const"], rows["link_x"], rows["link_u"], self._qd_rows, minv
+        plant_kernels.discretise(
+            minv,
+            *(rows[k] for k in ("a_const", "b_const", "link_x", "link_u", "ts_x", "ts_u")),
+            self._qd_rows,
+            self._dt,
+            rows["outer"],
+            rows["unscale"],
+            rows["step"],
         )
-        rows["step"] = step_matrix(a_mat, b_mat, rows["ts_x"], rows["ts_u"], self._dt, self._exp)
 
-    def _exp(self, tops: np.ndarray) -> np.ndarray:
-        """[Phi Gamma] of every lane: `expm_top_rows` (each lane's own balancing and squarings,
-        bit for bit its plant's) over chunks of EXPM_CHUNK lanes."""
-        rows, out = self._rows, np.empty_like(tops)
-        for lo in range(0, tops.shape[0], EXPM_CHUNK):
-            hi = lo + EXPM_CHUNK
-            out[lo:hi] = expm_top_rows(
-                tops[lo:hi],
-                rows["expm_outer"][lo:hi],
-                rows["expm_unscale"][lo:hi],
-                self._expm_work,
-            )
-        return out
-
-    def _bias(self, x: np.ndarray) -> np.ndarray:
-        """h(q, q') (N m) of every active lane, by its own plant's model and call.
-
-        Per lane, not `pin.rneaInParallel` (0.9 us a lane against 1.5 us here): that RNEA sums in
-        another order (~1e-13 N m apart), and a quantised lane (DAC, resolvers) turns such a
-        difference into a different rounding step (tried: commands 3.9 N m apart, L2(T) 0.1%); per
-        lane, every lane equals its single run bit for bit, whatever the batch it runs in."""
+    def _bias(self, state: np.ndarray) -> np.ndarray:
+        """h(q, q') (N m) of every active lane, by its own plant's model and call."""
         return np.array(
             [
-                pin.nonLinearEffects(p.model, p.data, q, v)
-                for p, q, v in zip(self._active_plants, x[:, :7], x[:, 7:14])
+                pin.nonLinearEffects(p.model, p.data, s[:7], s[7:14])
+                for p, s in zip(self._active_plants, state)
             ]
         )
 
     def _write_back(self, r: int) -> None:
-        rows, p = self._rows, self.plants[int(self.lanes[r])]
-        p.x = rows["x"][r].copy()
-        p._u[:] = rows["u"][r]
-        p._ts = rows["ts"][r].copy()
-        p._h_prev = rows["h_prev"][r].copy()
+        p = self.plants[int(self.lanes[r])]
+        p.unpack(self._rows["state"][r].copy())
         p._tick, p.t = self._tick, self.t
 
     def _drop(self, rows: Sequence[int]) -> None:

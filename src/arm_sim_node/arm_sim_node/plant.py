@@ -35,16 +35,15 @@ from rrc_description.robot_model import (
     tool_pose,
 )
 
+from . import plant_kernels
 from .analog_model import BIAS_LINK, CMD, N_INPUTS, AnalogStack, miso_realisation
 from .balanced_expm import BalancedExpm
 from .safety import Fault, SafetyLimits
 
 __all__ = [
     "quantise",
-    "bias_input",
     "refresh_configuration",
-    "step_matrix",
-    "coulomb_input",
+    "KernelConstants",
     "PlantConfig",
     "Measurement",
     "FlexibleArmPlant",
@@ -53,17 +52,11 @@ __all__ = [
 ]
 
 
-# The per-tick formulas of `FlexibleArmPlant.step`, written once for any leading lane axes: the
-# single plant calls them on (7,) vectors, `lanes.PlantLanes` on (lanes, 7) arrays.
+# Formulas for any leading lane axes: the single plant calls them on (7,) vectors,
+# `lanes.PlantLanes` on (lanes, 7) arrays; the tick itself is `plant_kernels.tick`.
 def quantise(value: np.ndarray, lsb: np.ndarray | float) -> np.ndarray:
     """A DAC's or resolver's output for `value`, steps of `lsb` (same unit)."""
     return np.round(value / lsb) * lsb
-
-
-def bias_input(h: np.ndarray, h_prev: np.ndarray, disturbance: np.ndarray) -> np.ndarray:
-    """Link bias input of one tick (N m): -h held at its extrapolated mid-tick value (second
-    order in dt), the tick-average of h_k + (t - t_k)(h_k - h_{k-1})/dt, plus the disturbance."""
-    return disturbance - 1.5 * h + 0.5 * h_prev
 
 
 def refresh_configuration(x: np.ndarray, window_s: float) -> np.ndarray:
@@ -75,22 +68,22 @@ def refresh_configuration(x: np.ndarray, window_s: float) -> np.ndarray:
 symmetric = symmetric_from_upper  # M^-1 from computeMinverse's upper triangle, (..., 7, 7)
 
 
-def step_matrix(a_mat, b_mat, ts_x, ts_u, dt_s: float, expm) -> np.ndarray:
-    """The tick's [x_{k+1}; Ts_{k+1}] = S [x_k; u_k] by exact discretisation, any leading lane
-    axes: S = [Phi Gamma; ts_x [Phi Gamma] + [0 ts_u]], [Phi Gamma] the first n rows of
-    expm([[A dt, B dt], [0, 0]]) (`expm(top)` gives them from the top rows [A dt, B dt], lane by
-    lane: BalancedExpm.top_rows)."""
-    n = a_mat.shape[-1]
-    top = np.concatenate([a_mat * dt_s, b_mat * dt_s], axis=-1)  # the block's nonzero rows
-    transition = expm(top)  # [Phi, Gamma]: the exponential's first n rows
-    ts_rows = ts_x @ transition
-    ts_rows[..., n:] += ts_u
-    return np.concatenate([transition, ts_rows], axis=-2)
+class KernelConstants:
+    """One mode's constants of `plant_kernels.discretise` and `tick` for one plant, each with a
+    leading lane axis of 1 (the lanes stack them): the `AnalogStack`'s matrices, the balancing
+    of its first block (`BalancedExpm`, top rows) and the safety screen's indices."""
 
-
-def coulomb_input(coulomb: np.ndarray, gd: np.ndarray, smoothing_rad_s: float) -> np.ndarray:
-    """Gear-side Coulomb friction (N m), smoothed as tanh(gd / w) and held over the tick."""
-    return -coulomb * np.tanh(gd / smoothing_rad_s)
+    def __init__(self, stack: AnalogStack, template_top: np.ndarray, check_index: np.ndarray):
+        n, size = template_top.shape
+        expm = BalancedExpm(np.vstack([template_top, np.zeros((size - n, size))]))
+        one = lambda a: np.ascontiguousarray(a, dtype=float)[None]  # noqa: E731
+        self.expm = expm
+        self.matrices = tuple(
+            one(a) for a in (stack.a_const, stack.b_const, stack.link_x, stack.link_u, stack.ts_x)
+        ) + (one(stack.ts_u),)
+        self.qd_rows = np.ascontiguousarray(stack._qd_rows, dtype=np.int64)
+        self.outer, self.unscale = one(expm._outer[:n]), one(expm._unscale[:n])
+        self.check_index = np.ascontiguousarray(check_index, dtype=np.int64)
 
 
 @dataclass(frozen=True)
@@ -151,11 +144,11 @@ class FlexibleArmPlant:
         self.model = build_model(payload)
         self.data = self.model.createData()
         self._cmf_designs = None
-        self._stacks: dict[str, tuple[AnalogStack, BalancedExpm | None]] = {}
+        self._stacks: dict[str, tuple[AnalogStack, KernelConstants | None]] = {}
         self.limits = SafetyLimits(drives)
         self._use_stack(config.mode)
         self._coulomb = config.friction_scale * drives.vector("coulomb")
-        self.link_disturbance = np.zeros(7)  # N m on the links, an input for disturbance tests
+        self._disturbance = np.zeros((1, 7))
         self.x = np.zeros(self.layout.size)
         self._u = np.zeros(N_INPUTS)
         self.t = self._t0 = 0.0
@@ -163,7 +156,7 @@ class FlexibleArmPlant:
         self._refresh_every = max(1, int(round(config.inertia_refresh_s / config.dt_s)))
         self.fault: Fault | None = None
         self._h_prev = np.zeros(7)
-        self._step_matrix = None
+        self._step_matrix = None  # (1, n + 7, n + 21): this window's tick matrix S
         self._ts = np.zeros(7)
         self._dt = config.dt_s
         self._dac_lsb = (
@@ -172,12 +165,15 @@ class FlexibleArmPlant:
             else None
         )
         self._friction_on = bool(config.friction_scale)
+        # the safety screen on [q, q', Ts]: |value - mid| <= half
         self._state_mid = np.concatenate(
             [(self.limits.q_min + self.limits.q_max) / 2, np.zeros(14)]
-        )
+        )[None]
         self._state_half = np.concatenate(
             [(self.limits.q_max - self.limits.q_min) / 2, self.limits.v_max, self.limits.tau_max]
-        )
+        )[None]
+        self._h = np.zeros((1, 7))
+        self._good = np.zeros(1, dtype=np.bool_)
 
     # ----------------------------------------------------------------- set-up
     @property
@@ -203,14 +199,25 @@ class FlexibleArmPlant:
                 None,
             )
         self.mode = mode
-        self.stack, self._expm = self._stacks[mode]
+        self.stack, self._kernel = self._stacks[mode]
         self.layout = self.stack.layout
         self._kind = PLANT_LOOPS[mode]
         self._cmd_bound = self.limits.bound(self._kind)
         n = self.layout.size
-        self._z = np.zeros(n + N_INPUTS)  # [x; u] of the current tick
+        # the kernels' state row [x | u | Ts | h_prev] and their work row [x_{k+1}; Ts_{k+1}]
+        self._state = np.zeros((1, n + N_INPUTS + 14))
+        self._out = np.zeros((1, n + 7))
         # [q, qd] are out[:14], Ts is out[n:]: one centred comparison checks them all (NaN fails)
         self._check_index = np.concatenate([np.arange(14), n + np.arange(7)])
+
+    @property
+    def link_disturbance(self) -> np.ndarray:
+        """N m on the links (an input for disturbance tests); writable in place."""
+        return self._disturbance[0]
+
+    @link_disturbance.setter
+    def link_disturbance(self, value) -> None:
+        self._disturbance[0] = value
 
     @property
     def command_kind(self) -> str:
@@ -272,7 +279,7 @@ class FlexibleArmPlant:
         return np.array([disturbance_scale(d) for d in self.drives.joints]) * gravity
 
     def _expm_store(self) -> None:
-        self._stacks[self.mode] = (self.stack, self._expm)
+        self._stacks[self.mode] = (self.stack, self._kernel)
 
     def _cmf_rest(self, td: np.ndarray, ts: np.ndarray) -> np.ndarray:
         """Filter states of the analog model-following loops at rest for constant Td, Ts (N m)."""
@@ -317,16 +324,27 @@ class FlexibleArmPlant:
     def _discretise(self) -> None:
         q = refresh_configuration(self.x, self._refresh_every * self.config.dt_s)
         minv = symmetric(pin.computeMinverse(self.model, self.data, q))
-        a_mat, b_mat = self.stack.matrices(minv)
-        self._step_matrix = step_matrix(
-            a_mat, b_mat, self.stack.ts_x, self.stack.ts_u, self.config.dt_s, self._exp
+        kernel = self.kernel_constants(minv)
+        step = np.empty((1, self.layout.size + 7, self.layout.size + N_INPUTS))
+        plant_kernels.discretise(
+            minv[None],
+            *kernel.matrices,
+            kernel.qd_rows,
+            self.config.dt_s,
+            kernel.outer,
+            kernel.unscale,
+            step,
         )
+        self._step_matrix = step
 
-    def _exp(self, top: np.ndarray) -> np.ndarray:
-        if self._expm is None:  # balanced once, on the first block of this mode
-            n, size = top.shape
-            self._expm = BalancedExpm(np.vstack([top, np.zeros((size - n, size))]))
-        return self._expm.top_rows(top)
+    def kernel_constants(self, minv: np.ndarray | None = None) -> KernelConstants:
+        """This mode's `KernelConstants`, balanced on its first block (built with `minv`, M^-1
+        1/(kg m^2), when not yet built)."""
+        if self._kernel is None:
+            a_mat, b_mat = self.stack.matrices(minv)
+            top = np.concatenate([a_mat, b_mat], axis=1) * self.config.dt_s
+            self._kernel = KernelConstants(self.stack, top, self._check_index)
+        return self._kernel
 
     # ----------------------------------------------------------------- stepping
     def step(self, cmd: np.ndarray) -> Fault | None:
@@ -342,26 +360,41 @@ class FlexibleArmPlant:
             cmd = quantise(cmd, self._dac_lsb)
         if self._tick % self._refresh_every == 0:
             self._discretise()
-        x, z = self.x, self._z
-        n = x.shape[0]
-        z[:n] = x
-        z[n : n + 7] = cmd
-        h = pin.nonLinearEffects(self.model, self.data, x[:7], x[7:14])
-        z[n + 7 : n + 14] = bias_input(h, self._h_prev, self.link_disturbance)
-        self._h_prev = h.copy()
+        x, state = self.x, self._state
+        np.concatenate((x, self._u, self._ts, self._h_prev), out=state[0])
         if self._friction_on:
-            z[n + 14 :] = coulomb_input(
-                self._coulomb, x[21:28], self.config.coulomb_smoothing_rad_s
+            plant_kernels.friction_input(
+                state, x.size, self._coulomb, self.config.coulomb_smoothing_rad_s
             )
-        out = self._step_matrix @ z  # [x_{k+1}; Ts_{k+1}] in one product
-        self.x = out[:n]
-        self._ts = out[n:]
-        self._u[:] = z[n:]
+        self._h[0] = pin.nonLinearEffects(self.model, self.data, x[:7], x[7:14])
+        plant_kernels.tick(
+            self._step_matrix,
+            state,
+            self._h,
+            cmd[None],
+            self._disturbance,
+            self._kernel.check_index,
+            self._state_mid,
+            self._state_half,
+            self._out,
+            self._good,
+        )
+        self.unpack(state[0].copy())
         self._tick += 1
         self.t = self._t0 + self._tick * self._dt  # no drift from summing dt
-        if not (np.abs(out[self._check_index] - self._state_mid) <= self._state_half).all():
+        if not self._good[0]:
             return self.trip(self.limits.check_state(self.t, self.x[:7], self.x[7:14], self._ts))
         return None
+
+    def unpack(self, row: np.ndarray) -> None:
+        """Take the plant's state from a kernel state row [x | u | Ts | h_prev] (owned by it)."""
+        n, size = self.layout.size, self.layout.size + N_INPUTS
+        self.x, self._u, self._ts, self._h_prev = (
+            row[:n],
+            row[n:size],
+            row[size : size + 7],
+            row[size + 7 :],
+        )
 
     def check_targets(self, q_target: np.ndarray) -> Fault | None:
         """Desired joint angles a controller is about to track (rad), checked before its command

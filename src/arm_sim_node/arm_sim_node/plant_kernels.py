@@ -1,0 +1,241 @@
+"""The plant's two hot loops compiled (numba), over any number of lanes: the exact
+discretisation (every inertia refresh) and the 1 ms tick.
+
+The single plant (`plant.FlexibleArmPlant`) is the one-lane case of the lanes
+(`lanes.PlantLanes`): both call these functions, so a lane equals its single run bit for bit
+whatever batch it runs in. The arithmetic is plant.py's and balanced_expm.py's, in their order:
+the matrix products are BLAS dgemm/dgemv (scipy's, called with row strides, so no slice is
+copied), elementwise sums are left to right as numpy evaluates them. Why compiled: in numpy a
+lane's refresh made ~40 array passes and calls, ~2x its BLAS time, and a tick ~15 calls of ~1 us
+each (see the README's "Speed").
+
+Arrays are C-contiguous float64 with the lane axis first; every output is written in place.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from llvmlite import binding
+from numba import njit, types
+from numba.extending import get_cython_function_address
+
+__all__ = ["TAYLOR", "SCALED_NORM", "discretise", "tick", "friction_input"]
+
+
+def _blas(name: str, n_args: int):
+    """scipy's BLAS `name` as an external symbol: resolved when the module loads, so the
+    compiled kernels can be cached on disk (a ctypes pointer would be baked into them)."""
+    symbol = f"rrcsim_{name}"
+    binding.add_symbol(symbol, get_cython_function_address("scipy.linalg.cython_blas", name))
+    return types.ExternalFunction(symbol, types.void(*([types.voidptr] * n_args)))
+
+
+_dgemm = _blas("dgemm", 13)
+_dgemv = _blas("dgemv", 11)
+
+TAYLOR = np.array([1.0 / math.factorial(k) for k in range(13)])
+SCALED_NORM = 0.5  # after scaling; the degree-12 remainder is below 0.5^13 / 13! ~ 2e-14
+
+
+@njit(cache=True)
+def _mm(a, b, c, m, k, n, lda, ldb, ldc, ints, dbls, trans):
+    """c[:m, :n] = a[:m, :k] @ b[:k, :n] (row-major, row strides lda, ldb, ldc in elements)."""
+    # row-major C = A B is column-major C^T = B^T A^T: dgemm('N', 'N', n, m, k, B, A)
+    ints[0], ints[1], ints[2], ints[3], ints[4], ints[5] = n, m, k, ldb, lda, ldc
+    _dgemm(
+        trans[0:1].ctypes,
+        trans[0:1].ctypes,
+        ints[0:1].ctypes,
+        ints[1:2].ctypes,
+        ints[2:3].ctypes,
+        dbls[0:1].ctypes,
+        b.ctypes,
+        ints[3:4].ctypes,
+        a.ctypes,
+        ints[4:5].ctypes,
+        dbls[1:2].ctypes,
+        c.ctypes,
+        ints[5:6].ctypes,
+    )
+
+
+@njit(cache=True)
+def _mv(a, x, y, m, n, ints, dbls, trans):
+    """y[:m] = a[:m, :n] @ x[:n] (row-major a, contiguous)."""
+    # row-major a is column-major a^T (n x m, lda n): y = (a^T)^T x, dgemv('T', n, m)
+    ints[0], ints[1], ints[2], ints[3] = n, m, n, 1
+    _dgemv(
+        trans[1:2].ctypes,
+        ints[0:1].ctypes,
+        ints[1:2].ctypes,
+        dbls[0:1].ctypes,
+        a.ctypes,
+        ints[2:3].ctypes,
+        x.ctypes,
+        ints[3:4].ctypes,
+        dbls[1:2].ctypes,
+        y.ctypes,
+        ints[3:4].ctypes,
+    )
+
+
+@njit(cache=True)
+def _blas_args():
+    ints = np.zeros(6, np.int32)
+    dbls = np.array([1.0, 0.0])
+    trans = np.array([ord("N"), ord("T")], np.uint8)
+    return ints, dbls, trans
+
+
+@njit(cache=True)
+def _expm_top_rows(a, outer, unscale, out, w, ints, dbls, trans):
+    """out = exp([top; 0])[:n] for a = top (n x N, overwritten), balanced by `outer`/`unscale`
+    (top n rows of each): `balanced_expm.BalancedExpm.__call__`'s algorithm (degree-12 Taylor,
+    Paterson-Stockmeyer, scaling and squaring), forming only the top rows as
+    `balanced_expm.expm_top_rows` does. w: work (6, N, N)."""
+    n, size = a.shape
+    c = TAYLOR
+    norm = 0.0
+    for j in range(size):
+        col = 0.0
+        for i in range(n):
+            v = a[i, j] * outer[i, j]
+            a[i, j] = v
+            col += abs(v)
+        norm = max(norm, col)
+    s = int(math.ceil(math.log2(norm / SCALED_NORM))) if norm > SCALED_NORM else 0
+    if s:
+        f = 0.5**s
+        for i in range(n):
+            for j in range(size):
+                a[i, j] = a[i, j] * f
+    a2, a3, a4, full, r, tmp = w[0], w[1], w[2], w[3], w[4], w[5]
+    # powers: X[:, :n] @ Y (the rows below n of every power are zero)
+    _mm(a, a, a2, n, n, size, size, size, size, ints, dbls, trans)
+    _mm(a2, a, a3, n, n, size, size, size, size, ints, dbls, trans)
+    _mm(a2, a2, a4, n, n, size, size, size, size, ints, dbls, trans)
+    # b2 = c8 I + c9 a + c10 a2 + c11 a3 + c12 a4, its bottom rows c8 [0 I]
+    for i in range(size):
+        for j in range(size):
+            full[i, j] = 0.0
+    for i in range(n):
+        for j in range(size):
+            e = c[8] if i == j else 0.0
+            full[i, j] = (((e + a[i, j] * c[9]) + a2[i, j] * c[10]) + a3[i, j] * c[11]) + a4[
+                i, j
+            ] * c[12]
+    for i in range(n, size):
+        full[i, i] = c[8]
+    _mm(a4, full, tmp, n, size, size, size, size, size, ints, dbls, trans)
+    # inner = b1 + a4 b2, b1 = c4 I + c5 a + c6 a2 + c7 a3; b0 = I + a + c2 a2 + c3 a3
+    for i in range(n):
+        for j in range(size):
+            e4 = c[4] if i == j else 0.0
+            e1 = 1.0 if i == j else 0.0
+            full[i, j] = (((a[i, j] * c[5] + e4) + a2[i, j] * c[6]) + a3[i, j] * c[7]) + tmp[i, j]
+            r[i, j] = ((e1 + a[i, j]) + a2[i, j] * c[2]) + a3[i, j] * c[3]
+    for i in range(n, size):
+        full[i, i] = c[4]
+    _mm(a4, full, tmp, n, size, size, size, size, size, ints, dbls, trans)
+    for i in range(n):
+        for j in range(size):
+            r[i, j] = r[i, j] + tmp[i, j]
+    for _ in range(s):
+        # top(R R) for R = [r; 0 I]: r[:, :n] @ r, plus r's right block (the identity's term)
+        _mm(r, r, tmp, n, n, size, size, size, size, ints, dbls, trans)
+        for i in range(n):
+            for j in range(n, size):
+                tmp[i, j] = tmp[i, j] + r[i, j]
+        for i in range(n):
+            for j in range(size):
+                r[i, j] = tmp[i, j]
+    for i in range(n):
+        for j in range(size):
+            out[i, j] = r[i, j] * unscale[i, j]
+
+
+@njit(cache=True)
+def discretise(
+    minv, a_const, b_const, link_x, link_u, ts_x, ts_u, qd_rows, dt_s, outer, unscale, step
+):
+    """Every lane's tick matrix S = [Phi Gamma; ts_x [Phi Gamma] + [0 ts_u]] with M^-1 = minv
+    frozen: plant.py's `step_matrix` of analog_model.py's `frozen_matrices`.
+
+    minv (L, 7, 7) 1/(kg m^2); a_const (L, n, n), b_const (L, n, m), link_x (L, 7, n),
+    link_u (L, 7, m), ts_x (L, 7, n), ts_u (L, 7, m): each lane's `AnalogStack`; qd_rows (7,);
+    dt_s (s); outer, unscale (L, n, n + m): each lane's balancing (top rows); step (L, n + 7,
+    n + m) is written."""
+    lanes, n, m = b_const.shape
+    size = n + m
+    ints, dbls, trans = _blas_args()
+    top = np.empty((n, size))
+    coupling = np.empty((7, size))
+    w = np.empty((6, size, size))
+    for lane in range(lanes):
+        # A, B with minv frozen in the qd rows (minv @ link_x, minv @ link_u: BLAS as numpy)
+        _mm(minv[lane], link_x[lane], coupling, 7, 7, n, 7, n, size, ints, dbls, trans)
+        _mm(minv[lane], link_u[lane], coupling[:, n:], 7, 7, m, 7, m, size, ints, dbls, trans)
+        for i in range(n):
+            for j in range(n):
+                top[i, j] = a_const[lane, i, j]
+            for j in range(m):
+                top[i, n + j] = b_const[lane, i, j]
+        for k in range(7):
+            i = qd_rows[k]
+            for j in range(size):
+                top[i, j] = top[i, j] + coupling[k, j]
+        for i in range(n):
+            for j in range(size):
+                top[i, j] = top[i, j] * dt_s
+        out = step[lane]
+        _expm_top_rows(top, outer[lane], unscale[lane], out, w, ints, dbls, trans)
+        # Ts rows: ts_x @ [Phi Gamma], then + ts_u on the input columns
+        _mm(ts_x[lane], out, out[n:], 7, n, size, n, size, size, ints, dbls, trans)
+        for k in range(7):
+            for j in range(m):
+                out[n + k, n + j] = out[n + k, n + j] + ts_u[lane, k, j]
+
+
+@njit(cache=True)
+def tick(step, state, h, cmd, disturbance, check_index, mid, half, out, good):
+    """One 1 ms tick of every lane: plant.py's `FlexibleArmPlant.step` after the command check.
+
+    step (L, n + 7, N): each lane's S; state (L, N + 14): [x (n) | u (21) | Ts (7) | h_prev (7)],
+    updated, its gear friction input u[14:21] already set for this tick (`friction_input`);
+    h (L, 7) N m: this tick's h(q, q'); cmd (L, 7): the command after the DAC; disturbance
+    (L, 7) N m on the links; check_index, mid, half: the safety screen on [q, q', Ts]
+    (`FlexibleArmPlant._check_index`); out (L, n + 7): work; good (L,): written, False where a
+    lane left the screen (NaN fails)."""
+    lanes, rows, size = step.shape
+    n = rows - 7
+    ints, dbls, trans = _blas_args()
+    for lane in range(lanes):
+        z = state[lane]
+        for j in range(7):
+            z[n + j] = cmd[lane, j]
+            hj = h[lane, j]
+            # link bias input: -h held at its extrapolated mid-tick value (second order in dt),
+            # the tick-average of h_k + (t - t_k)(h_k - h_{k-1})/dt, plus the disturbance
+            z[n + 7 + j] = (disturbance[lane, j] - 1.5 * hj) + 0.5 * z[size + 7 + j]
+            z[size + 7 + j] = hj
+        o = out[lane]
+        _mv(step[lane], z, o, rows, size, ints, dbls, trans)
+        for i in range(n):
+            z[i] = o[i]
+        for j in range(7):
+            z[size + j] = o[n + j]
+        ok = True
+        for k in range(check_index.shape[0]):
+            if not abs(o[check_index[k]] - mid[lane, k]) <= half[lane, k]:
+                ok = False
+        good[lane] = ok
+
+
+def friction_input(state: np.ndarray, n: int, coulomb: np.ndarray, smoothing_rad_s) -> None:
+    """Set each lane's gear-side Coulomb friction input (N m) in `state` (see `tick`) from its
+    gear rates gd (rad/s): -coulomb tanh(gd / w), held over the tick. numpy's tanh, not the
+    compiled one: the two differ in the last bit, and the hardware cases' quantisers turn that
+    into other runs (L2(T) 0.1%, Linf(T) up to 4% apart: measured)."""
+    state[:, n + 14 : n + 21] = -coulomb * np.tanh(state[:, 21:28] / smoothing_rad_s)
