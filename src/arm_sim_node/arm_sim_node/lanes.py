@@ -2,18 +2,23 @@
 
 What it is (issue 12): lanes, each a `FlexibleArmPlant` built and reset exactly as a single run
 builds it, sharing the plant mode (so the state layout), the tick dt_s, the inertia refresh and
-the start time (so the refresh instants). Per tick, once for all active lanes:
-- the compiled tick and, every inertia_refresh_s, the compiled exact discretisation
-  (`plant_kernels.tick`, `plant_kernels.discretise`): the single plant is their one-lane case;
-- the DAC, resolver and friction formulas (plant.py's `quantise`, `plant_kernels.friction_input`)
-  and the command screen as whole-array operations.
+the start time (so the refresh instants). Per tick, the work whose Python overhead sets a single
+run's pace runs once for all active lanes:
+- the linear step [x; Ts] = Phi_Gamma z as one stacked matrix-vector product (numpy's matmul
+  calls one BLAS gemv per lane: the single plant's numbers, bit for bit);
+- the DAC, friction, bias formulas (plant.py's `quantise`, `coulomb_input`, `bias_input`) and the
+  safety screen as whole-array operations.
 Each lane equals its single run bit for bit (tests/test_lanes.py), so a sweep's numbers do not
-depend on how its runs were batched. h(q, q') stays one Pinocchio call per lane (`_bias`).
-What it is not: a second model. Each lane's matrices, balancing, reset, limits and fault texts
-are its plant's. A lane whose command or state leaves the screen is written back into its
-plant and handed to it (`step`, `limits.check_state`), so it latches the fault the single run
-latches, at the same time; it then leaves the batch and the others go on. Rows of every array
-are the active lanes, in `lanes` order.
+depend on how its runs were batched. The bias h(q, q') stays one Pinocchio call per lane (see
+`_bias`).
+What it is not: a second model. Each lane's matrices and exact discretisation (plant.py's and
+analog_model.py's functions on stacked arrays, each lane's own matrix exponential every
+inertia_refresh_s: it does not batch below BLAS's per-lane cost), reset, limits and fault texts
+are its plant's. A lane whose command or
+state leaves the screen is written back into its plant and handed to it (`step`,
+`limits.check_state`), so it latches the fault the single run latches, at the same time; it
+then leaves the batch and the others go on. Rows of every array are the active lanes, in
+`lanes` order.
 """
 
 from __future__ import annotations
@@ -90,6 +95,11 @@ class PlantLanes:
         self._active_plants = list(self.plants)
         self._any_dac = bool(self._rows["has_dac"].any())
         self._maybe_latched = False
+        # one Pinocchio pool per distinct arm model (plants with equal payloads build equal ones)
+        self._pools: dict = {}
+        for p in plants:
+            self._pools.setdefault(p.payload, pin.ModelPool(p.model, 1))
+        self._groups = self._group()
 
     # ----------------------------------------------------------------- lanes
     def __len__(self) -> int:
@@ -236,19 +246,24 @@ class PlantLanes:
             rows["step"],
         )
 
-    def _bias(self, state: np.ndarray) -> np.ndarray:
-        """h(q, q') (N m) of every active lane, by its own plant's model and call.
+    def _group(self) -> list:
+        """(pool, rows) per distinct model among the active lanes."""
+        rows: dict = {}
+        for r, p in enumerate(self._active_plants):
+            rows.setdefault(p.payload, []).append(r)
+        return [(self._pools[key], np.array(r)) for key, r in rows.items()]
 
-        Per lane, not `pin.rneaInParallel` (1.1 us a lane against 1.9 us here): its RNEA sums in
-        another order than `nonLinearEffects` (~6e-14 N m apart), and a quantised lane (DAC,
-        resolvers) turns such a difference into another run (L2 0.4%, Linf up to 3.5% apart:
-        measured); see the README's "Speed" for why the single plant keeps nonLinearEffects."""
-        return np.array(
-            [
-                pin.nonLinearEffects(p.model, p.data, s[:7], s[7:14])
-                for p, s in zip(self._active_plants, state)
-            ]
-        )
+    def _bias(self, state: np.ndarray) -> np.ndarray:
+        """h(q, q') (N m) of every active lane: RNEA(q, q', 0), one `rneaInParallel` call per
+        distinct model (each lane's result is `pin.rnea`'s, the single plant's, bit for bit:
+        tests/test_lanes.py; 1.1 us a lane against 1.9 us for a call per lane)."""
+        h = np.empty((len(state), 7))
+        for pool, rows in self._groups:
+            q, v = state[rows, :7], state[rows, 7:14]  # (lanes, 7) C order: (7, lanes) F order
+            tau = np.empty((len(rows), 7))
+            pin.rneaInParallel(1, pool, q.T, v.T, np.zeros((7, len(rows)), order="F"), tau.T)
+            h[rows] = tau
+        return h
 
     def _write_back(self, r: int) -> None:
         p = self.plants[int(self.lanes[r])]
@@ -264,3 +279,4 @@ class PlantLanes:
         self._rows = {k: v[keep] for k, v in self._rows.items()}
         self._active_plants = [self.plants[lane] for lane in self.lanes]
         self._any_dac = bool(self._rows["has_dac"].any())
+        self._groups = self._group()

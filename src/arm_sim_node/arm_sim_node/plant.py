@@ -173,6 +173,7 @@ class FlexibleArmPlant:
             [(self.limits.q_max - self.limits.q_min) / 2, self.limits.v_max, self.limits.tau_max]
         )[None]
         self._h = np.zeros((1, 7))
+        self._zero_acc = np.zeros(7)
         self._good = np.zeros(1, dtype=np.bool_)
 
     # ----------------------------------------------------------------- set-up
@@ -366,7 +367,8 @@ class FlexibleArmPlant:
             plant_kernels.friction_input(
                 state, x.size, self._coulomb, self.config.coulomb_smoothing_rad_s
             )
-        self._h[0] = pin.nonLinearEffects(self.model, self.data, x[:7], x[7:14])
+        # h(q, q') = RNEA(q, q', 0): the lanes' `rneaInParallel` per lane, bit for bit
+        self._h[0] = pin.rnea(self.model, self.data, x[:7], x[7:14], self._zero_acc)
         plant_kernels.tick(
             self._step_matrix,
             state,

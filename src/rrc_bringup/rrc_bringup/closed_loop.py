@@ -153,8 +153,11 @@ def start(
     cmd = plant.reset(q0 if q_start is None else np.asarray(q_start, dtype=float))
     controller.hand_over(0, q0)  # nothing heard before the run: at rest at q_d(0)
     if loop is not None:
-        loop.schedule(np.diag(_inertia(controller, q0)))
-        cmd = loop.hand_over(plant.transducer_torque())
+        # scheduled at what the 1 kHz loop reads, the resolver angles, as the graph's loop does
+        # at its first control instant (never the plant's true, hidden q)
+        meas = plant.measurement()
+        loop.schedule(np.diag(_inertia(controller, meas.q)))
+        cmd = loop.hand_over(meas.ts)
     return plant, controller, loop, cmd, schedule, schedule.ticks(duration_s)
 
 
