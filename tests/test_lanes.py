@@ -158,10 +158,12 @@ def test_the_1khz_loop_tick_on_stacked_lanes_equals_each_loop(rng):
 
 
 @pytest.mark.parametrize("mode", ["torque", "velocity", "cmf"])
-def test_compiled_discretisation_is_the_full_algorithm_bit_for_bit(drives, rng, mode):
+def test_compiled_discretisation_is_the_full_algorithm(drives, rng, mode):
     """The plant's exact discretisation (`plant_kernels.discretise`) forms only the top rows of
-    the exponential, compiled; they must be the full algorithm's (`BalancedExpm`), and the Ts
-    rows ts_x [Phi Gamma] + [0 ts_u], for any inertia and squaring count, one lane or stacked."""
+    the exponential, compiled; they must be the full algorithm's (`BalancedExpm`: the same sums
+    but for the order of a few terms, so to 1e-12 of the largest entry), and the Ts rows
+    ts_x [Phi Gamma] + [0 ts_u] (bit for bit), for any inertia and squaring count; stacked
+    lanes must be the one-lane results bit for bit."""
     import pinocchio as pin
 
     from arm_sim_node import plant_kernels
@@ -190,9 +192,9 @@ def test_compiled_discretisation_is_the_full_algorithm_bit_for_bit(drives, rng, 
             block = np.zeros((size, size))
             block[:n] = np.concatenate([a_mat * dt_s, b_mat * dt_s], axis=1)
             full = k.expm(block)[:n]
-            ts_rows = stack.ts_x @ full
+            assert np.abs(step[0, :n] - full).max() <= 1e-12 * np.abs(full).max()
+            ts_rows = stack.ts_x @ step[0, :n]
             ts_rows[:, n:] += stack.ts_u
-            assert np.array_equal(step[0, :n], full)
             assert np.array_equal(step[0, n:], ts_rows)
             norm = np.abs(block * k.expm._outer).sum(axis=0).max()
             squarings.add(int(np.ceil(np.log2(norm / 0.5))))

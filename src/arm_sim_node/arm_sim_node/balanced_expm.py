@@ -8,14 +8,11 @@ machine's slow small LU. The result agrees with scipy to ~1e-13 relative (tests)
 
 The plant steps with the same algorithm compiled (`plant_kernels.discretise`) for its block
 matrices [[A dt, B dt], [0, 0]] (rows n: zero): every power of such a matrix has zero bottom
-rows and each polynomial part c [0 I] ones, so only the top n rows are formed: top(X Y) =
-top(X) @ full(Y); for a power (zero bottom rows) X[:, :n] @ top(Y), and for a squaring
-X[:, :n] @ X plus X's right block (the identity's term). Each drops only terms that are exactly
-zero or, added last, exactly the same: OpenBLAS sums each element over k in order, so the
-results are this module's bit for bit (tests/test_lanes.py; a BLAS that reorders sums would
-fail it). Products cost 5/8 (powers, squarings: 25/64) of the full ones in torque mode. This
-module balances each mode's first block (`FlexibleArmPlant.kernel_constants`) and is the
-reference the compiled one is tested against.
+rows and each polynomial part c [0 I] ones, so only the top n rows are formed, every product
+contracting over the n states only (top(X Y) = X[:, :n] @ top(Y) + c X[:, n:] on the right
+block). That reorders a few sums: it agrees with this module to ~1e-13 of the largest entry
+(tests/test_lanes.py). This module balances each mode's first block
+(`FlexibleArmPlant.kernel_constants`) and is the reference the compiled one is tested against.
 """
 
 from __future__ import annotations

@@ -90,67 +90,63 @@ def _blas_args():
 
 
 @njit(cache=True)
-def _expm_top_rows(a, outer, unscale, out, w, ints, dbls, trans):
+def _expm_top_rows(a, outer, unscale, out, w, colsum, ints, dbls, trans):
     """out = exp([top; 0])[:n] for a = top (n x N, overwritten), balanced by `outer`/`unscale`
     (top n rows of each): `balanced_expm.BalancedExpm.__call__`'s algorithm (degree-12 Taylor,
-    Paterson-Stockmeyer, scaling and squaring), forming only the top rows as
-    `balanced_expm.expm_top_rows` does. w: work (6, N, N)."""
+    Paterson-Stockmeyer, scaling and squaring), forming only the top rows. w: work (6, n, N);
+    colsum: work (N,). Loops are branch-free so that they vectorise."""
     n, size = a.shape
     c = TAYLOR
-    norm = 0.0
-    for j in range(size):
-        col = 0.0
-        for i in range(n):
+    colsum[:] = 0.0
+    for i in range(n):
+        for j in range(size):
             v = a[i, j] * outer[i, j]
             a[i, j] = v
-            col += abs(v)
-        norm = max(norm, col)
+            colsum[j] += abs(v)
+    norm = colsum.max()
     s = int(math.ceil(math.log2(norm / SCALED_NORM))) if norm > SCALED_NORM else 0
     if s:
-        f = 0.5**s
+        f = 0.5**s  # a power of two: exact
         for i in range(n):
             for j in range(size):
                 a[i, j] = a[i, j] * f
-    a2, a3, a4, full, r, tmp = w[0], w[1], w[2], w[3], w[4], w[5]
-    # powers: X[:, :n] @ Y (the rows below n of every power are zero)
+    a2, a3, a4, b2, r, tmp = w[0], w[1], w[2], w[3], w[4], w[5]
+    # Every power and polynomial part is [top; bottom], the bottom rows zero (powers) or c [0 I]:
+    # top(X Y) = X[:, :n] @ top(Y) + X[:, n:] @ bottom(Y), the second term c X[:, n:] on the
+    # right block, so every product contracts over n only.
     _mm(a, a, a2, n, n, size, size, size, size, ints, dbls, trans)
     _mm(a2, a, a3, n, n, size, size, size, size, ints, dbls, trans)
     _mm(a2, a2, a4, n, n, size, size, size, size, ints, dbls, trans)
-    # b2 = c8 I + c9 a + c10 a2 + c11 a3 + c12 a4, its bottom rows c8 [0 I]
-    for i in range(size):
-        for j in range(size):
-            full[i, j] = 0.0
+    # b2 = c8 I + c9 a + c10 a2 + c11 a3 + c12 a4 (bottom rows c8 [0 I])
     for i in range(n):
         for j in range(size):
-            e = c[8] if i == j else 0.0
-            full[i, j] = (((e + a[i, j] * c[9]) + a2[i, j] * c[10]) + a3[i, j] * c[11]) + a4[
-                i, j
-            ] * c[12]
-    for i in range(n, size):
-        full[i, i] = c[8]
-    _mm(a4, full, tmp, n, size, size, size, size, size, ints, dbls, trans)
-    # inner = b1 + a4 b2, b1 = c4 I + c5 a + c6 a2 + c7 a3; b0 = I + a + c2 a2 + c3 a3
+            b2[i, j] = ((a[i, j] * c[9] + a2[i, j] * c[10]) + a3[i, j] * c[11]) + a4[i, j] * c[12]
+        b2[i, i] += c[8]
+    _mm(a4, b2, tmp, n, n, size, size, size, size, ints, dbls, trans)
+    # inner = b1 + a4 b2 (bottom rows c4 [0 I]), b1 = c4 I + c5 a + c6 a2 + c7 a3;
+    # b0 = I + a + c2 a2 + c3 a3
+    inner = b2
     for i in range(n):
         for j in range(size):
-            e4 = c[4] if i == j else 0.0
-            e1 = 1.0 if i == j else 0.0
-            full[i, j] = (((a[i, j] * c[5] + e4) + a2[i, j] * c[6]) + a3[i, j] * c[7]) + tmp[i, j]
-            r[i, j] = ((e1 + a[i, j]) + a2[i, j] * c[2]) + a3[i, j] * c[3]
-    for i in range(n, size):
-        full[i, i] = c[4]
-    _mm(a4, full, tmp, n, size, size, size, size, size, ints, dbls, trans)
+            inner[i, j] = ((a[i, j] * c[5] + a2[i, j] * c[6]) + a3[i, j] * c[7]) + tmp[i, j]
+            r[i, j] = (a[i, j] + a2[i, j] * c[2]) + a3[i, j] * c[3]
+        for j in range(n, size):
+            inner[i, j] += a4[i, j] * c[8]
+        inner[i, i] += c[4]
+        r[i, i] += 1.0
+    _mm(a4, inner, tmp, n, n, size, size, size, size, ints, dbls, trans)
     for i in range(n):
         for j in range(size):
-            r[i, j] = r[i, j] + tmp[i, j]
+            r[i, j] += tmp[i, j]
+        for j in range(n, size):
+            r[i, j] += a4[i, j] * c[4]
     for _ in range(s):
         # top(R R) for R = [r; 0 I]: r[:, :n] @ r, plus r's right block (the identity's term)
         _mm(r, r, tmp, n, n, size, size, size, size, ints, dbls, trans)
         for i in range(n):
             for j in range(n, size):
-                tmp[i, j] = tmp[i, j] + r[i, j]
-        for i in range(n):
-            for j in range(size):
-                r[i, j] = tmp[i, j]
+                tmp[i, j] += r[i, j]
+        r, tmp = tmp, r
     for i in range(n):
         for j in range(size):
             out[i, j] = r[i, j] * unscale[i, j]
@@ -172,7 +168,8 @@ def discretise(
     ints, dbls, trans = _blas_args()
     top = np.empty((n, size))
     coupling = np.empty((7, size))
-    w = np.empty((6, size, size))
+    w = np.empty((6, n, size))
+    colsum = np.empty(size)
     for lane in range(lanes):
         # A, B with minv frozen in the qd rows (minv @ link_x, minv @ link_u: BLAS as numpy)
         _mm(minv[lane], link_x[lane], coupling, 7, 7, n, 7, n, size, ints, dbls, trans)
@@ -190,7 +187,7 @@ def discretise(
             for j in range(size):
                 top[i, j] = top[i, j] * dt_s
         out = step[lane]
-        _expm_top_rows(top, outer[lane], unscale[lane], out, w, ints, dbls, trans)
+        _expm_top_rows(top, outer[lane], unscale[lane], out, w, colsum, ints, dbls, trans)
         # Ts rows: ts_x @ [Phi Gamma], then + ts_u on the input columns
         _mm(ts_x[lane], out, out[n:], 7, n, size, n, size, size, ints, dbls, trans)
         for k in range(7):
