@@ -2,23 +2,19 @@
 
 What it is (issue 12): lanes, each a `FlexibleArmPlant` built and reset exactly as a single run
 builds it, sharing the plant mode (so the state layout), the tick dt_s, the inertia refresh and
-the start time (so the refresh instants). Per tick, the work whose Python overhead sets a single
-run's pace runs once for all active lanes:
-- the linear step [x; Ts] = Phi_Gamma z as one stacked matrix-vector product (numpy's matmul
-  calls one BLAS gemv per lane: the single plant's numbers, bit for bit);
-- the DAC, friction, bias formulas (plant.py's `quantise`, `coulomb_input`, `bias_input`) and the
-  safety screen as whole-array operations.
+the start time (so the refresh instants). Per tick, once for all active lanes:
+- the compiled tick (command screen, DAC, friction, bias, [x; Ts] = S z, state screen) and,
+  every inertia_refresh_s, the compiled exact discretisation (`plant_kernels.tick`,
+  `plant_kernels.discretise`): the single plant is their one-lane case;
+- h(q, q') by one `rneaInParallel` call per distinct arm model (the single plant's `pin.rnea`);
+- the resolver formula (plant.py's `quantise`) and the target screen as whole-array operations.
 Each lane equals its single run bit for bit (tests/test_lanes.py), so a sweep's numbers do not
-depend on how its runs were batched. The bias h(q, q') stays one Pinocchio call per lane (see
-`_bias`).
-What it is not: a second model. Each lane's matrices and exact discretisation (plant.py's and
-analog_model.py's functions on stacked arrays, each lane's own matrix exponential every
-inertia_refresh_s: it does not batch below BLAS's per-lane cost), reset, limits and fault texts
-are its plant's. A lane whose command or
-state leaves the screen is written back into its plant and handed to it (`step`,
-`limits.check_state`), so it latches the fault the single run latches, at the same time; it
-then leaves the batch and the others go on. Rows of every array are the active lanes, in
-`lanes` order.
+depend on how its runs were batched.
+What it is not: a second model. Each lane's matrices, balancing, reset, limits and fault texts
+are its plant's. A lane whose command or state leaves the screen is written back into its
+plant and handed to it (`step`, `limits.check_state`), so it latches the fault the single run
+latches, at the same time; it then leaves the batch and the others go on. Rows of every array
+are the active lanes, in `lanes` order.
 """
 
 from __future__ import annotations
@@ -68,18 +64,14 @@ class PlantLanes:
         self._dt, self._t0, self._tick, self.t = p0._dt, p0._t0, p0._tick, p0.t
         self._refresh_every = p0._refresh_every
         self._check_index = p0._check_index
-        self._friction = any(p._friction_on for p in plants)
         self._size = self._n + N_INPUTS
-        no_dac = np.ones(7)
         kernels = [p.kernel_constants() for p in plants]
         self._qd_rows, self._check_index = kernels[0].qd_rows, kernels[0].check_index
         self._rows: dict[str, np.ndarray] = {
             "state": np.array([np.concatenate((p.x, p._u, p._ts, p._h_prev)) for p in plants]),
             "disturbance": np.array([p.link_disturbance for p in plants]),
-            "coulomb": np.array([p._coulomb * np.ones(7) for p in plants]),
-            "smoothing": np.array([[p.config.coulomb_smoothing_rad_s] for p in plants]),
-            "has_dac": np.array([p._dac_lsb is not None for p in plants]),
-            "dac_lsb": np.array([no_dac if p._dac_lsb is None else p._dac_lsb for p in plants]),
+            "friction": np.concatenate([p._friction_row for p in plants]),
+            "dac_lsb": np.concatenate([p._dac_row for p in plants]),
             "resolver_lsb": np.array([[p.config.resolver_lsb_rad] for p in plants]),
             "bound": np.array([p._cmd_bound for p in plants]),
             "q_min": np.array([p.limits.q_min for p in plants]),
@@ -93,7 +85,6 @@ class PlantLanes:
         for i, name in enumerate(("a_const", "b_const", "link_x", "link_u", "ts_x", "ts_u")):
             self._rows[name] = np.concatenate([k.matrices[i] for k in kernels])
         self._active_plants = list(self.plants)
-        self._any_dac = bool(self._rows["has_dac"].any())
         self._maybe_latched = False
         # one Pinocchio pool per distinct arm model (plants with equal payloads build equal ones)
         self._pools: dict = {}
@@ -159,63 +150,67 @@ class PlantLanes:
         """Advance every active lane one tick with its row of `cmd` held (DAC + ZOH). Returns
         (lane, fault) for the lanes that stopped at this tick (they have left the batch)."""
         rows = self._rows
-        cmd = np.asarray(cmd, dtype=float)
+        cmd = np.ascontiguousarray(cmd, dtype=float)
         if cmd.shape != (len(self.lanes), 7):
             raise ValueError(f"commands must be {len(self.lanes)} x 7, got {cmd.shape}")
-        ok = (np.abs(cmd) <= rows["bound"]).all(axis=1)  # NaN fails
         stopped = []
-        if self._maybe_latched or not ok.all():
-            # check_targets tripped, a caller held a plant (plant(lane)), or a command is bad
-            latched = np.array([p.fault is not None for p in self._active_plants])
+        if self._maybe_latched:
+            # check_targets tripped or a caller held a plant (plant(lane)): a lane that latched
+            # a fault between ticks is handed to its plant, which only advances its clock
             self._maybe_latched = False
-            # handed to the plant itself: a bad command trips it (the single run's fault and
-            # time), a lane that latched a fault between ticks only advances its clock
-            handed = [int(r) for r in np.flatnonzero(~ok | latched)]
-            for r in handed:
+            latched = [r for r, p in enumerate(self._active_plants) if p.fault is not None]
+            for r in latched:
                 lane = int(self.lanes[r])
                 self._write_back(r)
                 self.plants[lane].step(cmd[r])
                 stopped.append((lane, self.plants[lane].fault))
-            keep = np.ones(len(self.lanes), dtype=bool)
-            keep[handed] = False
-            cmd = cmd[keep]
-            self._drop(handed)
-            rows = self._rows
+            if latched:
+                cmd = np.delete(cmd, latched, axis=0)
+                self._drop(latched)
+                rows = self._rows
         if not len(self.lanes):
             self._advance()
             return stopped
-        if self._any_dac:
-            cmd = np.where(rows["has_dac"][:, None], quantise(cmd, rows["dac_lsb"]), cmd)
         if self._tick % self._refresh_every == 0:
             self._refresh()
         state = rows["state"]
-        if self._friction:
-            plant_kernels.friction_input(state, self._n, rows["coulomb"], rows["smoothing"])
-        h = self._bias(state)
-        good = np.empty(len(self.lanes), dtype=np.bool_)
+        status = np.empty(len(self.lanes), dtype=np.int8)
         plant_kernels.tick(
             rows["step"],
             state,
-            h,
-            np.ascontiguousarray(cmd),
+            self._bias(state),
+            cmd,
+            rows["bound"],
+            rows["dac_lsb"],
+            rows["friction"],
             rows["disturbance"],
             self._check_index,
             rows["mid"],
             rows["half"],
             np.empty((len(self.lanes), self._n + 7)),
-            good,
+            status,
         )
-        self._advance()
-        if not good.all():
-            bad = [int(r) for r in np.flatnonzero(~good)]
-            for r in bad:
+        left = []
+        if status.any():
+            # a bad command: handed to the plant, which trips on it (the single run's fault and
+            # time); a lane that left the screen: tripped on its new state after the tick
+            for r in np.flatnonzero(status == plant_kernels.BAD_COMMAND):
                 lane = int(self.lanes[r])
-                self._write_back(r)
+                self._write_back(int(r))
+                self.plants[lane].step(cmd[r])
+                stopped.append((lane, self.plants[lane].fault))
+                left.append(int(r))
+        self._advance()
+        if status.any():
+            for r in np.flatnonzero(status == plant_kernels.LEFT_SCREEN):
+                lane = int(self.lanes[r])
+                self._write_back(int(r))
                 p = self.plants[lane]
                 stopped.append(
                     (lane, p.trip(p.limits.check_state(p.t, p.x[:7], p.x[7:14], p._ts)))
                 )
-            self._drop(bad)
+                left.append(int(r))
+            self._drop(sorted(left))
         return stopped
 
     # ----------------------------------------------------------------- internals
@@ -278,5 +273,4 @@ class PlantLanes:
         self.lanes = self.lanes[keep]
         self._rows = {k: v[keep] for k, v in self._rows.items()}
         self._active_plants = [self.plants[lane] for lane in self.lanes]
-        self._any_dac = bool(self._rows["has_dac"].any())
         self._groups = self._group()

@@ -164,7 +164,6 @@ class FlexibleArmPlant:
             if np.any(np.asarray(config.dac_lsb) > 0)
             else None
         )
-        self._friction_on = bool(config.friction_scale)
         # the safety screen on [q, q', Ts]: |value - mid| <= half
         self._state_mid = np.concatenate(
             [(self.limits.q_min + self.limits.q_max) / 2, np.zeros(14)]
@@ -174,7 +173,12 @@ class FlexibleArmPlant:
         )[None]
         self._h = np.zeros((1, 7))
         self._zero_acc = np.zeros(7)
-        self._good = np.zeros(1, dtype=np.bool_)
+        self._status = np.zeros(1, dtype=np.int8)
+        # the kernel's per-lane inputs: DAC steps (0: ideal), [Coulomb (7) N m | smoothing rad/s]
+        self._dac_row = np.zeros((1, 7)) if self._dac_lsb is None else self._dac_lsb[None].copy()
+        self._friction_row = np.concatenate(
+            [self._coulomb * np.ones(7), [config.coulomb_smoothing_rad_s]]
+        )[None]
 
     # ----------------------------------------------------------------- set-up
     @property
@@ -203,7 +207,7 @@ class FlexibleArmPlant:
         self.stack, self._kernel = self._stacks[mode]
         self.layout = self.stack.layout
         self._kind = PLANT_LOOPS[mode]
-        self._cmd_bound = self.limits.bound(self._kind)
+        self._cmd_bound = np.ascontiguousarray(self.limits.bound(self._kind), dtype=float)
         n = self.layout.size
         # the kernels' state row [x | u | Ts | h_prev] and their work row [x_{k+1}; Ts_{k+1}]
         self._state = np.zeros((1, n + N_INPUTS + 14))
@@ -354,19 +358,13 @@ class FlexibleArmPlant:
             self._tick += 1
             self.t = self._t0 + self._tick * self._dt
             return None
-        cmd = np.asarray(cmd, dtype=float)
-        if cmd.shape != (7,) or not (np.abs(cmd) <= self._cmd_bound).all():
+        cmd = np.ascontiguousarray(cmd, dtype=float)
+        if cmd.shape != (7,):
             return self.trip(self.limits.check_command(self.t, cmd, self._kind))
-        if self._dac_lsb is not None:
-            cmd = quantise(cmd, self._dac_lsb)
         if self._tick % self._refresh_every == 0:
             self._discretise()
         x, state = self.x, self._state
         np.concatenate((x, self._u, self._ts, self._h_prev), out=state[0])
-        if self._friction_on:
-            plant_kernels.friction_input(
-                state, x.size, self._coulomb, self.config.coulomb_smoothing_rad_s
-            )
         # h(q, q') = RNEA(q, q', 0): the lanes' `rneaInParallel` per lane, bit for bit
         self._h[0] = pin.rnea(self.model, self.data, x[:7], x[7:14], self._zero_acc)
         plant_kernels.tick(
@@ -374,17 +372,22 @@ class FlexibleArmPlant:
             state,
             self._h,
             cmd[None],
+            self._cmd_bound[None],
+            self._dac_row,
+            self._friction_row,
             self._disturbance,
             self._kernel.check_index,
             self._state_mid,
             self._state_half,
             self._out,
-            self._good,
+            self._status,
         )
+        if self._status[0] == plant_kernels.BAD_COMMAND:
+            return self.trip(self.limits.check_command(self.t, cmd, self._kind))
         self.unpack(state[0].copy())
         self._tick += 1
         self.t = self._t0 + self._tick * self._dt  # no drift from summing dt
-        if not self._good[0]:
+        if self._status[0] == plant_kernels.LEFT_SCREEN:
             return self.trip(self.limits.check_state(self.t, self.x[:7], self.x[7:14], self._ts))
         return None
 

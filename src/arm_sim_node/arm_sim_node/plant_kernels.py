@@ -21,7 +21,7 @@ from llvmlite import binding
 from numba import njit, types
 from numba.extending import get_cython_function_address
 
-__all__ = ["TAYLOR", "SCALED_NORM", "discretise", "tick", "friction_input"]
+__all__ = ["TAYLOR", "SCALED_NORM", "discretise", "tick", "STEPPED", "BAD_COMMAND", "LEFT_SCREEN"]
 
 
 def _blas(name: str, n_args: int):
@@ -195,28 +195,48 @@ def discretise(
                 out[n + k, n + j] = out[n + k, n + j] + ts_u[lane, k, j]
 
 
+# `tick` status per lane
+STEPPED, BAD_COMMAND, LEFT_SCREEN = 0, 1, 2
+
+
 @njit(cache=True)
-def tick(step, state, h, cmd, disturbance, check_index, mid, half, out, good):
-    """One 1 ms tick of every lane: plant.py's `FlexibleArmPlant.step` after the command check.
+def tick(
+    step, state, h, cmd, bound, dac_lsb, friction, disturbance, check_index, mid, half, out, status
+):
+    """One 1 ms tick of every lane: plant.py's `FlexibleArmPlant.step` after the refresh.
 
     step (L, n + 7, N): each lane's S; state (L, N + 14): [x (n) | u (21) | Ts (7) | h_prev (7)],
-    updated, its gear friction input u[14:21] already set for this tick (`friction_input`);
-    h (L, 7) N m: this tick's h(q, q'); cmd (L, 7): the command after the DAC; disturbance
-    (L, 7) N m on the links; check_index, mid, half: the safety screen on [q, q', Ts]
-    (`FlexibleArmPlant._check_index`); out (L, n + 7): work; good (L,): written, False where a
-    lane left the screen (NaN fails)."""
+    updated; h (L, 7) N m: this tick's h(q, q'); cmd (L, 7): the commands as sent (each lane's
+    loop unit); bound (L, 7): a lane whose |cmd| exceeds it (NaN too) is not stepped; dac_lsb
+    (L, 7): the DAC's step (0: ideal); friction (L, 8): [gear Coulomb friction (7) N m |
+    its smoothing w rad/s], held over the tick as -Fc tanh(gd / w); disturbance (L, 7) N m on
+    the links; check_index, mid, half: the safety screen on [q, q', Ts]
+    (`FlexibleArmPlant._check_index`); out (L, n + 7): work; status (L,): written, STEPPED,
+    BAD_COMMAND (state untouched) or LEFT_SCREEN (stepped, a limit passed or NaN)."""
     lanes, rows, size = step.shape
     n = rows - 7
     ints, dbls, trans = _blas_args()
     for lane in range(lanes):
-        z = state[lane]
+        bad = False
         for j in range(7):
-            z[n + j] = cmd[lane, j]
+            if not abs(cmd[lane, j]) <= bound[lane, j]:
+                bad = True
+        if bad:
+            status[lane] = BAD_COMMAND
+            continue
+        z = state[lane]
+        w = friction[lane, 7]
+        for j in range(7):
+            c = cmd[lane, j]
+            lsb = dac_lsb[lane, j]
+            z[n + j] = np.rint(c / lsb) * lsb if lsb > 0.0 else c  # DAC, then zero-order hold
             hj = h[lane, j]
             # link bias input: -h held at its extrapolated mid-tick value (second order in dt),
             # the tick-average of h_k + (t - t_k)(h_k - h_{k-1})/dt, plus the disturbance
             z[n + 7 + j] = (disturbance[lane, j] - 1.5 * hj) + 0.5 * z[size + 7 + j]
             z[size + 7 + j] = hj
+            if friction[lane, j] != 0.0:  # gear-side Coulomb friction, smoothed
+                z[n + 14 + j] = -friction[lane, j] * np.tanh(z[21 + j] / w)
         o = out[lane]
         _mv(step[lane], z, o, rows, size, ints, dbls, trans)
         for i in range(n):
@@ -227,12 +247,4 @@ def tick(step, state, h, cmd, disturbance, check_index, mid, half, out, good):
         for k in range(check_index.shape[0]):
             if not abs(o[check_index[k]] - mid[lane, k]) <= half[lane, k]:
                 ok = False
-        good[lane] = ok
-
-
-def friction_input(state: np.ndarray, n: int, coulomb: np.ndarray, smoothing_rad_s) -> None:
-    """Set each lane's gear-side Coulomb friction input (N m) in `state` (see `tick`) from its
-    gear rates gd (rad/s): -coulomb tanh(gd / w), held over the tick. numpy's tanh, not the
-    compiled one: the two differ in the last bit, and the hardware cases' quantisers turn that
-    into other runs (L2(T) 0.1%, Linf(T) up to 4% apart: measured)."""
-    state[:, n + 14 : n + 21] = -coulomb * np.tanh(state[:, 21:28] / smoothing_rad_s)
+        status[lane] = STEPPED if ok else LEFT_SCREEN
