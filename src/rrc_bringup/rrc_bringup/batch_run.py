@@ -32,7 +32,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from arm_sim_node.lanes import PlantLanes
-from arm_sim_node.plant import Measurement
 from ct_controller_node.lanes import ControllerLanes
 from rrc_control.gains import ControllerGains
 from rrc_control.schemes import SCHEMES, Scheme
@@ -42,15 +41,48 @@ from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 
 from .cases import arm_setup
-from .closed_loop import ArmSetup, DesiredSource, RunLog, RunResult, _record, start
+from .closed_loop import ArmSetup, DesiredSource, RunLog, RunResult, start
 from .iso_run import IsoRun, as_case, iso_result
 
-__all__ = ["Lane", "group_key", "simulate_lanes", "simulate_batch", "run_iso_batch"]
+__all__ = ["Lane", "BatchLog", "group_key", "simulate_lanes", "simulate_batch", "run_iso_batch"]
 
 # Lanes per batch: 32 torque-mode lanes keep their step matrices (42 x 56 each, 0.6 MB) and
 # Pinocchio workspaces in one core's 2 MB L2 cache; at 128 (2.4 MB of step matrices read every
 # tick) the plant tick cost 1.25x more per lane and the aggregate fell below the 32-lane one.
 MAX_LANES = 32
+
+
+class BatchLog:
+    """Every lane's `RunLog`, recorded once per control instant for all active lanes: runs of
+    instants with one lane set (segments), each stacked once; `arrays(lane)` is what that
+    lane's single run's `RunLog.arrays()` gives, bit for bit."""
+
+    FIELDS = tuple(RunLog.__dataclass_fields__)  # t, q_d, q, qd, ts, cmd
+
+    def __init__(self):
+        self._segments: list[list] = []  # [lanes, {field: [rows of an instant]}, stacked]
+
+    def record(self, lanes: np.ndarray, t: float, q_d, q, qd, ts, cmd) -> None:
+        """One control instant of the lanes `lanes` (sorted; the arrays' rows in that order)."""
+        if not self._segments or not np.array_equal(self._segments[-1][0], lanes):
+            self._segments.append([lanes.copy(), {k: [] for k in self.FIELDS}, None])
+        lists = self._segments[-1][1]
+        for k, v in zip(self.FIELDS, (t, q_d, q, qd, ts, cmd)):
+            lists[k].append(np.array(v, dtype=float))
+
+    def arrays(self, lane: int) -> dict[str, np.ndarray]:
+        """Lane `lane`'s log (call once its lane has left the batch: its segments are closed)."""
+        parts: dict[str, list] = {k: [] for k in self.FIELDS}
+        for seg in self._segments:
+            lanes, lists, stacked = seg
+            r = int(np.searchsorted(lanes, lane))
+            if r == len(lanes) or lanes[r] != lane:
+                continue
+            if stacked is None:
+                stacked = seg[2] = {k: np.asarray(v) for k, v in lists.items()}
+            for k in self.FIELDS:
+                parts[k].append(stacked[k] if k == "t" else stacked[k][:, r])
+        return {k: np.concatenate(v) if v else np.asarray([]) for k, v in parts.items()}
 
 
 @dataclass(frozen=True)
@@ -124,13 +156,13 @@ def simulate_lanes(
         if unit
         else []
     )
-    logs = [RunLog() for _ in lanes]
+    log = BatchLog()
     results: list[RunResult | None] = [None] * len(lanes)
     wall0 = clock()
 
     def finish(lane: int, fault) -> None:
         results[lane] = RunResult(
-            schemes[lane].name, logs[lane].arrays(), fault, plants[lane].t, clock() - wall0
+            schemes[lane].name, log.arrays(lane), fault, plants[lane].t, clock() - wall0
         )
 
     for k in range(int(n_ticks.max())):
@@ -161,8 +193,7 @@ def simulate_lanes(
                     [loops[lane] for lane in batch.lanes[rows]],
                 )
             cmd[~has_loop] = outs[~has_loop]
-            for r, lane in enumerate(batch.lanes):
-                _record(logs[lane], Measurement(t, q[r], qd[r], ts[r]), q_d[r], outs[r])
+            log.record(batch.lanes, t, q_d, q, qd, ts, outs)
             if progress is not None and k % (schedule.hc_ticks * 40) == 0:
                 progress(k / n_ticks.max())
         if has_loop.any():
