@@ -46,10 +46,10 @@ from .iso_run import IsoRun, as_case, iso_result
 
 __all__ = ["Lane", "BatchLog", "group_key", "simulate_lanes", "simulate_batch", "run_iso_batch"]
 
-# Lanes per batch: 32 torque-mode lanes keep their step matrices (42 x 56 each, 0.6 MB) and
-# Pinocchio workspaces in one core's 2 MB L2 cache; at 128 (2.4 MB of step matrices read every
-# tick) the plant tick cost 1.25x more per lane and the aggregate fell below the 32-lane one.
-MAX_LANES = 32
+# Lanes per batch: 64 torque-mode lanes keep their step matrices (42 x 56 each, 1.2 MB), read
+# every tick, in one core's 2 MB L2 cache; ECT holding, CPU clock: 32 lanes 263x, 64 274x, 128
+# 249x (2.4 MB of step matrices: the compiled tick costs 1.5x more per lane).
+MAX_LANES = 64
 
 
 class BatchLog:

@@ -53,10 +53,10 @@ TABLE = "runs.parquet"
 SUMMARY = "summary.json"
 PARTS = "parts"
 META_KEY = b"rrcsim.sweep"
-# default runs per task: they run as lanes of one batch (16 ECT lanes: ~2x the aggregate speed of
-# one at a time, README "lanes"); a killed worker loses at most these (~1 min of CPU at 5
-# repetitions)
-MAX_CHUNK = 16
+# default runs per task: they run as lanes of one batch (32 ECT lanes: ~2.8x the aggregate speed
+# of one at a time, 16: ~2.3x; README "lanes"); a killed worker loses at most these (~1 min of
+# CPU at 5 repetitions)
+MAX_CHUNK = 32
 _FLAGS = ("use_acceleration", "use_velocity")
 
 
