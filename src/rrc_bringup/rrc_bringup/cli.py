@@ -555,7 +555,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--chunk-size",
         type=int,
-        help="runs per task (default: up to 4, at least two tasks per worker): "
+        help="runs per task (default: up to 32, sweep.MAX_CHUNK, at least two tasks per worker): "
         "a killed worker costs at most this many",
     )
     p.add_argument("--json", metavar="FILE|-", help="write the summary as JSON to FILE or stdout")
