@@ -68,7 +68,7 @@ def rhs_us(n: int = 2000) -> float:
     return (time.perf_counter() - t0) / n * 1e6
 
 
-BATCH_LANES = (1, 8, 32, 128)
+BATCH_LANES = (1, 8, 32, 64, 128)
 
 
 def batch_rtf(
