@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 
 import rclpy
 from lifecycle_msgs.msg import Transition
@@ -42,6 +43,11 @@ TYPE_NAMES = {
 }
 
 
+# a lost reply is asked again after this long (s); a node busy in a lockstep tick still answers
+# within it (its spin runs every tick)
+RESEND_S = 2.0
+
+
 class IntrospectionError(RuntimeError):
     """A node that does not answer, or has no such service or parameter; the message names it."""
 
@@ -57,7 +63,11 @@ class Introspector:
         self.node, self.timeout_s = node, timeout_s
         self._clients: dict = {}
 
-    def _call(self, target: str, service: str, srv_type, request):
+    def _call(self, target: str, service: str, srv_type, request, idempotent: bool = True):
+        """The service's answer. An idempotent request is sent again every RESEND_S until
+        answered (within timeout_s, the hang guard): with Fast DDS a server that has not yet
+        matched the client's reply reader drops its reply (ros2/rclpy#1181), though
+        wait_for_service returned; a second request is answered. change_state is sent once."""
         name = f"{_fqn(target)}/{service}"
         client = self._clients.get(name)
         if client is None:
@@ -68,13 +78,19 @@ class Introspector:
                 f"in this "
                 f"ROS_DOMAIN_ID?)"
             )
-        future = client.call_async(request)
-        rclpy.spin_until_future_complete(self.node, future, timeout_sec=self.timeout_s)
-        if not future.done():
-            raise IntrospectionError(
-                f"{target}: {name} did not answer within {self.timeout_s:g} s"
-            )
-        return future.result()
+        deadline = time.monotonic() + self.timeout_s
+        while True:
+            future = client.call_async(request)
+            left = deadline - time.monotonic()
+            wait = min(left, RESEND_S) if idempotent else left
+            rclpy.spin_until_future_complete(self.node, future, timeout_sec=max(wait, 0.0))
+            if future.done():
+                return future.result()
+            client.remove_pending_request(future)
+            if not idempotent or time.monotonic() >= deadline:
+                raise IntrospectionError(
+                    f"{target}: {name} did not answer within {self.timeout_s:g} s"
+                )
 
     # parameters (rcl_interfaces)
     def list(self, target: str) -> list[str]:
@@ -143,7 +159,8 @@ class Introspector:
         request = ChangeState.Request(
             transition=Transition(id=offered[transition], label=transition)
         )
-        return bool(self._call(target, "change_state", ChangeState, request).success)
+        answer = self._call(target, "change_state", ChangeState, request, idempotent=False)
+        return bool(answer.success)
 
     def graph_nodes(self, lifecycle_only: bool = False) -> list[str]:
         """Nodes of the graph (this client excluded); with lifecycle_only, those serving
