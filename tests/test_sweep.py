@@ -397,6 +397,29 @@ def test_resume_runs_only_what_the_table_lacks(swept, tmp_path):
         run_sweep(other, out, workers=1, resume=True, progress=False)
 
 
+def test_resume_refuses_rows_of_another_build_of_the_simulation(swept, tmp_path):
+    """A table written by other code or other numeric libraries (its `build` stamp) is not
+    resumed into: its rows would not reproduce with this build's (README "Speed": a last-bit
+    change moves the hardware cases' figures)."""
+    from rrc_bringup.sweep import META_KEY, simulation_build
+
+    d, _, _ = swept
+    table = pq.read_table(d / "out" / TABLE)
+    meta = json.loads(table.schema.metadata[META_KEY])
+    assert meta["build"] == simulation_build() and len(meta["build"]) == 16
+    out = tmp_path / "out"
+    out.mkdir()
+    older = {**meta, "build": "0123456789abcdef"}
+    pq.write_table(
+        table.replace_schema_metadata({META_KEY: json.dumps(older).encode()}), out / TABLE
+    )
+    spec = load_spec(d / "tiny.yaml")
+    with pytest.raises(
+        SweepError, match="another build of the simulation .build 0123456789abcdef"
+    ):
+        run_sweep(spec, out, workers=1, resume=True, progress=False, plots=False)
+
+
 def test_a_driver_killed_mid_sweep_leaves_parts_that_resume_keeps(swept, tmp_path):
     d, _, rows = swept
     (tmp_path / "out" / "parts").mkdir(

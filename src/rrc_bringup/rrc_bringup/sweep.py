@@ -17,6 +17,10 @@ Not a job system of its own: scheduling, retries and worker restarts are Dask's.
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import importlib.metadata
+import importlib.util
 import json
 import logging
 import math
@@ -47,6 +51,7 @@ __all__ = [
     "SweepError",
     "TABLE",
     "SUMMARY",
+    "simulation_build",
 ]
 
 TABLE = "runs.parquet"
@@ -177,6 +182,44 @@ def command(spec: SweepSpec, c: Case) -> str:
     return " ".join(shlex.quote(w) for w in words)
 
 
+# What a run's numbers depend on besides its spec: the packages that simulate and score it, the
+# bring-up modules that build and draw it, the arm's data files, and the numeric libraries (a
+# last-bit change moves the hardware cases' figures by up to a few percent: README "Speed").
+SIMULATION_PACKAGES = (
+    "arm_sim_node",
+    "ct_controller_node",
+    "torque_loop_node",
+    "trajectory_node",
+    "metrics_node",
+    "rrc_control",
+    "rrc_description",
+)
+SIMULATION_MODULES = ("closed_loop", "batch_run", "iso_run", "cases", "identify", "sweep_spec")
+NUMERIC_LIBRARIES = ("numpy", "scipy", "pin", "numba", "llvmlite")
+
+
+@functools.cache
+def simulation_build() -> str:
+    """A digest of the simulation's code and data and of the numeric libraries' versions (16 hex
+    digits): rows of two builds are not one sweep's runs (`--resume` refuses to mix them)."""
+    files = []  # (name, path) wherever the packages are installed (source tree or colcon)
+    for pkg in SIMULATION_PACKAGES:
+        root = Path(importlib.util.find_spec(pkg).submodule_search_locations[0])
+        files += [
+            (f"{pkg}/{f.relative_to(root)}", f)
+            for f in root.rglob("*")
+            if f.is_file() and "__pycache__" not in f.parts
+        ]
+    here = Path(__file__).resolve().parent
+    files += [(f"rrc_bringup/{m}.py", here / f"{m}.py") for m in SIMULATION_MODULES]
+    h = hashlib.sha256()
+    for name, f in sorted(files):
+        h.update(name.encode() + b"\0" + f.read_bytes())
+    for lib in NUMERIC_LIBRARIES:
+        h.update(f"{lib}=={importlib.metadata.version(lib)}".encode())
+    return h.hexdigest()[:16]
+
+
 def schema(spec: SweepSpec) -> pa.Schema:
     cols = [("run_id", pa.string()), ("sample", pa.int64()), ("controller", pa.string())]
     cols += [(f"sampled.{label}", pa.float64()) for label in spec.sampled_labels()]
@@ -201,7 +244,12 @@ def schema(spec: SweepSpec) -> pa.Schema:
     ]
     meta = {
         META_KEY: json.dumps(
-            {"name": spec.name, "fingerprint": spec.fingerprint(), "spec": spec.text}
+            {
+                "name": spec.name,
+                "fingerprint": spec.fingerprint(),
+                "build": simulation_build(),
+                "spec": spec.text,
+            }
         ).encode()
     }
     return pa.schema(cols, metadata=meta)
@@ -244,6 +292,13 @@ def read_table(out_dir: Path | str, spec: SweepSpec | None = None) -> pa.Table |
                 f"{f} holds runs of another sweep ({meta.get('name')!r}, fingerprint "
                 f"{meta.get('fingerprint')}); "
                 f"this spec's is {spec.fingerprint()}: choose another --out"
+            )
+        if spec is not None and meta.get("build") != simulation_build():
+            raise SweepError(
+                f"{f} holds runs of another build of the simulation (build "
+                f"{meta.get('build')}, this one {simulation_build()}: its code, data or "
+                f"{', '.join(NUMERIC_LIBRARIES)} versions differ, so its rows would not reproduce "
+                f"with this one's): choose another --out"
             )
         tables.append(t)
     if not tables:
