@@ -22,10 +22,10 @@ import math
 import numpy as np
 from scipy.linalg import matrix_balance
 
-__all__ = ["BalancedExpm"]
+__all__ = ["TAYLOR", "SCALED_NORM", "BalancedExpm"]
 
-_TAYLOR = [1.0 / math.factorial(k) for k in range(13)]
-_SCALED_NORM = 0.5  # after scaling; the degree-12 remainder is below 0.5^13 / 13! ~ 2e-14
+TAYLOR = np.array([1.0 / math.factorial(k) for k in range(13)])  # 1/k!, the kernel's too
+SCALED_NORM = 0.5  # after scaling; the degree-12 remainder is below 0.5^13 / 13! ~ 2e-14
 
 
 class BalancedExpm:
@@ -41,10 +41,10 @@ class BalancedExpm:
     def __call__(self, m: np.ndarray) -> np.ndarray:
         a = m * self._outer
         norm = np.abs(a).sum(axis=0).max()
-        s = max(0, int(math.ceil(math.log2(norm / _SCALED_NORM)))) if norm > _SCALED_NORM else 0
+        s = max(0, int(math.ceil(math.log2(norm / SCALED_NORM)))) if norm > SCALED_NORM else 0
         if s:
             a = a * (0.5**s)
-        c = _TAYLOR
+        c = TAYLOR
         ident = self._eye
         a2 = a @ a
         a3 = a2 @ a

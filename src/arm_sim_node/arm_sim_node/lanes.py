@@ -26,7 +26,7 @@ import pinocchio as pin
 
 from . import plant_kernels
 from .analog_model import N_INPUTS
-from .plant import FlexibleArmPlant, quantise, refresh_configuration, symmetric
+from .plant import FlexibleArmPlant, KernelConstants, quantise, refresh_configuration, symmetric
 from .safety import Fault
 
 __all__ = ["PlantLanes"]
@@ -66,7 +66,7 @@ class PlantLanes:
         self._check_index = p0._check_index
         self._size = self._n + N_INPUTS
         kernels = [p.kernel_constants() for p in plants]
-        self._qd_rows, self._check_index = kernels[0].qd_rows, kernels[0].check_index
+        self._qd_rows = kernels[0].qd_rows
         self._rows: dict[str, np.ndarray] = {
             "state": np.array([np.concatenate((p.x, p._u, p._ts, p._h_prev)) for p in plants]),
             "disturbance": np.array([p.link_disturbance for p in plants]),
@@ -82,7 +82,7 @@ class PlantLanes:
             "outer": np.concatenate([k.outer for k in kernels]),
             "unscale": np.concatenate([k.unscale for k in kernels]),
         }
-        for i, name in enumerate(("a_const", "b_const", "link_x", "link_u", "ts_x", "ts_u")):
+        for i, name in enumerate(KernelConstants.MATRICES):
             self._rows[name] = np.concatenate([k.matrices[i] for k in kernels])
         self._active_plants = list(self.plants)
         self._maybe_latched = False
@@ -159,11 +159,7 @@ class PlantLanes:
             # a fault between ticks is handed to its plant, which only advances its clock
             self._maybe_latched = False
             latched = [r for r, p in enumerate(self._active_plants) if p.fault is not None]
-            for r in latched:
-                lane = int(self.lanes[r])
-                self._write_back(r)
-                self.plants[lane].step(cmd[r])
-                stopped.append((lane, self.plants[lane].fault))
+            stopped += [self._step_alone(r, cmd[r]) for r in latched]
             if latched:
                 cmd = np.delete(cmd, latched, axis=0)
                 self._drop(latched)
@@ -194,12 +190,8 @@ class PlantLanes:
         if status.any():
             # a bad command: handed to the plant, which trips on it (the single run's fault and
             # time); a lane that left the screen: tripped on its new state after the tick
-            for r in np.flatnonzero(status == plant_kernels.BAD_COMMAND):
-                lane = int(self.lanes[r])
-                self._write_back(int(r))
-                self.plants[lane].step(cmd[r])
-                stopped.append((lane, self.plants[lane].fault))
-                left.append(int(r))
+            left = [int(r) for r in np.flatnonzero(status == plant_kernels.BAD_COMMAND)]
+            stopped += [self._step_alone(r, cmd[r]) for r in left]
         self._advance()
         if status.any():
             for r in np.flatnonzero(status == plant_kernels.LEFT_SCREEN):
@@ -233,7 +225,7 @@ class PlantLanes:
         )
         plant_kernels.discretise(
             minv,
-            *(rows[k] for k in ("a_const", "b_const", "link_x", "link_u", "ts_x", "ts_u")),
+            *(rows[name] for name in KernelConstants.MATRICES),
             self._qd_rows,
             self._dt,
             rows["outer"],
@@ -259,6 +251,14 @@ class PlantLanes:
             pin.rneaInParallel(1, pool, q.T, v.T, np.zeros((7, len(rows)), order="F"), tau.T)
             h[rows] = tau
         return h
+
+    def _step_alone(self, r: int, cmd: np.ndarray) -> tuple[int, Fault | None]:
+        """Row r's tick by its own plant (a latched fault or a bad command: the single run's
+        outcome and time); (lane, its fault)."""
+        lane = int(self.lanes[r])
+        self._write_back(r)
+        self.plants[lane].step(cmd)
+        return lane, self.plants[lane].fault
 
     def _write_back(self, r: int) -> None:
         p = self.plants[int(self.lanes[r])]

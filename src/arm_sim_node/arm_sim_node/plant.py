@@ -70,20 +70,19 @@ symmetric = symmetric_from_upper  # M^-1 from computeMinverse's upper triangle, 
 
 class KernelConstants:
     """One mode's constants of `plant_kernels.discretise` and `tick` for one plant, each with a
-    leading lane axis of 1 (the lanes stack them): the `AnalogStack`'s matrices, the balancing
-    of its first block (`BalancedExpm`, top rows) and the safety screen's indices."""
+    leading lane axis of 1 (the lanes stack them): the `AnalogStack`'s matrices (`MATRICES`, in
+    `discretise`'s order) and the balancing of its first block (`BalancedExpm`, top rows)."""
 
-    def __init__(self, stack: AnalogStack, template_top: np.ndarray, check_index: np.ndarray):
+    MATRICES = ("a_const", "b_const", "link_x", "link_u", "ts_x", "ts_u")
+
+    def __init__(self, stack: AnalogStack, template_top: np.ndarray):
         n, size = template_top.shape
         expm = BalancedExpm(np.vstack([template_top, np.zeros((size - n, size))]))
         one = lambda a: np.ascontiguousarray(a, dtype=float)[None]  # noqa: E731
         self.expm = expm
-        self.matrices = tuple(
-            one(a) for a in (stack.a_const, stack.b_const, stack.link_x, stack.link_u, stack.ts_x)
-        ) + (one(stack.ts_u),)
+        self.matrices = tuple(one(getattr(stack, name)) for name in self.MATRICES)
         self.qd_rows = np.ascontiguousarray(stack._qd_rows, dtype=np.int64)
         self.outer, self.unscale = one(expm._outer[:n]), one(expm._unscale[:n])
-        self.check_index = np.ascontiguousarray(check_index, dtype=np.int64)
 
 
 @dataclass(frozen=True)
@@ -147,7 +146,6 @@ class FlexibleArmPlant:
         self._stacks: dict[str, tuple[AnalogStack, KernelConstants | None]] = {}
         self.limits = SafetyLimits(drives)
         self._use_stack(config.mode)
-        self._coulomb = config.friction_scale * drives.vector("coulomb")
         self._disturbance = np.zeros((1, 7))
         self.x = np.zeros(self.layout.size)
         self._u = np.zeros(N_INPUTS)
@@ -159,11 +157,6 @@ class FlexibleArmPlant:
         self._step_matrix = None  # (1, n + 7, n + 21): this window's tick matrix S
         self._ts = np.zeros(7)
         self._dt = config.dt_s
-        self._dac_lsb = (
-            np.broadcast_to(np.asarray(config.dac_lsb, dtype=float), (7,)).copy()
-            if np.any(np.asarray(config.dac_lsb) > 0)
-            else None
-        )
         # the safety screen on [q, q', Ts]: |value - mid| <= half
         self._state_mid = np.concatenate(
             [(self.limits.q_min + self.limits.q_max) / 2, np.zeros(14)]
@@ -175,10 +168,9 @@ class FlexibleArmPlant:
         self._zero_acc = np.zeros(7)
         self._status = np.zeros(1, dtype=np.int8)
         # the kernel's per-lane inputs: DAC steps (0: ideal), [Coulomb (7) N m | smoothing rad/s]
-        self._dac_row = np.zeros((1, 7)) if self._dac_lsb is None else self._dac_lsb[None].copy()
-        self._friction_row = np.concatenate(
-            [self._coulomb * np.ones(7), [config.coulomb_smoothing_rad_s]]
-        )[None]
+        self._dac_row = np.broadcast_to(np.asarray(config.dac_lsb, dtype=float), (1, 7)).copy()
+        coulomb = config.friction_scale * drives.vector("coulomb")
+        self._friction_row = np.concatenate([coulomb, [config.coulomb_smoothing_rad_s]])[None]
 
     # ----------------------------------------------------------------- set-up
     @property
@@ -348,7 +340,7 @@ class FlexibleArmPlant:
         if self._kernel is None:
             a_mat, b_mat = self.stack.matrices(minv)
             top = np.concatenate([a_mat, b_mat], axis=1) * self.config.dt_s
-            self._kernel = KernelConstants(self.stack, top, self._check_index)
+            self._kernel = KernelConstants(self.stack, top)
         return self._kernel
 
     # ----------------------------------------------------------------- stepping
@@ -376,7 +368,7 @@ class FlexibleArmPlant:
             self._dac_row,
             self._friction_row,
             self._disturbance,
-            self._kernel.check_index,
+            self._check_index,
             self._state_mid,
             self._state_half,
             self._out,

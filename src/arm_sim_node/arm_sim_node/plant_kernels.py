@@ -3,9 +3,10 @@ discretisation (every inertia refresh) and the 1 ms tick.
 
 The single plant (`plant.FlexibleArmPlant`) is the one-lane case of the lanes
 (`lanes.PlantLanes`): both call these functions, so a lane equals its single run bit for bit
-whatever batch it runs in. The arithmetic is plant.py's and balanced_expm.py's, in their order:
-the matrix products are BLAS dgemm/dgemv (scipy's, called with row strides, so no slice is
-copied), elementwise sums are left to right as numpy evaluates them. Why compiled: in numpy a
+whatever batch it runs in. The exponential is balanced_expm.py's algorithm (its constants),
+every product contracting over the states only (so a few sums in another order: within 1e-12 of
+it, tests/test_lanes.py); the matrix products are BLAS dgemm/dgemv (scipy's, called with row
+strides, so no slice is copied). Why compiled: in numpy a
 lane's refresh made ~40 array passes and calls, ~2x its BLAS time, and a tick ~15 calls of ~1 us
 each (see the README's "Speed").
 
@@ -21,7 +22,9 @@ from llvmlite import binding
 from numba import njit, types
 from numba.extending import get_cython_function_address
 
-__all__ = ["TAYLOR", "SCALED_NORM", "discretise", "tick", "STEPPED", "BAD_COMMAND", "LEFT_SCREEN"]
+from .balanced_expm import SCALED_NORM, TAYLOR
+
+__all__ = ["discretise", "tick", "STEPPED", "BAD_COMMAND", "LEFT_SCREEN"]
 
 
 def _blas(name: str, n_args: int):
@@ -34,9 +37,6 @@ def _blas(name: str, n_args: int):
 
 _dgemm = _blas("dgemm", 13)
 _dgemv = _blas("dgemv", 11)
-
-TAYLOR = np.array([1.0 / math.factorial(k) for k in range(13)])
-SCALED_NORM = 0.5  # after scaling; the degree-12 remainder is below 0.5^13 / 13! ~ 2e-14
 
 
 @njit(cache=True)
