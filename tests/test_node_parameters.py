@@ -152,6 +152,34 @@ def test_a_parameter_file_is_checked_as_the_command_line_is(tmp_path):
     )
 
 
+HUNG_TEARDOWN = """
+import sys, time, rclpy
+from rrc_ros import ros_main
+ros_main.REFUSED_EXIT_GUARD_S = 0.5
+rclpy.try_shutdown = lambda *a, **k: time.sleep(600)  # the middleware's teardown never ends
+from arm_sim_node.arm_sim_node import main
+sys.exit(main(["arm_sim_node", "--ros-args", "-p", "no_such_param:=1.0"]))
+"""
+
+
+def test_a_refused_node_exits_2_with_its_line_even_if_the_teardown_hangs():
+    """Seen twice in the suite: a refused arm_sim_node that never exited (ros_main's hang
+    guards); here rclpy's shutdown is made to hang, and the node still exits 2 at once, its line
+    first, then the stacks of where it hung."""
+    run = subprocess.run(
+        [sys.executable, "-c", HUNG_TEARDOWN],
+        env=_ENV.setdefault("env", ros_env()),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    lines = run.stderr.splitlines()
+    assert run.returncode == 2, run.stderr
+    assert lines[0].startswith("error: arm_sim_node: unknown parameter no_such_param;")
+    assert lines[1].startswith("(hang guard: rclpy shutdown had not ended 0.5 s after the refusal")
+    assert "in <lambda>" in run.stderr  # the hung call's stack
+
+
 def _bringup(*args):
     return subprocess.run(
         [

@@ -5,6 +5,7 @@ reported in one line on stderr (exit 2) instead of a traceback."""
 
 from __future__ import annotations
 
+import faulthandler
 import gc
 import os
 import signal
@@ -34,6 +35,15 @@ __all__ = [
     "spin",
     "QuietCollector",
 ]
+
+# Hang guards of a node's start and of a refused node's exit (wall time, never an outcome): a hung
+# rclpy.init or node construction (normally 1-3 s) dumps every thread's stack into the node's log
+# and exits 1; a refused node's middleware teardown that has not ended after REFUSED_EXIT_GUARD_S
+# is abandoned (stacks dumped), and the node still exits 2 with its one line said. Seen twice in
+# ~15 suite runs: an arm_sim_node refusing an unknown parameter never exited (180 s), where is
+# not known (Fast DDS teardown is the suspect: eProsima/Fast-DDS#1144, #2051).
+STARTUP_GUARD_S = 120.0
+REFUSED_EXIT_GUARD_S = 10.0
 
 SHUTDOWN_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 SIGNALLED = threading.Event()  # set once a shutdown signal has arrived
@@ -69,6 +79,7 @@ def run_node(
     realtime.apply_from_environment()
     if not own_signals:
         shutdown_on_signals()
+    faulthandler.dump_traceback_later(STARTUP_GUARD_S, exit=True)
     try:
         rclpy.init(
             args=argv if argv is not None else sys.argv,
@@ -77,6 +88,7 @@ def run_node(
             else SignalHandlerOptions.NO,
         )
     except RuntimeError as exc:  # rclpy's RCLError: e.g. a --params-file rcl cannot parse
+        faulthandler.cancel_dump_traceback_later()
         print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2
     try:
@@ -86,7 +98,8 @@ def run_node(
         except (ValueError, TypeError, InvalidParameterTypeException) as exc:
             # every refusal names its node (ParameterError: node, parameter, value, allowed)
             print(f"error: {exc}", file=sys.stderr)
-            return 2
+            _leave_refused(2)
+        faulthandler.cancel_dump_traceback_later()
         code = body(node) if body is not None else spin(node) or 0
         return 130 if SIGNALLED.is_set() else code
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -97,6 +110,27 @@ def run_node(
         raise
     finally:
         rclpy.try_shutdown()
+
+
+def _leave_refused(code: int) -> None:
+    """A node refused at start has said its one line: shut rclpy down within
+    REFUSED_EXIT_GUARD_S and exit `code` without the interpreter's teardown (the node never ran;
+    nothing is left to save), whatever the middleware does."""
+    faulthandler.cancel_dump_traceback_later()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    teardown = threading.Thread(target=rclpy.try_shutdown, name="refused-teardown", daemon=True)
+    teardown.start()
+    teardown.join(REFUSED_EXIT_GUARD_S)
+    if teardown.is_alive():
+        print(
+            f"(hang guard: rclpy shutdown had not ended {REFUSED_EXIT_GUARD_S:g} s after the "
+            f"refusal; its threads' stacks follow, exiting {code} anyway)",
+            file=sys.stderr,
+        )
+        faulthandler.dump_traceback(all_threads=True)
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def graph_subscribers(node, topic: str, ignore: tuple[str, ...] = ("recorder",)) -> int:
