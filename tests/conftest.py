@@ -21,11 +21,17 @@ settings.load_profile("ci")
 
 
 def pytest_collection_modifyitems(items):
-    """hang_guard(seconds, awaits) marker -> pytest-timeout's timeout for that test."""
+    """hang_guard(seconds, awaits) marker -> pytest-timeout's timeout for that test; the xdist
+    group of each test (`make test` runs two workers, --dist loadgroup): its module's, so a
+    module's fixtures are built once, except the real-time runs (marker realtime), which share one
+    group and so never run beside one another (their SCHED_FIFO processes would compete; beside a
+    lockstep test they only take its CPU, which lockstep never depends on)."""
     for item in items:
         guard = item.get_closest_marker("hang_guard")
         if guard is not None:
             item.add_marker(pytest.mark.timeout(guard.args[0]))
+        group = "realtime" if item.get_closest_marker("realtime") else item.module.__name__
+        item.add_marker(pytest.mark.xdist_group(group))
 
 
 @pytest.hookimpl(hookwrapper=True)

@@ -198,6 +198,7 @@ def _run_plant_realtime(env, others, params, timeout=120):
         stop_nodes(procs)
 
 
+@pytest.mark.realtime
 def test_realtime_run_is_paced_by_the_wall_clock_and_reports_jitter():
     import json
 
@@ -227,6 +228,7 @@ def test_realtime_run_is_paced_by_the_wall_clock_and_reports_jitter():
     assert 0 <= summary["held_commands"] < 400 and summary["deadline_misses"] >= 0
 
 
+@pytest.mark.realtime
 def test_realtime_watchdog_disables_the_arm_without_a_controller():
     t0 = time.monotonic()
     code, log = _run_plant_realtime(
@@ -244,7 +246,9 @@ def test_realtime_watchdog_disables_the_arm_without_a_controller():
     )  # never enabled before its startup timeout (the run's own hang guard: 120 s)
 
 
-@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+@pytest.mark.parametrize(
+    "mode", ["lockstep", pytest.param("realtime", marks=pytest.mark.realtime)]
+)
 def test_controller_killed_mid_run_disables_the_arm(mode):
     """SIGKILL the controller once the run is under way: lockstep sees its liveliness lease run out
     and names the command it waited for (a slow controller is waited for, hang_guard_s); real time

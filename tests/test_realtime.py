@@ -14,9 +14,12 @@ import pytest
 from conftest import ros_env
 from rrc_bringup.iso_run import run_iso
 
-pytestmark = pytest.mark.hang_guard(
-    400, "a real-time bring-up of the CTDMF graph (21.6 s of wall time) or a probe process"
-)
+pytestmark = [
+    pytest.mark.hang_guard(
+        400, "a real-time bring-up of the CTDMF graph (21.6 s of wall time) or a probe process"
+    ),
+    pytest.mark.realtime,
+]
 
 PROBE = (
     "import json; from rrc_ros import realtime; "
@@ -56,7 +59,7 @@ def test_ctdmf_in_real_time_composed_completes_or_trips_safely_and_accounts_for_
 ):
     """Only where the host grants SCHED_FIFO. Whether CTDMF holds real time depends on the host,
     so it is measured (README, "Real time on this host"), not asserted: on this 2-core VM,
-    2026-12-14, the composed run completed 1 of 3 times near idle and 0 of 2 with a core kept
+    2026-12-14, the composed run completed 1 of 4 times near idle and 0 of 4 with a core kept
     busy (the 1 kHz loop's answers came late, 2-7% of commands held, and a safety limit tripped,
     joint 7's rate mostly), with this code and the code of before the compiled plant alike. What
     real-time mode promises on any host is asserted: the run either completes, scored within 25%

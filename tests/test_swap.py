@@ -295,6 +295,7 @@ def test_the_past_swap_rule():
     assert swap_has_passed(5_010_000_000, 5_025_000_000, hc)
 
 
+@pytest.mark.realtime
 def test_one_swap_in_real_time(tmp_path):
     """ECT -> PD in real time at 3 s (queued at start: a request waiting in the plant's service
     costs its 1 kHz loop on this 2-core host, README). The watchdog is tested elsewhere: here a

@@ -442,10 +442,14 @@ def test_a_driver_killed_mid_sweep_leaves_parts_that_resume_keeps(swept, tmp_pat
 
 
 def test_a_sweep_stopped_by_ctrl_c_keeps_its_rows_and_resume_finishes_it(tmp_path):
+    """Ctrl-C once the first run is written. The runs left are many (~10 s of a worker's CPU), so
+    the signal lands mid-sweep even when the driver lags its worker on a loaded host (seen with 6
+    runs beside another test: the driver wrote all six parts at once, then the signal came)."""
     import time
 
+    n = 30
     (tmp_path / "s.yaml").write_text(
-        BASE.replace("[ect, pd]", "[pd]").replace("samples: 2", "samples: 6")
+        BASE.replace("[ect, pd]", "[pd]").replace("samples: 2", f"samples: {n}")
     )
     args = [
         str(BIN / "rrcsim"),
@@ -475,7 +479,7 @@ def test_a_sweep_stopped_by_ctrl_c_keeps_its_rows_and_resume_finishes_it(tmp_pat
             proc.kill()
     first = json.loads((tmp_path / "first.json").read_text())
     kept = pq.read_table(tmp_path / "out" / TABLE).to_pylist()
-    assert first["interrupted"] and 1 <= first["runs"] == len(kept) < 6
+    assert first["interrupted"] and 1 <= first["runs"] == len(kept) < n
     run = _rrcsim(
         "sweep",
         str(tmp_path / "s.yaml"),
@@ -492,11 +496,11 @@ def test_a_sweep_stopped_by_ctrl_c_keeps_its_rows_and_resume_finishes_it(tmp_pat
     summary = json.loads(run.stdout)
     assert (summary["skipped"], summary["executed"], summary["runs"]) == (
         len(kept),
-        6 - len(kept),
-        6,
+        n - len(kept),
+        n,
     )
     rows = pq.read_table(tmp_path / "out" / TABLE).to_pylist()
-    assert [r["run_id"] for r in rows] == [f"{k:06d}/pd" for k in range(6)]
+    assert [r["run_id"] for r in rows] == [f"{k:06d}/pd" for k in range(n)]
     after = {r["run_id"]: r for r in rows}
     assert all(
         _same(after[k["run_id"]], k) for k in kept
