@@ -92,6 +92,9 @@ def _record_run(env, plant_params, others, duration_s):
             "arm_sim_node.arm_sim_node",
             f"duration_s:={duration_s}",
             "require_pose_subscriber:=true",
+            # a KEEP_ALL history (as when recorded): a probe that falls behind on a loaded host
+            # still gets every state (with the default depth of 10 one lost 17% of them)
+            "qos_overrides./joint_states.publisher.history:=keep_all",
             *plant_params,
         )
         procs.append(plant)
@@ -137,17 +140,11 @@ def test_lockstep_graph_equals_headless_run(law):
         for t, q in zip(ref.log["t"], ref.log["q"])
         if int(round(t * 1e9)) in rec
     ]
-    assert len(pairs) > 200  # nearly every control instant was seen
-    # topic rates as specified (sim time): /joint_states every 1 ms tick, /desired_joint_states
-    # every hc
-    # (a Python probe may drop a few of the 1 kHz messages under load: count >= 95%, all on the
-    # grid)
+    assert len(pairs) == len(ref.log["t"]) == round(duration / 0.025)  # every control instant
+    # topic rates as specified (sim time): /joint_states every 1 ms tick (all of them: KEEP_ALL),
+    # /desired_joint_states every hc
     states = np.unique(rec["all_states"])
-    assert (
-        len(states) >= 0.95 * (duration * 1000 + 1)
-        and np.all(states % 1_000_000 == 0)
-        and np.diff(states).min() == 1_000_000
-    )
+    assert np.array_equal(states, np.arange(round(duration * 1000) + 1) * 1_000_000)
     desired = np.unique(rec["desired"])
     assert (
         len(desired) >= 0.95 * (duration / 0.025)

@@ -442,12 +442,12 @@ def test_a_driver_killed_mid_sweep_leaves_parts_that_resume_keeps(swept, tmp_pat
 
 
 def test_a_sweep_stopped_by_ctrl_c_keeps_its_rows_and_resume_finishes_it(tmp_path):
-    """Ctrl-C once the first run is written. The runs left are many (~10 s of a worker's CPU), so
-    the signal lands mid-sweep even when the driver lags its worker on a loaded host (seen with 6
-    runs beside another test: the driver wrote all six parts at once, then the signal came)."""
+    """Ctrl-C once the first run is written, as in a terminal: the sweep starts with SIGINT's
+    default action even where this test's process ignores it (a suite started in the background
+    by a non-interactive shell: there the sweep inherited the ignore and ran all its runs)."""
     import time
 
-    n = 30
+    n = 6
     (tmp_path / "s.yaml").write_text(
         BASE.replace("[ect, pd]", "[pd]").replace("samples: 2", f"samples: {n}")
     )
@@ -465,15 +465,26 @@ def test_a_sweep_stopped_by_ctrl_c_keeps_its_rows_and_resume_finishes_it(tmp_pat
         "--json",
         str(tmp_path / "first.json"),
     ]
-    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        args,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     try:
         while not list(
             (tmp_path / "out" / "parts").glob("*.parquet")
         ):  # the first run is written: stop
             assert proc.poll() is None, proc.stderr.read()
             time.sleep(0.05)
+        written = len(list((tmp_path / "out" / "parts").glob("*.parquet")))
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=300) == 130
+        code = proc.wait(timeout=300)
+        assert code == 130, (
+            f"exit {code}; {written} parts written when SIGINT was sent; "
+            f"{(tmp_path / 'first.json').read_text()[:300]}; stderr: {proc.stderr.read()[-3000:]}"
+        )
     finally:
         if proc.poll() is None:
             proc.kill()
