@@ -171,7 +171,7 @@ class PlantLanes:
             self._refresh()
         state = rows["state"]
         status = np.empty(len(self.lanes), dtype=np.int8)
-        plant_kernels.tick(
+        stopped_now = plant_kernels.tick(
             rows["step"],
             state,
             self._bias(state),
@@ -187,13 +187,13 @@ class PlantLanes:
             status,
         )
         left = []
-        if status.any():
+        if stopped_now:
             # a bad command: handed to the plant, which trips on it (the single run's fault and
             # time); a lane that left the screen: tripped on its new state after the tick
             left = [int(r) for r in np.flatnonzero(status == plant_kernels.BAD_COMMAND)]
             stopped += [self._step_alone(r, cmd[r]) for r in left]
         self._advance()
-        if status.any():
+        if stopped_now:
             for r in np.flatnonzero(status == plant_kernels.LEFT_SCREEN):
                 lane = int(self.lanes[r])
                 self._write_back(int(r))

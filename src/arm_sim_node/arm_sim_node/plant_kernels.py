@@ -212,10 +212,13 @@ def tick(
     its smoothing w rad/s], held over the tick as -Fc tanh(gd / w); disturbance (L, 7) N m on
     the links; check_index, mid, half: the safety screen on [q, q', Ts]
     (`FlexibleArmPlant._check_index`); out (L, n + 7): work; status (L,): written, STEPPED,
-    BAD_COMMAND (state untouched) or LEFT_SCREEN (stepped, a limit passed or NaN)."""
+    BAD_COMMAND (state untouched) or LEFT_SCREEN (stepped, a limit passed or NaN). Returns how
+    many lanes are not STEPPED (the caller looks at `status` only then: a numpy any() on it cost
+    ~3 us a tick, 3% of a 64-lane batch)."""
     lanes, rows, size = step.shape
     n = rows - 7
     ints, dbls, trans = _blas_args()
+    stopped = 0
     for lane in range(lanes):
         bad = False
         for j in range(7):
@@ -223,6 +226,7 @@ def tick(
                 bad = True
         if bad:
             status[lane] = BAD_COMMAND
+            stopped += 1
             continue
         z = state[lane]
         w = friction[lane, 7]
@@ -248,3 +252,5 @@ def tick(
             if not abs(o[check_index[k]] - mid[lane, k]) <= half[lane, k]:
                 ok = False
         status[lane] = STEPPED if ok else LEFT_SCREEN
+        stopped += not ok
+    return stopped
