@@ -22,6 +22,7 @@ are re-activated, the plant keeps its loop, and the reason is returned.
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from dataclasses import dataclass, field
@@ -43,6 +44,7 @@ from rrc_control.schemes import LIFECYCLE_NODES, SCHEMES, scheme, swap_steps
 from rrc_control.swap_timing import PAST_SWAP_RULE, swap_has_passed
 from rrc_ros.messages import to_ns, to_time
 from rrc_ros.ros_qos import STATE_QOS
+from rrc_ros.ros_services import RESEND_S, call_resending
 from rrc_ros.summary import ERROR_LEVEL, SWAP_DONE, SWAP_REFUSED, level_of
 
 __all__ = [
@@ -204,24 +206,33 @@ class ControllerSwitch:
             )
         return self._clients[name]
 
-    def _call(self, client, request):
+    def _call(self, client, request, resend_s: float):
         if not client.wait_for_service(timeout_sec=self.call_timeout_s):
             raise SwapError(
                 f"no service {client.srv_name} after {self.call_timeout_s:g} s: is that node up?"
             )
-        fut = client.call_async(request)
-        self.executor.spin_until_future_complete(fut, timeout_sec=self.call_timeout_s)
-        if not fut.done():
+        answer = call_resending(
+            client,
+            request,
+            lambda future, s: self.executor.spin_until_future_complete(future, timeout_sec=s),
+            self.call_timeout_s,
+            resend_s,
+        )
+        if answer is None:
             raise SwapError(f"{client.srv_name} did not answer in {self.call_timeout_s:g} s")
-        return fut.result()
+        return answer
 
     def state(self, name: str) -> int:
-        return self._call(self._client(name)[0], GetState.Request()).current_state.id
+        """The node's lifecycle state (get_state is idempotent: sent again until answered, a lost
+        reply, rrc_ros.ros_services; every swap step asks it before changing a node's state)."""
+        return self._call(self._client(name)[0], GetState.Request(), RESEND_S).current_state.id
 
     def transition(self, name: str, transition: int, label: str) -> None:
         self.last_error.pop(name, None)
         ok = self._call(
-            self._client(name)[1], ChangeState.Request(transition=Transition(id=transition))
+            self._client(name)[1],
+            ChangeState.Request(transition=Transition(id=transition)),
+            math.inf,  # sent once: a transition is not idempotent
         ).success
         if not ok:
             # its diagnostic with the reason (sent before its answer, but on another topic)

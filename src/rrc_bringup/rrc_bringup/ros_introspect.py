@@ -22,8 +22,8 @@ takes seconds). Exit 0 on success, 1 when the node refuses or the service does n
 from __future__ import annotations
 
 import argparse
+import math
 import sys
-import time
 
 import rclpy
 from lifecycle_msgs.msg import Transition
@@ -31,6 +31,8 @@ from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
 from rclpy.parameter import Parameter, parameter_value_to_python
+
+from rrc_ros.ros_services import RESEND_S, call_resending
 
 from .param_values import param_value
 
@@ -45,7 +47,6 @@ TYPE_NAMES = {
 
 # a lost reply is asked again after this long (s); a node busy in a lockstep tick still answers
 # within it (its spin runs every tick)
-RESEND_S = 2.0
 
 
 class IntrospectionError(RuntimeError):
@@ -64,10 +65,8 @@ class Introspector:
         self._clients: dict = {}
 
     def _call(self, target: str, service: str, srv_type, request, idempotent: bool = True):
-        """The service's answer. An idempotent request is sent again every RESEND_S until
-        answered (within timeout_s, the hang guard): with Fast DDS a server that has not yet
-        matched the client's reply reader drops its reply (ros2/rclpy#1181), though
-        wait_for_service returned; a second request is answered. change_state is sent once."""
+        """The service's answer; an idempotent request is sent again until answered
+        (rrc_ros.ros_services: a lost reply), within timeout_s; change_state is sent once."""
         name = f"{_fqn(target)}/{service}"
         client = self._clients.get(name)
         if client is None:
@@ -78,19 +77,18 @@ class Introspector:
                 f"in this "
                 f"ROS_DOMAIN_ID?)"
             )
-        deadline = time.monotonic() + self.timeout_s
-        while True:
-            future = client.call_async(request)
-            left = deadline - time.monotonic()
-            wait = min(left, RESEND_S) if idempotent else left
-            rclpy.spin_until_future_complete(self.node, future, timeout_sec=max(wait, 0.0))
-            if future.done():
-                return future.result()
-            client.remove_pending_request(future)
-            if not idempotent or time.monotonic() >= deadline:
-                raise IntrospectionError(
-                    f"{target}: {name} did not answer within {self.timeout_s:g} s"
-                )
+        answer = call_resending(
+            client,
+            request,
+            lambda future, s: rclpy.spin_until_future_complete(self.node, future, timeout_sec=s),
+            self.timeout_s,
+            RESEND_S if idempotent else math.inf,
+        )
+        if answer is None:
+            raise IntrospectionError(
+                f"{target}: {name} did not answer within {self.timeout_s:g} s"
+            )
+        return answer
 
     # parameters (rcl_interfaces)
     def list(self, target: str) -> list[str]:
