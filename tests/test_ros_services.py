@@ -23,25 +23,24 @@ def _lost_first_request(resend_s, timeout_s):
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         client = node.create_client(Trigger, "/probe_trigger")
-        served, sends = [], []
+        sends = []
+
+        def answer(request, response):
+            response.success = True
+            return response
 
         def spin_until(future, seconds):
             sends.append(future)
-            if not served:  # the first request is already out, to no one: now the server
+            if len(sends) == 1:  # the first request is already out, to no one: now the server
                 server = rclpy.create_node("server")
-                server.create_service(
-                    Trigger,
-                    "/probe_trigger",
-                    lambda req, res: (served.append(1), setattr(res, "success", True), res)[-1],
-                )
+                server.create_service(Trigger, "/probe_trigger", answer)
                 executor.add_node(server)
-                served.append(0)
             executor.spin_until_future_complete(future, timeout_sec=seconds)
 
         from rrc_ros.ros_services import call_resending
 
-        answer = call_resending(client, Trigger.Request(), spin_until, timeout_s, resend_s)
-        return answer, len(sends)
+        reply = call_resending(client, Trigger.Request(), spin_until, timeout_s, resend_s)
+        return reply, len(sends)
     finally:
         done()
 

@@ -45,10 +45,6 @@ TYPE_NAMES = {
 }
 
 
-# a lost reply is asked again after this long (s); a node busy in a lockstep tick still answers
-# within it (its spin runs every tick)
-
-
 class IntrospectionError(RuntimeError):
     """A node that does not answer, or has no such service or parameter; the message names it."""
 

@@ -109,6 +109,7 @@ def run_node(
             return 130
         raise
     finally:
+        faulthandler.cancel_dump_traceback_later()  # a start that ended by a signal or an error
         rclpy.try_shutdown()
 
 

@@ -11,7 +11,9 @@ from collections.abc import Callable
 
 __all__ = ["RESEND_S", "call_resending"]
 
-RESEND_S = 2.0  # s between sends of an idempotent request (a reply takes ~1 ms here)
+# s between sends of an idempotent request: a reply takes ~1 ms here, and a node busy in a
+# lockstep tick still answers well within it (its spin runs every tick)
+RESEND_S = 2.0
 
 
 def call_resending(
