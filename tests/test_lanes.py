@@ -185,9 +185,7 @@ def test_compiled_discretisation_is_the_full_algorithm(drives, rng, mode):
     for minv in minvs:
         for dt_s in 1e-3 * 10 ** rng.uniform(-1, 1.5, size=2):
             step = np.empty((1, n + 7, size))
-            plant_kernels.discretise(
-                minv[None], *k.matrices, k.qd_rows, dt_s, k.outer, k.unscale, step
-            )
+            plant_kernels.discretise(minv[None], *k.matrices, k.qd_rows, dt_s, k.scale, step)
             a_mat, b_mat = stack.matrices(minv)
             block = np.zeros((size, size))
             block[:n] = np.concatenate([a_mat * dt_s, b_mat * dt_s], axis=1)
@@ -196,14 +194,16 @@ def test_compiled_discretisation_is_the_full_algorithm(drives, rng, mode):
             ts_rows = stack.ts_x @ step[0, :n]
             ts_rows[:, n:] += stack.ts_u
             assert np.array_equal(step[0, n:], ts_rows)
-            norm = np.abs(block * k.expm._outer).sum(axis=0).max()
-            squarings.add(int(np.ceil(np.log2(norm / 0.5))))
+            balanced = block * k.expm._outer
+            squarings.add(
+                k.expm.squarings(balanced, balanced @ balanced, balanced @ balanced @ balanced)
+            )
     assert len(squarings) >= 3  # the cases differ in their squaring count
     stacked = np.empty((len(minvs), n + 7, size))
     lanes = [np.concatenate([m] * len(minvs)) for m in k.matrices]
-    outer, unscale = (np.concatenate([a] * len(minvs)) for a in (k.outer, k.unscale))
-    plant_kernels.discretise(minvs, *lanes, k.qd_rows, 1e-3, outer, unscale, stacked)
+    scale = np.concatenate([k.scale] * len(minvs))
+    plant_kernels.discretise(minvs, *lanes, k.qd_rows, 1e-3, scale, stacked)
     for minv, lane in zip(minvs, stacked):
         one = np.empty((1, n + 7, size))
-        plant_kernels.discretise(minv[None], *k.matrices, k.qd_rows, 1e-3, k.outer, k.unscale, one)
+        plant_kernels.discretise(minv[None], *k.matrices, k.qd_rows, 1e-3, k.scale, one)
         assert np.array_equal(one[0], lane)

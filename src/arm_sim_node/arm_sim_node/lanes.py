@@ -79,8 +79,7 @@ class PlantLanes:
             "mid": np.concatenate([p._state_mid for p in plants]),
             "half": np.concatenate([p._state_half for p in plants]),
             "step": np.concatenate([p._step_matrix for p in plants]),
-            "outer": np.concatenate([k.outer for k in kernels]),
-            "unscale": np.concatenate([k.unscale for k in kernels]),
+            "scale": np.concatenate([k.scale for k in kernels]),
         }
         for i, name in enumerate(KernelConstants.MATRICES):
             self._rows[name] = np.concatenate([k.matrices[i] for k in kernels])
@@ -90,7 +89,7 @@ class PlantLanes:
         self._pools: dict = {}
         for p in plants:
             self._pools.setdefault(p.payload, pin.ModelPool(p.model, 1))
-        self._groups = self._group()
+        self._resized()
 
     # ----------------------------------------------------------------- lanes
     def __len__(self) -> int:
@@ -169,8 +168,7 @@ class PlantLanes:
             return stopped
         if self._tick % self._refresh_every == 0:
             self._refresh()
-        state = rows["state"]
-        status = np.empty(len(self.lanes), dtype=np.int8)
+        state, status = rows["state"], self._status
         stopped_now = plant_kernels.tick(
             rows["step"],
             state,
@@ -183,7 +181,7 @@ class PlantLanes:
             self._check_index,
             rows["mid"],
             rows["half"],
-            np.empty((len(self.lanes), self._n + 7)),
+            self._out,
             status,
         )
         left = []
@@ -228,27 +226,43 @@ class PlantLanes:
             *(rows[name] for name in KernelConstants.MATRICES),
             self._qd_rows,
             self._dt,
-            rows["outer"],
-            rows["unscale"],
+            rows["scale"],
             rows["step"],
         )
 
-    def _group(self) -> list:
-        """(pool, rows) per distinct model among the active lanes."""
+    def _resized(self) -> None:
+        """The work arrays of the active lanes (at the start and when lanes leave): the tick's
+        output and status, and per distinct arm model its pool, rows and RNEA arrays."""
+        count = len(self.lanes)
+        self._out = np.empty((count, self._n + 7))
+        self._status = np.empty(count, dtype=np.int8)
         rows: dict = {}
         for r, p in enumerate(self._active_plants):
             rows.setdefault(p.payload, []).append(r)
-        return [(self._pools[key], np.array(r)) for key, r in rows.items()]
+        # (pool, rows or None for all, zero acceleration, h): (lanes, 7) C order is (7, lanes) F
+        self._groups = [
+            (
+                self._pools[key],
+                None if len(r) == count else np.array(r),
+                np.zeros((7, len(r)), order="F"),
+                np.empty((len(r), 7)),
+            )
+            for key, r in rows.items()
+        ]
 
     def _bias(self, state: np.ndarray) -> np.ndarray:
         """h(q, q') (N m) of every active lane: RNEA(q, q', 0), one `rneaInParallel` call per
         distinct model (each lane's result is `pin.rnea`'s, the single plant's, bit for bit:
-        tests/test_lanes.py; 1.1 us a lane against 1.9 us for a call per lane)."""
+        tests/test_lanes.py; 0.9 us a lane against 1.9 us for a call per lane)."""
+        if len(self._groups) == 1 and self._groups[0][1] is None:  # one model: no gather
+            pool, _, zero, h = self._groups[0]
+            q, v = state[:, :7].copy(), state[:, 7:14].copy()
+            pin.rneaInParallel(1, pool, q.T, v.T, zero, h.T)
+            return h
         h = np.empty((len(state), 7))
-        for pool, rows in self._groups:
-            q, v = state[rows, :7], state[rows, 7:14]  # (lanes, 7) C order: (7, lanes) F order
-            tau = np.empty((len(rows), 7))
-            pin.rneaInParallel(1, pool, q.T, v.T, np.zeros((7, len(rows)), order="F"), tau.T)
+        for pool, rows, zero, tau in self._groups:
+            q, v = state[rows, :7], state[rows, 7:14]
+            pin.rneaInParallel(1, pool, q.T, v.T, zero, tau.T)
             h[rows] = tau
         return h
 
@@ -273,4 +287,4 @@ class PlantLanes:
         self.lanes = self.lanes[keep]
         self._rows = {k: v[keep] for k, v in self._rows.items()}
         self._active_plants = [self.plants[lane] for lane in self.lanes]
-        self._groups = self._group()
+        self._resized()

@@ -71,7 +71,7 @@ symmetric = symmetric_from_upper  # M^-1 from computeMinverse's upper triangle, 
 class KernelConstants:
     """One mode's constants of `plant_kernels.discretise` and `tick` for one plant, each with a
     leading lane axis of 1 (the lanes stack them): the `AnalogStack`'s matrices (`MATRICES`, in
-    `discretise`'s order) and the balancing of its first block (`BalancedExpm`, top rows)."""
+    `discretise`'s order) and the balancing of its first block (`BalancedExpm`: its scale)."""
 
     MATRICES = ("a_const", "b_const", "link_x", "link_u", "ts_x", "ts_u")
 
@@ -82,7 +82,7 @@ class KernelConstants:
         self.expm = expm
         self.matrices = tuple(one(getattr(stack, name)) for name in self.MATRICES)
         self.qd_rows = np.ascontiguousarray(stack._qd_rows, dtype=np.int64)
-        self.outer, self.unscale = one(expm._outer[:n]), one(expm._unscale[:n])
+        self.scale = one(expm.scale)
 
 
 @dataclass(frozen=True)
@@ -328,8 +328,7 @@ class FlexibleArmPlant:
             *kernel.matrices,
             kernel.qd_rows,
             self.config.dt_s,
-            kernel.outer,
-            kernel.unscale,
+            kernel.scale,
             step,
         )
         self._step_matrix = step

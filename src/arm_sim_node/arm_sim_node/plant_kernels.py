@@ -3,26 +3,24 @@ discretisation (every inertia refresh) and the 1 ms tick.
 
 The single plant (`plant.FlexibleArmPlant`) is the one-lane case of the lanes
 (`lanes.PlantLanes`): both call these functions, so a lane equals its single run bit for bit
-whatever batch it runs in. The exponential is balanced_expm.py's algorithm (its constants),
-every product contracting over the states only (so a few sums in another order: within 1e-12 of
-it, tests/test_lanes.py); the matrix products are BLAS dgemm/dgemv (scipy's, called with row
-strides, so no slice is copied). Why compiled: in numpy a
-lane's refresh made ~40 array passes and calls, ~2x its BLAS time, and a tick ~15 calls of ~1 us
-each (see the README's "Speed").
+whatever batch it runs in. The exponential is balanced_expm.py's algorithm (its constants and
+squaring count), every product contracting over the states only (so a few sums in another
+order: within 1e-12 of it, tests/test_lanes.py); the matrix products are BLAS dgemm/dgemv
+(scipy's, called with row strides, so no slice is copied). Why compiled: in numpy a lane's
+refresh made ~40 array passes and calls, ~2x its BLAS time, and a tick ~15 calls of ~1 us each
+(see the README's "Speed").
 
 Arrays are C-contiguous float64 with the lane axis first; every output is written in place.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from llvmlite import binding
 from numba import njit, types
 from numba.extending import get_cython_function_address
 
-from .balanced_expm import SCALED_NORM, TAYLOR
+from .balanced_expm import T18, squarings
 
 __all__ = ["discretise", "tick", "STEPPED", "BAD_COMMAND", "LEFT_SCREEN"]
 
@@ -89,57 +87,78 @@ def _blas_args():
     return ints, dbls, trans
 
 
+_squarings = njit(cache=True)(squarings)
+
+
 @njit(cache=True)
-def _expm_top_rows(a, outer, unscale, out, w, colsum, ints, dbls, trans):
-    """out = exp([top; 0])[:n] for a = top (n x N, overwritten), balanced by `outer`/`unscale`
-    (top n rows of each): `balanced_expm.BalancedExpm.__call__`'s algorithm (degree-12 Taylor,
-    Paterson-Stockmeyer, scaling and squaring), forming only the top rows. w: work (6, n, N);
-    colsum: work (N,). Loops are branch-free so that they vectorise."""
-    n, size = a.shape
-    c = TAYLOR
+def _norm1(x, colsum):
+    """The 1-norm of [x; 0] (its largest column sum)."""
+    n, size = x.shape
     colsum[:] = 0.0
     for i in range(n):
         for j in range(size):
-            v = a[i, j] * outer[i, j]
-            a[i, j] = v
-            colsum[j] += abs(v)
-    norm = colsum.max()
-    s = int(math.ceil(math.log2(norm / SCALED_NORM))) if norm > SCALED_NORM else 0
-    if s:
-        f = 0.5**s  # a power of two: exact
-        for i in range(n):
-            for j in range(size):
-                a[i, j] = a[i, j] * f
-    a2, a3, a4, b2, r, tmp = w[0], w[1], w[2], w[3], w[4], w[5]
+            colsum[j] += abs(x[i, j])
+    return colsum.max()
+
+
+@njit(cache=True)
+def _expm_top_rows(a, scale, out, w, colsum, inverse, ints, dbls, trans):
+    """out = exp([top; 0])[:n] for a = top (n x N, overwritten), balanced by the similarity
+    diag(scale) (N,): `balanced_expm.BalancedExpm.__call__`'s algorithm (T18, scaling and
+    squaring), forming only the top rows. w: work (9, n, N); colsum, inverse: work (N,). Loops
+    are branch-free so that they vectorise."""
+    n, size = a.shape
+    c = T18
+    # BalancedExpm's outer / unscale products formed on the fly, the same roundings (a lane's
+    # two 35 x 56 matrices, 31 KB, read once a refresh, were a third of its constants)
+    for j in range(size):
+        inverse[j] = 1.0 / scale[j]
+    for i in range(n):
+        for j in range(size):
+            a[i, j] = a[i, j] * (inverse[i] * scale[j])
+    a2, a3, a6 = w[0], w[1], w[2]
     # Every power and polynomial part is [top; bottom], the bottom rows zero (powers) or c [0 I]:
     # top(X Y) = X[:, :n] @ top(Y) + X[:, n:] @ bottom(Y), the second term c X[:, n:] on the
     # right block, so every product contracts over n only.
     _mm(a, a, a2, n, n, size, size, size, size, ints, dbls, trans)
     _mm(a2, a, a3, n, n, size, size, size, size, ints, dbls, trans)
-    _mm(a2, a2, a4, n, n, size, size, size, size, ints, dbls, trans)
-    # b2 = c8 I + c9 a + c10 a2 + c11 a3 + c12 a4 (bottom rows c8 [0 I])
+    s = _squarings(_norm1(a, colsum), _norm1(a2, colsum), _norm1(a3, colsum))
+    f1 = 0.5**s  # powers of two: exactly the powers of a / 2^s
+    f2, f3 = f1 * f1, f1 * f1 * f1
     for i in range(n):
         for j in range(size):
-            b2[i, j] = ((a[i, j] * c[9] + a2[i, j] * c[10]) + a3[i, j] * c[11]) + a4[i, j] * c[12]
-        b2[i, i] += c[8]
-    _mm(a4, b2, tmp, n, n, size, size, size, size, ints, dbls, trans)
-    # inner = b1 + a4 b2 (bottom rows c4 [0 I]), b1 = c4 I + c5 a + c6 a2 + c7 a3;
-    # b0 = I + a + c2 a2 + c3 a3
-    inner = b2
+            a[i, j] = a[i, j] * f1
+            a2[i, j] = a2[i, j] * f2
+            a3[i, j] = a3[i, j] * f3
+    _mm(a3, a3, a6, n, n, size, size, size, size, ints, dbls, trans)
+    b1, b2, b3, b4, b5, tmp = w[3], w[4], w[5], w[6], w[7], w[8]
+    # B_k = c_k0 I + c_k1 a + c_k2 a2 + c_k3 a3 + c_k6 a6 (zero coefficients left out; bottom
+    # rows c_k0 [0 I]: only B3's and B4's are nonzero)
     for i in range(n):
         for j in range(size):
-            inner[i, j] = ((a[i, j] * c[5] + a2[i, j] * c[6]) + a3[i, j] * c[7]) + tmp[i, j]
-            r[i, j] = (a[i, j] + a2[i, j] * c[2]) + a3[i, j] * c[3]
+            x1, x2, x3, x6 = a[i, j], a2[i, j], a3[i, j], a6[i, j]
+            b1[i, j] = (c[0, 1] * x1 + c[0, 2] * x2) + c[0, 3] * x3
+            b2[i, j] = ((c[1, 1] * x1 + c[1, 2] * x2) + c[1, 3] * x3) + c[1, 4] * x6
+            b3[i, j] = ((c[2, 1] * x1 + c[2, 2] * x2) + c[2, 3] * x3) + c[2, 4] * x6
+            b4[i, j] = ((c[3, 1] * x1 + c[3, 2] * x2) + c[3, 3] * x3) + c[3, 4] * x6
+            b5[i, j] = (c[4, 2] * x2 + c[4, 3] * x3) + c[4, 4] * x6
+        b3[i, i] += c[2, 0]
+        b4[i, i] += c[3, 0]
+    # A9 = B1 B5 + B4 (B5's bottom rows zero; A9's are B4's, c_30 [0 I])
+    a9 = a2
+    _mm(b1, b5, a9, n, n, size, size, size, size, ints, dbls, trans)
+    for i in range(n):
+        for j in range(size):
+            a9[i, j] += b4[i, j]
+            b3[i, j] += a9[i, j]  # B3 + A9, bottom rows (c_20 + c_30) [0 I]
+    # T18 = B2 + (B3 + A9) A9
+    _mm(b3, a9, tmp, n, n, size, size, size, size, ints, dbls, trans)
+    r = b2
+    for i in range(n):
         for j in range(n, size):
-            inner[i, j] += a4[i, j] * c[8]
-        inner[i, i] += c[4]
-        r[i, i] += 1.0
-    _mm(a4, inner, tmp, n, n, size, size, size, size, ints, dbls, trans)
-    for i in range(n):
+            tmp[i, j] += b3[i, j] * c[3, 0]
         for j in range(size):
             r[i, j] += tmp[i, j]
-        for j in range(n, size):
-            r[i, j] += a4[i, j] * c[4]
     for _ in range(s):
         # top(R R) for R = [r; 0 I]: r[:, :n] @ r, plus r's right block (the identity's term)
         _mm(r, r, tmp, n, n, size, size, size, size, ints, dbls, trans)
@@ -149,27 +168,25 @@ def _expm_top_rows(a, outer, unscale, out, w, colsum, ints, dbls, trans):
         r, tmp = tmp, r
     for i in range(n):
         for j in range(size):
-            out[i, j] = r[i, j] * unscale[i, j]
+            out[i, j] = r[i, j] * (scale[i] * inverse[j])
 
 
 @njit(cache=True)
-def discretise(
-    minv, a_const, b_const, link_x, link_u, ts_x, ts_u, qd_rows, dt_s, outer, unscale, step
-):
+def discretise(minv, a_const, b_const, link_x, link_u, ts_x, ts_u, qd_rows, dt_s, scale, step):
     """Every lane's tick matrix S = [Phi Gamma; ts_x [Phi Gamma] + [0 ts_u]] with M^-1 = minv
     frozen: plant.py's `step_matrix` of analog_model.py's `frozen_matrices`.
 
     minv (L, 7, 7) 1/(kg m^2); a_const (L, n, n), b_const (L, n, m), link_x (L, 7, n),
     link_u (L, 7, m), ts_x (L, 7, n), ts_u (L, 7, m): each lane's `AnalogStack`; qd_rows (7,);
-    dt_s (s); outer, unscale (L, n, n + m): each lane's balancing (top rows); step (L, n + 7,
+    dt_s (s); scale (L, n + m): each lane's balancing (`BalancedExpm.scale`); step (L, n + 7,
     n + m) is written."""
     lanes, n, m = b_const.shape
     size = n + m
     ints, dbls, trans = _blas_args()
     top = np.empty((n, size))
     coupling = np.empty((7, size))
-    w = np.empty((6, n, size))
-    colsum = np.empty(size)
+    w = np.empty((9, n, size))
+    colsum, inverse = np.empty(size), np.empty(size)
     for lane in range(lanes):
         # A, B with minv frozen in the qd rows (minv @ link_x, minv @ link_u: BLAS as numpy)
         _mm(minv[lane], link_x[lane], coupling, 7, 7, n, 7, n, size, ints, dbls, trans)
@@ -187,7 +204,7 @@ def discretise(
             for j in range(size):
                 top[i, j] = top[i, j] * dt_s
         out = step[lane]
-        _expm_top_rows(top, outer[lane], unscale[lane], out, w, colsum, ints, dbls, trans)
+        _expm_top_rows(top, scale[lane], out, w, colsum, inverse, ints, dbls, trans)
         # Ts rows: ts_x @ [Phi Gamma], then + ts_u on the input columns
         _mm(ts_x[lane], out, out[n:], 7, n, size, n, size, size, ints, dbls, trans)
         for k in range(7):

@@ -165,18 +165,23 @@ def simulate_lanes(
             schemes[lane].name, log.arrays(lane), fault, plants[lane].t, clock() - wall0
         )
 
+    next_end = int(n_ticks.min())  # no lane is done before this tick
+    loops_any, loops_all = bool(has_loop.any()), bool(has_loop.all())
     for k in range(int(n_ticks.max())):
-        done = batch.lanes[n_ticks[batch.lanes] <= k]
-        if done.size:
-            before = batch.lanes
-            batch.retire(done)
-            for lane in done:
-                finish(int(lane), None)
-            cmd, demand, has_loop, hist, coef, design = _compress(
-                np.isin(before, batch.lanes), laws, cmd, demand, has_loop, hist, coef, design
-            )
-        if not len(batch):
-            break
+        if k >= next_end:
+            done = batch.lanes[n_ticks[batch.lanes] <= k]
+            if done.size:
+                before = batch.lanes
+                batch.retire(done)
+                for lane in done:
+                    finish(int(lane), None)
+                cmd, demand, has_loop, hist, coef, design = _compress(
+                    np.isin(before, batch.lanes), laws, cmd, demand, has_loop, hist, coef, design
+                )
+                loops_any, loops_all = bool(has_loop.any()), bool(has_loop.all())
+            if not len(batch):
+                break
+            next_end = int(n_ticks[batch.lanes].min())
         if schedule.control_instant(k):
             t, q, qd, ts = batch.measure()
             q_d = np.array(
@@ -184,7 +189,7 @@ def simulate_lanes(
             )
             batch.check_targets(q_d)  # latches a fault for a target beyond the joint limits
             outs = laws.update(q_d, q, qd)
-            if has_loop.any():
+            if loops_any:
                 rows = np.flatnonzero(has_loop)
                 demand[rows] = outs[rows]
                 coef[rows] = _schedule(
@@ -196,9 +201,9 @@ def simulate_lanes(
             log.record(batch.lanes, t, q_d, q, qd, ts, outs)
             if progress is not None and k % (schedule.hc_ticks * 40) == 0:
                 progress(k / n_ticks.max())
-        if has_loop.any():
+        if loops_any:
             ts_now = batch.transducer_torque()
-            if has_loop.all():
+            if loops_all:
                 cmd = loop_tick(hist, coef, demand, ts_now)
             else:
                 sub = hist[has_loop]
@@ -212,6 +217,9 @@ def simulate_lanes(
             cmd, demand, has_loop, hist, coef, design = _compress(
                 np.isin(before, batch.lanes), laws, cmd, demand, has_loop, hist, coef, design
             )
+            loops_any, loops_all = bool(has_loop.any()), bool(has_loop.all())
+            if not len(batch):
+                break
     if len(batch):
         rest = batch.lanes.copy()
         batch.retire(rest)
