@@ -83,12 +83,12 @@ def test_the_compiled_exponential_meets_an_80_bit_reference(drives, rng, mode):
     for _ in range(4):
         q = POSE + rng.normal(size=7) / 2
         minv = symmetric(pin.computeMinverse(plant.model, plant.data, q))
-        step = np.empty((1, n + 7, size))
+        step = np.empty((1, n, size))
         plant_kernels.discretise(minv[None], *k.matrices, k.qd_rows, 1e-3, k.scale, step)
         a_mat, b_mat = plant.stack.matrices(minv)
         block = np.zeros((size, size))
         block[:n] = np.concatenate([a_mat, b_mat], axis=1) * 1e-3
         balanced = _long_double_expm(block * k.expm._outer)
         reference = (balanced * k.expm._unscale.astype(np.longdouble))[:n].astype(float)
-        worst = max(worst, np.abs(step[0, :n] - reference).max() / np.abs(reference).max())
+        worst = max(worst, np.abs(step[0] - reference).max() / np.abs(reference).max())
     assert worst <= 1e-14

@@ -121,7 +121,13 @@ def test_lockstep_graph_equals_headless_run(law):
         env,
         [f"scheme:={law}"],
         [
-            ("trajectory_node.trajectory_node", "repetitions:=1"),
+            (
+                "trajectory_node.trajectory_node",
+                "repetitions:=1",
+                # every desired state reaches a probe that fell behind (depth 10 lost 18 of 241
+                # beside another test)
+                "qos_overrides./desired_joint_states.publisher.history:=keep_all",
+            ),
             (
                 "ct_controller_node.ct_controller_node",
                 f"scheme:={law}",
@@ -146,11 +152,7 @@ def test_lockstep_graph_equals_headless_run(law):
     states = np.unique(rec["all_states"])
     assert np.array_equal(states, np.arange(round(duration * 1000) + 1) * 1_000_000)
     desired = np.unique(rec["desired"])
-    assert (
-        len(desired) >= 0.95 * (duration / 0.025)
-        and np.all(desired % 25_000_000 == 0)
-        and np.diff(desired).min() == 25_000_000
-    )
+    assert np.array_equal(desired, np.arange(round(duration / 0.025) + 1) * 25_000_000)
     moved = np.abs(ref.log["q"][-1] - ref.log["q"][0]).max()
     assert moved > 1e-3  # the compared stretch includes motion
     worst = max(np.abs(a - b).max() for a, b in pairs)

@@ -161,9 +161,8 @@ def test_the_1khz_loop_tick_on_stacked_lanes_equals_each_loop(rng):
 def test_compiled_discretisation_is_the_full_algorithm(drives, rng, mode):
     """The plant's exact discretisation (`plant_kernels.discretise`) forms only the top rows of
     the exponential, compiled; they must be the full algorithm's (`BalancedExpm`: the same sums
-    but for the order of a few terms, so to 1e-12 of the largest entry), and the Ts rows
-    ts_x [Phi Gamma] + [0 ts_u] (bit for bit), for any inertia and squaring count; stacked
-    lanes must be the one-lane results bit for bit."""
+    but for the order of a few terms, so to 1e-12 of the largest entry) for any inertia and
+    squaring count; stacked lanes must be the one-lane results bit for bit."""
     import pinocchio as pin
 
     from arm_sim_node import plant_kernels
@@ -184,26 +183,23 @@ def test_compiled_discretisation_is_the_full_algorithm(drives, rng, mode):
     squarings = set()
     for minv in minvs:
         for dt_s in 1e-3 * 10 ** rng.uniform(-1, 1.5, size=2):
-            step = np.empty((1, n + 7, size))
+            step = np.empty((1, n, size))
             plant_kernels.discretise(minv[None], *k.matrices, k.qd_rows, dt_s, k.scale, step)
             a_mat, b_mat = stack.matrices(minv)
             block = np.zeros((size, size))
             block[:n] = np.concatenate([a_mat * dt_s, b_mat * dt_s], axis=1)
             full = k.expm(block)[:n]
-            assert np.abs(step[0, :n] - full).max() <= 1e-12 * np.abs(full).max()
-            ts_rows = stack.ts_x @ step[0, :n]
-            ts_rows[:, n:] += stack.ts_u
-            assert np.array_equal(step[0, n:], ts_rows)
+            assert np.abs(step[0] - full).max() <= 1e-12 * np.abs(full).max()
             balanced = block * k.expm._outer
             squarings.add(
                 k.expm.squarings(balanced, balanced @ balanced, balanced @ balanced @ balanced)
             )
     assert len(squarings) >= 3  # the cases differ in their squaring count
-    stacked = np.empty((len(minvs), n + 7, size))
+    stacked = np.empty((len(minvs), n, size))
     lanes = [np.concatenate([m] * len(minvs)) for m in k.matrices]
     scale = np.concatenate([k.scale] * len(minvs))
     plant_kernels.discretise(minvs, *lanes, k.qd_rows, 1e-3, scale, stacked)
     for minv, lane in zip(minvs, stacked):
-        one = np.empty((1, n + 7, size))
+        one = np.empty((1, n, size))
         plant_kernels.discretise(minv[None], *k.matrices, k.qd_rows, 1e-3, k.scale, one)
         assert np.array_equal(one[0], lane)

@@ -95,6 +95,23 @@ def test_fast_integration_agrees_with_rk4_of_the_full_model(drives, mode):
     np.testing.assert_allclose(fast.x[7:14], x_ref[7:14], rtol=0, atol=2e-4)
 
 
+@pytest.mark.parametrize("mode", ["torque", "velocity", "cmf"])
+def test_every_tick_reads_the_transducers_of_its_new_state(drives, mode):
+    """The tick forms Ts from the new state's terms (Eq. 3.9, Kf (g - q) + Bf (g' - q'), as
+    (column, value) pairs, not as rows of S): after every tick of a moving arm it is the stack's
+    ts_x x + ts_u u of that state and the tick's inputs, to rounding (1e-12 of its size)."""
+    plant = FlexibleArmPlant(drives, PlantConfig(mode=mode))
+    hold = plant.reset(POSE)
+    nudge = (  # N m (torque, cmf) or rad/s (velocity) about the hold
+        np.full(7, 0.05) if mode == "velocity" else np.array([8.0, 12.0, 2.0, 3.0, 0.2, 0.2, 0.04])
+    )
+    for k in range(60):
+        assert plant.step(hold + nudge * np.sin(k / 7)) is None
+        expected = plant.stack.transducer_torque(plant.x, plant._u)
+        assert np.abs(plant.transducer_torque() - expected).max() <= 1e-12 * np.abs(expected).max()
+    assert np.abs(plant.x[7:14]).max() > 1e-4  # it moved
+
+
 def _tight(drives, **changes):
     return DriveSet(
         tuple(

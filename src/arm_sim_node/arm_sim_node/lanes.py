@@ -80,6 +80,8 @@ class PlantLanes:
             "half": np.concatenate([p._state_half for p in plants]),
             "step": np.concatenate([p._step_matrix for p in plants]),
             "scale": np.concatenate([k.scale for k in kernels]),
+            "ts_cols": _padded([k.ts_cols for k in kernels]),
+            "ts_vals": _padded([k.ts_vals for k in kernels]),
         }
         for i, name in enumerate(KernelConstants.MATRICES):
             self._rows[name] = np.concatenate([k.matrices[i] for k in kernels])
@@ -171,6 +173,8 @@ class PlantLanes:
         state, status = rows["state"], self._status
         stopped_now = plant_kernels.tick(
             rows["step"],
+            rows["ts_cols"],
+            rows["ts_vals"],
             state,
             self._bias(state),
             cmd,
@@ -288,3 +292,10 @@ class PlantLanes:
         self._rows = {k: v[keep] for k, v in self._rows.items()}
         self._active_plants = [self.plants[lane] for lane in self.lanes]
         self._resized()
+
+
+def _padded(parts: list[np.ndarray]) -> np.ndarray:
+    """(1, 7, K_i) transducer terms stacked into (lanes, 7, max K), padded with (0, 0.0) terms
+    (which add exactly zero, so a lane's Ts is its plant's)."""
+    width = max(p.shape[2] for p in parts)
+    return np.concatenate([np.pad(p, ((0, 0), (0, 0), (0, width - p.shape[2]))) for p in parts])

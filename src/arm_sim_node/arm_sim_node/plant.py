@@ -71,9 +71,11 @@ symmetric = symmetric_from_upper  # M^-1 from computeMinverse's upper triangle, 
 class KernelConstants:
     """One mode's constants of `plant_kernels.discretise` and `tick` for one plant, each with a
     leading lane axis of 1 (the lanes stack them): the `AnalogStack`'s matrices (`MATRICES`, in
-    `discretise`'s order) and the balancing of its first block (`BalancedExpm`: its scale)."""
+    `discretise`'s order), the balancing of its first block (`BalancedExpm`: its scale) and its
+    transducer rows [ts_x | ts_u] as (column, value) terms (`ts_cols`, `ts_vals`, (1, 7, K):
+    the nonzero terms of each row in column order, padded with (0, 0.0) to the longest row)."""
 
-    MATRICES = ("a_const", "b_const", "link_x", "link_u", "ts_x", "ts_u")
+    MATRICES = ("a_const", "b_const", "link_x", "link_u")
 
     def __init__(self, stack: AnalogStack, template_top: np.ndarray):
         n, size = template_top.shape
@@ -83,6 +85,13 @@ class KernelConstants:
         self.matrices = tuple(one(getattr(stack, name)) for name in self.MATRICES)
         self.qd_rows = np.ascontiguousarray(stack._qd_rows, dtype=np.int64)
         self.scale = one(expm.scale)
+        rows = np.concatenate([stack.ts_x, stack.ts_u], axis=1)
+        terms = [np.flatnonzero(row) for row in rows]
+        width = max(len(t) for t in terms)
+        self.ts_cols = np.zeros((1, len(rows), width), dtype=np.int64)
+        self.ts_vals = np.zeros((1, len(rows), width))
+        for j, t in enumerate(terms):
+            self.ts_cols[0, j, : len(t)], self.ts_vals[0, j, : len(t)] = t, rows[j, t]
 
 
 @dataclass(frozen=True)
@@ -154,7 +163,7 @@ class FlexibleArmPlant:
         self._refresh_every = max(1, int(round(config.inertia_refresh_s / config.dt_s)))
         self.fault: Fault | None = None
         self._h_prev = np.zeros(7)
-        self._step_matrix = None  # (1, n + 7, n + 21): this window's tick matrix S
+        self._step_matrix = None  # (1, n, n + 21): this window's tick matrix S
         self._ts = np.zeros(7)
         self._dt = config.dt_s
         # the safety screen on [q, q', Ts]: |value - mid| <= half
@@ -322,7 +331,7 @@ class FlexibleArmPlant:
         q = refresh_configuration(self.x, self._refresh_every * self.config.dt_s)
         minv = symmetric(pin.computeMinverse(self.model, self.data, q))
         kernel = self.kernel_constants(minv)
-        step = np.empty((1, self.layout.size + 7, self.layout.size + N_INPUTS))
+        step = np.empty((1, self.layout.size, self.layout.size + N_INPUTS))
         plant_kernels.discretise(
             minv[None],
             *kernel.matrices,
@@ -358,8 +367,11 @@ class FlexibleArmPlant:
         np.concatenate((x, self._u, self._ts, self._h_prev), out=state[0])
         # h(q, q') = RNEA(q, q', 0): the lanes' `rneaInParallel` per lane, bit for bit
         self._h[0] = pin.rnea(self.model, self.data, x[:7], x[7:14], self._zero_acc)
+        kernel = self._kernel
         plant_kernels.tick(
             self._step_matrix,
+            kernel.ts_cols,
+            kernel.ts_vals,
             state,
             self._h,
             cmd[None],

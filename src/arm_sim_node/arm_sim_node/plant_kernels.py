@@ -102,41 +102,42 @@ def _norm1(x, colsum):
 
 
 @njit(cache=True)
-def _expm_top_rows(a, scale, out, w, colsum, inverse, ints, dbls, trans):
-    """out = exp([top; 0])[:n] for a = top (n x N, overwritten), balanced by the similarity
-    diag(scale) (N,): `balanced_expm.BalancedExpm.__call__`'s algorithm (T18, scaling and
-    squaring), forming only the top rows. w: work (9, n, N); colsum, inverse: work (N,). Loops
-    are branch-free so that they vectorise."""
+def _expm_top_rows(a, factor, scale, out, w, colsum, inverse, ints, dbls, trans):
+    """out = exp([factor top; 0])[:n] for a = top (n x N, overwritten), balanced by the
+    similarity diag(scale) (N,): `balanced_expm.BalancedExpm.__call__`'s algorithm (T18, scaling
+    and squaring), forming only the top rows. w: work (9, n, N); colsum, inverse: work (N,).
+    Loops are branch-free so that they vectorise, and fused where the roundings allow."""
     n, size = a.shape
     c = T18
     # BalancedExpm's outer / unscale products formed on the fly, the same roundings (a lane's
     # two 35 x 56 matrices, 31 KB, read once a refresh, were a third of its constants)
     for j in range(size):
         inverse[j] = 1.0 / scale[j]
+        colsum[j] = 0.0
     for i in range(n):
         for j in range(size):
-            a[i, j] = a[i, j] * (inverse[i] * scale[j])
+            v = (a[i, j] * factor) * (inverse[i] * scale[j])
+            a[i, j] = v
+            colsum[j] += abs(v)
+    norm1 = colsum.max()
     a2, a3, a6 = w[0], w[1], w[2]
     # Every power and polynomial part is [top; bottom], the bottom rows zero (powers) or c [0 I]:
     # top(X Y) = X[:, :n] @ top(Y) + X[:, n:] @ bottom(Y), the second term c X[:, n:] on the
     # right block, so every product contracts over n only.
     _mm(a, a, a2, n, n, size, size, size, size, ints, dbls, trans)
     _mm(a2, a, a3, n, n, size, size, size, size, ints, dbls, trans)
-    s = _squarings(_norm1(a, colsum), _norm1(a2, colsum), _norm1(a3, colsum))
-    f1 = 0.5**s  # powers of two: exactly the powers of a / 2^s
-    f2, f3 = f1 * f1, f1 * f1 * f1
-    for i in range(n):
-        for j in range(size):
-            a[i, j] = a[i, j] * f1
-            a2[i, j] = a2[i, j] * f2
-            a3[i, j] = a3[i, j] * f3
     _mm(a3, a3, a6, n, n, size, size, size, size, ints, dbls, trans)
+    s = _squarings(norm1, _norm1(a2, colsum), _norm1(a3, colsum))
+    # the powers of a / 2^s: these by powers of two, exact (and so in any order)
+    f1 = 0.5**s
+    f2, f3 = f1 * f1, f1 * f1 * f1
+    f6 = f3 * f3
     b1, b2, b3, b4, b5, tmp = w[3], w[4], w[5], w[6], w[7], w[8]
     # B_k = c_k0 I + c_k1 a + c_k2 a2 + c_k3 a3 + c_k6 a6 (zero coefficients left out; bottom
     # rows c_k0 [0 I]: only B3's and B4's are nonzero)
     for i in range(n):
         for j in range(size):
-            x1, x2, x3, x6 = a[i, j], a2[i, j], a3[i, j], a6[i, j]
+            x1, x2, x3, x6 = a[i, j] * f1, a2[i, j] * f2, a3[i, j] * f3, a6[i, j] * f6
             b1[i, j] = (c[0, 1] * x1 + c[0, 2] * x2) + c[0, 3] * x3
             b2[i, j] = ((c[1, 1] * x1 + c[1, 2] * x2) + c[1, 3] * x3) + c[1, 4] * x6
             b3[i, j] = ((c[2, 1] * x1 + c[2, 2] * x2) + c[2, 3] * x3) + c[2, 4] * x6
@@ -172,14 +173,13 @@ def _expm_top_rows(a, scale, out, w, colsum, inverse, ints, dbls, trans):
 
 
 @njit(cache=True)
-def discretise(minv, a_const, b_const, link_x, link_u, ts_x, ts_u, qd_rows, dt_s, scale, step):
-    """Every lane's tick matrix S = [Phi Gamma; ts_x [Phi Gamma] + [0 ts_u]] with M^-1 = minv
-    frozen: plant.py's `step_matrix` of analog_model.py's `frozen_matrices`.
+def discretise(minv, a_const, b_const, link_x, link_u, qd_rows, dt_s, scale, step):
+    """Every lane's tick matrix S = [Phi Gamma] = exp([A B; 0 0] dt)[:n] with M^-1 = minv frozen
+    in A and B (analog_model.py's `AnalogStack.matrices`).
 
     minv (L, 7, 7) 1/(kg m^2); a_const (L, n, n), b_const (L, n, m), link_x (L, 7, n),
-    link_u (L, 7, m), ts_x (L, 7, n), ts_u (L, 7, m): each lane's `AnalogStack`; qd_rows (7,);
-    dt_s (s); scale (L, n + m): each lane's balancing (`BalancedExpm.scale`); step (L, n + 7,
-    n + m) is written."""
+    link_u (L, 7, m): each lane's `AnalogStack`; qd_rows (7,); dt_s (s); scale (L, n + m): each
+    lane's balancing (`BalancedExpm.scale`); step (L, n, n + m) is written."""
     lanes, n, m = b_const.shape
     size = n + m
     ints, dbls, trans = _blas_args()
@@ -200,16 +200,7 @@ def discretise(minv, a_const, b_const, link_x, link_u, ts_x, ts_u, qd_rows, dt_s
             i = qd_rows[k]
             for j in range(size):
                 top[i, j] = top[i, j] + coupling[k, j]
-        for i in range(n):
-            for j in range(size):
-                top[i, j] = top[i, j] * dt_s
-        out = step[lane]
-        _expm_top_rows(top, scale[lane], out, w, colsum, inverse, ints, dbls, trans)
-        # Ts rows: ts_x @ [Phi Gamma], then + ts_u on the input columns
-        _mm(ts_x[lane], out, out[n:], 7, n, size, n, size, size, ints, dbls, trans)
-        for k in range(7):
-            for j in range(m):
-                out[n + k, n + j] = out[n + k, n + j] + ts_u[lane, k, j]
+        _expm_top_rows(top, dt_s, scale[lane], step[lane], w, colsum, inverse, ints, dbls, trans)
 
 
 # `tick` status per lane
@@ -218,22 +209,38 @@ STEPPED, BAD_COMMAND, LEFT_SCREEN = 0, 1, 2
 
 @njit(cache=True)
 def tick(
-    step, state, h, cmd, bound, dac_lsb, friction, disturbance, check_index, mid, half, out, status
+    step,
+    ts_cols,
+    ts_vals,
+    state,
+    h,
+    cmd,
+    bound,
+    dac_lsb,
+    friction,
+    disturbance,
+    check_index,
+    mid,
+    half,
+    out,
+    status,
 ):
     """One 1 ms tick of every lane: plant.py's `FlexibleArmPlant.step` after the refresh.
 
-    step (L, n + 7, N): each lane's S; state (L, N + 14): [x (n) | u (21) | Ts (7) | h_prev (7)],
-    updated; h (L, 7) N m: this tick's h(q, q'); cmd (L, 7): the commands as sent (each lane's
-    loop unit); bound (L, 7): a lane whose |cmd| exceeds it (NaN too) is not stepped; dac_lsb
-    (L, 7): the DAC's step (0: ideal); friction (L, 8): [gear Coulomb friction (7) N m |
-    its smoothing w rad/s], held over the tick as -Fc tanh(gd / w); disturbance (L, 7) N m on
-    the links; check_index, mid, half: the safety screen on [q, q', Ts]
-    (`FlexibleArmPlant._check_index`); out (L, n + 7): work; status (L,): written, STEPPED,
-    BAD_COMMAND (state untouched) or LEFT_SCREEN (stepped, a limit passed or NaN). Returns how
-    many lanes are not STEPPED (the caller looks at `status` only then: a numpy any() on it cost
-    ~3 us a tick, 3% of a 64-lane batch)."""
-    lanes, rows, size = step.shape
-    n = rows - 7
+    step (L, n, N): each lane's S; ts_cols, ts_vals (L, 7, K): the transducer torques
+    Ts = ts_x x + ts_u u as K (column, value) terms a row, columns of [x (n) | u (21)]
+    (`KernelConstants`: 4 terms, Kf (g - q) + Bf (g' - q'), where the 7 dense rows of S they
+    replace were a sixth of the tick's memory traffic); state (L, N + 14): [x (n) | u (21) |
+    Ts (7) | h_prev (7)], updated; h (L, 7) N m: this tick's h(q, q'); cmd (L, 7): the
+    commands as sent (each lane's loop unit); bound (L, 7): a lane whose |cmd| exceeds it (NaN
+    too) is not stepped; dac_lsb (L, 7): the DAC's step (0: ideal); friction (L, 8): [gear
+    Coulomb friction (7) N m | its smoothing w rad/s], held over the tick as -Fc tanh(gd / w);
+    disturbance (L, 7) N m on the links; check_index, mid, half: the safety screen on
+    [q, q', Ts] (`FlexibleArmPlant._check_index`); out (L, n + 7): work, [x | Ts]; status (L,):
+    written, STEPPED, BAD_COMMAND (state untouched) or LEFT_SCREEN (stepped, a limit passed or
+    NaN). Returns how many lanes are not STEPPED (the caller looks at `status` only then: a
+    numpy any() on it cost ~3 us a tick, 3% of a 64-lane batch)."""
+    lanes, n, size = step.shape
     ints, dbls, trans = _blas_args()
     stopped = 0
     for lane in range(lanes):
@@ -259,7 +266,13 @@ def tick(
             if friction[lane, j] != 0.0:  # gear-side Coulomb friction, smoothed
                 z[n + 14 + j] = -friction[lane, j] * np.tanh(z[21 + j] / w)
         o = out[lane]
-        _mv(step[lane], z, o, rows, size, ints, dbls, trans)
+        _mv(step[lane], z, o, n, size, ints, dbls, trans)
+        for j in range(7):  # Ts of the new x and this tick's u (u before x is overwritten)
+            acc = 0.0
+            for k in range(ts_cols.shape[2]):
+                col = ts_cols[lane, j, k]
+                acc += ts_vals[lane, j, k] * (o[col] if col < n else z[col])
+            o[n + j] = acc
         for i in range(n):
             z[i] = o[i]
         for j in range(7):

@@ -17,6 +17,7 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TransformStamped
 from rclpy.node import Node
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -118,7 +119,14 @@ class TrajectoryNode(Node):
                     f"speed_m_s = {speed!r}: {exc}"
                 ) from None
         self.period_ns = int(round(hc * NS))
-        self.pub_q = self.create_publisher(JointState, "/desired_joint_states", STATE_QOS)
+        # a KEEP_ALL history on request (qos_overrides./desired_joint_states.publisher.history),
+        # for a listener that may fall more than 10 instants behind
+        self.pub_q = self.create_publisher(
+            JointState,
+            "/desired_joint_states",
+            STATE_QOS,
+            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
+        )
         self.pub_tf = self.create_publisher(TFMessage, "/tf", TF_QOS)
         self.pub_p = self.create_publisher(PoseStamped, "/desired_pose", STATE_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS)
