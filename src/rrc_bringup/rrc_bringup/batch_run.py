@@ -46,9 +46,9 @@ from .iso_run import IsoRun, as_case, iso_result
 
 __all__ = ["Lane", "BatchLog", "group_key", "simulate_lanes", "simulate_batch", "run_iso_batch"]
 
-# Lanes per batch: 64 torque-mode lanes keep their step matrices (42 x 56 each, 1.2 MB), read
-# every tick, in one core's 2 MB L2 cache; ECT holding, CPU clock: 32 lanes 263x, 64 274x, 128
-# 249x (2.4 MB of step matrices: the compiled tick costs 1.5x more per lane).
+# Lanes per batch: 64 torque-mode lanes keep their step matrices (35 x 56 each, 1.0 MB), read
+# every tick, in one core's 2 MB L2 cache; ECT holding, CPU clock, one hour: 32 lanes 292x, 64
+# 303-316x, 96 263-300x, 128 284x (2 MB of step matrices: the tick reads them from L3).
 MAX_LANES = 64
 
 
