@@ -128,7 +128,7 @@ class ArmSimNode(Node):
         self.wait_slice_s = 1.0 if executor_kind() == "events" else 0.0005
 
     def _make_publishers(self) -> None:
-        # the 1 kHz topics keep every sample when recorded
+        # the recorded topics keep every sample when recorded
         # (qos_overrides.<topic>.publisher.history: keep_all)
         deep = QoSOverridingOptions.with_default_policies()
         self.pub_clock = self.create_publisher(
@@ -137,7 +137,9 @@ class ArmSimNode(Node):
         self.pub_state = self.create_publisher(
             JointState, "/joint_states", STATE_QOS, qos_overriding_options=deep
         )
-        self.pub_pose = self.create_publisher(PoseStamped, "/tool_pose", STATE_QOS)
+        self.pub_pose = self.create_publisher(
+            PoseStamped, "/tool_pose", STATE_QOS, qos_overriding_options=deep
+        )
         self.pub_diag = self.create_publisher(
             DiagnosticArray, "/diagnostics", STATE_QOS, qos_overriding_options=deep
         )

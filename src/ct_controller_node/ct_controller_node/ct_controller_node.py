@@ -21,11 +21,12 @@ from collections import deque
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
 
 from rrc_control.case import model_drives, payload_of
 from rrc_control.gains import ControllerGains, GainError
-from rrc_control.schemes import SCHEMES, scheme
+from rrc_control.schemes import LAW_TOPICS, SCHEMES, scheme
 from rrc_description.drive_params import load_drives
 from rrc_ros.messages import MessageError, joint_state, joint_vector, to_ns
 from rrc_ros.ros_main import run_node, spin
@@ -153,6 +154,18 @@ PARAMETERS = (
         choices=("true", "false", "configure"),
         deferrable=False,
     ),
+    # the law's publisher is made at configure, on its scheme's topic: every such topic's QoS
+    # override declared at start, so bring-up's keep_all (a recorded run) is a known parameter
+    *(
+        Param(
+            f"qos_overrides.{topic}.publisher.history",
+            "keep_last",
+            f"the {topic} publisher's history, when the scheme publishes there (keep_all when "
+            "recorded: no sample dropped)",
+            choices=("keep_last", "keep_all"),
+        )
+        for topic in LAW_TOPICS
+    ),
 )
 
 
@@ -209,9 +222,12 @@ class CtControllerNode(LifecycleNode):
             self._report(DiagnosticStatus.ERROR, f"configure refused: {exc}")
             return TransitionCallbackReturn.FAILURE
         topic = scheme(g("scheme")).law_topic
-        self.pub = self.create_publisher(
-            JointState, topic, COMMAND_QOS
-        )  # liveliness: the plant tells dead from slow
+        self.pub = self.create_publisher(  # liveliness: the plant tells dead from slow
+            JointState,
+            topic,
+            COMMAND_QOS,
+            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
+        )
         self.desired_sub = self.create_subscription(
             JointState, "/desired_joint_states", self._on_desired, STATE_QOS
         )

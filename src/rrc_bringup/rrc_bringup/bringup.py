@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 from rrc_control.case import Case, for_scheme
-from rrc_control.schemes import SCHEMES
+from rrc_control.schemes import LAW_TOPICS, SCHEMES
 from rrc_description.drive_params import load_drives
 from rrc_ros.summary import read_summary
 from trajectory_node.excitation import ExcitationSpec, plan_excitation
@@ -325,21 +325,25 @@ METRICS_HANG_GUARD_S = (
 # never runs more than RECORDER_LAG_S ahead of what the recorder has written (see ros_recorder).
 # Issue 10: with a KEEP_LAST history of 1000 a recorder that fell behind under load lost runs of
 # ~100-250 consecutive samples (DDS reported them lost: the writer had dropped them
-# unacknowledged).
+# unacknowledged). The 40 Hz topics too: with depth 10, two recorded graphs beside a busy core
+# lost 138 of 864 /desired_pose (the bag could not be scored).
 RECORD_HISTORY = "keep_all"
 RECORDER_LAG_S = 0.1
+# the recorded topics each node publishes with a shallow history (latched and /tf ones aside)
+RECORDED_PUBLISHERS = {
+    "arm_sim_node": ("/clock", "/joint_states", "/diagnostics", "/tool_pose"),
+    "torque_loop_node": ("/torque_command",),
+    "trajectory_node": ("/desired_joint_states", "/desired_pose"),
+    "ct_controller_node": LAW_TOPICS,
+}
 
 
 def recording_params(module: str) -> list[str]:
-    """What a node needs when the graph is recorded: a KEEP_ALL publisher history on its 1 kHz
-    topics."""
-    topics = {
-        "arm_sim_node": ("/clock", "/joint_states", "/diagnostics"),
-        "torque_loop_node": ("/torque_command",),
-    }
+    """What a node needs when the graph is recorded: a KEEP_ALL history on each publisher of a
+    recorded topic (`RECORDED_PUBLISHERS`)."""
     extra = [
         f"qos_overrides.{t}.publisher.history:={RECORD_HISTORY}"
-        for t in topics.get(module.split(".")[0], ())
+        for t in RECORDED_PUBLISHERS.get(module.split(".")[0], ())
     ]
     if module.startswith("arm_sim_node"):
         extra.append(f"recorder_lag_s:={RECORDER_LAG_S}")

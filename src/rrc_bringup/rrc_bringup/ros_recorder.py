@@ -11,9 +11,10 @@ which made its stamp depend on whether it or some /clock arrived first (issue 10
 re-sends the due state while it waits in lockstep) is recorded as often as it was sent.
 
 Never losing a message: the recorder's readers keep everything (KEEP_ALL), bring-up starts
-the 1 kHz publishers with a KEEP_ALL history (`qos_overrides.<topic>.publisher.history`), so a
-sample not yet acknowledged by this reader is never dropped from the writer (a KEEP_LAST writer
-did drop them when the recorder fell behind under load: issue 10, DDS reported them lost), and
+every recorded topic's publishers with a KEEP_ALL history (`bringup.RECORDED_PUBLISHERS`,
+`qos_overrides.<topic>.publisher.history`), so a sample not yet acknowledged by this reader is
+never dropped from the writer (a KEEP_LAST writer did drop them when the recorder fell behind
+under load: issue 10, DDS reported them lost; the 40 Hz topics too, 2026-12-14), and
 in lockstep the plant waits at each command instant until the recorder reports
 (`/recorder/written`, rosgraph_msgs/Clock: every /joint_states up to that sim time is written)
 that it is at most `recorder_lag_s` behind. Where a message is lost anyway (a publisher with a

@@ -12,6 +12,7 @@ from .gains import CT_BASELINE, LAW_OUTPUT, PD_BASELINE, ControllerGains
 from .model_following import CTCMF_BASELINE, CTDMF_BASELINE, ModelFollowingSpec
 
 __all__ = [
+    "LAW_TOPICS",
     "Command",
     "COMMANDS",
     "PLANT_LOOPS",
@@ -117,6 +118,8 @@ SCHEMES = {
     "ctdmf": Scheme("ctdmf", "ct", "torque", CT_BASELINE, discrete_loop=CTDMF_BASELINE),
 }
 CONTROLLERS = tuple(SCHEMES)
+# Every topic some motion law publishes on (ct_controller_node's publisher, made at configure).
+LAW_TOPICS = tuple(sorted({s.law_topic for s in SCHEMES.values()}))
 
 
 def scheme(name: str) -> Scheme:

@@ -119,16 +119,16 @@ class TrajectoryNode(Node):
                     f"speed_m_s = {speed!r}: {exc}"
                 ) from None
         self.period_ns = int(round(hc * NS))
-        # a KEEP_ALL history on request (qos_overrides./desired_joint_states.publisher.history),
-        # for a listener that may fall more than 10 instants behind
+        # a KEEP_ALL history on request (qos_overrides.<topic>.publisher.history: a recorded run,
+        # a listener that may fall more than 10 instants behind)
+        deep = QoSOverridingOptions.with_default_policies()
         self.pub_q = self.create_publisher(
-            JointState,
-            "/desired_joint_states",
-            STATE_QOS,
-            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
+            JointState, "/desired_joint_states", STATE_QOS, qos_overriding_options=deep
         )
         self.pub_tf = self.create_publisher(TFMessage, "/tf", TF_QOS)
-        self.pub_p = self.create_publisher(PoseStamped, "/desired_pose", STATE_QOS)
+        self.pub_p = self.create_publisher(
+            PoseStamped, "/desired_pose", STATE_QOS, qos_overriding_options=deep
+        )
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS)
         self.done_sent = False
         self.next_k = 0
