@@ -25,7 +25,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
-from rclpy.qos_overriding_options import QoSOverridingOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -38,7 +37,14 @@ from rrc_description.k1607_reference import JOINT_NAMES
 from rrc_ros.messages import MessageError, joint_state, joint_vector, to_ns, to_time
 from rrc_ros.ros_main import executor_kind, graph_subscribers, make_executor, run_node
 from rrc_ros.ros_parameters import NodeParameters
-from rrc_ros.ros_qos import CLOCK_QOS, COMMAND_QOS, LATCHED_QOS, PROGRESS_QOS, STATE_QOS
+from rrc_ros.ros_qos import (
+    CLOCK_QOS,
+    COMMAND_QOS,
+    LATCHED_QOS,
+    PROGRESS_QOS,
+    RECORDABLE,
+    STATE_QOS,
+)
 from rrc_ros.summary import LEVEL_NAMES, level_int, write_summary
 
 from .command_gate import CommandGate
@@ -128,20 +134,17 @@ class ArmSimNode(Node):
         self.wait_slice_s = 1.0 if executor_kind() == "events" else 0.0005
 
     def _make_publishers(self) -> None:
-        # the recorded topics keep every sample when recorded
-        # (qos_overrides.<topic>.publisher.history: keep_all)
-        deep = QoSOverridingOptions.with_default_policies()
         self.pub_clock = self.create_publisher(
-            Clock, "/clock", CLOCK_QOS, qos_overriding_options=deep
+            Clock, "/clock", CLOCK_QOS, qos_overriding_options=RECORDABLE
         )
         self.pub_state = self.create_publisher(
-            JointState, "/joint_states", STATE_QOS, qos_overriding_options=deep
+            JointState, "/joint_states", STATE_QOS, qos_overriding_options=RECORDABLE
         )
         self.pub_pose = self.create_publisher(
-            PoseStamped, "/tool_pose", STATE_QOS, qos_overriding_options=deep
+            PoseStamped, "/tool_pose", STATE_QOS, qos_overriding_options=RECORDABLE
         )
         self.pub_diag = self.create_publisher(
-            DiagnosticArray, "/diagnostics", STATE_QOS, qos_overriding_options=deep
+            DiagnosticArray, "/diagnostics", STATE_QOS, qos_overriding_options=RECORDABLE
         )
         self.sent = {"/clock": 0, "/joint_states": 0, "/tool_pose": 0, "/diagnostics": 0}
         self.robot_state = RobotStatePublishers(

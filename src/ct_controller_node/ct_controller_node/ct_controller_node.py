@@ -21,7 +21,6 @@ from collections import deque
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
-from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
 
 from rrc_control.case import model_drives, payload_of
@@ -30,8 +29,8 @@ from rrc_control.schemes import LAW_TOPICS, SCHEMES, scheme
 from rrc_description.drive_params import load_drives
 from rrc_ros.messages import MessageError, joint_state, joint_vector, to_ns
 from rrc_ros.ros_main import run_node, spin
-from rrc_ros.ros_parameters import NodeParameters, Param
-from rrc_ros.ros_qos import COMMAND_QOS, STATE_QOS
+from rrc_ros.ros_parameters import NodeParameters, Param, publisher_history
+from rrc_ros.ros_qos import COMMAND_QOS, RECORDABLE, STATE_QOS
 
 from .control_laws import MotionController
 
@@ -154,15 +153,11 @@ PARAMETERS = (
         choices=("true", "false", "configure"),
         deferrable=False,
     ),
-    # the law's publisher is made at configure, on its scheme's topic: every such topic's QoS
-    # override declared at start, so bring-up's keep_all (a recorded run) is a known parameter
+    # the law's publisher is made at configure, on its scheme's topic: each such topic's
+    # override is declared at start
     *(
-        Param(
-            f"qos_overrides.{topic}.publisher.history",
-            "keep_last",
-            f"the {topic} publisher's history, when the scheme publishes there (keep_all when "
-            "recorded: no sample dropped)",
-            choices=("keep_last", "keep_all"),
+        publisher_history(
+            topic, f"the {topic} publisher's history, when the scheme publishes there"
         )
         for topic in LAW_TOPICS
     ),
@@ -226,7 +221,7 @@ class CtControllerNode(LifecycleNode):
             JointState,
             topic,
             COMMAND_QOS,
-            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
+            qos_overriding_options=RECORDABLE,
         )
         self.desired_sub = self.create_subscription(
             JointState, "/desired_joint_states", self._on_desired, STATE_QOS

@@ -27,7 +27,7 @@ from rcl_interfaces.msg import (
 
 from rrc_description.validation import ParameterError
 
-__all__ = ["INT64_MAX", "Param", "NodeParameters", "refuse_unknown"]
+__all__ = ["INT64_MAX", "Param", "NodeParameters", "refuse_unknown", "publisher_history"]
 
 INT64_MAX = 2**63 - 1
 
@@ -193,6 +193,19 @@ class Param:
             except ValueError as exc:
                 return str(exc)
         return None
+
+
+def publisher_history(topic: str, what: str) -> Param:
+    """The QoS override of `topic`'s publisher history (`qos_overrides.<topic>.publisher.history`,
+    keep_last or keep_all), declared with the node's other parameters: rclpy declares it only when
+    the publisher is made, and a publisher made at configure would make bring-up's keep_all (a
+    recorded run) an unknown parameter at start. `what`: its description's words."""
+    return Param(
+        f"qos_overrides.{topic}.publisher.history",
+        "keep_last",
+        f"{what} (keep_all when recorded: no sample dropped)",
+        choices=("keep_last", "keep_all"),
+    )
 
 
 def _show(value) -> str:

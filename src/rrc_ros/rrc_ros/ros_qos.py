@@ -10,6 +10,7 @@ offering one at most as long)."""
 
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
 
 __all__ = [
     "LIVELINESS_LEASE_S",
@@ -20,6 +21,7 @@ __all__ = [
     "PROGRESS_QOS",
     "TF_QOS",
     "TF_STATIC_QOS",
+    "RECORDABLE",
 ]
 
 # long against any scheduling stall of DDS's own threads on a loaded host, short enough that a
@@ -48,3 +50,8 @@ TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 TF_STATIC_QOS = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
+
+# For a publisher of a recorded topic: it takes rclpy's standard QoS override parameters
+# (qos_overrides.<topic>.publisher.history etc.), by which bring-up gives it a KEEP_ALL history
+# when the graph is recorded (rrc_bringup.bringup.RECORDED_PUBLISHERS)
+RECORDABLE = QoSOverridingOptions.with_default_policies()

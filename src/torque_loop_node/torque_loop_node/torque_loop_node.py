@@ -15,7 +15,6 @@ import sys
 
 import numpy as np
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
-from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
 
 from rrc_control.case import model_drives, payload_of
@@ -24,8 +23,8 @@ from rrc_description.drive_params import load_drives
 from rrc_description.robot_model import build_model, inertia_matrix
 from rrc_ros.messages import MessageError, joint_state, joint_vector, to_ns
 from rrc_ros.ros_main import run_node, spin
-from rrc_ros.ros_parameters import NodeParameters, Param
-from rrc_ros.ros_qos import COMMAND_QOS, STATE_QOS
+from rrc_ros.ros_parameters import NodeParameters, Param, publisher_history
+from rrc_ros.ros_qos import COMMAND_QOS, RECORDABLE, STATE_QOS
 
 from .discrete_loop import DiscreteModelFollowingLoop
 
@@ -49,15 +48,8 @@ PARAMETERS = (  # read once at start
         low=0.0,
         low_open=True,
     ),
-    # rclpy declares a publisher's QoS override parameters only when the publisher is made (at
-    # configure here); declared at start instead, so bring-up's keep_all (a recorded run) is a
-    # known parameter when the node starts, and the publisher made at configure takes it
-    Param(
-        "qos_overrides./torque_command.publisher.history",
-        "keep_last",
-        "the 1 kHz command publisher's history (keep_all when recorded: no sample dropped)",
-        choices=("keep_last", "keep_all"),
-    ),
+    # its publisher is made at configure: the override is declared at start
+    publisher_history("/torque_command", "the 1 kHz command publisher's history"),
     Param(
         "payload_estimate_scale",
         0.0,
@@ -104,7 +96,7 @@ class TorqueLoopNode(LifecycleNode):
             JointState,
             SCHEMES["ctdmf"].command.topic,
             COMMAND_QOS,
-            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
+            qos_overriding_options=RECORDABLE,
         )
         self.demand_sub = self.create_subscription(
             JointState, TORQUE_DEMAND_TOPIC, self._on_demand, STATE_QOS

@@ -17,7 +17,6 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TransformStamped
 from rclpy.node import Node
-from rclpy.qos_overriding_options import QoSOverridingOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -28,7 +27,7 @@ from rrc_description.robot_model import DESIRED_TOOL_FRAME
 from rrc_ros.messages import joint_state, to_ns, to_time
 from rrc_ros.ros_main import graph_subscribers, run_node
 from rrc_ros.ros_parameters import NodeParameters, Param
-from rrc_ros.ros_qos import CLOCK_QOS, LATCHED_QOS, STATE_QOS, TF_QOS
+from rrc_ros.ros_qos import CLOCK_QOS, LATCHED_QOS, RECORDABLE, STATE_QOS, TF_QOS
 
 from .excitation import ExcitationError, ExcitationSpec, plan_excitation
 from .iso_path import PathSpec
@@ -119,15 +118,14 @@ class TrajectoryNode(Node):
                     f"speed_m_s = {speed!r}: {exc}"
                 ) from None
         self.period_ns = int(round(hc * NS))
-        # a KEEP_ALL history on request (qos_overrides.<topic>.publisher.history: a recorded run,
-        # a listener that may fall more than 10 instants behind)
-        deep = QoSOverridingOptions.with_default_policies()
+        # a KEEP_ALL history on request: a recorded run, a listener that may fall more than 10
+        # instants behind
         self.pub_q = self.create_publisher(
-            JointState, "/desired_joint_states", STATE_QOS, qos_overriding_options=deep
+            JointState, "/desired_joint_states", STATE_QOS, qos_overriding_options=RECORDABLE
         )
         self.pub_tf = self.create_publisher(TFMessage, "/tf", TF_QOS)
         self.pub_p = self.create_publisher(
-            PoseStamped, "/desired_pose", STATE_QOS, qos_overriding_options=deep
+            PoseStamped, "/desired_pose", STATE_QOS, qos_overriding_options=RECORDABLE
         )
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS)
         self.done_sent = False
