@@ -1,6 +1,7 @@
 """ROS 2 node: the simulated arm with its analog loops (a thin wrapper over ``plant``).
 
-Publishes /clock and /joint_states every tick, /tool_pose at every control instant, /diagnostics;
+Publishes /clock and /joint_states every tick (serialized in place, rrc_ros.ros_wire), the same
+state on /control_joint_states and /tool_pose at every control instant, /diagnostics;
 takes the command of its scheme (rrc_control.schemes: /torque_command with effort = Tc or Td, or
 /velocity_command with velocity = w_c). What it takes is decided by the command gate
 (command_gate), when by the pacers (ros_pacers: lockstep or real time, on the tick schedule of
@@ -15,7 +16,6 @@ summary (rrc_ros.summary) to summary_path, if given.
 
 from __future__ import annotations
 
-import array
 import sys
 import time
 
@@ -30,11 +30,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from rrc_control.schedule import TickSchedule
-from rrc_control.schemes import PLANT_COMMAND_TOPICS, plant_command
+from rrc_control.schemes import COMMANDS, PLANT_COMMAND_TOPICS, plant_command
 from rrc_control.schemes import scheme as scheme_record
 from rrc_description.drive_params import load_drives
 from rrc_description.k1607_reference import JOINT_NAMES
-from rrc_ros.messages import MessageError, joint_state, joint_vector, to_ns, to_time
+from rrc_ros.messages import CONTROL_STATES, MessageError, joint_vector, to_ns, to_time
 from rrc_ros.ros_main import executor_kind, graph_subscribers, make_executor, run_node
 from rrc_ros.ros_parameters import NodeParameters
 from rrc_ros.ros_qos import (
@@ -45,6 +45,7 @@ from rrc_ros.ros_qos import (
     RECORDABLE,
     STATE_QOS,
 )
+from rrc_ros.ros_wire import ClockWire, JointStateWire, read_joint_vector
 from rrc_ros.summary import LEVEL_NAMES, level_int, write_summary
 
 from .command_gate import CommandGate
@@ -69,6 +70,7 @@ class ArmSimNode(Node):
         self.mode, self.case = v["mode"], v["case"]
         start_scheme = scheme_record(v["scheme"])
         self.tick_s, self.hc_s = v["tick_s"], v["hc_s"]
+        self.hc_ns = int(round(self.hc_s * NS))
         self.schedule = TickSchedule.of(start_scheme, self.hc_s, self.tick_s)
         self.startup_s, self.duration_s = v["startup_timeout_s"], v["duration_s"]
         self.hang_guard_s, self.loop_answer_wait_s = (
@@ -146,19 +148,27 @@ class ArmSimNode(Node):
         self.pub_diag = self.create_publisher(
             DiagnosticArray, "/diagnostics", STATE_QOS, qos_overriding_options=RECORDABLE
         )
-        self.sent = {"/clock": 0, "/joint_states": 0, "/tool_pose": 0, "/diagnostics": 0}
+        # a subscriber at 1/hc (a motion controller, the trajectory) takes this one
+        self.pub_control = self.create_publisher(JointState, CONTROL_STATES, STATE_QOS)
+        self.sent = {
+            "/clock": 0,
+            "/joint_states": 0,
+            CONTROL_STATES: 0,
+            "/tool_pose": 0,
+            "/diagnostics": 0,
+        }
         self.robot_state = RobotStatePublishers(
             self, self.tf_rate_hz, self.sent
         )  # /robot_description, /tf_static, /tf
-        # the 1 kHz messages, allocated once: each tick writes its values into them in place
-        self._clock_msg = Clock()
-        self._state_msg = joint_state(0.0, np.zeros(7), np.zeros(7), np.zeros(7))
-        for name in ("position", "velocity", "effort"):
-            setattr(self._state_msg, name, array.array("d", bytes(8 * 7)))
-        self._state_views = tuple(
-            np.frombuffer(getattr(self._state_msg, f), dtype=np.float64)
-            for f in ("position", "velocity", "effort")
-        )
+        # the 1 kHz messages, serialized once: each tick writes its values in place
+        self._clock_wire = ClockWire()
+        self._state_wire = JointStateWire(("position", "velocity", "effort"))
+        self._state_wire.check()
+        # the commands as our controllers send them (any other layout is decoded by rclpy)
+        self._command_wires = {
+            topic: JointStateWire((field,))
+            for topic, field in {c.topic: c.field for c in COMMANDS.values()}.items()
+        }
 
     def _make_subscriptions(self) -> None:
         if self.recorder_lag_s > 0:
@@ -176,11 +186,12 @@ class ArmSimNode(Node):
             self.create_subscription(
                 JointState,
                 topic,
-                lambda m, t=topic: self._on_command(m, t),
+                lambda raw, t=topic: self._on_command(raw, t),
                 COMMAND_QOS,
                 event_callbacks=SubscriptionEventCallbacks(
                     liveliness=lambda i, t=topic: self._on_liveliness(t, i)
                 ),
+                raw=True,
             )
         self.create_subscription(String, "/run_info", self._on_run_info, LATCHED_QOS)
         # the desired joint angles, checked against the position limits at each control instant
@@ -225,15 +236,10 @@ class ArmSimNode(Node):
         if self.q_start is None and "q_start" in info:
             self.q_start = np.array(info["q_start"], dtype=float)
 
-    def _on_command(self, msg: JointState, topic: str) -> None:
+    def _on_command(self, raw: bytes, topic: str) -> None:
         """Validated at the boundary (command_gate): topic of the present loop, names, length,
-        finiteness, stamp."""
-        cmd, error = None, None
-        try:
-            cmd = joint_vector(msg, self.command.field)
-        except MessageError as exc:
-            error = str(exc)
-        stamp = to_ns(msg.header.stamp)
+        finiteness, stamp (the serialized command read by rrc_ros.ros_wire)."""
+        stamp, cmd, error = read_joint_vector(raw, self._command_wires[topic], self.command.field)
         self.gate.closed = (
             "a controller swap is in progress"
             if self.manager is not None and self.manager.in_progress
@@ -345,19 +351,19 @@ class ArmSimNode(Node):
         )
 
     def publish_state(self) -> None:
-        """/clock and /joint_states, written into the preallocated messages (the same values and
-        stamps as messages.joint_state and to_time would build)."""
+        """/clock and /joint_states (and at a control instant the same bytes on
+        /control_joint_states), serialized in place (the same values and stamps as
+        messages.joint_state and to_time would build)."""
         m = self.plant.measurement()
         ns = int(round(m.t_s * NS))
-        sec, nanosec = ns // NS, ns % NS
-        clock, state = self._clock_msg.clock, self._state_msg.header.stamp
-        clock.sec, clock.nanosec, state.sec, state.nanosec = sec, nanosec, sec, nanosec
-        q, qd, ts = self._state_views
-        q[:], qd[:], ts[:] = m.q, m.qd, m.ts
-        self.pub_clock.publish(self._clock_msg)
-        self.pub_state.publish(self._state_msg)
+        state = self._state_wire.write(ns, m.q, m.qd, m.ts)
+        self.pub_clock.publish(self._clock_wire.write(ns))
+        self.pub_state.publish(state)
         self.sent["/clock"] += 1
         self.sent["/joint_states"] += 1
+        if ns % self.hc_ns == 0:
+            self.pub_control.publish(state)
+            self.sent[CONTROL_STATES] += 1
         self.robot_state.tick(ns, m.q)
 
     def publish_pose(self) -> None:
@@ -480,6 +486,8 @@ def _quaternion(r: np.ndarray) -> tuple[float, float, float, float]:
 
 def simulate(node: ArmSimNode) -> int:
     code = run_lockstep(node) if node.mode == "lockstep" else run_realtime(node)
+    if "started_unix_s" in node.summary:
+        node.summary.update(ended_unix_s=time.time(), ended_cpu_s=time.process_time())
     if node.manager is not None:
         node.manager.finish_requests()
         node.summary["swaps"] = node.manager.records

@@ -60,6 +60,12 @@ def _now_ns(node) -> int:
     return to_ns(to_time(node.plant.t))
 
 
+def _started(node) -> None:
+    """t = 0: the wall clock (Unix s) and the process's CPU (s) when the arm starts; bring-up
+    tells the graph's own speed (from t = 0 to the end) from its start-up with them."""
+    node.summary.update(started_unix_s=time.time(), started_cpu_s=time.process_time())
+
+
 def run_lockstep(node) -> int:
     """Lockstep: every due command waited for; returns the exit code (0: the run completed)."""
     what = "/run_info with q_start" + (
@@ -69,6 +75,7 @@ def run_lockstep(node) -> int:
         node.report(DiagnosticStatus.ERROR, node.wait_failure + "; arm not started")
         return 1
     cmd = node.plant.reset(node.q_start)
+    _started(node)
     n_ticks, k = _ticks(node), 0
     while rclpy.ok() and (n_ticks is None or k < n_ticks):
         sched = node.schedule
@@ -132,6 +139,7 @@ def run_realtime(node) -> int:
         return 1
     gate, tick_s = node.gate, node.schedule.tick_s
     gate.held = node.plant.reset(node.q_start)
+    _started(node)
     lat = node.latency = _Latency()
     n_ticks = _ticks(node)
     jitter, held, misses, overruns = [], 0, 0, 0

@@ -2,7 +2,8 @@
 ``control_laws``. configure: validate gains, build the model; activate: start answering.
 
 Lockstep: at each control instant t_k (a multiple of hc on the plant's clock) it waits for the
-/joint_states and the /desired_joint_states stamped t_k and publishes the command stamped t_k:
+plant's state (/control_joint_states: /joint_states at the control instants only) and the
+/desired_joint_states stamped t_k and publishes the command stamped t_k:
 the topic of its scheme's record (rrc_control.schemes: /velocity_command for pd, /torque_command
 for ect and ctcmf, /torque_demand for ctdmf's 1 kHz loop).
 Hand-over (CONVENTIONS.md): configured but inactive, it keeps listening to the desired path
@@ -19,6 +20,7 @@ import re
 import sys
 from collections import deque
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
@@ -27,10 +29,11 @@ from rrc_control.case import model_drives, payload_of
 from rrc_control.gains import ControllerGains, GainError
 from rrc_control.schemes import LAW_TOPICS, SCHEMES, scheme
 from rrc_description.drive_params import load_drives
-from rrc_ros.messages import MessageError, joint_state, joint_vector, to_ns
+from rrc_ros.messages import CONTROL_STATES
 from rrc_ros.ros_main import run_node, spin
 from rrc_ros.ros_parameters import NodeParameters, Param, publisher_history
 from rrc_ros.ros_qos import COMMAND_QOS, RECORDABLE, STATE_QOS
+from rrc_ros.ros_wire import JointStateWire, read_joint_vector, read_joint_vectors
 
 from .control_laws import MotionController
 
@@ -173,8 +176,10 @@ class CtControllerNode(LifecycleNode):
         self.controller: MotionController | None = None
         self.active = False
         self.seeded = False
-        self.states: dict[int, JointState] = {}
-        self.desired: dict[int, JointState] = {}
+        self.states: dict[int, tuple] = {}  # stamp ns -> (q rad, q' rad/s) of a control instant
+        self._state_wire = JointStateWire(("position", "velocity", "effort"))
+        self._desired_wire = JointStateWire(("position",))
+        self.desired: dict[int, np.ndarray] = {}  # stamp ns -> q_d rad
         self.pub = self.desired_sub = None
         self.last_answered = (
             -1
@@ -224,7 +229,11 @@ class CtControllerNode(LifecycleNode):
             qos_overriding_options=RECORDABLE,
         )
         self.desired_sub = self.create_subscription(
-            JointState, "/desired_joint_states", self._on_desired, STATE_QOS
+            JointState, "/desired_joint_states", self._on_desired, STATE_QOS, raw=True
+        )
+        # the command serialized in place (rrc_ros.ros_wire): velocity (pd) or effort
+        self._command_wire = JointStateWire(
+            ("velocity" if self.controller.output == "velocity" else "effort",)
         )
         self.period_ns = int(round(gains.hc_s * NS))
         return TransitionCallbackReturn.SUCCESS
@@ -251,9 +260,9 @@ class CtControllerNode(LifecycleNode):
         self.active, self.seeded = True, False
         self.states.clear()
         self.desired.clear()
-        # the 1 kHz state only while active: a standby controller costs the host nothing
+        # the control instants' state only while active: a standby controller costs nothing
         self.state_sub = self.create_subscription(
-            JointState, "/joint_states", self._on_state, STATE_QOS
+            JointState, CONTROL_STATES, self._on_state, STATE_QOS, raw=True
         )
         return super().on_activate(state)
 
@@ -263,21 +272,25 @@ class CtControllerNode(LifecycleNode):
         self.get_logger().info(f"inactive after t={self.last_answered / NS:.3f} s")
         return super().on_deactivate(state)
 
-    def _on_state(self, msg: JointState) -> None:
-        stamp = to_ns(msg.header.stamp)
-        if self.active and stamp % self.period_ns == 0:
-            self.states[stamp] = msg
-            self._try(stamp)
-
-    def _on_desired(self, msg: JointState) -> None:
-        stamp = to_ns(msg.header.stamp)
-        if not self.active:
-            try:
-                self.recent_desired.append((stamp, joint_vector(msg, "position")))
-            except MessageError as exc:
-                self.get_logger().warning(f"message refused: {exc}")
+    def _on_state(self, raw: bytes) -> None:
+        stamp, values, error = read_joint_vectors(raw, self._state_wire, ("position", "velocity"))
+        if not self.active or stamp % self.period_ns:
             return
-        self.desired[stamp] = msg
+        if error is not None:
+            self.get_logger().warning(f"state refused: {error}")
+            return
+        self.states[stamp] = tuple(values)
+        self._try(stamp)
+
+    def _on_desired(self, raw: bytes) -> None:
+        stamp, q_d, error = read_joint_vector(raw, self._desired_wire, "position")
+        if error is not None:
+            self.get_logger().warning(f"message refused: {error}")
+            return
+        if not self.active:
+            self.recent_desired.append((stamp, q_d))
+            return
+        self.desired[stamp] = q_d
         self._try(stamp)
 
     def _try(self, stamp: int) -> None:
@@ -291,22 +304,10 @@ class CtControllerNode(LifecycleNode):
             return
         if not self.active or stamp not in self.states or stamp not in self.desired:
             return
-        try:
-            state, desired = self.states.pop(stamp), self.desired.pop(stamp)
-            q, qd = joint_vector(state, "position"), joint_vector(state, "velocity")
-            q_d = joint_vector(desired, "position")
-        except MessageError as exc:
-            self.get_logger().warning(f"message refused: {exc}")
-            return
+        (q, qd), q_d = self.states.pop(stamp), self.desired.pop(stamp)
         if not self.seeded:
             self._seed(stamp, q_d)
-        out = self.controller.update(q_d, q, qd)
-        t_s = stamp / NS
-        msg = (
-            joint_state(t_s, velocity=out)
-            if self.controller.output == "velocity"
-            else joint_state(t_s, effort=out)
-        )
+        msg = self._command_wire.write(stamp, self.controller.update(q_d, q, qd))
         self.pub.publish(msg)
         self.last_answered, self.last_msg = stamp, msg
         for old in [s for s in self.states if s < stamp]:

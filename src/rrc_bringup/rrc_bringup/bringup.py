@@ -26,6 +26,7 @@ from trajectory_node.joint_path import plan
 
 from .cases import CASES
 from .cases import case as named_case
+from .node_cpu import CpuSamples
 
 __all__ = [
     "GRAPH_CASES",
@@ -370,6 +371,24 @@ def _died(proc: subprocess.Popen) -> str:
     return f"node {proc.node_name} exited (code {proc.returncode}){said} (log: {proc.log_path})"
 
 
+def _graph_speed(plant: dict, launched_unix_s: float, cpu: CpuSamples) -> dict:
+    """The graph's own speed, its start-up apart: startup_s (launch to the plant's t = 0, wall),
+    graph_rtf (simulated s per wall s from t = 0 to the plant's end) and each node's CPU per
+    simulated ms (us; the plant's from its own clock, the others' sampled: node_cpu)."""
+    t0, t1, sim_s = plant.get("started_unix_s"), plant.get("ended_unix_s"), plant.get("sim_time_s")
+    if t0 is None or t1 is None or not sim_s:
+        return {"startup_s": None if t0 is None else t0 - launched_unix_s, "graph_rtf": None}
+    per_sim_ms = {n: 1e6 * c / (sim_s * 1e3) for n, c in cpu.between(t0, t1).items()}
+    per_sim_ms["arm_sim_node"] = (
+        1e6 * (plant["ended_cpu_s"] - plant["started_cpu_s"]) / (sim_s * 1e3)
+    )
+    return {
+        "startup_s": t0 - launched_unix_s,
+        "graph_rtf": sim_s / (t1 - t0),
+        "cpu_us_per_sim_ms": per_sim_ms,
+    }
+
+
 def run_graph(
     controller: str,
     case: Case | str = "baseline",
@@ -436,7 +455,8 @@ def run_graph(
 
     for s in previous:
         signal.signal(s, on_signal)
-    wall0 = time.perf_counter()
+    wall0, launched_unix_s = time.perf_counter(), time.time()
+    cpu = CpuSamples()
     try:
         recorder = None
         if record_dir:
@@ -486,6 +506,7 @@ def run_graph(
             if time.monotonic() - last_report > 5.0:
                 say(f"  {time.perf_counter() - wall0:6.1f} s wall")
                 last_report = time.monotonic()
+            cpu.sample([(p.node_name, p.pid) for _, p in graph.procs])
             time.sleep(0.05)
         wall = time.perf_counter() - wall0
         fault = None
@@ -541,6 +562,7 @@ def run_graph(
                 "sent": plant_summary.get("sent"),
                 "written": (read_summary(logs / "recorder.json") or {}).get("written"),
             }
+        record.update(_graph_speed(plant_summary, launched_unix_s, cpu))
         if mode == "lockstep":
             record["lockstep_speed"] = duration / wall if fault is None else None
         else:

@@ -14,9 +14,21 @@ from sensor_msgs.msg import JointState
 
 from rrc_description.k1607_reference import JOINT_NAMES
 
-__all__ = ["NS", "to_time", "to_ns", "joint_state", "MessageError", "joint_vector", "message_type"]
+__all__ = [
+    "NS",
+    "CONTROL_STATES",
+    "to_time",
+    "to_ns",
+    "joint_state",
+    "MessageError",
+    "joint_vector",
+    "message_type",
+]
 
 NS = 1_000_000_000
+# The plant's /joint_states of the control instants only (every hc, byte for byte the same
+# messages): what a consumer at 1/hc takes, so that it does not wake at every 1 kHz tick.
+CONTROL_STATES = "/control_joint_states"
 
 
 def to_time(t_s: float) -> Time:

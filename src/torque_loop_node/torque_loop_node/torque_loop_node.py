@@ -1,6 +1,7 @@
 """ROS 2 node: the 1 kHz discrete model-following torque loop of CTDMF (a thin wrapper over
 ``discrete_loop``). /torque_demand (Td, 1/hc) and /joint_states (Ts in effort, every tick) in,
-/torque_command (Tc) out every tick, stamped with the state it answers. R, S, T are rescheduled
+/torque_command (Tc) out every tick, stamped with the state it answers (the 1 kHz messages taken
+and sent serialized, rrc_ros.ros_wire). R, S, T are rescheduled
 from M_ii(q) of the controllers' model whenever a new Td arrives (the computed-torque rate).
 Lockstep: at a control instant it waits for the Td of that instant before answering.
 A lifecycle node like the motion controllers (CTDMF is the pair): inactive it answers nothing;
@@ -21,10 +22,11 @@ from rrc_control.case import model_drives, payload_of
 from rrc_control.schemes import SCHEMES, TORQUE_DEMAND_TOPIC
 from rrc_description.drive_params import load_drives
 from rrc_description.robot_model import build_model, inertia_matrix
-from rrc_ros.messages import MessageError, joint_state, joint_vector, to_ns
+from rrc_ros.messages import MessageError, joint_vector, to_ns
 from rrc_ros.ros_main import run_node, spin
 from rrc_ros.ros_parameters import NodeParameters, Param, publisher_history
 from rrc_ros.ros_qos import COMMAND_QOS, RECORDABLE, STATE_QOS
+from rrc_ros.ros_wire import JointStateWire, read_joint_vectors
 
 from .discrete_loop import DiscreteModelFollowingLoop
 
@@ -78,7 +80,9 @@ class TorqueLoopNode(LifecycleNode):
         self.hc_ns = int(round(self.params["hc_s"] * NS))
         self.loop = self.pub = self.demand_sub = self.state_sub = None
         self.demands: dict[int, np.ndarray] = {}
-        self.states: dict[int, JointState] = {}
+        self.states: dict[int, tuple] = {}  # stamp ns -> (q rad, Ts N m)
+        self._state_wire = JointStateWire(("position", "velocity", "effort"))
+        self._command_wire = JointStateWire(("effort",))
         self.td = None
         self.started = False
         self.last_answered = -1
@@ -109,7 +113,7 @@ class TorqueLoopNode(LifecycleNode):
         self.demands.clear()
         # the 1 kHz state only while active: a standby loop costs the host nothing
         self.state_sub = self.create_subscription(
-            JointState, "/joint_states", self._on_state, STATE_QOS
+            JointState, "/joint_states", self._on_state, STATE_QOS, raw=True
         )
         self.get_logger().info("active: hands over at its next control instant")
         return super().on_activate(state)
@@ -154,15 +158,18 @@ class TorqueLoopNode(LifecycleNode):
             return
         self._drain()
 
-    def _on_state(self, msg: JointState) -> None:
+    def _on_state(self, raw: bytes) -> None:
         if not self.active:
             return
-        stamp = to_ns(msg.header.stamp)
+        stamp, values, error = read_joint_vectors(raw, self._state_wire, ("position", "effort"))
         if stamp <= self.last_answered:
             if stamp == self.last_answered and self.last_msg is not None:
                 self.pub.publish(self.last_msg)  # a re-sent state: the same answer again
             return
-        self.states[stamp] = msg
+        if error is not None:
+            self.get_logger().warning(f"state refused: {error}")
+            return
+        self.states[stamp] = tuple(values)
         self._drain()
 
     def _drain(self) -> None:
@@ -187,8 +194,7 @@ class TorqueLoopNode(LifecycleNode):
                 # state before this one is answered); in real time, once a later state is in, the
                 # Td is late: the loop keeps the last one and takes the late Td when it comes
                 return
-            msg = self.states.pop(stamp)
-            q, ts = joint_vector(msg, "position"), joint_vector(msg, "effort")
+            q, ts = self.states.pop(stamp)
             newest = max((t for t in self.demands if t <= stamp), default=None)
             if newest is not None:
                 self.td = self.demands.pop(newest)
@@ -202,7 +208,7 @@ class TorqueLoopNode(LifecycleNode):
                         f"handed over at t={stamp / NS:.3f} s (Tc = S Ts, histories at rest)"
                     )
             tc = self.loop.update(self.td, ts)
-            out = joint_state(stamp / NS, effort=tc)
+            out = self._command_wire.write(stamp, tc)
             self.pub.publish(out)
             self.last_answered, self.last_msg = stamp, out
 

@@ -1,8 +1,9 @@
 """ROS 2 node: the ISO path (a thin wrapper over ``joint_path``), or with path:=excitation the
 identification path of ``excitation`` (a per-joint multi-sine; its /run_info has no ISO segments).
 Publishes the latched
-/run_info (YAML: q_start, rates, repetitions, segments) once, then on each /clock tick that is a
-control instant /desired_joint_states (position = q_d) and /desired_pose, stamped with that tick,
+/run_info (YAML: q_start, rates, repetitions, segments) once, then at each control instant (the
+plant's /control_joint_states, whose stamp alone it reads) /desired_joint_states (position = q_d)
+and /desired_pose, stamped with that instant,
 and the same pose as frame base_link -> tool0_desired on /tf (with each /desired_pose, a re-sent
 one too, so Foxglove and RViz show the commanded tool beside the arm's own frames); "done" on
 /diagnostics when the last
@@ -17,17 +18,17 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TransformStamped
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from rrc_description.drive_params import load_drives
 from rrc_description.robot_model import DESIRED_TOOL_FRAME
-from rrc_ros.messages import joint_state, to_ns, to_time
+from rrc_ros.messages import CONTROL_STATES, to_time
 from rrc_ros.ros_main import graph_subscribers, run_node
 from rrc_ros.ros_parameters import NodeParameters, Param
-from rrc_ros.ros_qos import CLOCK_QOS, LATCHED_QOS, RECORDABLE, STATE_QOS, TF_QOS
+from rrc_ros.ros_qos import LATCHED_QOS, RECORDABLE, STATE_QOS, TF_QOS
+from rrc_ros.ros_wire import JointStateWire, stamp_ns
 
 from .excitation import ExcitationError, ExcitationSpec, plan_excitation
 from .iso_path import PathSpec
@@ -118,6 +119,7 @@ class TrajectoryNode(Node):
                     f"speed_m_s = {speed!r}: {exc}"
                 ) from None
         self.period_ns = int(round(hc * NS))
+        self._desired_wire = JointStateWire(("position",))  # serialized in place, rrc_ros.ros_wire
         # a KEEP_ALL history on request: a recorded run, a listener that may fall more than 10
         # instants behind
         self.pub_q = self.create_publisher(
@@ -148,7 +150,8 @@ class TrajectoryNode(Node):
                     "duration_s": self.path.duration_s,
                 }
             )
-        self.create_subscription(Clock, "/clock", self._on_clock, CLOCK_QOS)
+        # the plant's state at the control instants: only its stamp is read (never decoded)
+        self.create_subscription(JointState, CONTROL_STATES, self._on_instant, STATE_QOS, raw=True)
         self.info_sent = False
         self.info_timer = self.create_timer(0.05, self._publish_info_when_ready)
 
@@ -164,16 +167,16 @@ class TrajectoryNode(Node):
         self.info_sent = True
         self.info_timer.cancel()
 
-    def _on_clock(self, msg: Clock) -> None:
-        """Publish every control instant up to the clock's time (a dropped /clock message, at
-        depth 1 in real time, must not lose a point of the path)."""
-        stamp = to_ns(msg.clock)
+    def _on_instant(self, raw: bytes) -> None:
+        """Publish every control instant up to the state's stamp (a state dropped in real time
+        must not lose a point of the path)."""
+        stamp = stamp_ns(raw)
         if (
             stamp == self.last_clock_ns
             and self.next_k > 0
             and stamp == (self.next_k - 1) * self.period_ns
         ):
-            # the plant re-sends a control instant's clock while it waits (lockstep): a controller
+            # the plant re-sends a control instant's state while it waits (lockstep): a controller
             # matched late may have missed this point, so it goes out again (consumers key by
             # stamp)
             self._publish_point(self.next_k - 1)
@@ -201,7 +204,7 @@ class TrajectoryNode(Node):
             ]
             self.pub_diag.publish(arr)
             self.done_sent = True
-        self.pub_q.publish(joint_state(t_s, position=self.path.desired(t_s)))
+        self.pub_q.publish(self._desired_wire.write(k * self.period_ns, self.path.desired(t_s)))
         idx = min(k, len(self.path.p_m) - 1)
         pose = PoseStamped()
         pose.header.stamp = to_time(t_s)
