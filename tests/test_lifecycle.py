@@ -14,13 +14,23 @@ def _count(node, topic: str, kind: str) -> int:
 
 
 @pytest.mark.parametrize(
-    "module, cls, command",
+    "module, cls, command, state",
     [
-        ("ct_controller_node.ct_controller_node", "CtControllerNode", "/torque_command"),
-        ("torque_loop_node.torque_loop_node", "TorqueLoopNode", "/torque_command"),
+        (
+            "ct_controller_node.ct_controller_node",
+            "CtControllerNode",
+            "/torque_command",
+            "/control_joint_states",
+        ),
+        (
+            "torque_loop_node.torque_loop_node",
+            "TorqueLoopNode",
+            "/torque_command",
+            "/joint_states",
+        ),
     ],
 )
-def test_configure_cleanup_configure_makes_one_publisher(module, cls, command):
+def test_configure_cleanup_configure_makes_one_publisher(module, cls, command, state):
     import importlib
 
     from rclpy.lifecycle import TransitionCallbackReturn
@@ -33,15 +43,9 @@ def test_configure_cleanup_configure_makes_one_publisher(module, cls, command):
         assert node.trigger_configure() == ok and _count(node, command, "publishers") == 1
         assert node.trigger_cleanup() == ok and _count(node, command, "publishers") == 0
         assert node.trigger_configure() == ok and _count(node, command, "publishers") == 1
-        assert (
-            _count(node, "/joint_states", "subscriptions") == 0
-        )  # the 1 kHz state only while active
-        assert (
-            node.trigger_activate() == ok and _count(node, "/joint_states", "subscriptions") == 1
-        )
-        assert (
-            node.trigger_deactivate() == ok and _count(node, "/joint_states", "subscriptions") == 0
-        )
+        assert _count(node, state, "subscriptions") == 0  # the plant's state only while active
+        assert node.trigger_activate() == ok and _count(node, state, "subscriptions") == 1
+        assert node.trigger_deactivate() == ok and _count(node, state, "subscriptions") == 0
         assert node.trigger_cleanup() == ok and _count(node, command, "publishers") == 0
         node.destroy_node()
     finally:

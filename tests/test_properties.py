@@ -101,10 +101,13 @@ def _same(plant, snap):
 def test_command_gate_refuses_by_name_and_never_touches_the_plant(
     plant_node, name, vals, stamp, topic
 ):
+    from rclpy.serialization import serialize_message
+
     node = plant_node
     node.gate.pending.clear()
     before, snap = node.gate.rejected, _snapshot(node.plant)
-    node._on_command(_msg(name, vals, stamp, "effort"), topic)  # never raises
+    # as it comes off the wire (serialized); never raises
+    node._on_command(serialize_message(_msg(name, vals, stamp, "effort")), topic)
     _same(node.plant, snap)
     stamp_ns = stamp[0] * 1_000_000_000 + stamp[1]
     valid = (

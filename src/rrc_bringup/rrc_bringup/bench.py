@@ -10,6 +10,11 @@ start excluded as in closed_loop_rtf); batch_cpu_rtf: the same per second of thi
 time (a second run; what holds on a shared host), batch_cpu_share (process CPU / wall time of
 the wall-timed batch: below 1 means the host's other load took the core) and the load average.
 One process, one core (BLAS single-threaded).
+
+`--graph` (graph_costs): the lockstep node graph of each scheme instead (`rrcsim bringup`, one
+repetition of the ISO path, 21.6 s simulated; CTDMF also with its 1 kHz loop composed into the
+plant's process): graph_rtf from t = 0 to the end, startup_s, and each node's CPU in us per
+simulated ms (rrc_bringup.node_cpu), so anyone can see where the graph's time goes.
 """
 
 from __future__ import annotations
@@ -35,6 +40,8 @@ __all__ = [
     "BATCH_LANES",
     "batch_rtf",
     "run_bench",
+    "GRAPH_RUNS",
+    "graph_costs",
 ]
 
 BENCH_POSE = np.array(ref.CHECK_POSE_NOMINAL)
@@ -119,4 +126,27 @@ def run_bench(
         out.update(batch_rtf(lane_counts, duration_s, batch_scheme, progress))
     out["duration_s"] = duration_s
     out["load_average_end"] = list(os.getloadavg())
+    return out
+
+
+# (label, scheme, composed): every scheme, and CTDMF's 1 kHz loop in the plant's process
+GRAPH_RUNS = (*((c, c, False) for c in CONTROLLERS), ("ctdmf composed", "ctdmf", True))
+
+
+def graph_costs(runs=GRAPH_RUNS, repetitions: int = 1, progress=None) -> dict:
+    """{label: {graph_rtf, startup_s, cpu_us_per_sim_ms: {node: us}, fault}} of lockstep graph
+    runs (the environment's ROS_DOMAIN_ID)."""
+    from .bringup import run_graph
+
+    out = {}
+    for label, scheme, composed in runs:
+        if progress:
+            progress(f"graph {label}")
+        record = run_graph(scheme, repetitions=repetitions, compose=composed)
+        out[label] = {
+            "graph_rtf": record["graph_rtf"],
+            "startup_s": record["startup_s"],
+            "cpu_us_per_sim_ms": record.get("cpu_us_per_sim_ms", {}),
+            "fault": record["faults"][0]["message"] if record["faults"] else None,
+        }
     return out

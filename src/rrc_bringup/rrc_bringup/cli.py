@@ -80,9 +80,28 @@ def cmd_analyze(args) -> int:
     return 0
 
 
-def cmd_bench(args) -> int:
-    from .bench import run_bench
+def _print_graph_costs(costs: dict) -> None:
+    nodes = list(dict.fromkeys(n for r in costs.values() for n in r["cpu_us_per_sim_ms"]))
+    print(f"{'lockstep graph':<16}{'graph_rtf':>10}{'startup_s':>10}  us CPU per simulated ms")
+    print(f"{'':<36}" + "".join(f"{n.replace('_node', ''):>13}" for n in nodes))
+    for label, r in costs.items():
+        cpu = r["cpu_us_per_sim_ms"]
+        print(
+            f"{label:<16}{r['graph_rtf'] or 0:10.2f}{r['startup_s'] or 0:10.2f}  "
+            + "".join(f"{cpu[n]:13.0f}" if n in cpu else f"{'-':>13}" for n in nodes)
+            + (f"  FAULT: {r['fault']}" if r["fault"] else "")
+        )
 
+
+def cmd_bench(args) -> int:
+    from .bench import graph_costs, run_bench
+
+    if args.graph:
+        costs = graph_costs(progress=_say(args.json == "-"))
+        if args.json != "-":
+            _print_graph_costs(costs)
+        _emit_json({"graph": costs}, args.json)
+        return 0
     result = run_bench(
         args.duration,
         progress=_say(args.json == "-"),
@@ -514,6 +533,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="ect",
         choices=CONTROLLERS,
         help="scheme of the batch lanes (default ect)",
+    )
+    p.add_argument(
+        "--graph",
+        action="store_true",
+        help="instead: the lockstep node graph of each scheme (and CTDMF composed), one ISO "
+        "repetition each: graph_rtf, startup_s and each node's CPU per simulated ms",
     )
     p.set_defaults(func=cmd_bench)
     from rrc_control.schemes import CONTROLLERS
