@@ -122,6 +122,16 @@ def _domains_cool_down():
             handle.close()  # releases the flock
 
 
+def _graph_profile() -> None:
+    # this process's own probes (rclpy_in_test) take the graph's Fast DDS profile, as its nodes do
+    from rrc_ros.ros_main import use_graph_profile
+
+    use_graph_profile()
+
+
+_graph_profile()
+
+
 def ros_env() -> dict:
     """Environment for one ROS 2 test: its own DDS domain (see `_claim_domain`), discovery on
     localhost only, the venv as ament prefix."""

@@ -87,6 +87,9 @@ class ArmSimNode(Node):
         self.plant = FlexibleArmPlant(
             **arm_of_case(v, nominal, start_scheme.plant_loop, self.tick_s)
         )
+        # the compiled kernels load from numba's cache at their first call (~0.35 s): here,
+        # while discovery goes on, not at t = 0 (reset again at q_start then; no step is taken)
+        self.plant.reset(np.zeros(7))
         self.gate = CommandGate(self.mode, v["watchdog_timeout_s"])
         self.summary: dict = {
             "node": "arm_sim_node",

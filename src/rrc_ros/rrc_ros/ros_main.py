@@ -34,6 +34,9 @@ __all__ = [
     "make_executor",
     "spin",
     "QuietCollector",
+    "FASTDDS_PROFILE",
+    "FASTDDS_PROFILE_ENV",
+    "use_graph_profile",
 ]
 
 # Hang guards of a node's start and of a refused node's exit (wall time, never an outcome): a hung
@@ -44,6 +47,19 @@ __all__ = [
 # not known (Fast DDS teardown is the suspect: eProsima/Fast-DDS#1144, #2051).
 STARTUP_GUARD_S = 120.0
 REFUSED_EXIT_GUARD_S = 10.0
+
+# The graph's Fast DDS participant profile (fastdds_localhost.xml: why, and what it changes)
+FASTDDS_PROFILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fastdds_localhost.xml")
+FASTDDS_PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
+
+
+def use_graph_profile(env: dict | None = None) -> dict:
+    """The graph's Fast DDS profile in `env` (default: this process's environment, before
+    rclpy.init), unless the user has named a profile file of their own."""
+    env = os.environ if env is None else env
+    env.setdefault(FASTDDS_PROFILE_ENV, FASTDDS_PROFILE)
+    return env
+
 
 SHUTDOWN_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 SIGNALLED = threading.Event()  # set once a shutdown signal has arrived
@@ -77,6 +93,7 @@ def run_node(
     # before rclpy.init: the middleware's threads, created by it, inherit the policy, the lock
     # and the blocked signals
     realtime.apply_from_environment()
+    use_graph_profile()
     if not own_signals:
         shutdown_on_signals()
     faulthandler.dump_traceback_later(STARTUP_GUARD_S, exit=True)
