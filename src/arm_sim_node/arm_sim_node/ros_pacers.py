@@ -29,6 +29,11 @@ from .safety import Fault
 __all__ = ["run_lockstep", "run_realtime", "OVERRUN_S"]
 
 OVERRUN_S = 0.05  # real time: lateness (s) beyond which the plant re-anchors its wall clock
+# Real time: the last SPIN_S (s) before a tick are polled, not slept: a core that went idle
+# wakes late. Measured 2026-12-16 (ECT, near idle, SCHED_FIFO): once the 40 Hz nodes no longer
+# woke at 1 kHz the cores idled between ticks and the tick jitter's p99 went from 83-136 us to
+# 330-413 us sleeping to the tick. Costs at most SPIN_S of CPU a tick.
+SPIN_S = 0.0002
 
 
 class PlantPort(Protocol):
@@ -173,7 +178,8 @@ def run_realtime(node) -> int:
             remaining = ideal - time.perf_counter()
             if remaining <= 0:
                 break
-            node.spinner.spin_once(timeout_sec=min(remaining, node.wait_slice_s))
+            sleep_s = min(remaining - SPIN_S, node.wait_slice_s)
+            node.spinner.spin_once(timeout_sec=sleep_s if sleep_s > 0 else 0.0)
         late = time.perf_counter() - ideal
         jitter.append(late)
         misses += late > tick_s

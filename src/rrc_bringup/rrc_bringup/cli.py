@@ -82,13 +82,13 @@ def cmd_analyze(args) -> int:
 
 def _print_graph_costs(costs: dict) -> None:
     nodes = list(dict.fromkeys(n for r in costs.values() for n in r["cpu_us_per_sim_ms"]))
-    print(f"{'lockstep graph':<16}{'graph_rtf':>10}{'startup_s':>10}  us CPU per simulated ms")
-    print(f"{'':<36}" + "".join(f"{n.replace('_node', ''):>13}" for n in nodes))
+    print(f"{'lockstep graph':<16}{'graph_rtf':>10}{'startup_s':>10}  us CPU per simulated ms:")
+    print(f"{'':<36}" + "".join(f"{n.replace('_node', ''):>15}" for n in nodes))
     for label, r in costs.items():
         cpu = r["cpu_us_per_sim_ms"]
         print(
             f"{label:<16}{r['graph_rtf'] or 0:10.2f}{r['startup_s'] or 0:10.2f}  "
-            + "".join(f"{cpu[n]:13.0f}" if n in cpu else f"{'-':>13}" for n in nodes)
+            + "".join(f"{cpu[n]:15.0f}" if n in cpu else f"{'-':>15}" for n in nodes)
             + (f"  FAULT: {r['fault']}" if r["fault"] else "")
         )
 
