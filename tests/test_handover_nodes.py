@@ -26,7 +26,7 @@ def test_torque_loop_answers_its_first_instant_at_once_after_stale_states():
         node.trigger_configure()
         node.trigger_activate()
         sent = []
-        node.pub.publish = sent.append
+        node._publish = sent.append
         q, ts = np.array(START_POSTURE), np.full(7, 5.0)
         node.trigger_deactivate()
         state = lambda t: serialize_message(joint_state(t, q, np.zeros(7), ts))  # noqa: E731

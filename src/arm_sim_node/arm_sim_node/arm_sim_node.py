@@ -45,7 +45,7 @@ from rrc_ros.ros_qos import (
     RECORDABLE,
     STATE_QOS,
 )
-from rrc_ros.ros_wire import ClockWire, JointStateWire, read_joint_vector
+from rrc_ros.ros_wire import ClockWire, JointStateWire, raw_publish, read_joint_vector
 from rrc_ros.summary import LEVEL_NAMES, level_int, write_summary
 
 from .command_gate import CommandGate
@@ -167,6 +167,9 @@ class ArmSimNode(Node):
         self._clock_wire = ClockWire()
         self._state_wire = JointStateWire(("position", "velocity", "effort"))
         self._state_wire.check()
+        self._publish_clock, self._publish_state, self._publish_control = (
+            raw_publish(p) for p in (self.pub_clock, self.pub_state, self.pub_control)
+        )
         # the commands as our controllers send them (any other layout is decoded by rclpy)
         self._command_wires = {
             topic: JointStateWire((field,))
@@ -360,12 +363,12 @@ class ArmSimNode(Node):
         m = self.plant.measurement()
         ns = int(round(m.t_s * NS))
         state = self._state_wire.write(ns, m.q, m.qd, m.ts)
-        self.pub_clock.publish(self._clock_wire.write(ns))
-        self.pub_state.publish(state)
+        self._publish_clock(self._clock_wire.write(ns))
+        self._publish_state(state)
         self.sent["/clock"] += 1
         self.sent["/joint_states"] += 1
         if ns % self.hc_ns == 0:
-            self.pub_control.publish(state)
+            self._publish_control(state)
             self.sent[CONTROL_STATES] += 1
         self.robot_state.tick(ns, m.q)
 

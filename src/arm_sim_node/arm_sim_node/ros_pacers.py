@@ -34,6 +34,7 @@ OVERRUN_S = 0.05  # real time: lateness (s) beyond which the plant re-anchors it
 # woke at 1 kHz the cores idled between ticks and the tick jitter's p99 went from 83-136 us to
 # 330-413 us sleeping to the tick. Costs at most SPIN_S of CPU a tick.
 SPIN_S = 0.0002
+OK_EVERY = 16  # lockstep: ticks between two looks at rclpy.ok()
 
 
 class PlantPort(Protocol):
@@ -82,7 +83,9 @@ def run_lockstep(node) -> int:
     cmd = node.plant.reset(node.q_start)
     _started(node)
     n_ticks, k = _ticks(node), 0
-    while rclpy.ok() and (n_ticks is None or k < n_ticks):
+    # the context is asked every OK_EVERY ticks (a shutdown ends the run at most that many ticks
+    # later; each wait for a command sees it at once): asked every tick it was 5% of the plant
+    while (k % OK_EVERY or rclpy.ok()) and (n_ticks is None or k < n_ticks):
         sched = node.schedule
         if sched.control_instant(k) and node.manager is not None and node.manager.due():
             # may change node.schedule (a command every tick, or every hc)

@@ -33,6 +33,7 @@ __all__ = [
     "ClockWire",
     "read_joint_vectors",
     "read_joint_vector",
+    "raw_publish",
 ]
 
 _STAMP, _SEVEN = struct.Struct("<iI"), struct.Struct("<7d")
@@ -228,3 +229,17 @@ def read_joint_vector(
     """read_joint_vectors of one field: (stamp ns, (7,) array or None, None or the refusal)."""
     stamp, values, error = read_joint_vectors(raw, wire, (field,))
     return stamp, None if values is None else values[0], error
+
+
+def raw_publish(publisher):
+    """A function that publishes serialized bytes on `publisher` (an rclpy Publisher): what
+    Publisher.publish does for bytes (the handle held while in use, then publish_raw), without its
+    two isinstance checks against the message class, which cost a 1 kHz publisher here as much as
+    the publish itself (py-spy, 2026-12-16)."""
+    handle = publisher.handle
+
+    def publish(raw: bytes) -> None:
+        with handle:
+            handle.publish_raw(raw)
+
+    return publish

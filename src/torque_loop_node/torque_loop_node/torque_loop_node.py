@@ -26,7 +26,7 @@ from rrc_ros.messages import MessageError, joint_vector, to_ns
 from rrc_ros.ros_main import run_node, spin
 from rrc_ros.ros_parameters import NodeParameters, Param, publisher_history
 from rrc_ros.ros_qos import COMMAND_QOS, RECORDABLE, STATE_QOS
-from rrc_ros.ros_wire import JointStateWire, read_joint_vectors
+from rrc_ros.ros_wire import JointStateWire, raw_publish, read_joint_vectors
 
 from .discrete_loop import DiscreteModelFollowingLoop
 
@@ -105,6 +105,7 @@ class TorqueLoopNode(LifecycleNode):
         self.demand_sub = self.create_subscription(
             JointState, TORQUE_DEMAND_TOPIC, self._on_demand, STATE_QOS
         )
+        self._publish = raw_publish(self.pub)  # Tc serialized in place, every tick
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: State) -> TransitionCallbackReturn:
@@ -164,7 +165,7 @@ class TorqueLoopNode(LifecycleNode):
         stamp, values, error = read_joint_vectors(raw, self._state_wire, ("position", "effort"))
         if stamp <= self.last_answered:
             if stamp == self.last_answered and self.last_msg is not None:
-                self.pub.publish(self.last_msg)  # a re-sent state: the same answer again
+                self._publish(self.last_msg)  # a re-sent state: the same answer again
             return
         if error is not None:
             self.get_logger().warning(f"state refused: {error}")
@@ -209,7 +210,7 @@ class TorqueLoopNode(LifecycleNode):
                     )
             tc = self.loop.update(self.td, ts)
             out = self._command_wire.write(stamp, tc)
-            self.pub.publish(out)
+            self._publish(out)
             self.last_answered, self.last_msg = stamp, out
 
 
