@@ -360,9 +360,9 @@ class ArmSimNode(Node):
         """/clock and /joint_states (and at a control instant the same bytes on
         /control_joint_states), serialized in place (the same values and stamps as
         messages.joint_state and to_time would build)."""
-        m = self.plant.measurement()
-        ns = int(round(m.t_s * NS))
-        state = self._state_wire.write(ns, m.q, m.qd, m.ts)
+        q, qd, ts = self.plant.measured_views()
+        ns = int(round(self.plant.t * NS))
+        state = self._state_wire.write(ns, q, qd, ts)
         self._publish_clock(self._clock_wire.write(ns))
         self._publish_state(state)
         self.sent["/clock"] += 1
@@ -370,7 +370,7 @@ class ArmSimNode(Node):
         if ns % self.hc_ns == 0:
             self._publish_control(state)
             self.sent[CONTROL_STATES] += 1
-        self.robot_state.tick(ns, m.q)
+        self.robot_state.tick(ns, q)
 
     def publish_pose(self) -> None:
         pose = self.plant.tool_pose()

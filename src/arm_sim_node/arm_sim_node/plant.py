@@ -439,11 +439,19 @@ class FlexibleArmPlant:
         return self.stack.torque_command(self.x, self._u)
 
     def measurement(self) -> Measurement:
-        q = self.x[:7].copy()
+        return Measurement(
+            self.t, self.resolver_angles().copy(), self.x[7:14].copy(), self.transducer_torque()
+        )
+
+    def measured_views(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What measurement() holds, as views into the plant's state where it can (q rad, q'
+        rad/s, Ts N m): for a caller that copies them at once (the node's 1 kHz publish)."""
+        return self.resolver_angles(), self.x[7:14], self._ts
+
+    def resolver_angles(self) -> np.ndarray:
+        """q (rad) as the resolvers give it: quantised when they are (a view otherwise)."""
         lsb = self.config.resolver_lsb_rad
-        if lsb > 0.0:
-            q = quantise(q, lsb)
-        return Measurement(self.t, q, self.x[7:14].copy(), self.transducer_torque())
+        return quantise(self.x[:7], lsb) if lsb > 0.0 else self.x[:7]
 
     def tool_pose(self) -> pin.SE3:
         """Tool pose from forward kinematics of the resolver angles (m, rotation matrix), as

@@ -327,7 +327,9 @@ def cmd_bringup(args) -> int:
             if record["mode"] == "lockstep":
                 print(
                     f"  simulated {record['sim_time_s']:.2f} s in {record['wall_time_s']:.1f} s "
-                    f"wall (lockstep {record['lockstep_speed']:.2f}x real time)"
+                    f"wall (lockstep {record['lockstep_speed']:.2f}x real time; the graph "
+                    f"{record['graph_rtf']:.2f}x from t = 0, after {record['startup_s']:.1f} s "
+                    f"of start-up)"
                 )
             else:
                 print(f"  real time: {record['realtime']}")
