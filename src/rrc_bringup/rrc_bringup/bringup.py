@@ -7,6 +7,7 @@ Each node is started the way `ros2 run <pkg> <exe>` would start it (same module,
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import signal
@@ -74,6 +75,14 @@ def _as_case(case: Case | str, controller: str) -> Case:
     return named_case(case, controller)
 
 
+@functools.lru_cache(maxsize=None)
+def _iso_duration_s(hc_s: float, repetitions: int) -> float:
+    """The ISO path's duration (s) at this rate: planned through the IK (which also refuses an
+    unreachable path before any node starts) once per rate and repetitions, not once per graph
+    (the launch files' 36 graphs planned it 36 times: 86 s of a suite run)."""
+    return plan(PathSpec(hc_s=hc_s, repetitions=repetitions), load_drives()).duration_s
+
+
 def graph_nodes(
     controller: str,
     case: Case | str,
@@ -101,12 +110,12 @@ def graph_nodes(
     if excitation is not None:
         # the trajectory node is given duration and rate scale (hold and ramp: ExcitationSpec's
         # defaults)
-        path = plan_excitation(
+        duration_s = plan_excitation(
             ExcitationSpec(
                 hc_s=c.hc_s, duration_s=excitation.duration_s, rate_scale=excitation.rate_scale
             ),
             load_drives(),
-        )
+        ).duration_s
         nodes = [
             (
                 "trajectory_node.trajectory_node",
@@ -120,7 +129,7 @@ def graph_nodes(
             )
         ]
     else:
-        path = plan(PathSpec(hc_s=c.hc_s, repetitions=repetitions), load_drives())
+        duration_s = _iso_duration_s(c.hc_s, repetitions)
         nodes = [
             (
                 "trajectory_node.trajectory_node",
@@ -151,14 +160,14 @@ def graph_nodes(
                 + [f"autostart:={'true' if scheme.discrete_loop else 'configure'}"],
             )
         )
-    plant = _params(parts["arm_sim_node"]) + [f"duration_s:={path.duration_s}"]
+    plant = _params(parts["arm_sim_node"]) + [f"duration_s:={duration_s}"]
     if excitation is None:
         plant.append("require_pose_subscriber:=true")
     if standby:
         plant.append("switch_controllers:=true")
     if swaps:  # queued in the plant at start: in lockstep each happens exactly at its instant
         plant.append("swap_plan:=[" + ",".join(f"'{float(t)}:{s}'" for t, s in swaps) + "]")
-    return nodes + [("arm_sim_node.arm_sim_node", plant)], path.duration_s
+    return nodes + [("arm_sim_node.arm_sim_node", plant)], duration_s
 
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "config"
