@@ -22,6 +22,8 @@ from rosbags.typesys import Stores, get_typestore
 
 from metrics_node.iso_metrics import quaternion_matrix, score_path
 from rrc_description.k1607_reference import JOINT_NAMES
+from rrc_ros.messages import MessageError
+from rrc_ros.messages import header_stamp_ns as _header_stamp_ns
 
 from .bag_writer import BagWriter
 
@@ -93,15 +95,11 @@ class BagError(ValueError):
 
 
 def header_stamp_ns(raw: bytes) -> int:
-    """Sim-time stamp (ns) of a serialized message that starts with a builtin_interfaces/Time:
-    every std_msgs/Header (JointState, PoseStamped, DiagnosticArray) and rosgraph_msgs/Clock.
-    CDR: a 4-byte encapsulation header, then int32 sec and uint32 nanosec."""
-    if len(raw) < 12:
-        raise BagError(f"message of {len(raw)} bytes is too short to carry a stamp")
-    order = "little" if raw[1] & 1 else "big"
-    return int.from_bytes(raw[4:8], order, signed=True) * 1_000_000_000 + int.from_bytes(
-        raw[8:12], order
-    )
+    """rrc_ros.messages.header_stamp_ns, a short message refused as a BagError."""
+    try:
+        return _header_stamp_ns(raw)
+    except MessageError as exc:
+        raise BagError(str(exc)) from None
 
 
 def message_stamp_ns(topic: str, raw: bytes) -> int | None:

@@ -387,10 +387,8 @@ def _graph_speed(plant: dict, launched_unix_s: float, cpu: CpuSamples) -> dict:
     t0, t1, sim_s = plant.get("started_unix_s"), plant.get("ended_unix_s"), plant.get("sim_time_s")
     if t0 is None or t1 is None or not sim_s:
         return {"startup_s": None if t0 is None else t0 - launched_unix_s, "graph_rtf": None}
-    per_sim_ms = {n: 1e6 * c / (sim_s * 1e3) for n, c in cpu.between(t0, t1).items()}
-    per_sim_ms["arm_sim_node"] = (
-        1e6 * (plant["ended_cpu_s"] - plant["started_cpu_s"]) / (sim_s * 1e3)
-    )
+    cpu_s = dict(cpu.between(t0, t1), arm_sim_node=plant["ended_cpu_s"] - plant["started_cpu_s"])
+    per_sim_ms = {n: 1e3 * c / sim_s for n, c in cpu_s.items()}  # CPU s per sim s x 1e3: us/ms
     return {
         "startup_s": t0 - launched_unix_s,
         "graph_rtf": sim_s / (t1 - t0),

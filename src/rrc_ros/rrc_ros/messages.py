@@ -7,6 +7,7 @@ Imports ROS message types only (no rclpy): plain data in, plain data out.
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -22,6 +23,7 @@ __all__ = [
     "joint_state",
     "MessageError",
     "joint_vector",
+    "header_stamp_ns",
     "message_type",
 ]
 
@@ -68,6 +70,20 @@ def joint_vector(msg: JointState, field: str) -> np.ndarray:
     if bad:
         raise MessageError(f"{field} is not finite at {', '.join(bad)}")
     return np.array(values, dtype=float)
+
+
+_STAMP = {True: struct.Struct("<iI"), False: struct.Struct(">iI")}  # by CDR little-endianness
+
+
+def header_stamp_ns(raw: bytes) -> int:
+    """Sim-time stamp (ns) of a serialized message that starts with a builtin_interfaces/Time:
+    every std_msgs/Header (JointState, PoseStamped, DiagnosticArray) and rosgraph_msgs/Clock.
+    CDR: a 4-byte encapsulation header (its second byte's low bit: little-endian), then int32
+    sec and uint32 nanosec."""
+    if len(raw) < 12:
+        raise MessageError(f"message of {len(raw)} bytes is too short to carry a stamp")
+    sec, nanosec = _STAMP[bool(raw[1] & 1)].unpack_from(raw, 4)
+    return sec * NS + nanosec
 
 
 def message_type(msgtype: str):

@@ -53,12 +53,10 @@ FASTDDS_PROFILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fast
 FASTDDS_PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
 
 
-def use_graph_profile(env: dict | None = None) -> dict:
-    """The graph's Fast DDS profile in `env` (default: this process's environment, before
-    rclpy.init), unless the user has named a profile file of their own."""
-    env = os.environ if env is None else env
-    env.setdefault(FASTDDS_PROFILE_ENV, FASTDDS_PROFILE)
-    return env
+def use_graph_profile() -> None:
+    """The graph's Fast DDS profile for this process (before rclpy.init; its children inherit
+    it), unless the user has named a profile file of their own."""
+    os.environ.setdefault(FASTDDS_PROFILE_ENV, FASTDDS_PROFILE)
 
 
 SHUTDOWN_SIGNALS = (signal.SIGINT, signal.SIGTERM)

@@ -24,11 +24,10 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from .messages import NS, MessageError, joint_state, joint_vector
+from .messages import NS, MessageError, header_stamp_ns, joint_state, joint_vector, to_ns
 
 __all__ = [
     "STAMP_AT",
-    "stamp_ns",
     "JointStateWire",
     "ClockWire",
     "read_joint_vectors",
@@ -36,19 +35,10 @@ __all__ = [
     "raw_publish",
 ]
 
-_STAMP, _SEVEN = struct.Struct("<iI"), struct.Struct("<7d")
+_SEVEN = struct.Struct("<7d")
 STAMP_AT = 4  # every std_msgs/Header and Clock: the stamp right after the 4-byte CDR header
+# (messages.header_stamp_ns reads it)
 _SEC, _NANOSEC = 1_234_567_891, 987_654_321  # sentinel stamp: a pattern no value makes
-
-
-def stamp_ns(raw: bytes) -> int:
-    """Sim-time stamp (ns) of a serialized message that starts with a builtin_interfaces/Time
-    (a std_msgs/Header or a Clock), little-endian CDR as every rmw on this host writes it."""
-    if len(raw) < STAMP_AT + 8:
-        raise MessageError(f"message of {len(raw)} bytes is too short to carry a stamp")
-    return int.from_bytes(raw[4:8], "little", signed=True) * NS + int.from_bytes(
-        raw[8:12], "little"
-    )
 
 
 def _sentinels(j: int) -> np.ndarray:
@@ -121,6 +111,7 @@ class JointStateWire:
         msg.header.stamp.sec, msg.header.stamp.nanosec = _SEC, _NANOSEC
         self.buffer = bytearray(serialize_message(msg))
         template = bytes(self.buffer)
+        padded_size = len(template)
         stamp = np.array([_SEC, _NANOSEC], dtype="<u4").tobytes()
         if _find_once(template, stamp, "the stamp") != STAMP_AT:
             raise RuntimeError("ros_wire: the JointState stamp is not at the header's start")
@@ -144,9 +135,9 @@ class JointStateWire:
         del self.buffer[end:]
         template = bytes(self.buffer)
         self._fixed = [(a, b + 1, template[a : b + 1]) for a, b in _runs(compared)]
-        self.size, self._padded_size = end, len(serialize_message(msg))
+        self.size, self._padded_size = end, padded_size
         if any((o - STAMP_AT) % 8 for o in self.offsets.values()):
-            raise RuntimeError("rrc_ros.ros_wire: JointState doubles not 8-aligned in the payload")
+            raise RuntimeError("ros_wire: JointState doubles not 8-aligned in the payload")
         self._stamp = np.frombuffer(self.buffer, dtype="<u4", count=2, offset=STAMP_AT)
         self._views = tuple(
             np.frombuffer(self.buffer, dtype="<f8", count=7, offset=self.offsets[f])
@@ -166,8 +157,9 @@ class JointStateWire:
             raw[a:b] != part for a, b, part in self._fixed
         ):
             return None
-        sec, nanosec = _STAMP.unpack_from(raw, STAMP_AT)
-        return sec * NS + nanosec, {f: _SEVEN.unpack_from(raw, o) for f, o in self.offsets.items()}
+        return header_stamp_ns(raw), {
+            f: _SEVEN.unpack_from(raw, o) for f, o in self.offsets.items()
+        }
 
     def check(self) -> None:
         """What write() makes is what rclpy reads: stamp, names and values (raises otherwise)."""
@@ -178,10 +170,10 @@ class JointStateWire:
         if (msg.header.stamp.sec, msg.header.stamp.nanosec) != (12, 345) or got != [
             a.tolist() for a in arrays
         ]:
-            raise RuntimeError(f"rrc_ros.ros_wire: JointState layout is not rclpy's ({msg})")
+            raise RuntimeError(f"ros_wire: JointState layout is not rclpy's ({msg})")
         parsed = self.read(serialize_message(msg))
         if parsed is None or parsed[0] != 12 * NS + 345:
-            raise RuntimeError("rrc_ros.ros_wire: rclpy's JointState is not read back")
+            raise RuntimeError("ros_wire: rclpy's JointState is not read back")
 
 
 class ClockWire:
@@ -191,8 +183,8 @@ class ClockWire:
         msg = Clock()
         msg.clock.sec, msg.clock.nanosec = _SEC, _NANOSEC
         self.buffer = bytearray(serialize_message(msg))
-        if stamp_ns(bytes(self.buffer)) != _SEC * NS + _NANOSEC:
-            raise RuntimeError("rrc_ros.ros_wire: the Clock stamp is not at the message's start")
+        if header_stamp_ns(bytes(self.buffer)) != _SEC * NS + _NANOSEC:
+            raise RuntimeError("ros_wire: the Clock stamp is not at the message's start")
         self._stamp = np.frombuffer(self.buffer, dtype="<u4", count=2, offset=STAMP_AT)
 
     def write(self, ns: int) -> bytes:
@@ -215,8 +207,9 @@ def read_joint_vectors(
     try:
         msg = deserialize_message(raw, JointState)
     except Exception as exc:  # rclpy raises its own error types for bytes it cannot decode
-        return (stamp_ns(raw) if len(raw) >= 12 else -1), None, f"undecodable JointState: {exc}"
-    stamp = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
+        stamp = header_stamp_ns(raw) if len(raw) >= 12 else -1
+        return stamp, None, f"undecodable JointState: {exc}"
+    stamp = to_ns(msg.header.stamp)
     try:
         return stamp, [joint_vector(msg, f) for f in fields], None
     except MessageError as exc:

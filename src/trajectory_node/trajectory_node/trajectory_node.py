@@ -24,11 +24,11 @@ from tf2_msgs.msg import TFMessage
 
 from rrc_description.drive_params import load_drives
 from rrc_description.robot_model import DESIRED_TOOL_FRAME
-from rrc_ros.messages import CONTROL_STATES, to_time
+from rrc_ros.messages import CONTROL_STATES, header_stamp_ns, to_time
 from rrc_ros.ros_main import graph_subscribers, run_node
 from rrc_ros.ros_parameters import NodeParameters, Param
 from rrc_ros.ros_qos import LATCHED_QOS, RECORDABLE, STATE_QOS, TF_QOS
-from rrc_ros.ros_wire import JointStateWire, stamp_ns
+from rrc_ros.ros_wire import JointStateWire
 
 from .excitation import ExcitationError, ExcitationSpec, plan_excitation
 from .iso_path import PathSpec
@@ -170,7 +170,7 @@ class TrajectoryNode(Node):
     def _on_instant(self, raw: bytes) -> None:
         """Publish every control instant up to the state's stamp (a state dropped in real time
         must not lose a point of the path)."""
-        stamp = stamp_ns(raw)
+        stamp = header_stamp_ns(raw)
         if (
             stamp == self.last_clock_ns
             and self.next_k > 0
