@@ -120,6 +120,8 @@ def _record_run(env, plant_params, others, duration_s):
 
 @pytest.mark.parametrize("law", ["ect", "pd"])
 def test_lockstep_graph_equals_headless_run(law):
+    from trajectory_node.trajectory_node import LOOKAHEAD
+
     duration = 6.0  # the 5 s settle and the first second of the corner section
     env = _env()
     code, output, rec = _record_run(
@@ -153,11 +155,11 @@ def test_lockstep_graph_equals_headless_run(law):
     ]
     assert len(pairs) == len(ref.log["t"]) == round(duration / 0.025)  # every control instant
     # topic rates as specified (sim time): /joint_states every 1 ms tick (all of them: KEEP_ALL),
-    # /desired_joint_states every hc
+    # /desired_joint_states every hc, LOOKAHEAD instants past the plant's last (the path goes on)
     states = np.unique(rec["all_states"])
     assert np.array_equal(states, np.arange(round(duration * 1000) + 1) * 1_000_000)
     desired = np.unique(rec["desired"])
-    assert np.array_equal(desired, np.arange(round(duration / 0.025) + 1) * 25_000_000)
+    assert np.array_equal(desired, np.arange(round(duration / 0.025) + 1 + LOOKAHEAD) * 25_000_000)
     moved = np.abs(ref.log["q"][-1] - ref.log["q"][0]).max()
     assert moved > 1e-3  # the compared stretch includes motion
     worst = max(np.abs(a - b).max() for a, b in pairs)

@@ -145,9 +145,10 @@ def test_desired_gate_refuses_by_name_and_never_touches_the_plant(plant_node, na
             node.gate.rejected == before and not node.gate.targets
         )  # the instant last checked, re-sent: nothing new
     elif (
-        list(name) == NAMES and len(vals) == 7 and stamp_ns == 0
-    ):  # kept for plant.check_targets, NaN/Inf included
-        assert node.gate.rejected == before and list(node.gate.targets) == [0]
+        list(name) == NAMES and len(vals) == 7 and 0 <= stamp_ns <= node.hc_ns
+    ):  # kept for plant.check_targets, NaN/Inf included: the plant is at t = 0 and takes the
+        # angles of the next control instant too (the trajectory publishes one instant ahead)
+        assert node.gate.rejected == before and list(node.gate.targets) == [stamp_ns]
     else:
         assert node.gate.rejected == before + 1 and not node.gate.targets
         assert re.match(

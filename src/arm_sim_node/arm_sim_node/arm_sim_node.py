@@ -45,7 +45,13 @@ from rrc_ros.ros_qos import (
     RECORDABLE,
     STATE_QOS,
 )
-from rrc_ros.ros_wire import ClockWire, JointStateWire, raw_publish, read_joint_vector
+from rrc_ros.ros_wire import (
+    ClockWire,
+    JointStateWire,
+    PoseStampedWire,
+    raw_publish,
+    read_joint_vector,
+)
 from rrc_ros.summary import LEVEL_NAMES, level_int, write_summary
 
 from .command_gate import CommandGate
@@ -167,9 +173,12 @@ class ArmSimNode(Node):
         self._clock_wire = ClockWire()
         self._state_wire = JointStateWire(("position", "velocity", "effort"))
         self._state_wire.check()
-        self._publish_clock, self._publish_state, self._publish_control = (
-            raw_publish(p) for p in (self.pub_clock, self.pub_state, self.pub_control)
+        self._publish_clock, self._publish_state, self._publish_control, self._publish_pose = (
+            raw_publish(p)
+            for p in (self.pub_clock, self.pub_state, self.pub_control, self.pub_pose)
         )
+        self._pose_wire = PoseStampedWire("base_link")  # /tool_pose, every control instant
+        self._pose7 = np.zeros(7)  # position (m), orientation x, y, z, w
         # the commands as our controllers send them (any other layout is decoded by rclpy)
         self._command_wires = {
             topic: JointStateWire((field,))
@@ -277,7 +286,7 @@ class ArmSimNode(Node):
                 self._reject(self.gate.refuse(f"desired joint angles refused: {exc}"))
                 return
         stamp = to_ns(msg.header.stamp)
-        new, why = self.gate.desired(stamp, to_ns(to_time(self.plant.t)))
+        new, why = self.gate.desired(stamp, to_ns(to_time(self.plant.t)), self.hc_ns)
         if why is not None:
             self._reject(why)
         elif not new:
@@ -373,21 +382,12 @@ class ArmSimNode(Node):
         self.robot_state.tick(ns, q)
 
     def publish_pose(self) -> None:
+        """/tool_pose in base_link, serialized in place (the values and stamp a PoseStamped of
+        the same pose and to_time would hold)."""
         pose = self.plant.tool_pose()
-        msg = PoseStamped()
-        msg.header.stamp = to_time(self.plant.t)
-        msg.header.frame_id = "base_link"
-        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (
-            float(v) for v in pose.translation
-        )
-        qx, qy, qz, qw = _quaternion(pose.rotation)
-        (
-            msg.pose.orientation.x,
-            msg.pose.orientation.y,
-            msg.pose.orientation.z,
-            msg.pose.orientation.w,
-        ) = qx, qy, qz, qw
-        self.pub_pose.publish(msg)
+        self._pose7[:3] = pose.translation
+        self._pose7[3:] = _quaternion(pose.rotation)
+        self._publish_pose(self._pose_wire.write(int(round(self.plant.t * NS)), self._pose7))
         self.sent["/tool_pose"] += 1
 
     def wait(

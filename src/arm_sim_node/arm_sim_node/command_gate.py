@@ -5,7 +5,9 @@ node decodes the messages and hands the values here.
 Lockstep: only the command stamped with the instant due is taken (one stamped before it, or
 after the plant's present, is refused); real time: the newest command wins, one ahead of the
 plant, older than the one held, or older than the watchdog is refused. Desired joint angles:
-stamped at or before the plant's present and after the last instant checked.
+stamped after the last instant checked and at most one control instant ahead of the plant's
+present (the trajectory publishes each instant's angles one control period early, so they are in
+before the plant and the controller reach it).
 """
 
 from __future__ import annotations
@@ -107,13 +109,14 @@ class CommandGate:
         self.pending.clear()
         self.last_used_ns = now - 1
 
-    def desired(self, stamp: int, now: int) -> tuple[bool, str | None]:
-        """(new, refusal) for desired joint angles stamped `stamp` (ns), plant at `now` (ns): new
-        is False for the angles of the instant just checked, re-sent while the plant waited."""
-        if stamp > now:
+    def desired(self, stamp: int, now: int, ahead_ns: int) -> tuple[bool, str | None]:
+        """(new, refusal) for desired joint angles stamped `stamp` (ns), plant at `now` (ns), taken
+        up to `ahead_ns` (ns, one control period) ahead: new is False for the angles of the instant
+        just checked, re-sent while the plant waited."""
+        if stamp > now + ahead_ns:
             return False, self.refuse(
                 f"desired joint angles refused: stamp {stamp / 1e9:.6f} s is in the future "
-                f"(plant at {now / 1e9:.6f} s)"
+                f"(plant at {now / 1e9:.6f} s, angles taken up to {ahead_ns / 1e9:g} s ahead)"
             )
         if stamp < self.last_target_ns:
             return False, self.refuse(

@@ -33,7 +33,7 @@ from rrc_ros.messages import CONTROL_STATES
 from rrc_ros.ros_main import run_node, spin
 from rrc_ros.ros_parameters import NodeParameters, Param, publisher_history
 from rrc_ros.ros_qos import COMMAND_QOS, RECORDABLE, STATE_QOS
-from rrc_ros.ros_wire import JointStateWire, read_joint_vector, read_joint_vectors
+from rrc_ros.ros_wire import JointStateWire, raw_publish, read_joint_vector, read_joint_vectors
 
 from .control_laws import MotionController
 
@@ -185,7 +185,9 @@ class CtControllerNode(LifecycleNode):
             -1
         )  # stamp (ns) of the last command sent: a re-sent state is not answered twice
         self.last_msg = None
-        self.recent_desired: deque = deque(maxlen=2)  # (stamp ns, q_d rad) heard while inactive
+        # (stamp ns, q_d rad) heard while inactive: the two instants before the hand-over's and its
+        # own, which the trajectory publishes one control period ahead
+        self.recent_desired: deque = deque(maxlen=3)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS)
 
     def _report(self, level, message: str) -> None:
@@ -231,6 +233,7 @@ class CtControllerNode(LifecycleNode):
         self.desired_sub = self.create_subscription(
             JointState, "/desired_joint_states", self._on_desired, STATE_QOS, raw=True
         )
+        self._publish = raw_publish(self.pub)
         # the command serialized in place (rrc_ros.ros_wire): velocity (pd) or effort
         self._command_wire = JointStateWire(
             ("velocity" if self.controller.output == "velocity" else "effort",)
@@ -259,7 +262,7 @@ class CtControllerNode(LifecycleNode):
     def on_activate(self, state: State) -> TransitionCallbackReturn:
         self.active, self.seeded = True, False
         self.states.clear()
-        self.desired.clear()
+        self.desired = dict(self.recent_desired)  # the next instant's angles may be in already
         # the control instants' state only while active: a standby controller costs nothing
         self.state_sub = self.create_subscription(
             JointState, CONTROL_STATES, self._on_state, STATE_QOS, raw=True
@@ -298,7 +301,7 @@ class CtControllerNode(LifecycleNode):
             # a re-sent state (the plant is still waiting: our command may have been lost before
             # discovery completed): send the same command again, never recompute it
             if stamp == self.last_answered and stamp in self.states and self.last_msg is not None:
-                self.pub.publish(self.last_msg)
+                self._publish(self.last_msg)
             self.states.pop(stamp, None)
             self.desired.pop(stamp, None)
             return
@@ -308,10 +311,12 @@ class CtControllerNode(LifecycleNode):
         if not self.seeded:
             self._seed(stamp, q_d)
         msg = self._command_wire.write(stamp, self.controller.update(q_d, q, qd))
-        self.pub.publish(msg)
+        self._publish(msg)
         self.last_answered, self.last_msg = stamp, msg
         for old in [s for s in self.states if s < stamp]:
             self.states.pop(old)
+        for old in [s for s in self.desired if s < stamp]:
+            self.desired.pop(old)
 
     def _seed(self, stamp: int, q_d) -> None:
         how = self.controller.hand_over(stamp, q_d, self.recent_desired)

@@ -19,12 +19,14 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
 from rrc_ros.messages import to_ns
 from rrc_ros.ros_main import make_executor, run_node
 from rrc_ros.ros_parameters import NodeParameters, Param
 from rrc_ros.ros_qos import LATCHED_QOS
+from rrc_ros.ros_wire import PoseStampedWire
 
 from .iso_metrics import MetricsError, quaternion_matrix, score_path
 
@@ -52,9 +54,20 @@ PARAMETERS = (
 )
 
 
-def pose_arrays(msg: PoseStamped) -> tuple[np.ndarray, np.ndarray]:
+def pose_arrays(pose7) -> tuple[np.ndarray, np.ndarray]:
+    """(position m, rotation matrix) of a pose as its 7 values (x, y, z, qx, qy, qz, qw)."""
+    return np.array(pose7[:3]), quaternion_matrix(*pose7[3:])
+
+
+def read_pose(raw: bytes, wire: PoseStampedWire) -> tuple[int, tuple[float, ...]]:
+    """(stamp ns, x, y, z, qx, qy, qz, qw) of a serialized PoseStamped: at the wire's offsets when
+    it has the layout our nodes publish, else decoded by rclpy (any publisher's frame_id)."""
+    parsed = wire.read(raw)
+    if parsed is not None:
+        return parsed[0], parsed[1]["pose"]
+    msg = deserialize_message(raw, PoseStamped)
     p, o = msg.pose.position, msg.pose.orientation
-    return np.array([p.x, p.y, p.z]), quaternion_matrix(o.x, o.y, o.z, o.w)
+    return to_ns(msg.header.stamp), (p.x, p.y, p.z, o.x, o.y, o.z, o.w)
 
 
 class MetricsNode(Node):
@@ -62,8 +75,9 @@ class MetricsNode(Node):
         super().__init__("metrics_node")
         self.json_path = NodeParameters(self, PARAMETERS)["json_path"]
         self.info = None
-        self.cmd: dict[int, PoseStamped] = {}
-        self.act: dict[int, PoseStamped] = {}
+        self.cmd: dict[int, tuple] = {}  # stamp ns -> pose (x, y, z m, qx, qy, qz, qw)
+        self.act: dict[int, tuple] = {}
+        self._pose_wire = PoseStampedWire("base_link")
         self.result: dict | None = None
         self.pairs = 0
         self.pub = self.create_publisher(
@@ -73,10 +87,10 @@ class MetricsNode(Node):
         )
         self.create_subscription(String, "/run_info", self._on_info, LATCHED_QOS)
         self.create_subscription(
-            PoseStamped, "/desired_pose", lambda m: self._on_pose(self.cmd, m), POSE_QOS
+            PoseStamped, "/desired_pose", lambda m: self._on_pose(self.cmd, m), POSE_QOS, raw=True
         )
         self.create_subscription(
-            PoseStamped, "/tool_pose", lambda m: self._on_pose(self.act, m), POSE_QOS
+            PoseStamped, "/tool_pose", lambda m: self._on_pose(self.act, m), POSE_QOS, raw=True
         )
 
     def _on_info(self, msg: String) -> None:
@@ -85,10 +99,14 @@ class MetricsNode(Node):
         seg = self.info["segments"]
         self.need = seg["circle"][0] + self.info["circle_points"] * self.info["repetitions"]
 
-    def _on_pose(self, store: dict, msg: PoseStamped) -> None:
-        stamp = to_ns(msg.header.stamp)
+    def _on_pose(self, store: dict, raw: bytes) -> None:
+        try:
+            stamp, pose = read_pose(raw, self._pose_wire)
+        except Exception as exc:  # rclpy raises its own error types for bytes it cannot decode
+            self.get_logger().warning(f"undecodable PoseStamped refused: {exc}")
+            return
         new = stamp not in store  # a pose re-sent while the plant waited counts once
-        store[stamp] = msg
+        store[stamp] = pose
         other = self.act if store is self.cmd else self.cmd
         if new and stamp in other:
             self.pairs += 1  # both poses of this instant are in: O(1) per message

@@ -20,6 +20,7 @@ import struct
 import sys
 
 import numpy as np
+from geometry_msgs.msg import PoseStamped
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -29,13 +30,13 @@ from .messages import NS, MessageError, header_stamp_ns, joint_state, joint_vect
 __all__ = [
     "STAMP_AT",
     "JointStateWire",
+    "PoseStampedWire",
     "ClockWire",
     "read_joint_vectors",
     "read_joint_vector",
     "raw_publish",
 ]
 
-_SEVEN = struct.Struct("<7d")
 STAMP_AT = 4  # every std_msgs/Header and Clock: the stamp right after the 4-byte CDR header
 # (messages.header_stamp_ns reads it)
 _SEC, _NANOSEC = 1_234_567_891, 987_654_321  # sentinel stamp: a pattern no value makes
@@ -98,7 +99,73 @@ def _runs(indices: list[int]) -> list[tuple[int, int]]:
     return runs
 
 
-class JointStateWire:
+class _Template:
+    """A message of a fixed layout in place: rclpy's serialization of `msg` (type `msg_type`)
+    whose stamp is the sentinel and whose `blocks` (name -> the sentinel float64 values it holds)
+    are where the values go. Offsets, padding and the bytes every message of this layout shares
+    are found from it (module docstring)."""
+
+    def __init__(self, msg, msg_type, blocks: dict[str, np.ndarray], what: str):
+        self.what = what
+        self.buffer = bytearray(serialize_message(msg))
+        template = bytes(self.buffer)
+        padded_size = len(template)
+        stamp = np.array([_SEC, _NANOSEC], dtype="<u4").tobytes()
+        if _find_once(template, stamp, "the stamp") != STAMP_AT:
+            raise RuntimeError(f"ros_wire: the {what} stamp is not at the header's start")
+        self.offsets = {
+            b: _find_once(template, v.astype("<f8").tobytes(), f"the {b} values")
+            for b, v in blocks.items()
+        }
+        self.counts = {b: len(v) for b, v in blocks.items()}
+        # what a message of this layout has in common with the template: every byte but the
+        # stamp, the values and the alignment padding (which the serializer leaves unwritten:
+        # it differs from process to process, so it is zeroed here and never compared)
+        variable = set(range(STAMP_AT, STAMP_AT + 8))
+        for b, o in self.offsets.items():
+            variable.update(range(o, o + 8 * self.counts[b]))
+        padding = _padding(template, msg_type, variable)
+        compared = [i for i in range(len(template)) if i not in variable and i not in padding]
+        # rmw_serialize leaves trailing padding that a publisher's own serialization does not
+        # send: the message ends with its last byte that matters
+        end = max(compared[-1], *(o + 8 * self.counts[b] - 1 for b, o in self.offsets.items()))
+        end += 1
+        for i in padding:
+            self.buffer[i] = 0
+        del self.buffer[end:]
+        template = bytes(self.buffer)
+        self._fixed = [(a, b + 1, template[a : b + 1]) for a, b in _runs(compared)]
+        self.size, self._padded_size = end, padded_size
+        if any((o - STAMP_AT) % 8 for o in self.offsets.values()):
+            raise RuntimeError(f"ros_wire: {what} doubles not 8-aligned in the payload")
+        self._stamp = np.frombuffer(self.buffer, dtype="<u4", count=2, offset=STAMP_AT)
+        self._views = tuple(
+            np.frombuffer(self.buffer, dtype="<f8", count=self.counts[b], offset=o)
+            for b, o in self.offsets.items()
+        )
+        self._readers = {
+            b: (struct.Struct(f"<{self.counts[b]}d"), o) for b, o in self.offsets.items()
+        }
+
+    def write(self, ns: int, *arrays) -> bytes:
+        """The message stamped ns (sim time) with `arrays` (one a block, in order)."""
+        self._stamp[0], self._stamp[1] = ns // NS, ns % NS
+        for view, values in zip(self._views, arrays):
+            view[:] = values
+        return bytes(self.buffer)
+
+    def read(self, raw: bytes) -> tuple[int, dict[str, tuple[float, ...]]] | None:
+        """(stamp ns, {block: its values}), or None for a message of another layout."""
+        if not self.size <= len(raw) <= self._padded_size or any(
+            raw[a:b] != part for a, b, part in self._fixed
+        ):
+            return None
+        return header_stamp_ns(raw), {
+            b: reader.unpack_from(raw, o) for b, (reader, o) in self._readers.items()
+        }
+
+
+class JointStateWire(_Template):
     """A sensor_msgs/JointState of joint_1..joint_7, empty frame_id, and 7 values in each of
     `fields` (position, velocity, effort; the others empty): `write(ns, *arrays)` returns its
     bytes, ready for a raw publish; `read(raw)` returns (stamp ns, {field: (7,) array}) for a
@@ -109,57 +176,7 @@ class JointStateWire:
         values = {f: _sentinels(j) for j, f in enumerate(self.fields)}
         msg = joint_state(0.0, **values)
         msg.header.stamp.sec, msg.header.stamp.nanosec = _SEC, _NANOSEC
-        self.buffer = bytearray(serialize_message(msg))
-        template = bytes(self.buffer)
-        padded_size = len(template)
-        stamp = np.array([_SEC, _NANOSEC], dtype="<u4").tobytes()
-        if _find_once(template, stamp, "the stamp") != STAMP_AT:
-            raise RuntimeError("ros_wire: the JointState stamp is not at the header's start")
-        self.offsets = {
-            f: _find_once(template, values[f].astype("<f8").tobytes(), f"the {f} values")
-            for f in self.fields
-        }
-        # what a message of this layout has in common with the template: every byte but the
-        # stamp, the values and the alignment padding (which the serializer leaves unwritten:
-        # it differs from process to process, so it is zeroed here and never compared)
-        variable = set(range(STAMP_AT, STAMP_AT + 8))
-        for o in self.offsets.values():
-            variable.update(range(o, o + 56))
-        padding = _padding(template, JointState, variable)
-        compared = [i for i in range(len(template)) if i not in variable and i not in padding]
-        # rmw_serialize leaves trailing padding that a publisher's own serialization does not
-        # send: the message ends with its last byte that matters
-        end = max(compared[-1], *(o + 55 for o in self.offsets.values())) + 1
-        for i in padding:
-            self.buffer[i] = 0
-        del self.buffer[end:]
-        template = bytes(self.buffer)
-        self._fixed = [(a, b + 1, template[a : b + 1]) for a, b in _runs(compared)]
-        self.size, self._padded_size = end, padded_size
-        if any((o - STAMP_AT) % 8 for o in self.offsets.values()):
-            raise RuntimeError("ros_wire: JointState doubles not 8-aligned in the payload")
-        self._stamp = np.frombuffer(self.buffer, dtype="<u4", count=2, offset=STAMP_AT)
-        self._views = tuple(
-            np.frombuffer(self.buffer, dtype="<f8", count=7, offset=self.offsets[f])
-            for f in self.fields
-        )
-
-    def write(self, ns: int, *arrays) -> bytes:
-        """The message stamped ns (sim time) with `arrays` (one (7,) array a field, in order)."""
-        self._stamp[0], self._stamp[1] = ns // NS, ns % NS
-        for view, values in zip(self._views, arrays):
-            view[:] = values
-        return bytes(self.buffer)
-
-    def read(self, raw: bytes) -> tuple[int, dict[str, tuple[float, ...]]] | None:
-        """(stamp ns, {field: its 7 values}), or None for a message of another layout."""
-        if not self.size <= len(raw) <= self._padded_size or any(
-            raw[a:b] != part for a, b, part in self._fixed
-        ):
-            return None
-        return header_stamp_ns(raw), {
-            f: _SEVEN.unpack_from(raw, o) for f, o in self.offsets.items()
-        }
+        super().__init__(msg, JointState, values, "JointState")
 
     def check(self) -> None:
         """What write() makes is what rclpy reads: stamp, names and values (raises otherwise)."""
@@ -174,6 +191,35 @@ class JointStateWire:
         parsed = self.read(serialize_message(msg))
         if parsed is None or parsed[0] != 12 * NS + 345:
             raise RuntimeError("ros_wire: rclpy's JointState is not read back")
+
+
+class PoseStampedWire(_Template):
+    """A geometry_msgs/PoseStamped in frame `frame_id`: `write(ns, pose7)` with pose7 = position
+    x, y, z (m) then orientation x, y, z, w; `read(raw)` returns (stamp ns, {"pose": 7 values})
+    for a message of this layout (this frame_id), None for any other."""
+
+    def __init__(self, frame_id: str):
+        self.frame_id = frame_id
+        pose7 = _sentinels(0)
+        msg = PoseStamped()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = _SEC, _NANOSEC
+        msg.header.frame_id = frame_id
+        p, o = msg.pose.position, msg.pose.orientation
+        p.x, p.y, p.z, o.x, o.y, o.z, o.w = (float(v) for v in pose7)
+        super().__init__(msg, PoseStamped, {"pose": pose7}, "PoseStamped")
+        self.check()
+
+    def check(self) -> None:
+        """What write() makes is what rclpy reads (raises otherwise)."""
+        pose7 = np.arange(7.0) + 0.5
+        msg = deserialize_message(self.write(12 * NS + 345, pose7), PoseStamped)
+        p, o = msg.pose.position, msg.pose.orientation
+        if (
+            (msg.header.stamp.sec, msg.header.stamp.nanosec) != (12, 345)
+            or msg.header.frame_id != self.frame_id
+            or [p.x, p.y, p.z, o.x, o.y, o.z, o.w] != pose7.tolist()
+        ):
+            raise RuntimeError(f"ros_wire: PoseStamped layout is not rclpy's ({msg})")
 
 
 class ClockWire:

@@ -3,7 +3,8 @@ identification path of ``excitation`` (a per-joint multi-sine; its /run_info has
 Publishes the latched
 /run_info (YAML: q_start, rates, repetitions, segments) once, then at each control instant (the
 plant's /control_joint_states, whose stamp alone it reads) /desired_joint_states (position = q_d)
-and /desired_pose, stamped with that instant,
+and /desired_pose of the next instant (one control period ahead, so the round trip of an
+instant is plant -> controller -> plant alone), stamped with that instant,
 and the same pose as frame base_link -> tool0_desired on /tf (with each /desired_pose, a re-sent
 one too, so Foxglove and RViz show the commanded tool beside the arm's own frames); "done" on
 /diagnostics when the last
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import sys
 
+import numpy as np
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, TransformStamped
@@ -28,7 +30,7 @@ from rrc_ros.messages import CONTROL_STATES, header_stamp_ns, to_time
 from rrc_ros.ros_main import graph_subscribers, run_node
 from rrc_ros.ros_parameters import NodeParameters, Param
 from rrc_ros.ros_qos import LATCHED_QOS, RECORDABLE, STATE_QOS, TF_QOS
-from rrc_ros.ros_wire import JointStateWire
+from rrc_ros.ros_wire import JointStateWire, PoseStampedWire, raw_publish
 
 from .excitation import ExcitationError, ExcitationSpec, plan_excitation
 from .iso_path import PathSpec
@@ -37,6 +39,9 @@ from .joint_path import plan
 __all__ = ["NS", "PARAMETERS", "TrajectoryNode", "main"]
 
 NS = 1_000_000_000
+# control instants the desired path goes out ahead of the plant's state (command_gate takes
+# desired angles up to one control period ahead)
+LOOKAHEAD = 1
 
 
 def _path_check(value, values: dict) -> None:
@@ -119,6 +124,7 @@ class TrajectoryNode(Node):
                     f"speed_m_s = {speed!r}: {exc}"
                 ) from None
         self.period_ns = int(round(hc * NS))
+        self.end_ns = int(round(self.path.duration_s * NS))  # the last instant published ahead
         self._desired_wire = JointStateWire(("position",))  # serialized in place, rrc_ros.ros_wire
         # a KEEP_ALL history on request: a recorded run, a listener that may fall more than 10
         # instants behind
@@ -129,6 +135,9 @@ class TrajectoryNode(Node):
         self.pub_p = self.create_publisher(
             PoseStamped, "/desired_pose", STATE_QOS, qos_overriding_options=RECORDABLE
         )
+        self._publish_q, self._publish_pose = raw_publish(self.pub_q), raw_publish(self.pub_p)
+        self._pose_wire = PoseStampedWire("base_link")  # serialized in place, rrc_ros.ros_wire
+        self._pose7 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])  # position m, quaternion
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS)
         self.done_sent = False
         self.next_k = 0
@@ -168,20 +177,26 @@ class TrajectoryNode(Node):
         self.info_timer.cancel()
 
     def _on_instant(self, raw: bytes) -> None:
-        """Publish every control instant up to the state's stamp (a state dropped in real time
-        must not lose a point of the path)."""
+        """Publish every control instant up to one past the state's stamp (LOOKAHEAD; a state
+        dropped in real time must not lose a point of the path): the next instant's angles are
+        in at the plant and the controller before the plant reaches it, so the 40 Hz round trip
+        is plant -> controller -> plant alone. Past the path's end, only the instants reached."""
         stamp = header_stamp_ns(raw)
         if (
             stamp == self.last_clock_ns
             and self.next_k > 0
-            and stamp == (self.next_k - 1) * self.period_ns
+            and stamp < self.next_k * self.period_ns
         ):
             # the plant re-sends a control instant's state while it waits (lockstep): a controller
-            # matched late may have missed this point, so it goes out again (consumers key by
+            # matched late may have missed these points, so they go out again (consumers key by
             # stamp)
-            self._publish_point(self.next_k - 1)
+            for k in range(stamp // self.period_ns, self.next_k):
+                self._publish_point(k)
         self.last_clock_ns = stamp
-        while self.next_k * self.period_ns <= stamp:
+        ahead = stamp + LOOKAHEAD * self.period_ns
+        while self.next_k * self.period_ns <= stamp or (
+            self.next_k * self.period_ns <= min(ahead, self.end_ns)
+        ):
             self._publish_point(self.next_k)
             self.next_k += 1
 
@@ -204,23 +219,15 @@ class TrajectoryNode(Node):
             ]
             self.pub_diag.publish(arr)
             self.done_sent = True
-        self.pub_q.publish(self._desired_wire.write(k * self.period_ns, self.path.desired(t_s)))
+        self._publish_q(self._desired_wire.write(k * self.period_ns, self.path.desired(t_s)))
         idx = min(k, len(self.path.p_m) - 1)
-        pose = PoseStamped()
-        pose.header.stamp = to_time(t_s)
-        pose.header.frame_id = "base_link"
-        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (
-            float(v) for v in self.path.p_m[idx]
-        )
-        pose.pose.orientation.w = 1.0
-        self.pub_p.publish(pose)
-        frame = TransformStamped(header=pose.header, child_frame_id=DESIRED_TOOL_FRAME)
-        (
-            frame.transform.translation.x,
-            frame.transform.translation.y,
-            frame.transform.translation.z,
-        ) = (pose.pose.position.x, pose.pose.position.y, pose.pose.position.z)
-        frame.transform.rotation = pose.pose.orientation
+        self._pose7[:3] = self.path.p_m[idx]  # orientation: identity (x, y, z, w = 0, 0, 0, 1)
+        self._publish_pose(self._pose_wire.write(k * self.period_ns, self._pose7))
+        frame = TransformStamped(child_frame_id=DESIRED_TOOL_FRAME)
+        frame.header.stamp, frame.header.frame_id = to_time(t_s), "base_link"
+        t = frame.transform
+        t.translation.x, t.translation.y, t.translation.z = (float(v) for v in self._pose7[:3])
+        t.rotation.w = 1.0
         self.pub_tf.publish(TFMessage(transforms=[frame]))
 
 
