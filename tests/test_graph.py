@@ -105,9 +105,14 @@ def _record_run(env, plant_params, others, duration_s):
             f"hang guard: the plant did not end its {duration_s} s run within 240 s of wall time"
         )
         # the probe takes what the plant sent before it ended (every state was acknowledged by
-        # its reader, not yet handed to this callback): up to the last tick's (hang guard 60 s)
+        # its reader, not yet handed to this callback): up to the last tick's (hang guard 60 s),
+        # when the run completed (a plant that stopped early never sends that tick)
         last_ns, deadline = int(round(duration_s * 1e9)), time.monotonic() + 60
-        while last_ns not in rec.get("all_states", ()) and time.monotonic() < deadline:
+        while (
+            plant.returncode == 0
+            and last_ns not in rec.get("all_states", ())
+            and time.monotonic() < deadline
+        ):
             rclpy.spin_once(node, timeout_sec=0.05)
         for _ in range(5):
             rclpy.spin_once(node, timeout_sec=0.02)
