@@ -3,13 +3,19 @@
 Takes the latched /run_info (segments, circle points, repetitions), /desired_pose and
 /tool_pose matched by stamp; when every sample of the path has arrived it publishes the five
 measures on /diagnostics (name metrics_node, message "done"), writes them to json_path if set,
-and exits.
+and exits 0.
+
+It never waits for poses that cannot come: once the plant's last diagnostic (name arm_sim_node,
+with its count of /tool_pose sent) is in and every one of those poses has arrived, a run that
+still lacks a pose pair is refused at once (exit 1) naming the first instant missing and why; and
+hang_guard_s (wall s without a new pose) bounds every other wait, named the same way.
 """
 
 from __future__ import annotations
 
 import json
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +51,15 @@ def _writable(value: str, _) -> None:
 
 PARAMETERS = (
     Param(
+        "hang_guard_s",
+        300.0,
+        "longest wait without a new pose before the run is given up (a hang guard, wall time; "
+        "the plant's own is 300 s)",
+        "s",
+        low=0.0,
+        low_open=True,
+    ),
+    Param(
         "json_path",
         "",
         "file the five measures are written to (empty: none)",
@@ -73,8 +88,13 @@ def read_pose(raw: bytes, wire: PoseStampedWire) -> tuple[int, tuple[float, ...]
 class MetricsNode(Node):
     def __init__(self):
         super().__init__("metrics_node")
-        self.json_path = NodeParameters(self, PARAMETERS)["json_path"]
+        v = NodeParameters(self, PARAMETERS)
+        self.json_path, self.hang_guard_s = v["json_path"], v["hang_guard_s"]
         self.info = None
+        self.tool_poses = 0  # /tool_pose messages taken (the plant counts those it sent alike)
+        self.plant_end: tuple[str, int] | None = None  # its last message, /tool_pose sent
+        self.failure: str | None = None
+        self.last_progress = time.monotonic()
         self.cmd: dict[int, tuple] = {}  # stamp ns -> pose (x, y, z m, qx, qy, qz, qw)
         self.act: dict[int, tuple] = {}
         self._pose_wire = PoseStampedWire("base_link")
@@ -86,6 +106,9 @@ class MetricsNode(Node):
             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
         )
         self.create_subscription(String, "/run_info", self._on_info, LATCHED_QOS)
+        self.create_subscription(
+            DiagnosticArray, "/diagnostics", self._on_diagnostics, QoSProfile(depth=100)
+        )
         self.create_subscription(
             PoseStamped, "/desired_pose", lambda m: self._on_pose(self.cmd, m), POSE_QOS, raw=True
         )
@@ -107,11 +130,69 @@ class MetricsNode(Node):
             return
         new = stamp not in store  # a pose re-sent while the plant waited counts once
         store[stamp] = pose
+        self.last_progress = time.monotonic()
+        if store is self.act:
+            self.tool_poses += 1
         other = self.act if store is self.cmd else self.cmd
         if new and stamp in other:
             self.pairs += 1  # both poses of this instant are in: O(1) per message
         if self.info is not None and self.result is None and self.pairs >= self.need:
             self._maybe_score()
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if status.name == "arm_sim_node" and "sent_tool_pose" in values:
+                self.plant_end = (status.message, int(values["sent_tool_pose"]))
+
+    def first_missing(self) -> tuple[str, list[str]]:
+        """What is missing, in words, and the topics the first instant without its pose pair
+        lacks ([] when nothing is)."""
+        if self.info is None:
+            return "no /run_info yet (the trajectory node's latched path description)", []
+        for k in range(self.need):
+            s = k * self.period_ns
+            lacking = [
+                t
+                for t, store in (("/desired_pose", self.cmd), ("/tool_pose", self.act))
+                if s not in store
+            ]
+            if lacking:
+                return (
+                    f"{self.pairs} of {self.need} pose pairs in; the first missing is "
+                    f"t={s / NS:.3f} s ({' and '.join(lacking)})"
+                ), lacking
+        return f"{self.pairs} of {self.need} pose pairs in", []
+
+    def check_waits(self, now: float) -> None:
+        """Sets `failure` when the result can no longer come: the plant ended, every /tool_pose
+        it sent is in, and an instant still lacks its /tool_pose (a lacking /desired_pose is
+        still on its way: the trajectory publishes every instant, and in lockstep the plant
+        stepped past it only once it had it); or the hang guard ran out."""
+        if self.result is not None or self.failure is not None:
+            return
+        if self.plant_end is not None and self.tool_poses >= self.plant_end[1]:
+            missing, lacking = self.first_missing()
+            if "/tool_pose" in lacking:
+                message, sent = self.plant_end
+                self.failure = (
+                    f"the plant ended ({message}) having sent {sent} /tool_pose, all of them "
+                    f"taken: {missing}"
+                )
+        if self.failure is None and now - self.last_progress > self.hang_guard_s:
+            self.failure = (
+                f"waited {self.hang_guard_s:g} s for a pose (hang guard): "
+                f"{self.first_missing()[0]}"
+            )
+        if self.failure is not None:
+            self.get_logger().error(f"cannot score the run: {self.failure}")
+            arr = DiagnosticArray()
+            arr.status = [
+                DiagnosticStatus(
+                    level=DiagnosticStatus.ERROR, name="metrics_node", message=self.failure
+                )
+            ]
+            self.pub.publish(arr)
 
     def _maybe_score(self) -> None:
         stamps = [k * self.period_ns for k in range(self.need)]
@@ -149,8 +230,9 @@ class MetricsNode(Node):
 def _score(node: MetricsNode) -> int:
     executor = make_executor(node.context)
     executor.add_node(node)
-    while rclpy.ok() and node.result is None:
+    while rclpy.ok() and node.result is None and node.failure is None:
         executor.spin_once(timeout_sec=0.1)
+        node.check_waits(time.monotonic())
     return 0 if node.result else 1
 
 
