@@ -246,6 +246,10 @@ def test_a_swap_to_a_controller_with_invalid_gains_is_refused_and_the_old_one_ke
     try:
         first = swap([(None, "ect")], wait_service_s=240.0, timeout_s=300.0)[0]
         late = swap([(0.0, "ect")], wait_service_s=240.0, timeout_s=300.0)[0]
+        # no CTDMF nodes in this graph: refused once discovery would have shown them, not after
+        # the lifecycle services' 300 s hang guard (the bound here is that guard's, so only the
+        # answer's text can fail this)
+        absent = swap([(None, "ctdmf")], wait_service_s=240.0, timeout_s=300.0)[0]
         out, err = graph.communicate(timeout=400)
     except subprocess.TimeoutExpired:
         pytest.fail("hang guard: the PD graph did not end within 400 s of wall time")
@@ -268,6 +272,13 @@ def test_a_swap_to_a_controller_with_invalid_gains_is_refused_and_the_old_one_ke
         "swap pd -> ect at t=0.000 s refused: that instant has passed"
     ), late
     assert PAST_SWAP_RULE in late["reason"] and late["reason"].endswith("pd stays active"), late
+    assert not absent["successful"] and re.search(
+        r"^swap pd -> ctdmf at t=\d+\.\d{3} s refused: no node (ctdmf_controller|"
+        r"torque_loop_node) or (ctdmf_controller|torque_loop_node) in the graph within 5 s "
+        r"\(ctdmf runs on .*\): start it first, e.g. with bring-up's --standby ctdmf; pd stays "
+        r"active$",
+        absent["reason"],
+    ), absent
     record = json.loads(out)
     ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
     for key, value in ref.items():  # the refused swaps changed nothing

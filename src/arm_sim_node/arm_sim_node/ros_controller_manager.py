@@ -49,6 +49,7 @@ from rrc_ros.summary import ERROR_LEVEL, SWAP_DONE, SWAP_REFUSED, level_of
 
 __all__ = [
     "CALL_TIMEOUT_S",
+    "DISCOVERY_GRACE_S",
     "REASON_WAIT_S",
     "SwapError",
     "SwapRequest",
@@ -60,6 +61,9 @@ __all__ = [
 CALL_TIMEOUT_S = (
     5.0  # real time: longest wait for a lifecycle service (lockstep: the plant's hang guard)
 )
+# longest wait for a swap's node to appear in the graph (participants announce every 0.25 s,
+# rrc_ros/fastdds_localhost.xml; a node is seen within ~1 s of its start): then it is refused
+DISCOVERY_GRACE_S = 5.0
 REASON_WAIT_S = 10.0  # longest wait for the diagnostic that says why a node refused a transition
 
 
@@ -279,11 +283,27 @@ class ControllerSwitch:
         self.executor.shutdown()
         self.node.destroy_node()
 
+    def _absent(self, names) -> list[str]:
+        graph = set(self.node.get_fully_qualified_node_names())
+        return [name for name in names if f"/{name}" not in graph]
+
     def execute(self, target: str) -> None:
         """Configure (if needed) and activate the target's nodes, deactivating the active ones
         first; on any failure restore the old set and raise SwapError."""
         scheme(target)
         off, on = swap_steps(self.active, target)
+        # a node that is not in the graph is refused once discovery would have shown it (its
+        # services would be waited for up to the hang guard); one that is there but still
+        # starting is waited for
+        end = time.monotonic() + DISCOVERY_GRACE_S
+        while (missing := self._absent(on)) and time.monotonic() < end:
+            time.sleep(0.05)
+        if missing:
+            raise SwapError(
+                f"no node {' or '.join(missing)} in the graph within {DISCOVERY_GRACE_S:g} s "
+                f"({target} runs on {', '.join(on)}): start it first, e.g. with bring-up's "
+                f"--standby {target}"
+            )
         for (
             name
         ) in on:  # configure first: a controller with bad gains is refused before anything changes
