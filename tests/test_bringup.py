@@ -52,8 +52,12 @@ def test_the_graph_runs_cover_every_case_and_controller():
     assert {c for _, c in GRAPH_RUNS} == set(CASES) and {s for s, _ in GRAPH_RUNS} == set(SCHEMES)
 
 
-@pytest.mark.parametrize("controller, case", GRAPH_RUNS)
-def test_lockstep_graph_matches_headless_run(controller, case, tmp_path):
+@pytest.mark.parametrize(
+    "controller, case, compose",
+    # and CTDMF with its 1 kHz loop hosted by the plant's process (bring-up's --compose)
+    [(c, k, False) for c, k in GRAPH_RUNS] + [("ctdmf", "payload_under", True)],
+)
+def test_lockstep_graph_matches_headless_run(controller, case, compose, tmp_path):
     import json
 
     run = _bringup(
@@ -68,6 +72,7 @@ def test_lockstep_graph_matches_headless_run(controller, case, tmp_path):
         "-",
         "--logs",
         str(tmp_path),
+        *(["--compose"] if compose else []),
     )
     graph = json.loads(run.stdout)
     ref = run_iso(controller, case, repetitions=1).record()

@@ -30,20 +30,20 @@ def test_torque_loop_answers_its_first_instant_at_once_after_stale_states():
         q, ts = np.array(START_POSTURE), np.full(7, 5.0)
         node.trigger_deactivate()
         state = lambda t: serialize_message(joint_state(t, q, np.zeros(7), ts))  # noqa: E731
-        node._on_state(state(1.975))
+        node.take_state(state(1.975))
         node._on_demand(joint_state(1.975, effort=np.full(7, 5.0)))
         assert sent == []  # inactive: silent
         node.trigger_activate()
         for k in range(
             1775, 2000
         ):  # delivered after activation, from before the swap instant (seen in a swap run)
-            node._on_state(state(k * 1e-3))
+            node.take_state(state(k * 1e-3))
         assert sent == []
-        node._on_state(state(2.0))
+        node.take_state(state(2.0))
         node._on_demand(joint_state(2.0, effort=np.full(7, 5.0)))
         answers = lambda: [deserialize_message(m, JointState) for m in sent]  # noqa: E731
         assert [to_ns(m.header.stamp) for m in answers()] == [2_000_000_000]  # answered at once
-        node._on_state(state(2.001))
+        node.take_state(state(2.001))
         assert len(sent) == 2 and np.all(np.isfinite(answers()[-1].effort))  # and every tick after
         node.destroy_node()
     finally:

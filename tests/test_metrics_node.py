@@ -7,6 +7,7 @@ import sys
 import time
 
 import yaml
+
 from conftest import rclpy_in_test, ros_env, stop_nodes
 
 RUN_INFO = {"hc_s": 0.025, "segments": {"circle": [10, 20]}, "circle_points": 4, "repetitions": 1}

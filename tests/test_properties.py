@@ -492,3 +492,35 @@ def test_drive_file_loader_refuses_any_text(data, tmp_path_factory):
     path.write_bytes(data)
     with pytest.raises(ParameterError):
         load_drives(path)
+
+
+@FAST
+@given(
+    behind=st.integers(1, 12),
+    same=st.booleans(),
+)
+def test_a_late_copy_of_checked_desired_angles_is_nothing_new_any_other_past_stamp_is_refused(
+    behind, same
+):
+    """The trajectory re-sends its points when the plant re-sends a state it waits on; a copy can
+    arrive after the plant moved on. A copy of angles checked at one of the last CHECKED_KEPT
+    instants is no refusal; other angles, or an instant further back, are refused as past."""
+    from arm_sim_node.command_gate import CHECKED_KEPT, CommandGate
+
+    hc = 25_000_000
+    gate = CommandGate("lockstep", 0.1)
+    path = {k * hc: np.full(7, 0.01 * k) for k in range(20)}
+    for k in range(15):
+        assert gate.desired(k * hc, k * hc, hc, path[k * hc]) == (True, None)
+        gate.targets[k * hc] = path[k * hc]
+        gate.target_checked(k * hc)
+    stamp = (14 - behind) * hc
+    q_d = path[stamp] if same else path[stamp] + 1e-12
+    new, why = gate.desired(stamp, 14 * hc, hc, q_d)
+    assert not new
+    if same and behind < CHECKED_KEPT:
+        assert why is None and gate.rejected == 0
+    else:
+        assert gate.rejected == 1 and why.startswith(
+            f"desired joint angles refused: stamp {stamp / 1e9:.6f} s is in the past"
+        ), why

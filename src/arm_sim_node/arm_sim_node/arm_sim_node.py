@@ -65,6 +65,9 @@ from .safety import Fault
 __all__ = ["ArmSimNode", "PARAMETERS", "main"]
 
 NS = 1_000_000_000
+# a hosted loop's answers remembered until their copy comes back on the plant's subscription
+# (its KEEP_LAST history may drop some: the oldest are forgotten past this many)
+ECHOES_KEPT = 256
 
 
 class ArmSimNode(Node):
@@ -112,6 +115,10 @@ class ArmSimNode(Node):
         # alive: publishers of each topic whose liveliness lease holds (ros_qos.COMMAND_QOS)
         self.alive = dict.fromkeys((*PLANT_COMMAND_TOPICS, "/recorder/written"), 0)
         self._make_publishers()
+        # 1 kHz loops in this process (host()), and their answers, which come back on the
+        # plant's own /torque_command subscription too (bytes -> how many are still to come)
+        self.hosted: list = []
+        self._echoes: dict[bytes, int] = {}
         self._make_subscriptions()
         swap_plan = [x for x in v["swap_plan"] if x]
         self.manager = None
@@ -201,7 +208,7 @@ class ArmSimNode(Node):
             self.create_subscription(
                 JointState,
                 topic,
-                lambda raw, t=topic: self._on_command(raw, t),
+                lambda raw, t=topic: self._on_command_message(raw, t),
                 COMMAND_QOS,
                 event_callbacks=SubscriptionEventCallbacks(
                     liveliness=lambda i, t=topic: self._on_liveliness(t, i)
@@ -251,6 +258,34 @@ class ArmSimNode(Node):
         if self.q_start is None and "q_start" in info:
             self.q_start = np.array(info["q_start"], dtype=float)
 
+    def host(self, loop) -> None:
+        """A 1 kHz loop node in this process (rrc_bringup.ros_compose), called as ros2_control's
+        controller manager calls its controllers: every /joint_states goes to its
+        `take_state(raw)`, and each answer it gives (its `sink`) is this plant's command input
+        at once, as if it had come on the loop's topic (where it also goes when anyone else
+        listens: that copy, back on the plant's own subscription, is known and skipped)."""
+        topic = scheme_record("ctdmf").command.topic
+
+        def sink(raw: bytes, published: bool) -> None:
+            if published:  # its copy will come back on this plant's subscription
+                self._echoes[raw] = self._echoes.get(raw, 0) + 1
+                while len(self._echoes) > ECHOES_KEPT:  # echoes a full history dropped
+                    self._echoes.pop(next(iter(self._echoes)))
+            self._on_command(raw, topic)
+
+        loop.sink = sink
+        self.hosted.append(loop)
+
+    def _on_command_message(self, raw: bytes, topic: str) -> None:
+        left = self._echoes.get(raw)
+        if left:  # a hosted loop's answer, already taken: its copy on the topic is not new
+            if left == 1:
+                del self._echoes[raw]
+            else:
+                self._echoes[raw] = left - 1
+            return
+        self._on_command(raw, topic)
+
     def _on_command(self, raw: bytes, topic: str) -> None:
         """Validated at the boundary (command_gate): topic of the present loop, names, length,
         finiteness, stamp (the serialized command read by rrc_ros.ros_wire)."""
@@ -286,13 +321,13 @@ class ArmSimNode(Node):
                 self._reject(self.gate.refuse(f"desired joint angles refused: {exc}"))
                 return
         stamp = to_ns(msg.header.stamp)
-        new, why = self.gate.desired(stamp, to_ns(to_time(self.plant.t)), self.hc_ns)
+        new, why = self.gate.desired(stamp, to_ns(to_time(self.plant.t)), self.hc_ns, q_d)
         if why is not None:
             self._reject(why)
         elif not new:
             return
         elif self.mode == "realtime":
-            self.gate.last_target_ns = stamp
+            self.gate.taken_target(stamp, q_d)
             if self.target_fault is None and self.plant.fault is None:
                 self.target_fault = self.plant.check_targets(q_d)
         else:
@@ -379,6 +414,8 @@ class ArmSimNode(Node):
         if ns % self.hc_ns == 0:
             self._publish_control(state)
             self.sent[CONTROL_STATES] += 1
+        for loop in self.hosted:
+            loop.take_state(state)
         self.robot_state.tick(ns, q)
 
     def publish_pose(self) -> None:

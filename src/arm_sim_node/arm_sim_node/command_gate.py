@@ -14,7 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["CommandGate"]
+__all__ = ["CHECKED_KEPT", "CommandGate"]
+
+# checked desired angles remembered: a re-sent copy of one of them is no refusal
+CHECKED_KEPT = 8
 
 
 class CommandGate:
@@ -31,6 +34,7 @@ class CommandGate:
             int, np.ndarray
         ] = {}  # lockstep: desired angles by stamp, checked when due
         self.last_target_ns = -1
+        self.checked: dict[int, np.ndarray] = {}  # the desired angles last checked, by stamp
         self.closed: str | None = None  # why nothing is taken now (a swap in progress)
         self.rejected = 0
         self.rejections: list[str] = []
@@ -109,16 +113,22 @@ class CommandGate:
         self.pending.clear()
         self.last_used_ns = now - 1
 
-    def desired(self, stamp: int, now: int, ahead_ns: int) -> tuple[bool, str | None]:
-        """(new, refusal) for desired joint angles stamped `stamp` (ns), plant at `now` (ns), taken
-        up to `ahead_ns` (ns, one control period) ahead: new is False for the angles of the instant
-        just checked, re-sent while the plant waited."""
+    def desired(
+        self, stamp: int, now: int, ahead_ns: int, q_d: np.ndarray | None = None
+    ) -> tuple[bool, str | None]:
+        """(new, refusal) for desired joint angles `q_d` (rad) stamped `stamp` (ns), plant at `now`
+        (ns), taken up to `ahead_ns` (ns, one control period) ahead: new is False for the angles
+        of an instant already checked, re-sent (the trajectory re-sends its points when the plant
+        re-sends a state it waits on; such a copy can arrive after the plant moved on)."""
         if stamp > now + ahead_ns:
             return False, self.refuse(
                 f"desired joint angles refused: stamp {stamp / 1e9:.6f} s is in the future "
                 f"(plant at {now / 1e9:.6f} s, angles taken up to {ahead_ns / 1e9:g} s ahead)"
             )
         if stamp < self.last_target_ns:
+            checked = self.checked.get(stamp)
+            if checked is not None and q_d is not None and np.array_equal(checked, q_d):
+                return False, None
             return False, self.refuse(
                 f"desired joint angles refused: stamp {stamp / 1e9:.6f} s is in the past "
                 f"(checked up to {self.last_target_ns / 1e9:.6f} s)"
@@ -128,6 +138,14 @@ class CommandGate:
     def target_checked(self, due: int) -> np.ndarray:
         """Lockstep: the desired angles stamped `due`, now checked (older ones dropped)."""
         q_d = self.targets[due]
-        self.last_target_ns = due
+        self.taken_target(due, q_d)
         self.targets = {s: q for s, q in self.targets.items() if s > due}
         return q_d
+
+    def taken_target(self, stamp: int, q_d: np.ndarray) -> None:
+        """The desired angles stamped `stamp` are checked (the last CHECKED_KEPT are kept, so a
+        late copy of them is known for one)."""
+        self.last_target_ns = stamp
+        self.checked[stamp] = q_d
+        while len(self.checked) > CHECKED_KEPT:
+            self.checked.pop(next(iter(self.checked)))

@@ -1,8 +1,10 @@
 """The plant and the 1 kHz discrete loop composed into one process (`rrcsim bringup --compose`),
-as ROS 2 components are: the nodes stay separate (their own names, parameters, topics, lifecycle),
-only the transport changes. Both are spun by the plant's executor in the plant's thread, so the
-loop's answer to each /joint_states is computed between two plant ticks, with no process switch
-and no crossing of the host's scheduler in the 1 kHz path (the middleware delivers intra-process).
+as ROS 2 components are: the nodes stay separate (their own names, parameters, topics, lifecycle).
+The plant hosts the loop as ros2_control's controller manager hosts its controllers: it hands
+each tick's /joint_states bytes to the loop and takes the loop's answer as its command at once
+(ArmSimNode.host, TorqueLoopNode's hosted mode), so the 1 kHz path crosses no process and no
+middleware; the loop still publishes /torque_command for every other listener (a recorder), and
+its /torque_demand comes over the middleware, spun by the plant's executor in the plant's thread.
 
     python -m rrc_bringup.ros_compose '<json: [[module, [ros args...]], ...]>'   (the plant last)
 
@@ -40,7 +42,7 @@ def main(argv=None) -> int:
 
     def make_plant():
         for _, args in others:
-            node = TorqueLoopNode(cli_args=args, use_global_arguments=False)
+            node = TorqueLoopNode(hosted=True, cli_args=args, use_global_arguments=False)
             refuse_unknown(node)
             loops.append(node)
         return ArmSimNode(cli_args=plant_args, use_global_arguments=False)
@@ -50,9 +52,10 @@ def main(argv=None) -> int:
             code = autostart(node)
             if code:
                 return code
-            plant.spinner.add_node(
-                node
-            )  # the loop's callbacks run in the plant's thread, between ticks
+            # its /torque_demand callbacks run in the plant's thread, between ticks; each tick's
+            # state is handed to it directly (ArmSimNode.host)
+            plant.spinner.add_node(node)
+            plant.host(node)
         code = simulate(plant)
         for node in loops:
             node.destroy_node()

@@ -8,6 +8,14 @@ A lifecycle node like the motion controllers (CTDMF is the pair): inactive it an
 on activation it hands over at its first control instant from the measured Ts (Tc = S Ts, the
 command that holds the link, with the filter histories at rest). autostart: true, configure or
 false.
+
+Hosted (hosted=True, `rrcsim bringup --compose`): the plant's process holds the node and calls
+it every tick, as ros2_control's controller manager calls its controllers between the hardware's
+read and write: `take_state(raw)` with the plant's /joint_states bytes, and the answer goes to
+`sink(raw, published)` (the plant's command input), and out on /torque_command whenever anyone
+but the plant listens there (published: whether it went out). The node takes no
+/joint_states subscription then; everything else (parameters, lifecycle, /torque_demand, what it
+publishes) is the same.
 """
 
 from __future__ import annotations
@@ -72,9 +80,11 @@ PARAMETERS = (  # read once at start
 
 class TorqueLoopNode(LifecycleNode):
     def __init__(
-        self, **node_kwargs
+        self, hosted: bool = False, **node_kwargs
     ):  # node_kwargs: e.g. cli_args of a composed process (rrc_bringup.ros_compose)
         super().__init__("torque_loop_node", **node_kwargs)
+        self.hosted = hosted
+        self.sink = None  # hosted: where each answer goes besides /torque_command
         self.params = NodeParameters(self, PARAMETERS)
         self.active = False
         self.hc_ns = int(round(self.params["hc_s"] * NS))
@@ -112,16 +122,19 @@ class TorqueLoopNode(LifecycleNode):
         self.active, self.started, self.td = True, False, None
         self.states.clear()
         self.demands.clear()
-        # the 1 kHz state only while active: a standby loop costs the host nothing
-        self.state_sub = self.create_subscription(
-            JointState, "/joint_states", self._on_state, STATE_QOS, raw=True
-        )
+        # the 1 kHz state only while active: a standby loop costs the host nothing (hosted: the
+        # plant hands it over, take_state)
+        if not self.hosted:
+            self.state_sub = self.create_subscription(
+                JointState, "/joint_states", self.take_state, STATE_QOS, raw=True
+            )
         self.get_logger().info("active: hands over at its next control instant")
         return super().on_activate(state)
 
     def on_deactivate(self, state: State) -> TransitionCallbackReturn:
         self.active = False
-        self.destroy_subscription(self.state_sub)
+        if self.state_sub is not None:
+            self.destroy_subscription(self.state_sub)
         self.state_sub = None
         return super().on_deactivate(state)
 
@@ -159,13 +172,14 @@ class TorqueLoopNode(LifecycleNode):
             return
         self._drain()
 
-    def _on_state(self, raw: bytes) -> None:
+    def take_state(self, raw: bytes) -> None:
+        """A serialized /joint_states (from the subscription, or hosted from the plant)."""
         if not self.active:
             return
         stamp, values, error = read_joint_vectors(raw, self._state_wire, ("position", "effort"))
         if stamp <= self.last_answered:
             if stamp == self.last_answered and self.last_msg is not None:
-                self._publish(self.last_msg)  # a re-sent state: the same answer again
+                self._answer(self.last_msg)  # a re-sent state: the same answer again
             return
         if error is not None:
             self.get_logger().warning(f"state refused: {error}")
@@ -210,8 +224,19 @@ class TorqueLoopNode(LifecycleNode):
                     )
             tc = self.loop.update(self.td, ts)
             out = self._command_wire.write(stamp, tc)
-            self._publish(out)
+            self._answer(out)
             self.last_answered, self.last_msg = stamp, out
+
+    def _answer(self, out: bytes) -> None:
+        if self.sink is None:
+            self._publish(out)
+            return
+        # hosted: the plant takes the answer directly; it goes on the wire when anyone else
+        # listens too (a recorder, a viewer), checked every tick (~2 us)
+        published = self.pub.get_subscription_count() > 1
+        if published:
+            self._publish(out)
+        self.sink(out, published)
 
 
 def autostart(node: TorqueLoopNode) -> int:
