@@ -61,6 +61,13 @@ def test_recorded_graph_loses_no_message(recorded):
     assert (
         len(_mcap_stamps(bag, "/tool_pose")) == 864
     )  # the plant stops at 21.6 s, before that instant's pose
+    # every topic from its first instant: t = 0 starts only once the recorder has matched every
+    # publisher (a late match lost the first second of commands, issue 22)
+    for topic in ("/clock", "/joint_states", "/desired_joint_states", "/desired_pose"):
+        assert min(_mcap_stamps(bag, topic)) == 0, topic
+    assert min(_mcap_stamps(bag, "/torque_command")) == 0 and min(
+        _mcap_stamps(bag, "/tool_pose")
+    ) == 0
     described = info(bag)  # and the bag itself says nothing was lost
     assert (
         described["gaps"] == {}
@@ -99,6 +106,49 @@ def test_recorded_bag_scores_like_the_live_run_and_the_headless_run(recorded):
     assert described["run_info"]["controller"] == "ect" and described["topics"]["/clock"][
         "rate_hz"
     ] == pytest.approx(1000.0, rel=1e-3)
+
+
+def test_a_recorded_composed_ctdmf_run_has_every_ticks_command_and_scores_as_headless(tmp_path):
+    """--compose: the plant hosts the 1 kHz loop, which publishes /torque_command only while
+    someone but the plant listens. The recorder does, from before t = 0 (the plant starts only
+    once it has matched every publisher): every tick's command and every Td is in the bag, and
+    the bag scores as the headless run."""
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "rrc_bringup.cli",
+            "bringup",
+            "--controller",
+            "ctdmf",
+            "--compose",
+            "--repetitions",
+            "1",
+            "--record",
+            str(tmp_path / "bag"),
+            "--logs",
+            str(tmp_path / "logs"),
+            "--json",
+            "-",
+        ],
+        env=ros_env(),
+        capture_output=True,
+        text=True,
+        timeout=400,
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    bag = tmp_path / "bag"
+    commands = _mcap_stamps(bag, "/torque_command")
+    assert set(range(0, 21_600 * 1_000_000, 1_000_000)) <= commands <= set(
+        range(0, 21_601 * 1_000_000, 1_000_000)
+    )  # each tick 0 .. 21.599 s (the final state's answer may come as the plant stops)
+    assert set(range(0, 21_600 * 1_000_000, 25_000_000)) <= _mcap_stamps(bag, "/torque_demand")
+    ref = run_iso("ctdmf", "baseline", repetitions=1).record()["metrics"]
+    from_bag = score(bag)
+    for key, value in ref.items():
+        assert from_bag[key] == pytest.approx(value, rel=1e-9), key
+    described = info(bag)
+    assert described["recording"]["lost"] == {} and described["gaps"] == {}
 
 
 def _publish_burst(env: dict, n: int, skip: tuple = ()) -> subprocess.CompletedProcess:

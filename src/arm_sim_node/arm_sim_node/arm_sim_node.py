@@ -16,6 +16,7 @@ summary (rrc_ros.summary) to summary_path, if given.
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 
@@ -34,7 +35,14 @@ from rrc_control.schemes import COMMANDS, PLANT_COMMAND_TOPICS, plant_command
 from rrc_control.schemes import scheme as scheme_record
 from rrc_description.drive_params import load_drives
 from rrc_description.k1607_reference import JOINT_NAMES
-from rrc_ros.messages import CONTROL_STATES, MessageError, joint_vector, to_ns, to_time
+from rrc_ros.messages import (
+    CONTROL_STATES,
+    RECORDER_MATCHED,
+    MessageError,
+    joint_vector,
+    to_ns,
+    to_time,
+)
 from rrc_ros.ros_main import executor_kind, graph_subscribers, make_executor, run_node
 from rrc_ros.ros_parameters import NodeParameters
 from rrc_ros.ros_qos import (
@@ -111,6 +119,8 @@ class ArmSimNode(Node):
         self.target_fault: Fault | None = None  # real time: a desired angle refused as it arrived
         self.latency = None  # real time: the pacer's latency tracker
         self.recorder_ns = -1
+        self.recorder_matched: dict[str, int] | None = None  # the recorder's RECORDER_MATCHED
+        self.start_topics = sorted({start_scheme.command.topic, start_scheme.law_topic})
         self.seen_alive: set[str] = set()
         # alive: publishers of each topic whose liveliness lease holds (ros_qos.COMMAND_QOS)
         self.alive = dict.fromkeys((*PLANT_COMMAND_TOPICS, "/recorder/written"), 0)
@@ -194,6 +204,12 @@ class ArmSimNode(Node):
 
     def _make_subscriptions(self) -> None:
         if self.recorder_lag_s > 0:
+            self.create_subscription(
+                String,
+                RECORDER_MATCHED,
+                lambda m: setattr(self, "recorder_matched", json.loads(m.data)),
+                LATCHED_QOS,
+            )
             self.create_subscription(
                 Clock,
                 "/recorder/written",
@@ -493,7 +509,21 @@ class ArmSimNode(Node):
                     i.node_name for i in infos
                 } or pub.get_subscription_count() < len(infos):
                     return False
+            return not self.recorder_unmatched()
         return True
+
+    def recorder_unmatched(self) -> list[str]:
+        """Recording: what the recorder has not matched yet, as this plant sees the graph: the
+        recorded topics with a publisher its reader lacks, and the starting scheme's topics with
+        no publisher yet (its controllers answer t = 0: their first messages must be recorded)."""
+        if self.recorder_matched is None:
+            return [f"{RECORDER_MATCHED} (the recorder's report)"]
+        absent = [t for t in self.start_topics if not self.count_publishers(t)]
+        return [f"{t} (no publisher yet)" for t in absent] + [
+            f"{t} ({self.count_publishers(t)} publishers, {n} matched)"
+            for t, n in self.recorder_matched.items()
+            if self.count_publishers(t) > n
+        ]
 
     def wait_for_recorder(self, due_ns: int) -> bool:
         """Lockstep with a recorder: hold until it has written up to recorder_lag_s ago, so the

@@ -72,13 +72,29 @@ def _started(node) -> None:
     node.summary.update(started_unix_s=time.time(), started_cpu_s=time.process_time())
 
 
-def run_lockstep(node) -> int:
-    """Lockstep: every due command waited for; returns the exit code (0: the run completed)."""
+def _ready(node) -> bool:
+    """Wait (startup_timeout_s) for what t = 0 needs (ArmSimNode.ready_to_start); on a timeout
+    the arm is not started and the error names what was missing."""
     what = "/run_info with q_start" + (
         " and a /tool_pose subscriber" if node.require_pose_subscriber else ""
     )
-    if not node.wait(node.ready_to_start, what, node.startup_s):
-        node.report(DiagnosticStatus.ERROR, node.wait_failure + "; arm not started")
+    if node.recorder_lag_s > 0:
+        what += " and the recorder matched on every publisher of the topics it records"
+    if node.wait(node.ready_to_start, what, node.startup_s):
+        return True
+    lacking = node.recorder_unmatched() if node.recorder_lag_s > 0 else []
+    node.report(
+        DiagnosticStatus.ERROR,
+        node.wait_failure
+        + (f" (the recorder lacks {', '.join(lacking)})" if lacking else "")
+        + "; arm not started",
+    )
+    return False
+
+
+def run_lockstep(node) -> int:
+    """Lockstep: every due command waited for; returns the exit code (0: the run completed)."""
+    if not _ready(node):
         return 1
     cmd = node.plant.reset(node.q_start)
     _started(node)
@@ -142,8 +158,7 @@ class _Latency:
 def run_realtime(node) -> int:
     """Paced by the wall clock at 1/tick_s; a missing command is held (ZOH) and counted; no
     command for watchdog_timeout_s disables the arm. Reports jitter, misses and latency."""
-    if not node.wait(node.ready_to_start, "/run_info with q_start", node.startup_s):
-        node.report(DiagnosticStatus.ERROR, node.wait_failure + "; arm not started")
+    if not _ready(node):
         return 1
     gate, tick_s = node.gate, node.schedule.tick_s
     gate.held = node.plant.reset(node.q_start)

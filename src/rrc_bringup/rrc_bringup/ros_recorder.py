@@ -22,6 +22,10 @@ shallow history), it is counted, never hidden: DDS's message-lost events and the
 of the tick topics (/clock, /joint_states: a step longer than /clock's tick) go into
 the summary, the log and the bag's metadata (custom_data `rrcsim.recording`), and `rrcsim info`
 reports them.
+What it has matched: `/recorder/matched` (std_msgs/String, latched: JSON {topic: publishers its
+reader has matched}), published again whenever that changes (checked every MATCHED_EVERY_S). A
+recorded plant starts t = 0 only once every publisher it sees on every recorded topic is matched
+there, so a VOLATILE topic's first messages are not lost to a late match (issue 22).
 Closes the bag on SIGINT/SIGTERM, and by itself (until_done) once the plant reported "done" or
 a fault and the graph has been quiet for quiet_s.
 """
@@ -51,19 +55,30 @@ from rosbags.interfaces import (
     QosTime,
 )
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
 
-from rrc_ros.messages import message_type
+from rrc_ros.messages import RECORDER_MATCHED, message_type
 from rrc_ros.ros_main import run_node
 from rrc_ros.ros_parameters import NodeParameters, Param
-from rrc_ros.ros_qos import PROGRESS_QOS
+from rrc_ros.ros_qos import LATCHED_QOS, PROGRESS_QOS
 from rrc_ros.summary import finished, write_summary
 
 from .bag_tools import GRAPH_TOPICS, TICK_TOPICS, TYPESTORE, message_stamp_ns, stamp_gaps
 from .bag_writer import BagWriter
 
-__all__ = ["PROGRESS_TOPIC", "PROGRESS_EVERY_NS", "CUSTOM_KEY", "PARAMETERS", "Recorder", "main"]
+__all__ = [
+    "MATCHED_TOPIC",
+    "PROGRESS_TOPIC",
+    "PROGRESS_EVERY_NS",
+    "CUSTOM_KEY",
+    "PARAMETERS",
+    "Recorder",
+    "main",
+]
 
 PROGRESS_TOPIC = "/recorder/written"
+MATCHED_TOPIC = RECORDER_MATCHED
+MATCHED_EVERY_S = 0.05
 PROGRESS_EVERY_NS = 5_000_000  # report progress every 5 ms of sim time written
 DRAIN_QUIET_S, DRAIN_MAX_S = (
     0.5,
@@ -158,6 +173,9 @@ class Recorder(Node):
         self.writer.open()
         self.out = out
         self.connections: dict[str, object] = {}
+        self.subscriptions_by_topic: dict[str, object] = {}
+        self.matched: dict[str, int] | None = None  # as last published on MATCHED_TOPIC
+        self.next_matched_check = 0.0
         self.counts = {t: 0 for t in topics}
         self.clock_ns = None  # the first /clock stamp seen
         self.written_ns = -1
@@ -175,7 +193,7 @@ class Recorder(Node):
                 if latched
                 else DurabilityPolicy.VOLATILE,
             )
-            self.create_subscription(
+            self.subscriptions_by_topic[topic] = self.create_subscription(
                 message_type(msgtype),
                 topic,
                 lambda raw, t=topic: self._on_message(t, raw),
@@ -187,6 +205,7 @@ class Recorder(Node):
             )
         # its liveliness lease: the plant tells a dead recorder from a slow one
         self.pub_progress = self.create_publisher(Clock, PROGRESS_TOPIC, PROGRESS_QOS)
+        self.pub_matched = self.create_publisher(String, MATCHED_TOPIC, LATCHED_QOS)
         self.closed = False
         self.lost = {
             t: 0 for t in topics
@@ -194,6 +213,17 @@ class Recorder(Node):
         self.tick_stamps = {
             t: array("q") for t in TICK_TOPICS if t in topics
         }  # for the missing ticks, at close
+
+    def report_matched(self, now: float) -> None:
+        """Publish what the readers have matched when it changed (at most every
+        MATCHED_EVERY_S)."""
+        if now < self.next_matched_check:
+            return
+        self.next_matched_check = now + MATCHED_EVERY_S
+        matched = {t: sub.get_publisher_count() for t, sub in self.subscriptions_by_topic.items()}
+        if matched != self.matched:
+            self.matched = matched
+            self.pub_matched.publish(String(data=json.dumps(matched, sort_keys=True)))
 
     def _on_lost(self, topic: str, info) -> None:
         self.lost[topic] = int(info.total_count)
@@ -283,6 +313,7 @@ def _record(node: Recorder) -> int:
     try:
         while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=0.05)
+            node.report_matched(time.monotonic())
             if (
                 node.until_done
                 and node.plant_finished

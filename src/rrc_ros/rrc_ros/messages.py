@@ -23,6 +23,7 @@ __all__ = [
     "joint_state",
     "MessageError",
     "joint_vector",
+    "RECORDER_MATCHED",
     "header_stamp_ns",
     "message_type",
 ]
@@ -31,6 +32,9 @@ NS = 1_000_000_000
 # The plant's /joint_states of the control instants only (every hc, byte for byte the same
 # messages): what a consumer at 1/hc takes, so that it does not wake at every 1 kHz tick.
 CONTROL_STATES = "/control_joint_states"
+# What a recorder's readers have matched (std_msgs/String, latched: JSON {topic: publishers}): a
+# recorded plant starts only once every publisher of every recorded topic is matched.
+RECORDER_MATCHED = "/recorder/matched"
 
 
 def to_time(t_s: float) -> Time:
