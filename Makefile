@@ -32,6 +32,7 @@ $(STAMP): requirements.txt $(foreach p,$(PACKAGES),src/$(p)/setup.py src/$(p)/pa
 	  PATH="$(PREFIX)/bin:$$PATH" cmake --build $(TF2_BUILD) -j 2 && cmake --install $(TF2_BUILD); } > $(TF2_BUILD).log 2>&1 || \
 	  { tail -40 $(TF2_BUILD).log; echo "make setup: the tf2_msgs build failed (log: $(TF2_BUILD).log)"; exit 1; }
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation $(foreach p,$(PACKAGES),-e src/$(p))
+	@$(BIN)/python -c "from rrc_bringup.bench import warm_up; print(f'compiled kernels built and cached ({warm_up():.0f} s)')"
 	@touch $(STAMP)
 
 test: setup lint

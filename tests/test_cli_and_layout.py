@@ -90,6 +90,7 @@ def test_bench_json_keys():
     assert run.returncode == 0, run.stderr
     out = json.loads(run.stdout)
     assert out["plant_rtf"] > 0 and out["rhs_us"] > 0
+    assert out["kernels_load_s"] > 0 and list(out)[0] == "kernels_load_s"  # loaded first, apart
     assert set(out["closed_loop_rtf"]) == {"pd", "ect", "ctcmf", "ctdmf"}
     assert all(v > 0 for v in out["closed_loop_rtf"].values())
     assert set(out["batch_rtf"]) == {"1", "3"} and all(v > 0 for v in out["batch_rtf"].values())

@@ -9,7 +9,9 @@ batch_rtf: {lanes: aggregate real-time factor} of K lanes of one scheme in one p
 start excluded as in closed_loop_rtf); batch_cpu_rtf: the same per second of this process's CPU
 time (a second run; what holds on a shared host), batch_cpu_share (process CPU / wall time of
 the wall-timed batch: below 1 means the host's other load took the core) and the load average.
-One process, one core (BLAS single-threaded).
+One process, one core (BLAS single-threaded). kernels_load_s: loading (on a fresh install,
+compiling) the compiled kernels first, apart from every timed figure (warm_up; `make setup` runs
+it, so a user's first run does not compile either).
 
 `--graph` (graph_costs): the lockstep node graph of each scheme instead (`rrcsim bringup`, one
 repetition of the ISO path, 21.6 s simulated; CTDMF also with its 1 kHz loop composed into the
@@ -34,6 +36,7 @@ from .closed_loop import ArmSetup, simulate
 
 __all__ = [
     "BENCH_POSE",
+    "warm_up",
     "plant_rtf",
     "closed_loop_rtf",
     "rhs_us",
@@ -45,6 +48,18 @@ __all__ = [
 ]
 
 BENCH_POSE = np.array(ref.CHECK_POSE_NOMINAL)
+
+
+def warm_up() -> float:
+    """Load every compiled kernel the figures use (numba's on-disk cache; compiled first on a
+    fresh install, ~1 min here) before any is timed. Returns how long that took (s): a fresh
+    install's first bench timed the compile into its plant figure (2.8x, against 34x after)."""
+    t0 = time.perf_counter()
+    plant = FlexibleArmPlant(load_drives(), PlantConfig(mode="torque"))
+    plant.step(plant.reset(BENCH_POSE))
+    for scheme in CONTROLLERS:
+        simulate(scheme, ArmSetup(load_drives()), lambda t: BENCH_POSE, 0.05)
+    return time.perf_counter() - t0
 
 
 def plant_rtf(duration_s: float = 5.0) -> float:
@@ -113,7 +128,10 @@ def run_bench(
 ) -> dict:
     """All figures; lane_counts None: BATCH_LANES, () : no batch."""
     lane_counts = BATCH_LANES if lane_counts is None else lane_counts
-    out = {"plant_rtf": plant_rtf(duration_s), "closed_loop_rtf": {}, "closed_loop_faults": {}}
+    if progress:
+        progress("loading the compiled kernels")
+    out = {"kernels_load_s": warm_up()}  # apart: never inside a timed figure
+    out.update(plant_rtf=plant_rtf(duration_s), closed_loop_rtf={}, closed_loop_faults={})
     out["load_average"] = list(os.getloadavg())
     for scheme in CONTROLLERS:
         if progress:

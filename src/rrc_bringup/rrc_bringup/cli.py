@@ -110,6 +110,10 @@ def cmd_bench(args) -> int:
     )
     if args.json != "-":
         print(
+            f"kernels_load_s       {result['kernels_load_s']:8.1f} s to load (or first compile) "
+            f"the compiled kernels, before any timing"
+        )
+        print(
             f"plant_rtf            {result['plant_rtf']:8.1f} x real time (hold command, torque "
             f"mode)"
         )
