@@ -65,9 +65,10 @@ def test_recorded_graph_loses_no_message(recorded):
     # publisher (a late match lost the first second of commands, issue 22)
     for topic in ("/clock", "/joint_states", "/desired_joint_states", "/desired_pose"):
         assert min(_mcap_stamps(bag, topic)) == 0, topic
-    assert min(_mcap_stamps(bag, "/torque_command")) == 0 and min(
-        _mcap_stamps(bag, "/tool_pose")
-    ) == 0
+    assert (
+        min(_mcap_stamps(bag, "/torque_command")) == 0
+        and min(_mcap_stamps(bag, "/tool_pose")) == 0
+    )
     described = info(bag)  # and the bag itself says nothing was lost
     assert (
         described["gaps"] == {}
@@ -139,8 +140,10 @@ def test_a_recorded_composed_ctdmf_run_has_every_ticks_command_and_scores_as_hea
     assert run.returncode == 0, run.stderr[-3000:]
     bag = tmp_path / "bag"
     commands = _mcap_stamps(bag, "/torque_command")
-    assert set(range(0, 21_600 * 1_000_000, 1_000_000)) <= commands <= set(
-        range(0, 21_601 * 1_000_000, 1_000_000)
+    assert (
+        set(range(0, 21_600 * 1_000_000, 1_000_000))
+        <= commands
+        <= set(range(0, 21_601 * 1_000_000, 1_000_000))
     )  # each tick 0 .. 21.599 s (the final state's answer may come as the plant stops)
     assert set(range(0, 21_600 * 1_000_000, 25_000_000)) <= _mcap_stamps(bag, "/torque_demand")
     ref = run_iso("ctdmf", "baseline", repetitions=1).record()["metrics"]
