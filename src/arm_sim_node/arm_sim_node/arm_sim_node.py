@@ -419,14 +419,18 @@ class ArmSimNode(Node):
     def publish_state(self) -> None:
         """/clock and /joint_states (and at a control instant the same bytes on
         /control_joint_states), serialized in place (the same values and stamps as
-        messages.joint_state and to_time would build)."""
+        messages.joint_state and to_time would build). The 1 kHz topics go out only while a
+        reader is matched (asked of the middleware every tick, ~2 us: what it would deliver to
+        nobody is not handed to it, ~6 us a publish; `sent` counts what went out)."""
         q, qd, ts = self.plant.measured_views()
         ns = int(round(self.plant.t * NS))
         state = self._state_wire.write(ns, q, qd, ts)
-        self._publish_clock(self._clock_wire.write(ns))
-        self._publish_state(state)
-        self.sent["/clock"] += 1
-        self.sent["/joint_states"] += 1
+        if self.pub_clock.get_subscription_count():
+            self._publish_clock(self._clock_wire.write(ns))
+            self.sent["/clock"] += 1
+        if self.pub_state.get_subscription_count():
+            self._publish_state(state)
+            self.sent["/joint_states"] += 1
         if ns % self.hc_ns == 0:
             self._publish_control(state)
             self.sent[CONTROL_STATES] += 1
