@@ -201,35 +201,41 @@ def rclpy_in_test(env: dict):
     return done
 
 
-@pytest.fixture(scope="session")
-def recorded(tmp_path_factory):
-    """A recorded lockstep graph run (ECT, baseline, 1 repetition): (bring-up record, bag path)."""
+def run_bringup(tmp, *args, timeout=400):
+    """`rrcsim bringup --repetitions 1 --logs tmp/logs --json - *args` in its own DDS domain:
+    (the finished process, its JSON record or None)."""
     import json
     import subprocess
     import sys
 
-    tmp = tmp_path_factory.mktemp("recorded")
     run = subprocess.run(
         [
             sys.executable,
             "-m",
             "rrc_bringup.cli",
             "bringup",
-            "--controller",
-            "ect",
             "--repetitions",
             "1",
-            "--record",
-            str(tmp / "bag"),
             "--logs",
             str(tmp / "logs"),
             "--json",
             "-",
+            *args,
         ],
         env=ros_env(),
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=timeout,
+    )
+    return run, (json.loads(run.stdout) if run.stdout.strip().startswith("{") else None)
+
+
+@pytest.fixture(scope="session")
+def recorded(tmp_path_factory):
+    """A recorded lockstep graph run (ECT, baseline, 1 repetition): (bring-up record, bag path)."""
+    tmp = tmp_path_factory.mktemp("recorded")
+    run, record = run_bringup(
+        tmp, "--controller", "ect", "--record", str(tmp / "bag"), timeout=300
     )
     assert run.returncode == 0, run.stderr[-3000:]
-    return json.loads(run.stdout), tmp / "bag"
+    return record, tmp / "bag"

@@ -184,3 +184,21 @@ def test_every_test_file_a_source_comment_cites_exists():
         for name in re.findall(r"tests/(test_[a-z0-9_]+\.py)", path.read_text())
     }
     assert cited and [c for c in cited if not (ROOT / "tests" / c[1]).exists()] == []
+
+
+def test_the_interface_document_has_a_row_for_every_topic_of_the_graph():
+    """docs/interface.md is the plant's interface for users: every recorded topic, the control
+    states and the recorder's two topics each have their row (type, publisher, rate, QoS)."""
+    import re
+
+    from rrc_bringup.bag_tools import GRAPH_TOPICS
+    from rrc_bringup.ros_recorder import MATCHED_TOPIC, PROGRESS_TOPIC
+    from rrc_ros.messages import CONTROL_STATES
+
+    text = (ROOT / "docs" / "interface.md").read_text()
+    rows = set(re.findall(r"^\| `(/[a-z_/]+)`", text, re.M)) | set(
+        re.findall(r"^\| `/tf`, `(/tf_static)`", text, re.M)
+    )
+    wanted = {*GRAPH_TOPICS, CONTROL_STATES, PROGRESS_TOPIC, MATCHED_TOPIC}
+    assert wanted <= rows, sorted(wanted - rows)
+    assert "../shared" not in (ROOT / "README.md").read_text()

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from conftest import ros_env
+from conftest import ros_env, run_bringup
 from rrc_bringup.bag_tools import BagError, info, recover, score
 from rrc_bringup.bringup import RECORD_HISTORY
 from rrc_bringup.iso_run import run_iso
@@ -114,28 +114,8 @@ def test_a_recorded_composed_ctdmf_run_has_every_ticks_command_and_scores_as_hea
     someone but the plant listens. The recorder does, from before t = 0 (the plant starts only
     once it has matched every publisher): every tick's command and every Td is in the bag, and
     the bag scores as the headless run."""
-    run = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "rrc_bringup.cli",
-            "bringup",
-            "--controller",
-            "ctdmf",
-            "--compose",
-            "--repetitions",
-            "1",
-            "--record",
-            str(tmp_path / "bag"),
-            "--logs",
-            str(tmp_path / "logs"),
-            "--json",
-            "-",
-        ],
-        env=ros_env(),
-        capture_output=True,
-        text=True,
-        timeout=400,
+    run, _ = run_bringup(
+        tmp_path, "--controller", "ctdmf", "--compose", "--record", str(tmp_path / "bag")
     )
     assert run.returncode == 0, run.stderr[-3000:]
     bag = tmp_path / "bag"

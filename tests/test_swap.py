@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from arm_sim_node.safety import SafetyLimits
-from conftest import rclpy_in_test, ros_env, stop_bringup
+from conftest import rclpy_in_test, ros_env, run_bringup, stop_bringup
 from ct_controller_node.control_laws import MotionController
 from rrc_bringup.bag_tools import TYPESTORE, path_errors, segment_scores, swaps, write_run_bag
 from rrc_bringup.iso_run import run_iso
@@ -27,29 +27,6 @@ pytestmark = pytest.mark.hang_guard(
 )
 
 HC_NS = 25_000_000
-
-
-def _bringup(tmp, *args, timeout=400):
-    run = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "rrc_bringup.cli",
-            "bringup",
-            "--repetitions",
-            "1",
-            "--logs",
-            str(tmp / "logs"),
-            "--json",
-            "-",
-            *args,
-        ],
-        env=ros_env(),
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-    )
-    return run, (json.loads(run.stdout) if run.stdout.strip().startswith("{") else None)
 
 
 def _messages(bag, topic):
@@ -77,7 +54,7 @@ def reference_errors(tmp_path_factory):
 @pytest.fixture(scope="module")
 def swapped(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("swapped")
-    run, record = _bringup(
+    run, record = run_bringup(
         tmp,
         "--controller",
         "pd",
@@ -167,7 +144,7 @@ def test_swap_to_ctdmf_hands_over_at_s_ts_then_runs_the_path_like_its_unswapped_
     histories at rest at Tc = S Ts (its documented hand-over; the first Tc is that plus what the
     new Td asks, within limits), then runs the ISO path with no fault, its metrics those of
     CTDMF from the start (the 3 s left of the settle let the hand-over die out)."""
-    run, record = _bringup(
+    run, record = run_bringup(
         tmp_path, "--controller", "ect", "--swap", "2:ctdmf", "--record", str(tmp_path / "bag")
     )
     assert run.returncode == 0, run.stderr[-3000:]
@@ -313,7 +290,7 @@ def test_one_swap_in_real_time(tmp_path):
     stall of a loaded host (seen: 1.4 s) must not disable the arm."""
     patient = tmp_path / "patient.yaml"
     patient.write_text("arm_sim_node:\n  ros__parameters:\n    watchdog_timeout_s: 60.0\n")
-    run, record = _bringup(
+    run, record = run_bringup(
         tmp_path,
         "--controller",
         "ect",
