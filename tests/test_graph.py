@@ -411,3 +411,52 @@ def test_lockstep_waits_for_a_slow_controller_however_slow():
         answered
     )  # every instant, the slow one too
     assert "arm disabled" not in log and "refused" not in log, log
+
+
+def _start_named(env, module, name, *params):
+    args = [sys.executable, "-m", module, "--ros-args", "-r", f"__node:={name}"]
+    for p in params:
+        args += ["-p", p]
+    return subprocess.Popen(
+        args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
+
+
+def test_a_killed_active_controller_is_named_though_a_standby_keeps_its_topic_alive():
+    """ECT active and CTCMF on standby both offer /torque_command (with its liveliness lease), so
+    the topic stays alive when the active one is SIGKILLed: the plant finds the active scheme's
+    node gone from the graph and disables the arm naming it, long before its 300 s hang guard."""
+    import signal
+
+    env = _env()
+    procs = [
+        _start(env, "trajectory_node.trajectory_node", "repetitions:=1"),
+        _start_named(
+            env, "ct_controller_node.ct_controller_node", "ect_controller", "scheme:=ect"
+        ),
+        _start_named(
+            env,
+            "ct_controller_node.ct_controller_node",
+            "ctcmf_controller",
+            "scheme:=ctcmf",
+            "autostart:=configure",
+        ),
+    ]
+    try:
+        time.sleep(2.0)
+        plant = _start(env, "arm_sim_node.arm_sim_node", "switch_controllers:=true")
+        procs.append(plant)
+        # the run is under way (the controller has answered): its /diagnostics say so at 1 Hz of
+        # sim time; a wall-clock pause here only picks the moment of the kill
+        time.sleep(6.0)
+        assert plant.poll() is None, plant.stdout.read()
+        procs[1].send_signal(signal.SIGKILL)
+        try:
+            plant.wait(timeout=120)  # hang guard: the plant's own is 300 s
+        except subprocess.TimeoutExpired:
+            pytest.fail("hang guard: the plant did not notice the killed controller in 120 s")
+        log = plant.stdout.read()
+    finally:
+        stop_nodes(procs)
+    assert plant.returncode == 1, log
+    assert "will not come: ect_controller left the graph (its process is gone)" in log, log

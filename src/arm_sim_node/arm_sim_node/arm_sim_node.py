@@ -76,6 +76,8 @@ NS = 1_000_000_000
 # a hosted loop's answers remembered until their copy comes back on the plant's subscription
 # (its KEEP_LAST history may drop some: the oldest are forgotten past this many)
 ECHOES_KEPT = 256
+# a wait for a command longer than this (wall s) also looks for the active nodes in the graph
+GRAPH_CHECK_AFTER_S = 1.0
 
 
 class ArmSimNode(Node):
@@ -122,6 +124,8 @@ class ArmSimNode(Node):
         self.recorder_matched: dict[str, int] | None = None  # the recorder's RECORDER_MATCHED
         self.start_topics = sorted({start_scheme.command.topic, start_scheme.law_topic})
         self.seen_alive: set[str] = set()
+        self.seen_nodes: set[str] = set()  # the active scheme's nodes seen in the graph
+        self.start_scheme = start_scheme.name
         # alive: publishers of each topic whose liveliness lease holds (ros_qos.COMMAND_QOS)
         self.alive = dict.fromkeys((*PLANT_COMMAND_TOPICS, "/recorder/written"), 0)
         self._make_publishers()
@@ -477,13 +481,30 @@ class ArmSimNode(Node):
         it). A slow controller is no fault; none alive on the command topic is, once one was (or
         none has appeared within startup_timeout_s: a controller still loading its model is
         waited for that long)."""
-        return self._gone(
+        why = self._gone(
             self.command.topic,
             waited_s,
             "its controller is gone: liveliness lost",
             f"no controller published {self.command.topic} within {self.startup_s:g} s "
             f"(startup_timeout_s)",
         )
+        if why is None and waited_s > GRAPH_CHECK_AFTER_S:
+            # a live standby on the same topic keeps the topic's liveliness: the active scheme's
+            # own nodes are looked for in the graph (a killed process leaves it when its DDS
+            # participant's lease ends)
+            left = self.active_nodes_gone()
+            if left:
+                why = f"{' and '.join(left)} left the graph (its process is gone)"
+        return why
+
+    def active_nodes_gone(self) -> list[str]:
+        """The active scheme's nodes once seen in the graph and no longer in it (names as
+        bring-up gives them; nodes of other names, run one by one, are not looked for)."""
+        scheme = self.manager.active if self.manager is not None else self.start_scheme
+        names = set(self.get_node_names())
+        wanted = scheme_record(scheme).nodes
+        self.seen_nodes.update(n for n in wanted if n in names)
+        return [n for n in wanted if n in self.seen_nodes and n not in names]
 
     def _gone(self, topic: str, waited_s: float, lost: str, never: str) -> str | None:
         if self.alive[topic] > 0:

@@ -68,8 +68,10 @@ def _now_ns(node) -> int:
 
 def _started(node) -> None:
     """t = 0: the wall clock (Unix s) and the process's CPU (s) when the arm starts; bring-up
-    tells the graph's own speed (from t = 0 to the end) from its start-up with them."""
+    tells the graph's own speed (from t = 0 to the end) from its start-up with them. The active
+    scheme's nodes in the graph now are the ones a wait later looks for."""
     node.summary.update(started_unix_s=time.time(), started_cpu_s=time.process_time())
+    node.active_nodes_gone()
 
 
 def _ready(node) -> bool:
