@@ -39,8 +39,8 @@ test: setup lint
 	$(BIN)/python -m pytest -q -n 2 --dist loadgroup --durations=15 tests
 
 lint: setup
-	$(BIN)/ruff check src tests
-	$(BIN)/ruff format --check src tests
+	$(BIN)/ruff check src tests examples
+	$(BIN)/ruff format --check src tests examples
 
 demo: setup
 	$(BIN)/rrcsim model
