@@ -446,9 +446,10 @@ def test_a_killed_active_controller_is_named_though_a_standby_keeps_its_topic_al
         time.sleep(2.0)
         plant = _start(env, "arm_sim_node.arm_sim_node", "switch_controllers:=true")
         procs.append(plant)
-        # the run is under way (the controller has answered): its /diagnostics say so at 1 Hz of
-        # sim time; a wall-clock pause here only picks the moment of the kill
-        time.sleep(6.0)
+        # the run is under way (the controller has answered, and the plant has looked for the
+        # active nodes at its 1 Hz of sim time); a wall-clock pause here only picks the moment
+        # of the kill
+        time.sleep(10.0)
         assert plant.poll() is None, plant.stdout.read()
         procs[1].send_signal(signal.SIGKILL)
         try:

@@ -132,6 +132,7 @@ def run_lockstep(node) -> int:
             return node.stop(fault)
         k += 1
         if k % 1000 == 0:  # 1 Hz on the plant's clock
+            node.active_nodes_gone()  # the active nodes seen in the graph so far (~0.1 ms)
             node.diagnose(
                 DiagnosticStatus.OK,
                 RUNNING,
