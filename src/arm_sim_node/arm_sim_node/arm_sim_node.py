@@ -544,10 +544,11 @@ class ArmSimNode(Node):
         if self.recorder_matched is None:
             return [f"{RECORDER_MATCHED} (the recorder's report)"]
         absent = [t for t in self.start_topics if not self.count_publishers(t)]
+        seen = {t: self.count_publishers(t) for t in self.recorder_matched}
         return [f"{t} (no publisher yet)" for t in absent] + [
-            f"{t} ({self.count_publishers(t)} publishers, {n} matched)"
+            f"{t} ({seen[t]} publishers, {n} matched)"
             for t, n in self.recorder_matched.items()
-            if self.count_publishers(t) > n
+            if seen[t] > n
         ]
 
     def wait_for_recorder(self, due_ns: int) -> bool:

@@ -42,20 +42,21 @@ def main(argv=None) -> int:
 
     def make_plant():
         for _, args in others:
-            node = TorqueLoopNode(hosted=True, cli_args=args, use_global_arguments=False)
+            node = TorqueLoopNode(cli_args=args, use_global_arguments=False)
             refuse_unknown(node)
             loops.append(node)
         return ArmSimNode(cli_args=plant_args, use_global_arguments=False)
 
     def serve(plant) -> int:
         for node in loops:
+            # each tick's state is handed to it directly (ArmSimNode.host; before its activation,
+            # which then takes no /joint_states subscription); its /torque_demand callbacks run
+            # in the plant's thread, between ticks
+            plant.host(node)
             code = autostart(node)
             if code:
                 return code
-            # its /torque_demand callbacks run in the plant's thread, between ticks; each tick's
-            # state is handed to it directly (ArmSimNode.host)
             plant.spinner.add_node(node)
-            plant.host(node)
         code = simulate(plant)
         for node in loops:
             node.destroy_node()

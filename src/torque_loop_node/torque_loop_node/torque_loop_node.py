@@ -9,13 +9,13 @@ on activation it hands over at its first control instant from the measured Ts (T
 command that holds the link, with the filter histories at rest). autostart: true, configure or
 false.
 
-Hosted (hosted=True, `rrcsim bringup --compose`): the plant's process holds the node and calls
-it every tick, as ros2_control's controller manager calls its controllers between the hardware's
-read and write: `take_state(raw)` with the plant's /joint_states bytes, and the answer goes to
-`sink(raw, published)` (the plant's command input), and out on /torque_command whenever anyone
-but the plant listens there (published: whether it went out). The node takes no
-/joint_states subscription then; everything else (parameters, lifecycle, /torque_demand, what it
-publishes) is the same.
+Hosted (`rrcsim bringup --compose`, a `sink` set before activation): the plant's process holds
+the node and calls it every tick, as ros2_control's controller manager calls its controllers
+between the hardware's read and write: `take_state(raw)` with the plant's /joint_states bytes,
+and the answer goes to `sink(raw, published)` (the plant's command input), and out on
+/torque_command whenever anyone but the plant listens there (published: whether it went out).
+The node takes no /joint_states subscription then; everything else (parameters, lifecycle,
+/torque_demand, what it publishes) is the same.
 """
 
 from __future__ import annotations
@@ -80,11 +80,10 @@ PARAMETERS = (  # read once at start
 
 class TorqueLoopNode(LifecycleNode):
     def __init__(
-        self, hosted: bool = False, **node_kwargs
+        self, **node_kwargs
     ):  # node_kwargs: e.g. cli_args of a composed process (rrc_bringup.ros_compose)
         super().__init__("torque_loop_node", **node_kwargs)
-        self.hosted = hosted
-        self.sink = None  # hosted: where each answer goes besides /torque_command
+        self.sink = None  # hosted (ArmSimNode.host): where each answer goes besides the topic
         self.params = NodeParameters(self, PARAMETERS)
         self.active = False
         self.hc_ns = int(round(self.params["hc_s"] * NS))
@@ -124,7 +123,7 @@ class TorqueLoopNode(LifecycleNode):
         self.demands.clear()
         # the 1 kHz state only while active: a standby loop costs the host nothing (hosted: the
         # plant hands it over, take_state)
-        if not self.hosted:
+        if self.sink is None:
             self.state_sub = self.create_subscription(
                 JointState, "/joint_states", self.take_state, STATE_QOS, raw=True
             )

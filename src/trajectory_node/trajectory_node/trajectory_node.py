@@ -193,10 +193,9 @@ class TrajectoryNode(Node):
             for k in range(stamp // self.period_ns, self.next_k):
                 self._publish_point(k)
         self.last_clock_ns = stamp
-        ahead = stamp + LOOKAHEAD * self.period_ns
-        while self.next_k * self.period_ns <= stamp or (
-            self.next_k * self.period_ns <= min(ahead, self.end_ns)
-        ):
+        # every instant reached, and LOOKAHEAD more up to the path's end
+        last = max(stamp, min(stamp + LOOKAHEAD * self.period_ns, self.end_ns))
+        while self.next_k * self.period_ns <= last:
             self._publish_point(self.next_k)
             self.next_k += 1
 
