@@ -201,6 +201,22 @@ def rclpy_in_test(env: dict):
     return done
 
 
+def start_node(env, module, *params, name=None):
+    """One node's process as `ros2 run` starts it: `python -m module --ros-args [-r
+    __node:=name] -p param ...` in `env`, its output piped."""
+    import subprocess
+    import sys
+
+    args = [sys.executable, "-m", module, "--ros-args"]
+    if name:
+        args += ["-r", f"__node:={name}"]
+    for p in params:
+        args += ["-p", p]
+    return subprocess.Popen(
+        args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
+
+
 def run_bringup(tmp, *args, timeout=400):
     """`rrcsim bringup --repetitions 1 --logs tmp/logs --json - *args` in its own DDS domain:
     (the finished process, its JSON record or None)."""

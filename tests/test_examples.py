@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ros_env, stop_nodes
+from conftest import ros_env, start_node, stop_nodes
 from rrc_bringup.iso_run import run_iso
 from rrc_description.drive_params import load_drives
 from trajectory_node.iso_path import PathSpec
@@ -21,15 +21,6 @@ pytestmark = pytest.mark.hang_guard(
 )
 
 
-def _node(env, module, *params):
-    args = [sys.executable, "-m", module, "--ros-args"]
-    for p in params:
-        args += ["-p", p]
-    return subprocess.Popen(
-        args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
-    )
-
-
 def test_a_users_velocity_pd_drives_the_plant_and_scores_as_the_built_in_pd(tmp_path):
     source = (EXAMPLES / "velocity_pd.py").read_text()
     assert "rrc_" not in source and "_node import" not in source  # nothing of the project
@@ -37,14 +28,14 @@ def test_a_users_velocity_pd_drives_the_plant_and_scores_as_the_built_in_pd(tmp_
     duration = plan(PathSpec(repetitions=1), load_drives()).duration_s
     metrics_json = tmp_path / "metrics.json"
     procs = [
-        _node(
+        start_node(
             env,
             "trajectory_node.trajectory_node",
             "repetitions:=1",
             "controller:=user_velocity_pd",
             "require_pose_subscriber:=true",
         ),
-        _node(env, "metrics_node.metrics_node", f"json_path:={metrics_json}"),
+        start_node(env, "metrics_node.metrics_node", f"json_path:={metrics_json}"),
         subprocess.Popen(
             [sys.executable, str(EXAMPLES / "velocity_pd.py")],
             env=env,
@@ -54,7 +45,7 @@ def test_a_users_velocity_pd_drives_the_plant_and_scores_as_the_built_in_pd(tmp_
         ),
     ]
     try:
-        plant = _node(
+        plant = start_node(
             env,
             "arm_sim_node.arm_sim_node",
             "scheme:=pd",

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 # noqa: E402  every test its own DDS domain
-from conftest import rclpy_in_test, stop_nodes
+from conftest import rclpy_in_test, start_node, stop_nodes
 from conftest import ros_env as _env
 from rrc_bringup.closed_loop import ArmSetup, simulate
 from rrc_description.drive_params import load_drives
@@ -26,15 +26,6 @@ pytestmark = pytest.mark.hang_guard(
 )
 
 
-def _start(env, module, *params):
-    args = [sys.executable, "-m", module, "--ros-args"]
-    for p in params:
-        args += ["-p", p]
-    return subprocess.Popen(
-        args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
-    )
-
-
 def _record_run(env, plant_params, others, duration_s):
     """Start `others`, then the plant; record /joint_states positions at the 40 Hz instants."""
     import rclpy
@@ -42,7 +33,7 @@ def _record_run(env, plant_params, others, duration_s):
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    procs = [_start(env, *o) for o in others]
+    procs = [start_node(env, *o) for o in others]
     done = rclpy_in_test(env)
     rec = {}
     try:
@@ -87,7 +78,7 @@ def _record_run(env, plant_params, others, duration_s):
         while node.count_publishers("/desired_joint_states") < 1 and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
         time.sleep(1.0)
-        plant = _start(
+        plant = start_node(
             env,
             "arm_sim_node.arm_sim_node",
             f"duration_s:={duration_s}",
@@ -190,7 +181,7 @@ def test_lockstep_without_a_controller_never_enables_the_arm():
 
 
 def _run_plant_realtime(env, others, params, timeout=120):
-    procs = [_start(env, *o) for o in others]
+    procs = [start_node(env, *o) for o in others]
     try:
         time.sleep(1.5)
         args = [
@@ -266,8 +257,8 @@ def test_controller_killed_mid_run_disables_the_arm(mode):
     trips the watchdog. The plant's log tells when the run is under way, not a sleep."""
     env = _env()
     procs = [
-        _start(env, "trajectory_node.trajectory_node", "repetitions:=1"),
-        _start(
+        start_node(env, "trajectory_node.trajectory_node", "repetitions:=1"),
+        start_node(
             env,
             "ct_controller_node.ct_controller_node",
             "scheme:=pd",
@@ -366,7 +357,7 @@ def test_lockstep_waits_for_a_slow_controller_however_slow():
     from rrc_ros.ros_qos import COMMAND_QOS
 
     env = _env()
-    procs = [_start(env, "trajectory_node.trajectory_node", "repetitions:=1")]
+    procs = [start_node(env, "trajectory_node.trajectory_node", "repetitions:=1")]
     done = rclpy_in_test(env)
     answered, slow_ns = [], 100_000_000  # the answer to t = 0.1 s comes 4 s late
     try:
@@ -388,7 +379,7 @@ def test_lockstep_waits_for_a_slow_controller_however_slow():
             on_state,
             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
         )
-        plant = _start(
+        plant = start_node(
             env,
             "arm_sim_node.arm_sim_node",
             "scheme:=pd",
@@ -413,15 +404,6 @@ def test_lockstep_waits_for_a_slow_controller_however_slow():
     assert "arm disabled" not in log and "refused" not in log, log
 
 
-def _start_named(env, module, name, *params):
-    args = [sys.executable, "-m", module, "--ros-args", "-r", f"__node:={name}"]
-    for p in params:
-        args += ["-p", p]
-    return subprocess.Popen(
-        args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
-    )
-
-
 def test_a_killed_active_controller_is_named_though_a_standby_keeps_its_topic_alive():
     """ECT active and CTCMF on standby both offer /torque_command (with its liveliness lease), so
     the topic stays alive when the active one is SIGKILLed: the plant finds the active scheme's
@@ -430,21 +412,21 @@ def test_a_killed_active_controller_is_named_though_a_standby_keeps_its_topic_al
 
     env = _env()
     procs = [
-        _start(env, "trajectory_node.trajectory_node", "repetitions:=1"),
-        _start_named(
-            env, "ct_controller_node.ct_controller_node", "ect_controller", "scheme:=ect"
+        start_node(env, "trajectory_node.trajectory_node", "repetitions:=1"),
+        start_node(
+            env, "ct_controller_node.ct_controller_node", "scheme:=ect", name="ect_controller"
         ),
-        _start_named(
+        start_node(
             env,
             "ct_controller_node.ct_controller_node",
-            "ctcmf_controller",
             "scheme:=ctcmf",
             "autostart:=configure",
+            name="ctcmf_controller",
         ),
     ]
     try:
         time.sleep(2.0)
-        plant = _start(env, "arm_sim_node.arm_sim_node", "switch_controllers:=true")
+        plant = start_node(env, "arm_sim_node.arm_sim_node", "switch_controllers:=true")
         procs.append(plant)
         # the run is under way (the controller has answered, and the plant has looked for the
         # active nodes at its 1 Hz of sim time); a wall-clock pause here only picks the moment
