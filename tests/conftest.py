@@ -6,6 +6,12 @@ import tempfile
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("MPLBACKEND", "Agg")
+# One path cache per suite run (trajectory_node.path_cache), shared by its xdist workers (set
+# here in the controlling process, which they inherit it from) and the nodes they start: the
+# suite starts cold, whatever ~/.cache holds, and removes it at the end (pytest_sessionfinish).
+_OWN_CACHE = "RRCSIM_CACHE_DIR" not in os.environ
+if _OWN_CACHE:
+    os.environ["RRCSIM_CACHE_DIR"] = tempfile.mkdtemp(prefix="rrcsim-test-cache-")
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
@@ -32,6 +38,13 @@ def pytest_collection_modifyitems(items):
             item.add_marker(pytest.mark.timeout(guard.args[0]))
         group = "realtime" if item.get_closest_marker("realtime") else item.module.__name__
         item.add_marker(pytest.mark.xdist_group(group))
+
+
+def pytest_sessionfinish(session):
+    if _OWN_CACHE:
+        import shutil
+
+        shutil.rmtree(os.environ["RRCSIM_CACHE_DIR"], ignore_errors=True)
 
 
 @pytest.hookimpl(hookwrapper=True)

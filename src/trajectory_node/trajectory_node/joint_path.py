@@ -8,13 +8,18 @@ configuration, naming the point, its time and the joint.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
+from rrc_description import k1607_reference, robot_model
 from rrc_description.drive_params import DriveSet
 from rrc_description.robot_model import build_model
+from rrc_description.urdf_builder import URDF_PATH
 
+from . import inverse_kinematics, iso_path
 from .inverse_kinematics import (
     REACHED_TOL_M,
     REACHED_TOL_RAD,
@@ -23,6 +28,7 @@ from .inverse_kinematics import (
     singular_margins,
 )
 from .iso_path import PathPoint, PathSpec, cartesian_points, segments
+from .path_cache import cached_table, module_constants, source_digest
 
 __all__ = [
     "START_POSTURE",
@@ -101,15 +107,36 @@ class StreamingPath:
 
 
 def plan(spec: PathSpec, drives: DriveSet, q_start: np.ndarray = START_POSTURE) -> JointPath:
-    """The whole path, solved and checked before the arm moves."""
-    pts, qs = [], []
-    for point, q in StreamingPath(spec, drives, q_start):
-        pts.append(point)
-        qs.append(q)
-    return JointPath(
-        spec,
-        np.array([p.t_s for p in pts]),
-        np.array([p.p for p in pts]),
-        np.array(qs),
-        segments(spec),
+    """The whole path, solved and checked before the arm moves (read back from the path cache
+    when these inputs were planned before: path_cache)."""
+    q_start = np.asarray(q_start, dtype=float)
+    q_min, q_max = drives.vector("q_min"), drives.vector("q_max")
+    key = (
+        repr(spec).encode(),
+        q_start.tobytes(),
+        q_min.tobytes(),
+        q_max.tobytes(),
+        source_digest(
+            __file__,
+            inverse_kinematics.__file__,
+            iso_path.__file__,
+            robot_model.__file__,
+            k1607_reference.__file__,
+            str(URDF_PATH),
+        ),
+        module_constants(sys.modules[__name__], inverse_kinematics, iso_path, k1607_reference),
+        f"numpy {np.__version__} pinocchio {pin.__version__}".encode(),
     )
+    table = cached_table("iso_joint_path", key, lambda: _solve(spec, drives, q_start))
+    return JointPath(
+        spec, table[:, 0].copy(), table[:, 1:4].copy(), table[:, 4:].copy(), segments(spec)
+    )
+
+
+def _solve(spec: PathSpec, drives: DriveSet, q_start: np.ndarray) -> np.ndarray:
+    """[t_s, p_m (3), q rad (7)] at each point, through the IK (raises PathError)."""
+    rows = [
+        np.concatenate(([point.t_s], point.p, q))
+        for point, q in StreamingPath(spec, drives, q_start)
+    ]
+    return np.array(rows)
