@@ -12,21 +12,11 @@ waits gets the same command again.
 
 import numpy as np
 import rclpy
-from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 JOINTS = [f"joint_{i}" for i in range(1, 8)]
-# the plant requests AUTOMATIC liveliness with a 3 s lease on its command topics (it tells a dead
-# controller from a slow one by it): a publisher must offer one at most as long to be matched
-COMMAND_QOS = QoSProfile(
-    depth=10,
-    reliability=ReliabilityPolicy.RELIABLE,
-    liveliness=LivelinessPolicy.AUTOMATIC,
-    liveliness_lease_duration=Duration(seconds=3),
-)
 
 
 def stamp_ns(msg) -> int:
@@ -38,7 +28,7 @@ class VelocityPD(Node):
         super().__init__("user_velocity_pd")
         self.kp = self.declare_parameter("kp", 6.0).value
         self.states, self.desired, self.answers = {}, {}, {}
-        self.pub = self.create_publisher(JointState, "/velocity_command", COMMAND_QOS)
+        self.pub = self.create_publisher(JointState, "/velocity_command", 10)  # default QoS
         self.create_subscription(JointState, "/control_joint_states", self.on_state, 10)
         self.create_subscription(JointState, "/desired_joint_states", self.on_desired, 10)
 

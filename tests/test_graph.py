@@ -1,6 +1,6 @@
 """The first slice of the ROS 2 node graph (issue 4): plant, controller and trajectory as
 separate processes in lockstep reproduce the headless run exactly; in lockstep a controller that
-never comes (startup_timeout_s) or dies (its liveliness lease runs out) disables the arm with a
+never comes (startup_timeout_s) or dies (its publisher leaves the graph) disables the arm with a
 message naming the command, and a slow one is only waited for (issue 10: no outcome depends on
 the host's speed; wall-clock waits are hang guards that name what they waited for)."""
 
@@ -180,6 +180,52 @@ def test_lockstep_without_a_controller_never_enables_the_arm():
     ) in output, output
 
 
+def test_a_best_effort_controller_is_named_as_why_no_command_came(tmp_path):
+    """A user's controller that publishes /torque_command BEST_EFFORT is in the graph, yet the
+    plant's RELIABLE subscription is never matched with it: the plant warns naming the policy
+    when it appears, and the fault after startup_timeout_s says it, not only the silence."""
+    import textwrap
+
+    script = tmp_path / "best_effort_controller.py"
+    script.write_text(
+        textwrap.dedent(
+            """
+            import rclpy
+            from rclpy.qos import QoSProfile, ReliabilityPolicy
+            from sensor_msgs.msg import JointState
+
+            rclpy.init()
+            node = rclpy.create_node("user_best_effort_controller")
+            qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+            node.create_publisher(JointState, "/torque_command", qos)
+            rclpy.spin(node)
+            """
+        )
+    )
+    env = _env()
+    user = subprocess.Popen([sys.executable, str(script)], env=env)
+    try:
+        code, output, _ = _record_run(
+            env,
+            ["startup_timeout_s:=10.0"],
+            [("trajectory_node.trajectory_node", "repetitions:=1")],
+            2.0,
+        )
+    finally:
+        stop_nodes([user])
+    assert code == 1, output
+    assert (
+        "a publisher on /torque_command offers a QoS incompatible with the plant's "
+        "(RELIABILITY): it is not matched"
+    ) in output, output
+    assert (
+        "will not come: no controller published /torque_command within 10 s "
+        "(startup_timeout_s); a publisher on /torque_command offered an incompatible QoS "
+        "(RELIABILITY), so it was not matched: the plant takes commands RELIABLE, KEEP_LAST, "
+        "VOLATILE; arm disabled"
+    ) in output, output
+
+
 def _run_plant_realtime(env, others, params, timeout=120):
     procs = [start_node(env, *o) for o in others]
     try:
@@ -252,9 +298,10 @@ def test_realtime_watchdog_disables_the_arm_without_a_controller():
     "mode", ["lockstep", pytest.param("realtime", marks=pytest.mark.realtime)]
 )
 def test_controller_killed_mid_run_disables_the_arm(mode):
-    """SIGKILL the controller once the run is under way: lockstep sees its liveliness lease run out
-    and names the command it waited for (a slow controller is waited for, hang_guard_s); real time
-    trips the watchdog. The plant's log tells when the run is under way, not a sleep."""
+    """SIGKILL the controller once the run is under way: lockstep sees its publisher leave the
+    graph (its DDS participant's 3 s lease ends) and names the command it waited for (a slow
+    controller is waited for, hang_guard_s); real time trips the watchdog. The plant's log tells
+    when the run is under way, not a sleep."""
     env = _env()
     procs = [
         start_node(env, "trajectory_node.trajectory_node", "repetitions:=1"),
@@ -308,8 +355,8 @@ def test_controller_killed_mid_run_disables_the_arm(mode):
     if mode == "lockstep":
         assert (
             "lockstep: the velocity command stamped t=" in log
-            and " will not come: no live publisher on /velocity_command "
-            "(its controller is gone: liveliness lost); arm disabled"
+            and " will not come: no publisher left on /velocity_command "
+            "(its controller is gone: it left the graph); arm disabled"
             in log
         ), log
     else:
@@ -346,8 +393,9 @@ raise SystemExit(0 if seen and max(seen) >= {t_s} else 1)
 
 def test_lockstep_waits_for_a_slow_controller_however_slow():
     """A controller that takes 4 s of wall time for one answer (longer than any watchdog; its
-    process busy, not gone: DDS keeps its liveliness) is waited for: the run completes and its
-    states are those of the commands it got (lockstep never decides by wall time)."""
+    process busy, not gone: DDS keeps announcing its participant) is waited for: the run
+    completes and its states are those of the commands it got (lockstep never decides by wall
+    time)."""
     import rclpy
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -405,8 +453,8 @@ def test_lockstep_waits_for_a_slow_controller_however_slow():
 
 
 def test_a_killed_active_controller_is_named_though_a_standby_keeps_its_topic_alive():
-    """ECT active and CTCMF on standby both offer /torque_command (with its liveliness lease), so
-    the topic stays alive when the active one is SIGKILLed: the plant finds the active scheme's
+    """ECT active and CTCMF on standby both publish /torque_command, so the topic keeps a
+    publisher when the active one is SIGKILLed: the plant finds the active scheme's
     node gone from the graph and disables the arm naming it, long before its 300 s hang guard."""
     import signal
 

@@ -13,7 +13,6 @@ from rrc_bringup.closed_loop import ArmSetup, simulate
 from rrc_control.gains import CT_BASELINE
 from rrc_description.drive_params import load_drives
 from rrc_ros.messages import joint_state, joint_vector, to_ns
-from rrc_ros.ros_qos import COMMAND_QOS
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 
@@ -49,13 +48,8 @@ def test_bad_commands_are_refused_counted_and_harmless():
         pub = node.create_publisher(
             JointState,
             "/torque_command",
-            QoSProfile(
-                depth=100,
-                reliability=ReliabilityPolicy.RELIABLE,
-                liveliness=COMMAND_QOS.liveliness,
-                liveliness_lease_duration=COMMAND_QOS.liveliness_lease_duration,
-            ),
-        )  # the plant requests a lease
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
+        )
 
         def answer(stamp):
             if (

@@ -6,9 +6,11 @@ takes the command of its scheme (rrc_control.schemes: /torque_command with effor
 /velocity_command with velocity = w_c). What it takes is decided by the command gate
 (command_gate), when by the pacers (ros_pacers: lockstep or real time, on the tick schedule of
 rrc_control.schedule), swaps by the controller manager beside it (ros_controller_manager).
-No lockstep outcome depends on wall time: a slow controller is waited for; a dead one (no live
-publisher on the command topic: its DDS liveliness lease, ros_qos, ran out or it unmatched)
-disables the arm naming the command; none at all within startup_timeout_s neither enables it.
+No lockstep outcome depends on wall time: a slow controller is waited for; a dead one (no
+publisher left on the command topic: a killed process's leave the graph when its DDS
+participant's lease ends, ros_qos) disables the arm naming the command; none at all within
+startup_timeout_s neither enables it, and says so (naming a publisher whose QoS was
+incompatible, if one tried).
 hang_guard_s bounds every lockstep wait (a hang guard, named in the failure). The arm's start
 posture comes from the latched /run_info (YAML, key q_start). At the end the node writes its
 summary (rrc_ros.summary) to summary_path, if given.
@@ -26,6 +28,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
+from rclpy.qos import QoSCompatibility, qos_check_compatible
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -78,6 +81,9 @@ NS = 1_000_000_000
 ECHOES_KEPT = 256
 # a wait for a command longer than this (wall s) also looks for the active nodes in the graph
 GRAPH_CHECK_AFTER_S = 1.0
+# a wait longer than this (wall s) asks the graph for the command topic's publishers (~10 us a
+# call): a wait that ends within a tick, as nearly every one does, asks nothing
+PUBLISHERS_CHECK_AFTER_S = 0.05
 
 
 class ArmSimNode(Node):
@@ -123,11 +129,10 @@ class ArmSimNode(Node):
         self.recorder_ns = -1
         self.recorder_matched: dict[str, int] | None = None  # the recorder's RECORDER_MATCHED
         self.start_topics = sorted({start_scheme.command.topic, start_scheme.law_topic})
-        self.seen_alive: set[str] = set()
+        self.seen_alive: set[str] = set()  # topics that have had a publisher (or a command)
+        self.incompatible: dict[str, str] = {}  # topic -> the QoS policy a publisher broke
         self.seen_nodes: set[str] = set()  # the active scheme's nodes seen in the graph
         self.start_scheme = start_scheme.name
-        # alive: publishers of each topic whose liveliness lease holds (ros_qos.COMMAND_QOS)
-        self.alive = dict.fromkeys((*PLANT_COMMAND_TOPICS, "/recorder/written"), 0)
         self._make_publishers()
         # 1 kHz loops in this process (host()), and their answers, which come back on the
         # plant's own /torque_command subscription too (bytes -> how many are still to come)
@@ -219,9 +224,6 @@ class ArmSimNode(Node):
                 "/recorder/written",
                 self._on_recorder,
                 PROGRESS_QOS,
-                event_callbacks=SubscriptionEventCallbacks(
-                    liveliness=lambda i: self._on_liveliness("/recorder/written", i)
-                ),
             )
         # both command topics: the one the present loop takes is used, the other refused
         for topic in PLANT_COMMAND_TOPICS:
@@ -231,7 +233,7 @@ class ArmSimNode(Node):
                 lambda raw, t=topic: self._on_command_message(raw, t),
                 COMMAND_QOS,
                 event_callbacks=SubscriptionEventCallbacks(
-                    liveliness=lambda i, t=topic: self._on_liveliness(t, i)
+                    incompatible_qos=lambda i, t=topic: self._on_incompatible(t, i)
                 ),
                 raw=True,
             )
@@ -267,8 +269,17 @@ class ArmSimNode(Node):
         """What the drives take now (rrc_control.schemes.Command: kind, topic, field)."""
         return plant_command(self.plant.mode)
 
-    def _on_liveliness(self, topic: str, info) -> None:
-        self.alive[topic] = int(info.alive_count)
+    def _on_incompatible(self, topic: str, info) -> None:
+        """A publisher on a command topic that the plant cannot match (rcl's requested
+        incompatible QoS event): remembered, so the fault of a command that never came names it."""
+        policy = info.last_policy_kind.name.removeprefix("RMW_QOS_POLICY_")
+        if topic not in self.incompatible:
+            self.get_logger().warning(
+                f"a publisher on {topic} offers a QoS incompatible with the plant's ({policy}): "
+                f"it is not matched; commands are taken RELIABLE, KEEP_LAST, VOLATILE "
+                f"(docs/interface.md)"
+            )
+        self.incompatible[topic] = policy
 
     def _on_recorder(self, msg: Clock) -> None:
         self.recorder_ns = max(self.recorder_ns, to_ns(msg.clock))
@@ -297,6 +308,7 @@ class ArmSimNode(Node):
         self.hosted.append(loop)
 
     def _on_command_message(self, raw: bytes, topic: str) -> None:
+        self.seen_alive.add(topic)
         left = self._echoes.get(raw)
         if left:  # a hosted loop's answer, already taken: its copy on the topic is not new
             if left == 1:
@@ -484,12 +496,12 @@ class ArmSimNode(Node):
         why = self._gone(
             self.command.topic,
             waited_s,
-            "its controller is gone: liveliness lost",
+            "its controller is gone: it left the graph",
             f"no controller published {self.command.topic} within {self.startup_s:g} s "
             f"(startup_timeout_s)",
         )
         if why is None and waited_s > GRAPH_CHECK_AFTER_S:
-            # a live standby on the same topic keeps the topic's liveliness: the active scheme's
+            # a live standby on the same topic keeps a publisher on it: the active scheme's
             # own nodes are looked for in the graph (a killed process leaves it when its DDS
             # participant's lease ends)
             left = self.active_nodes_gone()
@@ -506,13 +518,32 @@ class ArmSimNode(Node):
         self.seen_nodes.update(n for n in wanted if n in names)
         return [n for n in wanted if n in self.seen_nodes and n not in names]
 
+    def _matching_publishers(self, topic: str) -> int:
+        """Publishers on `topic` in the graph whose QoS this plant's subscription matches (a
+        best-effort one is in the graph, yet never delivers)."""
+        wanted = PROGRESS_QOS if topic == "/recorder/written" else COMMAND_QOS
+        return sum(
+            qos_check_compatible(info.qos_profile, wanted)[0] != QoSCompatibility.ERROR
+            for info in self.get_publishers_info_by_topic(topic)
+        )
+
     def _gone(self, topic: str, waited_s: float, lost: str, never: str) -> str | None:
-        if self.alive[topic] > 0:
+        if waited_s < PUBLISHERS_CHECK_AFTER_S:
+            return None
+        if self._matching_publishers(topic):
             self.seen_alive.add(topic)
             return None
         if topic in self.seen_alive:
-            return f"no live publisher on {topic} ({lost})"
-        return never if waited_s > self.startup_s else None
+            return f"no publisher left on {topic} ({lost})"
+        if waited_s <= self.startup_s:
+            return None
+        if topic in self.incompatible:
+            never += (
+                f"; a publisher on {topic} offered an incompatible QoS "
+                f"({self.incompatible[topic]}), so it was not matched: the plant takes commands "
+                f"RELIABLE, KEEP_LAST, VOLATILE"
+            )
+        return never
 
     def ready_to_start(self) -> bool:
         """/run_info is in, the metrics node listens (if required), and a recorder (if any) is
@@ -561,7 +592,7 @@ class ArmSimNode(Node):
             if self._gone("/recorder/written", waited_s, "the recorder", "none") is None:
                 return None
             return (
-                f"the recorder is gone (no live publisher on /recorder/written; it has written "
+                f"the recorder is gone (no publisher left on /recorder/written; it has written "
                 f"up to {self.recorder_ns / 1e9:.3f} s)"
             )
 

@@ -24,7 +24,7 @@ from rosgraph_msgs.msg import Clock
 
 from rrc_control.schemes import COMMAND_TOPICS
 from rrc_ros.messages import message_type, to_ns, to_time
-from rrc_ros.ros_qos import CLOCK_QOS, COMMAND_QOS
+from rrc_ros.ros_qos import CLOCK_QOS
 
 from .bag_tools import GRAPH_TOPICS, BagError, bag_messages
 
@@ -43,12 +43,10 @@ def _qos(offered, command: bool = False) -> QoSProfile:
     best_effort = bool(offered) and all(
         q.reliability.value == int(ReliabilityPolicy.BEST_EFFORT) for q in offered
     )
-    if command:
+    if command:  # what the plant requests on its command topics, whatever the bag says
         return QoSProfile(
             history=HistoryPolicy.KEEP_ALL,
             reliability=ReliabilityPolicy.RELIABLE,
-            liveliness=COMMAND_QOS.liveliness,
-            liveliness_lease_duration=COMMAND_QOS.liveliness_lease_duration,
         )
     if best_effort:
         return QoSProfile(
@@ -69,8 +67,7 @@ class Replayer:
         self.messages, types, offered = bag_messages(bag, topics)
         if not self.messages:
             raise BagError(f"{bag}: no messages on {', '.join(topics) if topics else 'any topic'}")
-        # a command topic offers the liveliness lease the plant requests (ros_qos), or no plant
-        # would match it
+        # a command topic is offered RELIABLE, as the plant requests it, or no plant would match
         self.pubs = {
             t: node.create_publisher(
                 message_type(types[t]), t, _qos(offered[t], t in COMMAND_TOPICS)
