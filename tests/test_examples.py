@@ -67,3 +67,61 @@ def test_a_users_velocity_pd_drives_the_plant_and_scores_as_the_built_in_pd(tmp_
     ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
     for key, value in ref.items():  # the same law on the same plant: the built-in PD's numbers
         assert got[key] == pytest.approx(value, rel=1e-9), key
+
+
+def test_bringup_with_no_controller_waits_for_the_users_and_scores_it(tmp_path):
+    """`rrcsim bringup --controller none`: plant, trajectory and metrics nodes only; the user's
+    controller, started beside it, drives the arm, and bring-up scores the run as the built-in
+    PD's."""
+    env = ros_env()
+    bringup = subprocess.Popen(
+        [sys.executable, "-m", "rrc_bringup.cli", "bringup", "--controller", "none"]
+        + ["--repetitions", "1", "--json", "-", "--logs", str(tmp_path / "logs")],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    user = subprocess.Popen(
+        [sys.executable, str(EXAMPLES / "velocity_pd.py")],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        try:
+            out, err = bringup.communicate(timeout=240)  # hang guard: the run and its scoring
+        except subprocess.TimeoutExpired:
+            pytest.fail("hang guard: bring-up with the user's controller did not end in 240 s")
+    finally:
+        stop_nodes([bringup, user])
+    assert bringup.returncode == 0, err
+    record = json.loads(out)
+    assert record["controller"] == "none" and record["interface"] == "pd", record
+    assert "waiting up to 120 s for your controller on /velocity_command" in err, err
+    nodes = sorted(p.name.split(".")[0] for p in (tmp_path / "logs").glob("*_node*.log"))
+    assert not any(n.startswith(("ct_controller", "torque_loop")) for n in nodes), nodes
+    ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
+    for key, value in ref.items():
+        assert record["metrics"][key] == pytest.approx(value, rel=1e-9), key
+
+
+@pytest.mark.parametrize(
+    "args, says",
+    [
+        (["--controller", "none", "--standby", "ect"], "no --standby or --swap"),
+        (["--controller", "none", "--compose"], "with --controller none there is none to host"),
+        (["--controller", "ect", "--interface", "pd"], "--interface goes with --controller none"),
+        (["--controller", "none", "--interface", "xyz"], "invalid choice: 'xyz'"),
+    ],
+)
+def test_bringup_refuses_what_a_graph_without_a_controller_cannot_do(args, says):
+    run = subprocess.run(
+        [sys.executable, "-m", "rrc_bringup.cli", "bringup", *args],
+        env=ros_env(),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert run.returncode != 0 and says in run.stderr, run.stderr

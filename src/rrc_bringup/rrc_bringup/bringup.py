@@ -31,6 +31,8 @@ from .node_cpu import CpuSamples
 
 __all__ = [
     "GRAPH_CASES",
+    "FOREIGN",
+    "FOREIGN_WAIT_S",
     "ros_value",
     "graph_nodes",
     "CONFIG_DIR",
@@ -50,6 +52,10 @@ __all__ = [
 ]
 
 GRAPH_CASES = tuple(CASES)
+# --controller none: the graph without a built-in controller, for one of the user's (started
+# beside it, docs/interface.md); the plant waits this long (s, wall) for its first command
+FOREIGN = "none"
+FOREIGN_WAIT_S = 120.0
 
 
 def ros_value(value) -> str:
@@ -91,6 +97,7 @@ def graph_nodes(
     standby: tuple[str, ...] = (),
     swaps: tuple[tuple[float, str], ...] = (),
     excitation: ExcitationSpec | None = None,
+    interface: str = "pd",
 ) -> tuple[list[tuple[str, list[str]]], float]:
     """[(module, ros params)] for every node but the plant, the plant's, and the run's duration
     (s).
@@ -98,7 +105,21 @@ def graph_nodes(
     With standby controllers (runtime swaps), every controller is named <scheme>_controller
     (rrc_control.schemes), the standby ones configured but inactive, each with its own gains.
     excitation: the identification path instead of the ISO test (issue 14): no metrics node
-    (nothing to score), the plant and the path start without waiting for one."""
+    (nothing to score), the plant and the path start without waiting for one.
+    controller FOREIGN ("none"): no controller node at all; the plant takes the command of the
+    scheme `interface` (its topic, rate and analog loops) from a controller of the user's."""
+    foreign = controller == FOREIGN
+    if foreign:
+        if interface not in SCHEMES:
+            raise ValueError(
+                f"unknown interface {interface!r}; choose the scheme whose command your "
+                f"controller sends: {', '.join(SCHEMES)}"
+            )
+        if standby or swaps:
+            raise ValueError(
+                "--controller none has no built-in controller to swap: no --standby or --swap"
+            )
+        controller = interface
     unknown = [c for c in standby if c not in SCHEMES]
     if unknown:
         raise ValueError(
@@ -136,13 +157,14 @@ def graph_nodes(
                 _params(parts["trajectory_node"])
                 + [
                     f"repetitions:={repetitions}",
-                    f"controller:={controller}",
+                    f"controller:={FOREIGN if foreign else controller}",
                     "require_pose_subscriber:=true",
                 ],
             ),
             ("metrics_node.metrics_node", [f"json_path:={metrics_json}"]),
         ]
-    for name, autostart in [(controller, "true")] + [(s, "configure") for s in standby]:
+    builtin = [] if foreign else [(controller, "true")]
+    for name, autostart in builtin + [(s, "configure") for s in standby]:
         rename = [f"__node:={name}_controller"] if standby else []
         own = _as_case(c, name).to_parameters()["ct_controller_node"]
         nodes.append(
@@ -152,7 +174,7 @@ def graph_nodes(
             )
         )
     scheme = SCHEMES[controller]
-    if any(SCHEMES[s].discrete_loop for s in (controller, *standby)):
+    if not foreign and any(SCHEMES[s].discrete_loop for s in (controller, *standby)):
         nodes.append(
             (
                 "torque_loop_node.torque_loop_node",
@@ -163,6 +185,8 @@ def graph_nodes(
     plant = _params(parts["arm_sim_node"]) + [f"duration_s:={duration_s}"]
     if excitation is None:
         plant.append("require_pose_subscriber:=true")
+    if foreign:
+        plant.append(f"startup_timeout_s:={FOREIGN_WAIT_S!r}")
     if standby:
         plant.append("switch_controllers:=true")
     if swaps:  # queued in the plant at start: in lockstep each happens exactly at its instant
@@ -412,12 +436,15 @@ def run_graph(
     rt_priority: int = 0,
     compose: bool = False,
     excitation: ExcitationSpec | None = None,
+    interface: str = "pd",
 ) -> dict:
     """executor: every node's (ros_main.EXECUTORS); rt_priority > 0: the nodes on the 1 kHz path
     (plant, controllers, 1 kHz loop, trajectory) ask SCHED_FIFO at that priority and mlockall
     (rrc_ros.realtime; a refusal is reported in the summary, never fatal); compose: the
     1 kHz loop (if the graph has one) runs in the plant's process (rrc_bringup.ros_compose);
-    excitation: run the identification path (no metrics; record it with record_dir)."""
+    excitation: run the identification path (no metrics; record it with record_dir);
+    controller "none" (FOREIGN): no built-in controller, the plant takes the command of the
+    scheme `interface` from one of the user's, waited for FOREIGN_WAIT_S."""
     from rrc_ros.realtime import MLOCK_ENV, SCHED_ENV
     from rrc_ros.ros_main import EXECUTOR_ENV, EXECUTORS
 
@@ -431,13 +458,18 @@ def run_graph(
         raise ValueError(
             f"rt_priority must be 0 (none) or a SCHED_FIFO priority 1-99, got {rt_priority}"
         )
+    if controller == FOREIGN and compose:
+        raise ValueError(
+            "--compose hosts the built-in 1 kHz loop in the plant's process; with --controller "
+            "none there is none to host"
+        )
     logs = Path(log_dir or tempfile.mkdtemp(prefix="rrcsim-graph-"))
     logs.mkdir(parents=True, exist_ok=True)
     metrics_json = logs / "metrics.json"
     if swaps and not standby:
         standby = tuple(dict.fromkeys(to for _, to in swaps))
     nodes, duration = graph_nodes(
-        controller, case, repetitions, str(metrics_json), standby, swaps, excitation
+        controller, case, repetitions, str(metrics_json), standby, swaps, excitation, interface
     )
     nodes[-1][1].extend([f"mode:={mode}", f"summary_path:={logs / 'arm_sim_node.json'}"])
     if params_file:
@@ -487,6 +519,11 @@ def run_graph(
         if joined:
             say("torque_loop_node composed into the plant's process")
         say("started arm_sim_node: running")
+        if controller == FOREIGN:
+            say(
+                f"waiting up to {FOREIGN_WAIT_S:g} s for your controller on "
+                f"{SCHEMES[interface].command.topic} ({interface}'s interface, docs/interface.md)"
+            )
 
         metrics_proc = next((p for m, p in graph.procs if m.startswith("metrics_node")), None)
         last_report = time.monotonic()
@@ -545,6 +582,7 @@ def run_graph(
                 fault = {"message": f"metrics_node gave no result: {exc}"}
         record = {
             "controller": controller,
+            **({"interface": interface} if controller == FOREIGN else {}),
             "case": case.name if isinstance(case, Case) else case,
             "mode": mode,
             "metrics": metrics,

@@ -300,12 +300,16 @@ def cmd_bringup(args) -> int:
     from rrc_control.case import case as named_case
     from rrc_control.case import with_settings
 
+    if args.interface and args.controller != "none":
+        raise SystemExit("rrcsim bringup: --interface goes with --controller none")
+    interface = args.interface or "pd"
+    scheme = interface if args.controller == "none" else args.controller
     settings = _settings(args.set or [])
     case = (
         args.case
     )  # a named case goes to the nodes as its parameters; a changed one as its value
     if args.model_from or settings:
-        case = _with_model(with_settings(named_case(args.case, args.controller), settings), args)
+        case = _with_model(with_settings(named_case(args.case, scheme), settings), args)
     record = run_graph(
         args.controller,
         case,
@@ -323,6 +327,7 @@ def cmd_bringup(args) -> int:
         else DEFAULT_RT_PRIORITY[args.mode],
         compose=args.compose,
         excitation=excitation,
+        interface=interface,
     )
     if args.json != "-":
         if record["metrics"]:
@@ -595,7 +600,18 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "bringup", help="the node graph, one process per node, run to the end and scored"
     )
-    p.add_argument("--controller", required=True, choices=CONTROLLERS)
+    p.add_argument(
+        "--controller",
+        required=True,
+        choices=(*CONTROLLERS, "none"),
+        help="the built-in controller, or none: the graph waits for one of yours (--interface)",
+    )
+    p.add_argument(
+        "--interface",
+        choices=CONTROLLERS,
+        help="with --controller none: the scheme whose command your controller sends (its topic, "
+        "rate and the plant's analog loops behind it; default pd: /velocity_command at 40 Hz)",
+    )
     p.add_argument("--case", default="baseline", choices=CASES)
     p.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
     p.add_argument("--repetitions", type=int, default=5)
