@@ -19,6 +19,7 @@ summary (rrc_ros.summary) to summary_path, if given.
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 
@@ -62,6 +63,7 @@ from rrc_ros.ros_wire import (
     PoseStampedWire,
     raw_publish,
     read_joint_vector,
+    subscription_counter,
 )
 from rrc_ros.summary import LEVEL_NAMES, level_int, write_summary
 
@@ -203,6 +205,8 @@ class ArmSimNode(Node):
             raw_publish(p)
             for p in (self.pub_clock, self.pub_state, self.pub_control, self.pub_pose)
         )
+        self._clock_readers = subscription_counter(self.pub_clock)
+        self._state_readers = subscription_counter(self.pub_state)
         self._pose_wire = PoseStampedWire("base_link")  # /tool_pose, every control instant
         self._pose7 = np.zeros(7)  # position (m), orientation x, y, z, w
         # the commands as our controllers send them (any other layout is decoded by rclpy)
@@ -291,18 +295,23 @@ class ArmSimNode(Node):
 
     def host(self, loop) -> None:
         """A 1 kHz loop node in this process (rrc_bringup.ros_compose), called as ros2_control's
-        controller manager calls its controllers: every /joint_states goes to its
-        `take_state(raw)`, and each answer it gives (its `sink`) is this plant's command input
-        at once, as if it had come on the loop's topic (where it also goes when anyone else
-        listens: that copy, back on the plant's own subscription, is known and skipped)."""
+        controller manager calls its controllers: every /joint_states's values go to its
+        `take_measured(stamp, (q, Ts))`, and each answer it gives (its `sink`: the message's
+        bytes and the values in them) is this plant's command input at once, as if it had come
+        on the loop's topic (where it also goes when anyone else listens: that copy, back on the
+        plant's own subscription, is known and skipped). Taken as values, read from no bytes; a
+        non-finite one is refused as the same bytes would be."""
         topic = scheme_record("ctdmf").command.topic
 
-        def sink(raw: bytes, published: bool) -> None:
+        def sink(raw: bytes, published: bool, stamp: int, tc: np.ndarray) -> None:
             if published:  # its copy will come back on this plant's subscription
                 self._echoes[raw] = self._echoes.get(raw, 0) + 1
                 while len(self._echoes) > ECHOES_KEPT:  # echoes a full history dropped
                     self._echoes.pop(next(iter(self._echoes)))
-            self._on_command(raw, topic)
+            if math.isfinite(tc.sum()):
+                self._take_command(topic, stamp, tc, None)
+            else:
+                self._on_command(raw, topic)
 
         loop.sink = sink
         self.hosted.append(loop)
@@ -322,6 +331,11 @@ class ArmSimNode(Node):
         """Validated at the boundary (command_gate): topic of the present loop, names, length,
         finiteness, stamp (the serialized command read by rrc_ros.ros_wire)."""
         stamp, cmd, error = read_joint_vector(raw, self._command_wires[topic], self.command.field)
+        self._take_command(topic, stamp, cmd, error)
+
+    def _take_command(
+        self, topic: str, stamp: int, cmd: np.ndarray | None, error: str | None
+    ) -> None:
         self.gate.closed = (
             "a controller swap is in progress"
             if self.manager is not None and self.manager.in_progress
@@ -441,17 +455,17 @@ class ArmSimNode(Node):
         q, qd, ts = self.plant.measured_views()
         ns = int(round(self.plant.t * NS))
         state = self._state_wire.write(ns, q, qd, ts)
-        if self.pub_clock.get_subscription_count():
+        if self._clock_readers():
             self._publish_clock(self._clock_wire.write(ns))
             self.sent["/clock"] += 1
-        if self.pub_state.get_subscription_count():
+        if self._state_readers():
             self._publish_state(state)
             self.sent["/joint_states"] += 1
         if ns % self.hc_ns == 0:
             self._publish_control(state)
             self.sent[CONTROL_STATES] += 1
-        for loop in self.hosted:
-            loop.take_state(state)
+        for loop in self.hosted:  # the values /joint_states carries, as arrays it may keep
+            loop.take_measured(ns, (q.copy(), ts.copy()))
         self.robot_state.tick(ns, q)
 
     def publish_pose(self) -> None:

@@ -282,3 +282,10 @@ def raw_publish(publisher):
             handle.publish_raw(raw)
 
     return publish
+
+
+def subscription_counter(publisher):
+    """`publisher.get_subscription_count` without rclpy's wrapper around it (the handle held for
+    the call): 0.5 us instead of 2.2 us here, for a node that asks every tick. Only for a node that
+    never destroys the publisher while another thread may ask (ours are single-threaded)."""
+    return publisher.handle.get_subscription_count

@@ -11,9 +11,10 @@ false.
 
 Hosted (`rrcsim bringup --compose`, a `sink` set before activation): the plant's process holds
 the node and calls it every tick, as ros2_control's controller manager calls its controllers
-between the hardware's read and write: `take_state(raw)` with the plant's /joint_states bytes,
-and the answer goes to `sink(raw, published)` (the plant's command input), and out on
-/torque_command whenever anyone but the plant listens there (published: whether it went out).
+between the hardware's read and write: `take_measured(stamp, (q, Ts))` with the values the
+plant's /joint_states carries, and the answer goes to `sink(raw, published, stamp, tc)` (the
+plant's command input: the message's bytes and the values in them), and out on /torque_command
+whenever anyone but the plant listens there (published: whether it went out).
 The node takes no /joint_states subscription then; everything else (parameters, lifecycle,
 /torque_demand, what it publishes) is the same.
 """
@@ -34,7 +35,12 @@ from rrc_ros.messages import MessageError, joint_vector, to_ns
 from rrc_ros.ros_main import run_node, spin
 from rrc_ros.ros_parameters import NodeParameters, Param, publisher_history
 from rrc_ros.ros_qos import COMMAND_QOS, RECORDABLE, STATE_QOS
-from rrc_ros.ros_wire import JointStateWire, raw_publish, read_joint_vectors
+from rrc_ros.ros_wire import (
+    JointStateWire,
+    raw_publish,
+    read_joint_vectors,
+    subscription_counter,
+)
 
 from .discrete_loop import DiscreteModelFollowingLoop
 
@@ -95,7 +101,7 @@ class TorqueLoopNode(LifecycleNode):
         self.td = None
         self.started = False
         self.last_answered = -1
-        self.last_msg = None
+        self.last_msg = self.last_tc = None
 
     def on_configure(self, state: State) -> TransitionCallbackReturn:
         """The controllers' model (payload estimate, Kc) and the loop's design; the publisher."""
@@ -115,6 +121,7 @@ class TorqueLoopNode(LifecycleNode):
             JointState, TORQUE_DEMAND_TOPIC, self._on_demand, STATE_QOS
         )
         self._publish = raw_publish(self.pub)  # Tc serialized in place, every tick
+        self._readers = subscription_counter(self.pub)
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: State) -> TransitionCallbackReturn:
@@ -122,7 +129,7 @@ class TorqueLoopNode(LifecycleNode):
         self.states.clear()
         self.demands.clear()
         # the 1 kHz state only while active: a standby loop costs the host nothing (hosted: the
-        # plant hands it over, take_state)
+        # plant hands it over, take_measured)
         if self.sink is None:
             self.state_sub = self.create_subscription(
                 JointState, "/joint_states", self.take_state, STATE_QOS, raw=True
@@ -154,7 +161,7 @@ class TorqueLoopNode(LifecycleNode):
         if self.pub is not None:
             self.destroy_publisher(self.pub)
         self.loop = self.pub = self.demand_sub = self.state_sub = None
-        self.last_answered, self.last_msg = -1, None
+        self.last_answered, self.last_msg, self.last_tc = -1, None, None
 
     def _on_demand(self, msg: JointState) -> None:
         if not self.active:
@@ -172,13 +179,21 @@ class TorqueLoopNode(LifecycleNode):
         self._drain()
 
     def take_state(self, raw: bytes) -> None:
-        """A serialized /joint_states (from the subscription, or hosted from the plant)."""
+        """A serialized /joint_states (from the subscription)."""
         if not self.active:
             return
         stamp, values, error = read_joint_vectors(raw, self._state_wire, ("position", "effort"))
+        self.take_measured(stamp, values, error)
+
+    def take_measured(self, stamp: int, values, error: str | None = None) -> None:
+        """The state stamped `stamp` (ns): values (q rad, Ts N m), arrays this node may keep, or
+        None with `error` saying what was wrong with the message (hosted: the plant's own)."""
+        if not self.active:
+            return
         if stamp <= self.last_answered:
             if stamp == self.last_answered and self.last_msg is not None:
-                self._answer(self.last_msg)  # a re-sent state: the same answer again
+                # a re-sent state: the same answer again
+                self._answer(self.last_msg, stamp, self.last_tc)
             return
         if error is not None:
             self.get_logger().warning(f"state refused: {error}")
@@ -209,7 +224,11 @@ class TorqueLoopNode(LifecycleNode):
                 # Td is late: the loop keeps the last one and takes the late Td when it comes
                 return
             q, ts = self.states.pop(stamp)
-            newest = max((t for t in self.demands if t <= stamp), default=None)
+            newest = (
+                max((t for t in self.demands if t <= stamp), default=None)
+                if self.demands  # between control instants there is none (24 ticks in 25)
+                else None
+            )
             if newest is not None:
                 self.td = self.demands.pop(newest)
                 for old in [t for t in self.demands if t < newest]:
@@ -223,19 +242,19 @@ class TorqueLoopNode(LifecycleNode):
                     )
             tc = self.loop.update(self.td, ts)
             out = self._command_wire.write(stamp, tc)
-            self._answer(out)
-            self.last_answered, self.last_msg = stamp, out
+            self._answer(out, stamp, tc)
+            self.last_answered, self.last_msg, self.last_tc = stamp, out, tc
 
-    def _answer(self, out: bytes) -> None:
+    def _answer(self, out: bytes, stamp: int, tc: np.ndarray) -> None:
         if self.sink is None:
             self._publish(out)
             return
         # hosted: the plant takes the answer directly; it goes on the wire when anyone else
-        # listens too (a recorder, a viewer), checked every tick (~2 us)
-        published = self.pub.get_subscription_count() > 1
+        # listens too (a recorder, a viewer), checked every tick (~0.5 us)
+        published = self._readers() > 1
         if published:
             self._publish(out)
-        self.sink(out, published)
+        self.sink(out, published, stamp, tc)
 
 
 def autostart(node: TorqueLoopNode) -> int:
