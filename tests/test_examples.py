@@ -69,13 +69,12 @@ def test_a_users_velocity_pd_drives_the_plant_and_scores_as_the_built_in_pd(tmp_
         assert got[key] == pytest.approx(value, rel=1e-9), key
 
 
-def test_bringup_with_no_controller_waits_for_the_users_and_scores_it(tmp_path):
-    """`rrcsim bringup --controller none`: plant, trajectory and metrics nodes only; the user's
-    controller, started beside it, drives the arm, and bring-up scores the run as the built-in
-    PD's."""
+def _bringup_with(example: str, tmp_path, *args) -> tuple[dict, str]:
+    """`rrcsim bringup --controller none ARGS` with examples/EXAMPLE started beside it: (the
+    JSON record, bring-up's stderr)."""
     env = ros_env()
     bringup = subprocess.Popen(
-        [sys.executable, "-m", "rrc_bringup.cli", "bringup", "--controller", "none"]
+        [sys.executable, "-m", "rrc_bringup.cli", "bringup", "--controller", "none", *args]
         + ["--repetitions", "1", "--json", "-", "--logs", str(tmp_path / "logs")],
         env=env,
         stdout=subprocess.PIPE,
@@ -83,7 +82,7 @@ def test_bringup_with_no_controller_waits_for_the_users_and_scores_it(tmp_path):
         text=True,
     )
     user = subprocess.Popen(
-        [sys.executable, str(EXAMPLES / "velocity_pd.py")],
+        [sys.executable, str(EXAMPLES / example)],
         env=env,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
@@ -93,18 +92,41 @@ def test_bringup_with_no_controller_waits_for_the_users_and_scores_it(tmp_path):
         try:
             out, err = bringup.communicate(timeout=240)  # hang guard: the run and its scoring
         except subprocess.TimeoutExpired:
-            pytest.fail("hang guard: bring-up with the user's controller did not end in 240 s")
+            pytest.fail(f"hang guard: bring-up with {example} did not end in 240 s")
     finally:
         stop_nodes([bringup, user])
     assert bringup.returncode == 0, err
-    record = json.loads(out)
-    assert record["controller"] == "none" and record["interface"] == "pd", record
-    assert "waiting up to 120 s for your controller on /velocity_command" in err, err
     nodes = sorted(p.name.split(".")[0] for p in (tmp_path / "logs").glob("*_node*.log"))
     assert not any(n.startswith(("ct_controller", "torque_loop")) for n in nodes), nodes
+    return json.loads(out), err
+
+
+def test_bringup_with_no_controller_waits_for_the_users_and_scores_it(tmp_path):
+    """`rrcsim bringup --controller none`: plant, trajectory and metrics nodes only; the user's
+    controller, started beside it, drives the arm, and bring-up scores the run as the built-in
+    PD's."""
+    record, err = _bringup_with("velocity_pd.py", tmp_path)
+    assert record["controller"] == "none" and record["interface"] == "pd", record
+    assert "waiting up to 120 s for your controller on /velocity_command" in err, err
     ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
     for key, value in ref.items():
         assert record["metrics"][key] == pytest.approx(value, rel=1e-9), key
+
+
+def test_a_users_gravity_compensating_pd_drives_the_torque_loops_between_pd_and_ect(tmp_path):
+    """examples/gravity_pd.py, its model from /robot_description (Pinocchio), sends Td to the
+    analog torque loops (--interface ect). A PD with gravity compensation and the joints'
+    inertias, but no model of the coupling or the acceleration: on every ISO measure it tracks
+    better than the thesis's velocity PD and worse than computed torque (ECT)."""
+    source = (EXAMPLES / "gravity_pd.py").read_text()
+    assert "rrc_" not in source and "_node import" not in source  # nothing of the project
+    record, err = _bringup_with("gravity_pd.py", tmp_path, "--interface", "ect")
+    assert "waiting up to 120 s for your controller on /torque_command" in err, err
+    assert record["faults"] == [], record["faults"]
+    pd = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
+    ect = run_iso("ect", "baseline", repetitions=1).record()["metrics"]
+    for key, value in record["metrics"].items():
+        assert ect[key] < value < pd[key], (key, ect[key], value, pd[key])
 
 
 @pytest.mark.parametrize(
