@@ -12,7 +12,8 @@ plant has done or refused the swap; the lifecycle calls run in the switch's work
 Service type rcl_interfaces/srv/SetParameters (the standard interfaces have no "switch to X"
 service; this one carries named values and answers successful + reason): request parameters
 `controller` (string: pd, ect, ctcmf, ctdmf) and optionally `at_s` (double: swap at the first
-control instant at or after this sim time, s; default the next one). The answer comes when the
+control instant at or after this sim time, s; default the next one), read or refused by
+name by `swap_request`. The answer comes when the
 swap is done or refused. A request whose at_s has passed when it arrives is refused at once
 (rrc_control.swap_timing.PAST_SWAP_RULE). Strict (CONVENTIONS.md): the new scheme's nodes are
 configured if
@@ -40,12 +41,14 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.task import Future
 
-from rrc_control.schemes import LIFECYCLE_NODES, SCHEMES, scheme, swap_steps
+from rrc_control.schemes import LIFECYCLE_NODES, scheme, swap_steps
 from rrc_control.swap_timing import PAST_SWAP_RULE, swap_has_passed
 from rrc_ros.messages import to_ns, to_time
 from rrc_ros.ros_qos import STATE_QOS
 from rrc_ros.ros_services import RESEND_S, call_resending
 from rrc_ros.summary import ERROR_LEVEL, SWAP_DONE, SWAP_REFUSED, level_of
+
+from .swap_request import SwapRequestError, read_swap_request
 
 __all__ = [
     "CALL_TIMEOUT_S",
@@ -139,16 +142,10 @@ class ControllerSwitch:
             self.service_executor.spin_once(timeout_sec=0.1)
 
     def _on_request(self, request, response):
-        values = {p.name: p.value for p in request.parameters}
-        target = values.get("controller").string_value if "controller" in values else ""
-        at_s = values["at_s"].double_value if "at_s" in values else -1.0
-        if target not in SCHEMES:
-            response.results = [
-                SetParametersResult(
-                    successful=False,
-                    reason=f"unknown controller {target!r}; choose one of {', '.join(SCHEMES)}",
-                )
-            ]
+        try:
+            target, at_s = read_swap_request(request.parameters)
+        except SwapRequestError as exc:
+            response.results = [SetParametersResult(successful=False, reason=str(exc))]
             return response
         with (
             self._lock
