@@ -50,3 +50,81 @@ def test_configure_cleanup_configure_makes_one_publisher(module, cls, command, s
         node.destroy_node()
     finally:
         done()
+
+
+# the standard lifecycle's primary states and transitions (lifecycle_msgs), what a node must
+# follow whatever order its transitions are asked in
+UNCONFIGURED, INACTIVE, ACTIVE, FINALIZED = 1, 2, 3, 4
+NEXT = {
+    "configure": {UNCONFIGURED: INACTIVE},
+    "cleanup": {INACTIVE: UNCONFIGURED},
+    "activate": {INACTIVE: ACTIVE},
+    "deactivate": {ACTIVE: INACTIVE},
+    "shutdown": {UNCONFIGURED: FINALIZED, INACTIVE: FINALIZED, ACTIVE: FINALIZED},
+}
+
+
+@pytest.mark.parametrize(
+    "module, cls, command, state",
+    [
+        (
+            "ct_controller_node.ct_controller_node",
+            "CtControllerNode",
+            "/torque_command",
+            "/control_joint_states",
+        ),
+        (
+            "torque_loop_node.torque_loop_node",
+            "TorqueLoopNode",
+            "/torque_command",
+            "/joint_states",
+        ),
+    ],
+)
+def test_transitions_in_any_order_follow_the_lifecycle_and_hold_what_the_state_needs(
+    module, cls, command, state
+):
+    """Any sequence of transitions (issue 22 item 8): each one the standard lifecycle allows
+    succeeds, any other is refused by rcl with the state untouched, and after
+    every step the node holds exactly what its state needs: the command publisher while
+    configured, the plant's state subscription only while active, nothing once finalized."""
+    import importlib
+
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+    from rclpy.lifecycle import TransitionCallbackReturn
+
+    done = rclpy_in_test(ros_env())
+    try:
+        make = getattr(importlib.import_module(module), cls)
+
+        @settings(max_examples=25)
+        @given(steps=st.lists(st.sampled_from(sorted(NEXT)), max_size=8))
+        def check(steps):
+            node = make()
+            try:
+                now = UNCONFIGURED
+                for step in steps:
+                    allowed = NEXT[step].get(now)
+                    if allowed is None:
+                        # rcl's refusal (rclpy's, for a shutdown from finalized)
+                        refused = "Transition is not registered|transtion not possible"
+                        with pytest.raises(Exception, match=refused):
+                            getattr(node, f"trigger_{step}")()
+                    else:
+                        answer = getattr(node, f"trigger_{step}")()
+                        assert answer == TransitionCallbackReturn.SUCCESS, (steps, step)
+                        now = allowed
+                    assert node._state_machine.current_state[0] == now, (steps, step)
+                    configured = now in (INACTIVE, ACTIVE)
+                    held = (
+                        _count(node, command, "publishers"),
+                        _count(node, state, "subscriptions"),
+                    )
+                    assert held == (int(configured), int(now == ACTIVE)), (steps, step, held)
+            finally:
+                node.destroy_node()
+
+        check()
+    finally:
+        done()

@@ -180,7 +180,7 @@ class CtControllerNode(LifecycleNode):
         self._state_wire = JointStateWire(("position", "velocity", "effort"))
         self._desired_wire = JointStateWire(("position",))
         self.desired: dict[int, np.ndarray] = {}  # stamp ns -> q_d rad
-        self.pub = self.desired_sub = None
+        self.pub = self.desired_sub = self.state_sub = None
         self.last_answered = (
             -1
         )  # stamp (ns) of the last command sent: a re-sent state is not answered twice
@@ -224,7 +224,7 @@ class CtControllerNode(LifecycleNode):
             self._report(DiagnosticStatus.ERROR, f"configure refused: {exc}")
             return TransitionCallbackReturn.FAILURE
         topic = scheme(g("scheme")).law_topic
-        self.pub = self.create_publisher(  # liveliness: the plant tells dead from slow
+        self.pub = self.create_publisher(
             JointState,
             topic,
             COMMAND_QOS,
@@ -252,10 +252,15 @@ class CtControllerNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def _release(self) -> None:
+        """What configure and activate made goes (a shutdown may come straight from active:
+        the state subscription too, and the node answers nothing more)."""
+        self.active = False
+        if self.state_sub is not None:
+            self.destroy_subscription(self.state_sub)
         if self.pub is not None:
             self.destroy_publisher(self.pub)
             self.destroy_subscription(self.desired_sub)
-        self.pub, self.desired_sub, self.controller = None, None, None
+        self.pub, self.desired_sub, self.controller, self.state_sub = None, None, None, None
         self.last_answered, self.last_msg = -1, None
         self.recent_desired.clear()
 
@@ -272,6 +277,7 @@ class CtControllerNode(LifecycleNode):
     def on_deactivate(self, state: State) -> TransitionCallbackReturn:
         self.active = False
         self.destroy_subscription(self.state_sub)
+        self.state_sub = None
         self.get_logger().info(f"inactive after t={self.last_answered / NS:.3f} s")
         return super().on_deactivate(state)
 

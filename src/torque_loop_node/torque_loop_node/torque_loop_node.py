@@ -155,6 +155,7 @@ class TorqueLoopNode(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def _release(self) -> None:
+        self.active = False  # a shutdown may come straight from active: it answers nothing more
         for sub in (self.state_sub, self.demand_sub):
             if sub is not None:
                 self.destroy_subscription(sub)
