@@ -524,3 +524,83 @@ def test_a_late_copy_of_checked_desired_angles_is_nothing_new_any_other_past_sta
         assert gate.rejected == 1 and why.startswith(
             f"desired joint angles refused: stamp {stamp / 1e9:.6f} s is in the past"
         ), why
+
+
+param_values = (
+    st.floats(allow_nan=True, allow_infinity=True)
+    | st.integers(-(2**63), 2**63 - 1)
+    | st.booleans()
+    | st.text(max_size=12)
+    | st.lists(st.floats(allow_nan=True), max_size=9)
+    | st.sampled_from(["lockstep", "realtime", "ect", "pd", [1.0] * 7])
+)
+
+
+def _same_type_as(value):
+    """Values of a parameter's own type, so that the table's checks (not rclpy's type check)
+    decide about half the examples."""
+    if isinstance(value, bool):
+        return st.booleans()
+    if isinstance(value, int):
+        return st.integers(-5, 10_000)
+    if isinstance(value, float):
+        return st.floats(-1e4, 1e4) | st.sampled_from([0.0, math.nan, math.inf, 1e-9])
+    if isinstance(value, str):
+        return st.sampled_from([value, "", "lockstep", "realtime", "ect", "ctdmf", "xyz"])
+    if isinstance(value, list):
+        return st.lists(st.floats(-10, 10) | st.just(math.nan), min_size=0, max_size=9)
+    return st.nothing()
+
+
+@pytest.fixture(scope="module")
+def controller_node(plant_node):
+    """A motion controller built in-process beside plant_node (its rclpy context), configured."""
+    from ct_controller_node.ct_controller_node import CtControllerNode
+
+    node = CtControllerNode()
+    node.trigger_configure()
+    yield node
+    node.destroy_node()
+
+
+@FAST
+@given(data=st.data())
+@pytest.mark.parametrize("which", ["plant_node", "controller_node"])
+def test_a_parameter_set_on_a_running_node_is_taken_or_refused_by_name(
+    request, plant_node, which, data
+):
+    """Any value of any type for any parameter of the plant (all read once at start) or of a
+    configured controller (its gains and scheme may change) (issue 22 item 8): rclpy and the
+    node's table take it or refuse it with a reason naming the parameter; a refusal leaves the
+    parameter as it was, and nothing of either touches the arm."""
+    from rclpy.parameter import Parameter
+
+    node = request.getfixturevalue(which)
+    names = sorted(node._parameters)
+    name = data.draw(st.sampled_from(names))
+    before = node.get_parameter(name).value
+    value = data.draw(param_values | _same_type_as(before))
+    snap = _snapshot(plant_node.plant)
+    try:
+        result = node.set_parameters([Parameter(name, value=value)])[0]
+    except Exception as exc:  # rclpy refuses a value of no parameter type before the node sees it
+        event("refused by rclpy's Parameter")
+        assert type(exc).__name__ in ("TypeError", "InvalidParameterTypeException"), exc
+        assert node.get_parameter(name).value == before
+        _same(plant_node.plant, snap)
+        return
+    if result.successful:
+        event("taken")
+        got = node.get_parameter(name).value
+        assert got == value or (isinstance(got, float) and math.isnan(got) and math.isnan(value))
+    else:
+        event("refused")
+        # the node's table names the parameter; rclpy's own type check says the types only
+        assert (
+            name in result.reason
+            or "read-only" in result.reason
+            or result.reason.startswith("Wrong parameter type, expected")
+        ), result.reason
+        now = node.get_parameter(name).value
+        assert now == before or (now != now and before != before), (name, now, before)
+    _same(plant_node.plant, snap)
