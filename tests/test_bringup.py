@@ -54,8 +54,10 @@ def test_the_graph_runs_cover_every_case_and_controller():
 
 @pytest.mark.parametrize(
     "controller, case, compose",
-    # and CTDMF with its 1 kHz loop hosted by the plant's process (bring-up's --compose)
-    [(c, k, False) for c, k in GRAPH_RUNS] + [("ctdmf", "payload_under", True)],
+    # and with the controllers in the plant's process (bring-up's --compose): CTDMF's 1 kHz loop
+    # hosted, a motion controller on the plant's executor
+    [(c, k, False) for c, k in GRAPH_RUNS]
+    + [("ctdmf", "payload_under", True), ("ctcmf", "payload", True)],
 )
 def test_lockstep_graph_matches_headless_run(controller, case, compose, tmp_path):
     import json

@@ -44,6 +44,7 @@ from rrc_ros.messages import (
     RECORDER_MATCHED,
     MessageError,
     joint_vector,
+    sim_ns,
     to_ns,
     to_time,
 )
@@ -258,7 +259,7 @@ class ArmSimNode(Node):
         new = scheme_record(target)
         held = self.plant.switch_mode(new.plant_loop)
         self.schedule = TickSchedule.of(new, self.hc_s, self.tick_s)
-        self.gate.new_law(to_ns(to_time(self.plant.t)))
+        self.gate.new_law(sim_ns(self.plant.t))
         return held
 
     def holding_command(self) -> np.ndarray:
@@ -308,7 +309,7 @@ class ArmSimNode(Node):
                 self._echoes[raw] = self._echoes.get(raw, 0) + 1
                 while len(self._echoes) > ECHOES_KEPT:  # echoes a full history dropped
                     self._echoes.pop(next(iter(self._echoes)))
-            if math.isfinite(tc.sum()):
+            if math.isfinite(sum(tc.tolist())):  # (a Python sum of 7 floats: 0.5 us)
                 self._take_command(topic, stamp, tc, None)
             else:
                 self._on_command(raw, topic)
@@ -346,7 +347,7 @@ class ArmSimNode(Node):
             self.command.topic,
             self.plant.mode,
             stamp,
-            to_ns(to_time(self.plant.t)),
+            sim_ns(self.plant.t),
             cmd,
             error,
         )
@@ -367,7 +368,7 @@ class ArmSimNode(Node):
                 self._reject(self.gate.refuse(f"desired joint angles refused: {exc}"))
                 return
         stamp = to_ns(msg.header.stamp)
-        new, why = self.gate.desired(stamp, to_ns(to_time(self.plant.t)), self.hc_ns, q_d)
+        new, why = self.gate.desired(stamp, sim_ns(self.plant.t), self.hc_ns, q_d)
         if why is not None:
             self._reject(why)
         elif not new:
@@ -453,7 +454,7 @@ class ArmSimNode(Node):
         reader is matched (asked of the middleware every tick, ~2 us: what it would deliver to
         nobody is not handed to it, ~6 us a publish; `sent` counts what went out)."""
         q, qd, ts = self.plant.measured_views()
-        ns = int(round(self.plant.t * NS))
+        ns = sim_ns(self.plant.t)
         state = self._state_wire.write(ns, q, qd, ts)
         if self._clock_readers():
             self._publish_clock(self._clock_wire.write(ns))
@@ -474,7 +475,7 @@ class ArmSimNode(Node):
         pose = self.plant.tool_pose()
         self._pose7[:3] = pose.translation
         self._pose7[3:] = _quaternion(pose.rotation)
-        self._publish_pose(self._pose_wire.write(int(round(self.plant.t * NS)), self._pose7))
+        self._publish_pose(self._pose_wire.write(sim_ns(self.plant.t), self._pose7))
         self.sent["/tool_pose"] += 1
 
     def wait(

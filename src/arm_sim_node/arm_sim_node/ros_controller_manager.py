@@ -43,7 +43,7 @@ from rclpy.task import Future
 
 from rrc_control.schemes import LIFECYCLE_NODES, scheme, swap_steps
 from rrc_control.swap_timing import PAST_SWAP_RULE, swap_has_passed
-from rrc_ros.messages import to_ns, to_time
+from rrc_ros.messages import sim_ns
 from rrc_ros.ros_qos import STATE_QOS
 from rrc_ros.ros_services import RESEND_S, call_resending
 from rrc_ros.summary import ERROR_LEVEL, SWAP_DONE, SWAP_REFUSED, level_of
@@ -422,14 +422,14 @@ class ControllerManager:
 
     def due(self) -> bool:
         """At a control instant: is a queued swap due now? (Marks the instant as looked at.)"""
-        return self.switch.look(to_ns(to_time(self.hw.t_s)))
+        return self.switch.look(sim_ns(self.hw.t_s))
 
     def start_due(self) -> bool:
         """At a control instant: begin the first due swap (its lifecycle calls run in the switch's
         worker). Returns True if one is now in progress; a request for the active scheme is
         answered at once."""
         while self.due():
-            req = self.switch.pop_due(to_ns(to_time(self.hw.t_s)))  # the earliest due first
+            req = self.switch.pop_due(sim_ns(self.hw.t_s))  # the earliest due first
             if req.target == self.switch.active:
                 self._answer(req, False, f"{req.target} is already active", self.hw.t_s, 0.0)
                 continue

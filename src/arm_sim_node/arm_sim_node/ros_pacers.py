@@ -20,7 +20,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 
 from rrc_ros import realtime
-from rrc_ros.messages import to_ns, to_time
+from rrc_ros.messages import sim_ns
 from rrc_ros.ros_main import QuietCollector, executor_kind
 from rrc_ros.summary import DISABLED, DONE, RUNNING
 
@@ -63,7 +63,7 @@ def _ticks(node) -> int | None:
 
 
 def _now_ns(node) -> int:
-    return to_ns(to_time(node.plant.t))
+    return sim_ns(node.plant.t)
 
 
 def _started(node) -> None:

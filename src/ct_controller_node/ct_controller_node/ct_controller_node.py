@@ -37,7 +37,7 @@ from rrc_ros.ros_wire import JointStateWire, raw_publish, read_joint_vector, rea
 
 from .control_laws import MotionController
 
-__all__ = ["NS", "PARAMETERS", "CtControllerNode", "main"]
+__all__ = ["NS", "PARAMETERS", "CtControllerNode", "autostart", "main"]
 
 NS = 1_000_000_000
 
@@ -168,8 +168,8 @@ PARAMETERS = (
 
 
 class CtControllerNode(LifecycleNode):
-    def __init__(self):
-        super().__init__("ct_controller_node")
+    def __init__(self, **node_kwargs):  # node_kwargs: e.g. cli_args of a composed process
+        super().__init__("ct_controller_node", **node_kwargs)
         # values checked at configure (a standby with bad gains stays up and refuses to configure);
         # unknown names and wrong types refused at start
         self.params = NodeParameters(self, PARAMETERS, defer_values=True)
@@ -333,7 +333,9 @@ class CtControllerNode(LifecycleNode):
         )
 
 
-def _serve(node: CtControllerNode) -> int:
+def autostart(node: CtControllerNode) -> int:
+    """Configure / activate as the autostart parameter says; 0, 2 for a bad value, 1 when a
+    controller that was to be active could not be configured."""
     autostart = str(node.get_parameter("autostart").value).lower()
     if autostart not in ("true", "false", "configure"):
         node.get_logger().error(f"autostart must be true, false or configure, got {autostart!r}")
@@ -345,6 +347,13 @@ def _serve(node: CtControllerNode) -> int:
             return 1
         if autostart == "true":
             node.trigger_activate()
+    return 0
+
+
+def _serve(node: CtControllerNode) -> int:
+    code = autostart(node)
+    if code:
+        return code
     spin(node)  # ros_main.spin: the process's executor, no automatic gc inside the loop
     return 0
 

@@ -14,7 +14,7 @@ compiling) the compiled kernels first, apart from every timed figure (warm_up; `
 it, so a user's first run does not compile either).
 
 `--graph` (graph_costs): the lockstep node graph of each scheme instead (`rrcsim bringup`, one
-repetition of the ISO path, 21.6 s simulated; CTDMF also with its 1 kHz loop composed into the
+repetition of the ISO path, 21.6 s simulated; each also with its controllers composed into the
 plant's process): graph_rtf from t = 0 to the end, startup_s, and each node's CPU in us per
 simulated ms (rrc_bringup.node_cpu), so anyone can see where the graph's time goes.
 """
@@ -147,8 +147,12 @@ def run_bench(
     return out
 
 
-# (label, scheme, composed): every scheme, and CTDMF's 1 kHz loop in the plant's process
-GRAPH_RUNS = (*((c, c, False) for c in CONTROLLERS), ("ctdmf composed", "ctdmf", True))
+# (label, scheme, composed): every scheme in separate processes, then with its controllers in
+# the plant's process (--compose)
+GRAPH_RUNS = (
+    *((c, c, False) for c in CONTROLLERS),
+    *((f"{c} composed", c, True) for c in CONTROLLERS),
+)
 
 
 def graph_costs(runs=GRAPH_RUNS, repetitions: int = 1, progress=None) -> dict:

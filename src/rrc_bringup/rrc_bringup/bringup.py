@@ -441,7 +441,8 @@ def run_graph(
     """executor: every node's (ros_main.EXECUTORS); rt_priority > 0: the nodes on the 1 kHz path
     (plant, controllers, 1 kHz loop, trajectory) ask SCHED_FIFO at that priority and mlockall
     (rrc_ros.realtime; a refusal is reported in the summary, never fatal); compose: the
-    1 kHz loop (if the graph has one) runs in the plant's process (rrc_bringup.ros_compose);
+    controllers (motion controllers, and the 1 kHz loop if the graph has one) run in the plant's
+    process (rrc_bringup.ros_compose);
     excitation: run the identification path (no metrics; record it with record_dir);
     controller "none" (FOREIGN): no built-in controller, the plant takes the command of the
     scheme `interface` from one of the user's, waited for FOREIGN_WAIT_S."""
@@ -460,7 +461,7 @@ def run_graph(
         )
     if controller == FOREIGN and compose:
         raise ValueError(
-            "--compose hosts the built-in 1 kHz loop in the plant's process; with --controller "
+            "--compose hosts the built-in controllers in the plant's process; with --controller "
             "none there is none to host"
         )
     logs = Path(log_dir or tempfile.mkdtemp(prefix="rrcsim-graph-"))
@@ -517,7 +518,8 @@ def run_graph(
             say(f"started {module.split('.')[0]}")
         plant = graph.start(*nodes[-1], logs, rt_env, composed=joined)
         if joined:
-            say("torque_loop_node composed into the plant's process")
+            names = ", ".join(sorted({m.split(".")[0] for m, _ in joined}))
+            say(f"{names} composed into the plant's process")
         say("started arm_sim_node: running")
         if controller == FOREIGN:
             say(

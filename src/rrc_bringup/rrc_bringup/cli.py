@@ -675,9 +675,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--compose",
         action="store_true",
-        help="run the 1 kHz loop (CTDMF's torque_loop_node) in the plant's process, spun by its "
-        "executor "
-        "(ROS 2 composition: separate nodes, intra-process transport)",
+        help="run the controllers (the motion controllers and CTDMF's 1 kHz loop) in the plant's "
+        "process, spun by its executor, as ros2_control's controller manager hosts its "
+        "controllers (ROS 2 composition: separate nodes; the loop is called every tick)",
     )
     p.add_argument(
         "--rt-priority",

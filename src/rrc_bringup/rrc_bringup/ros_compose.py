@@ -1,10 +1,13 @@
-"""The plant and the 1 kHz discrete loop composed into one process (`rrcsim bringup --compose`),
-as ROS 2 components are: the nodes stay separate (their own names, parameters, topics, lifecycle).
-The plant hosts the loop as ros2_control's controller manager hosts its controllers: it hands
-each tick's /joint_states bytes to the loop and takes the loop's answer as its command at once
-(ArmSimNode.host, TorqueLoopNode's hosted mode), so the 1 kHz path crosses no process and no
-middleware; the loop still publishes /torque_command for every other listener (a recorder), and
-its /torque_demand comes over the middleware, spun by the plant's executor in the plant's thread.
+"""The plant and the controllers composed into one process (`rrcsim bringup --compose`), as ROS 2
+components are: the nodes stay separate (their own names, parameters, topics, lifecycle), as
+ros2_control's controller manager keeps its controllers beside the hardware.
+- The 1 kHz loop is hosted: the plant hands it each tick's measured values and takes its answer
+  as its command at once (ArmSimNode.host, TorqueLoopNode's hosted mode), so the 1 kHz path
+  crosses no process and no middleware; the loop still publishes /torque_command for every
+  other listener (a recorder).
+- The motion controllers (any scheme's, standby ones too) run on the plant's executor, in the
+  plant's thread between ticks: their 40 Hz states, desired angles and commands go through
+  Fast DDS's delivery between nodes of one process (no transport, no other process to wake).
 
     python -m rrc_bringup.ros_compose '<json: [[module, [ros args...]], ...]>'   (the plant last)
 
@@ -22,7 +25,8 @@ from rrc_ros.ros_parameters import refuse_unknown
 
 __all__ = ["COMPOSABLE", "main"]
 
-COMPOSABLE = ("torque_loop_node.torque_loop_node",)
+COMPOSABLE = ("torque_loop_node.torque_loop_node", "ct_controller_node.ct_controller_node")
+_HOSTED = "torque_loop_node.torque_loop_node"  # called by the plant every tick (ArmSimNode.host)
 
 
 def main(argv=None) -> int:
@@ -36,29 +40,40 @@ def main(argv=None) -> int:
         )
         return 2
     from arm_sim_node.arm_sim_node import ArmSimNode, simulate
-    from torque_loop_node.torque_loop_node import TorqueLoopNode, autostart
+    from ct_controller_node import ct_controller_node
+    from torque_loop_node import torque_loop_node
 
-    loops = []
+    kinds = {
+        _HOSTED: (torque_loop_node.TorqueLoopNode, torque_loop_node.autostart),
+        "ct_controller_node.ct_controller_node": (
+            ct_controller_node.CtControllerNode,
+            ct_controller_node.autostart,
+        ),
+    }
+    joined = []
 
     def make_plant():
-        for _, args in others:
-            node = TorqueLoopNode(cli_args=args, use_global_arguments=False)
+        for module, args in others:
+            node = kinds[module][0](cli_args=args, use_global_arguments=False)
             refuse_unknown(node)
-            loops.append(node)
+            joined.append((module, node))
         return ArmSimNode(cli_args=plant_args, use_global_arguments=False)
 
     def serve(plant) -> int:
-        for node in loops:
-            # each tick's state is handed to it directly (ArmSimNode.host; before its activation,
-            # which then takes no /joint_states subscription); its /torque_demand callbacks run
-            # in the plant's thread, between ticks
-            plant.host(node)
-            code = autostart(node)
+        for module, node in joined:
+            if module == _HOSTED:
+                # each tick's state is handed to it directly (ArmSimNode.host; before its
+                # activation, which then takes no /joint_states subscription)
+                plant.host(node)
+            code = kinds[module][1](node)
             if code:
                 return code
+            # its callbacks (a controller's every one, the loop's /torque_demand) run in the
+            # plant's thread, between ticks; Fast DDS delivers between nodes of one process
+            # without a transport
             plant.spinner.add_node(node)
         code = simulate(plant)
-        for node in loops:
+        for _, node in joined:
             node.destroy_node()
         return code
 

@@ -18,6 +18,7 @@ from rrc_description.k1607_reference import JOINT_NAMES
 __all__ = [
     "NS",
     "CONTROL_STATES",
+    "sim_ns",
     "to_time",
     "to_ns",
     "joint_state",
@@ -37,10 +38,15 @@ CONTROL_STATES = "/control_joint_states"
 RECORDER_MATCHED = "/recorder/matched"
 
 
+def sim_ns(t_s: float) -> int:
+    """Sim time in s -> the integer ns every stamp of it carries (to_time's, exactly)."""
+    return int(round(t_s * NS))
+
+
 def to_time(t_s: float) -> Time:
     """Sim time in s -> builtin_interfaces/Time, rounded to the nanosecond (stamps must match
     exactly)."""
-    ns = int(round(t_s * NS))
+    ns = sim_ns(t_s)
     return Time(sec=ns // NS, nanosec=ns % NS)
 
 
