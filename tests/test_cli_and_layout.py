@@ -202,3 +202,14 @@ def test_the_interface_document_has_a_row_for_every_topic_of_the_graph():
     wanted = {*GRAPH_TOPICS, CONTROL_STATES, PROGRESS_TOPIC, MATCHED_TOPIC}
     assert wanted <= rows, sorted(wanted - rows)
     assert "../shared" not in (ROOT / "README.md").read_text()
+
+
+def test_the_readme_speaks_of_the_project_alone():
+    """No path outside the repository, no working notes' issue numbers in its headings (a user
+    who clones the project has neither)."""
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    assert "../shared" not in text and "/work/" not in text
+    headings = [h for h in re.findall(r"^#+ .*$", text, re.M) if re.search(r"\bissue\b", h)]
+    assert headings == [], headings
