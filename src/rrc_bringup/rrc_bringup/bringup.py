@@ -34,6 +34,7 @@ __all__ = [
     "FOREIGN",
     "FOREIGN_WAIT_S",
     "ros_value",
+    "iso_duration_s",
     "graph_nodes",
     "CONFIG_DIR",
     "FROM_COMMAND_LINE",
@@ -82,7 +83,7 @@ def _as_case(case: Case | str, controller: str) -> Case:
 
 
 @functools.lru_cache(maxsize=None)
-def _iso_duration_s(hc_s: float, repetitions: int) -> float:
+def iso_duration_s(hc_s: float, repetitions: int) -> float:
     """The ISO path's duration (s) at this rate: planned through the IK (which also refuses an
     unreachable path before any node starts) once per rate and repetitions, not once per graph
     (the launch files' 36 graphs planned it 36 times: 86 s of a suite run)."""
@@ -150,7 +151,7 @@ def graph_nodes(
             )
         ]
     else:
-        duration_s = _iso_duration_s(c.hc_s, repetitions)
+        duration_s = iso_duration_s(c.hc_s, repetitions)
         nodes = [
             (
                 "trajectory_node.trajectory_node",
@@ -406,8 +407,9 @@ def _died(proc: subprocess.Popen) -> str:
 
 def _graph_speed(plant: dict, launched_unix_s: float, cpu: CpuSamples) -> dict:
     """The graph's own speed, its start-up apart: startup_s (launch to the plant's t = 0, wall),
-    graph_rtf (simulated s per wall s from t = 0 to the plant's end) and each node's CPU per
-    simulated ms (us; the plant's from its own clock, the others' sampled: node_cpu)."""
+    graph_rtf (simulated s per wall s from t = 0 to the plant's end), each node's CPU per
+    simulated ms (us; the plant's from its own clock, the others' sampled: node_cpu) and its
+    resident memory (node_cpu.CpuSamples.memory)."""
     t0, t1, sim_s = plant.get("started_unix_s"), plant.get("ended_unix_s"), plant.get("sim_time_s")
     if t0 is None or t1 is None or not sim_s:
         return {"startup_s": None if t0 is None else t0 - launched_unix_s, "graph_rtf": None}
@@ -417,6 +419,7 @@ def _graph_speed(plant: dict, launched_unix_s: float, cpu: CpuSamples) -> dict:
         "startup_s": t0 - launched_unix_s,
         "graph_rtf": sim_s / (t1 - t0),
         "cpu_us_per_sim_ms": per_sim_ms,
+        "memory": cpu.memory(t0, t1),  # each node's RSS a minute after t = 0 and at the end
     }
 
 

@@ -357,6 +357,31 @@ def cmd_bringup(args) -> int:
     return 0 if record["metrics"] or (excitation is not None and not record["faults"]) else 1
 
 
+def cmd_soak(args) -> int:
+    from .soak import soak
+
+    record = soak(
+        args.minutes,
+        args.controller,
+        args.case,
+        args.mode,
+        record_dir=args.record,
+        say=_say(False),
+        log_dir=args.logs,
+        compose=args.compose,
+        rt_priority=DEFAULT_RT_PRIORITY[args.mode],
+    )
+    if args.json != "-":
+        print(
+            f"soak: {args.controller} on {args.case}, {args.mode}, {record['repetitions']} "
+            f"repetitions, {record['sim_time_s']:.1f} s simulated in {record['wall_time_s']:.1f} s"
+        )
+        for c in record["checks"]:
+            print(f"  {'PASS' if c['passed'] else 'FAIL'}  {c['check']}: {c['figures']}")
+    _emit_json(record, args.json)
+    return 0 if all(c["passed"] for c in record["checks"]) else 1
+
+
 def cmd_record(args) -> int:
     from .ros_recorder import main as record_main
 
@@ -691,6 +716,20 @@ def build_parser() -> argparse.ArgumentParser:
         "every other process of the host, which keeps 5%% of each core by the kernel's RT "
         "throttling)",
     )
+    p = sub.add_parser(
+        "soak",
+        help="one long graph run (the ISO path repeated for --minutes of sim time): memory flat, "
+        "misses, a recording complete and scored as headless",
+    )
+    p.add_argument("--minutes", type=float, default=10.0, help="sim time to run (default 10)")
+    p.add_argument("--controller", default="ect", choices=CONTROLLERS)
+    p.add_argument("--case", default="baseline", choices=CASES)
+    p.add_argument("--mode", default="realtime", choices=("lockstep", "realtime"))
+    p.add_argument("--record", metavar="DIR", help="record the run into the bag DIR and check it")
+    p.add_argument("--compose", action="store_true", help="the controllers in the plant's process")
+    p.add_argument("--logs", metavar="DIR", help="each node's output (default: a temporary dir)")
+    p.add_argument("--json", metavar="FILE|-")
+    p.set_defaults(func=cmd_soak)
     p = sub.add_parser(
         "swap",
         help="swap the running graph's controller (rrcsim swap --to ect [--at T]); see rrcsim "

@@ -1,6 +1,6 @@
-"""What each node of a running graph costs: its process's CPU time (user + system, psutil),
-sampled by bring-up while it waits, and read between two wall-clock instants (the plant's t = 0
-and its end), so start-up and teardown are left out.
+"""What each node of a running graph costs: its process's CPU time (user + system, psutil) and
+resident memory, sampled by bring-up while it waits, and read between two wall-clock instants
+(the plant's t = 0 and its end), so start-up and teardown are left out.
 
 Resolution: the samples' spacing (bring-up polls every 50 ms) and the kernel's clock tick
 (10 ms); over a graph run of a few seconds that is a few per cent of a node's figure.
@@ -23,16 +23,38 @@ class CpuSamples:
 
     def __init__(self):
         self.series: dict[str, tuple[list[float], list[float]]] = {}
+        self.rss: dict[str, list[float]] = {}  # MB, at the same instants as `series`
 
     def sample(self, procs: list[tuple[str, int]]) -> None:
         for name, pid in procs:
             try:
-                cpu = psutil.Process(pid).cpu_times()
+                process = psutil.Process(pid)
+                cpu, rss = process.cpu_times(), process.memory_info().rss
             except (psutil.NoSuchProcess, psutil.ZombieProcess, psutil.AccessDenied):
                 continue  # it has ended: its last sample stands
             walls, cpus = self.series.setdefault(name, ([], []))
             walls.append(time.time())
             cpus.append(cpu.user + cpu.system)
+            self.rss.setdefault(name, []).append(rss / 1e6)
+
+    def memory(self, t0: float, t1: float, settle_s: float = 60.0) -> dict[str, dict]:
+        """Each name's resident memory (MB) settle_s after t0 and at t1, and its growth in
+        between (%, of the first): a leak shows as growth once start-up's allocations are done."""
+        out = {}
+        for name, (walls, _) in self.series.items():
+            rss = self.rss.get(name, [])
+            if not walls or len(rss) != len(walls):
+                continue
+            i0 = min(bisect.bisect_left(walls, t0 + settle_s), len(walls) - 1)
+            i1 = min(bisect.bisect_left(walls, t1), len(walls) - 1)
+            first, last = rss[i0], rss[i1]
+            out[name] = {
+                "rss_settled_mb": round(first, 1),
+                "rss_end_mb": round(last, 1),
+                "rss_max_mb": round(max(rss[i0 : i1 + 1]), 1),
+                "growth_pct": round(100.0 * (last - first) / first, 2) if first else None,
+            }
+        return out
 
     def between(self, t0: float, t1: float) -> dict[str, float]:
         out = {}
