@@ -9,27 +9,23 @@ from conftest import rclpy_in_test, ros_env
 pytestmark = pytest.mark.hang_guard(120, "in-process lifecycle transitions of two nodes")
 
 
+# (module, class, the topic it commands on, the plant's state it takes while active)
+LIFECYCLE_NODES = [
+    (
+        "ct_controller_node.ct_controller_node",
+        "CtControllerNode",
+        "/torque_command",
+        "/control_joint_states",
+    ),
+    ("torque_loop_node.torque_loop_node", "TorqueLoopNode", "/torque_command", "/joint_states"),
+]
+
+
 def _count(node, topic: str, kind: str) -> int:
     return sum(1 for e in getattr(node, kind) if e.topic_name == topic)
 
 
-@pytest.mark.parametrize(
-    "module, cls, command, state",
-    [
-        (
-            "ct_controller_node.ct_controller_node",
-            "CtControllerNode",
-            "/torque_command",
-            "/control_joint_states",
-        ),
-        (
-            "torque_loop_node.torque_loop_node",
-            "TorqueLoopNode",
-            "/torque_command",
-            "/joint_states",
-        ),
-    ],
-)
+@pytest.mark.parametrize("module, cls, command, state", LIFECYCLE_NODES)
 def test_configure_cleanup_configure_makes_one_publisher(module, cls, command, state):
     import importlib
 
@@ -64,23 +60,7 @@ NEXT = {
 }
 
 
-@pytest.mark.parametrize(
-    "module, cls, command, state",
-    [
-        (
-            "ct_controller_node.ct_controller_node",
-            "CtControllerNode",
-            "/torque_command",
-            "/control_joint_states",
-        ),
-        (
-            "torque_loop_node.torque_loop_node",
-            "TorqueLoopNode",
-            "/torque_command",
-            "/joint_states",
-        ),
-    ],
-)
+@pytest.mark.parametrize("module, cls, command, state", LIFECYCLE_NODES)
 def test_transitions_in_any_order_follow_the_lifecycle_and_hold_what_the_state_needs(
     module, cls, command, state
 ):

@@ -3,8 +3,6 @@ values, is read or refused by name (arm_sim_node.swap_request), in-process and t
 service of a running plant, whose swap service keeps answering and whose arm is untouched."""
 
 import math
-import subprocess
-import sys
 import threading
 import time
 
@@ -19,7 +17,7 @@ from arm_sim_node.swap_request import (
     SwapRequestError,
     read_swap_request,
 )
-from conftest import rclpy_in_test, ros_env, stop_nodes
+from conftest import rclpy_in_test, ros_env, start_node, stop_nodes
 from rrc_control.schemes import SCHEMES
 
 pytestmark = pytest.mark.hang_guard(
@@ -121,13 +119,8 @@ def test_the_running_plants_service_refuses_bad_requests_by_name_and_keeps_answe
     from rcl_interfaces.srv import SetParameters
 
     env = ros_env()
-    plant = subprocess.Popen(
-        [sys.executable, "-m", "arm_sim_node.arm_sim_node", "--ros-args"]
-        + ["-p", "switch_controllers:=true", "-p", "startup_timeout_s:=120.0"],
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
+    plant = start_node(
+        env, "arm_sim_node.arm_sim_node", "switch_controllers:=true", "startup_timeout_s:=120.0"
     )
     done = rclpy_in_test(env)
     try:
