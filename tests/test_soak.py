@@ -75,3 +75,18 @@ def test_a_steady_run_passes_and_each_drift_fails_its_own_check():
         assert len(failed) == 1 and failing in failed[0], (failing, failed)
     figures = [c for c in checks(lost, "ect", "baseline", 1) if "message" in c["check"]][0]
     assert figures["figures"] == {"lost": {"/joint_states": 1}}
+
+
+def test_memory_is_read_over_a_run_shorter_than_its_settling_minute_too():
+    """A 5 s run (every graph test's kind): its end stands for the settled figure."""
+    from rrc_bringup.node_cpu import CpuSamples
+
+    samples = CpuSamples()
+    samples.series["plant"] = ([100.0 + 0.05 * k for k in range(100)], [0.0] * 100)
+    samples.rss["plant"] = [200.0 + k for k in range(100)]
+    short = samples.memory(100.0, 104.0)["plant"]
+    assert short["rss_end_mb"] == 280.0 and short["growth_pct"] == 0.0
+    samples.series["plant"] = ([100.0 + 1.0 * k for k in range(200)], [0.0] * 200)
+    samples.rss["plant"] = [200.0] * 61 + [210.0] * 139  # +5% after the first minute
+    long = samples.memory(100.0, 299.0)["plant"]
+    assert long["rss_settled_mb"] == 200.0 and long["growth_pct"] == 5.0

@@ -38,15 +38,17 @@ class CpuSamples:
             self.rss.setdefault(name, []).append(rss / 1e6)
 
     def memory(self, t0: float, t1: float, settle_s: float = 60.0) -> dict[str, dict]:
-        """Each name's resident memory (MB) settle_s after t0 and at t1, and its growth in
-        between (%, of the first): a leak shows as growth once start-up's allocations are done."""
+        """Each name's resident memory (MB) settle_s after t0 (or at t1, if sooner) and at t1,
+        and its growth in between (%, of the first): a leak shows as growth once start-up's
+        allocations are done."""
         out = {}
         for name, (walls, _) in self.series.items():
             rss = self.rss.get(name, [])
             if not walls or len(rss) != len(walls):
                 continue
-            i0 = min(bisect.bisect_left(walls, t0 + settle_s), len(walls) - 1)
+            # a run shorter than settle_s: its end stands for both
             i1 = min(bisect.bisect_left(walls, t1), len(walls) - 1)
+            i0 = min(bisect.bisect_left(walls, min(t0 + settle_s, t1)), i1)
             first, last = rss[i0], rss[i1]
             out[name] = {
                 "rss_settled_mb": round(first, 1),
