@@ -102,3 +102,24 @@ def test_bad_inputs_are_refused():
         circle_metrics([PathSamples(c, bad, _eye(10), _eye(10))])
     with pytest.raises(MetricsError, match="no circle repetitions"):
         circle_metrics([])
+
+
+def test_the_pose_table_keeps_what_a_dict_would_in_56_bytes_a_pose():
+    """metrics_node.pose_table: the same 7 floats back for every stamp, on the period's grid or
+    off it, before the period is known or after; a re-sent pose counts once."""
+    from metrics_node.pose_table import PoseTable
+
+    table, ref = PoseTable(), {}
+    early = (1.0, 2.0, 3.0, 0.0, 0.0, 0.0, 1.0)
+    table[25_000_000] = ref[25_000_000] = early  # before /run_info
+    table.set_period(25_000_000)
+    rng = np.random.default_rng(3)
+    for k in rng.permutation(5000):
+        pose = tuple(rng.normal(size=7).tolist())
+        table[int(k) * 25_000_000] = ref[int(k) * 25_000_000] = pose
+    table[12_345] = ref[12_345] = early  # off the grid
+    table[0] = ref[0] = early  # re-sent
+    assert len(table) == len(ref) == 5001
+    assert all(s in table and table[s] == ref[s] for s in ref)
+    assert 5000 * 25_000_000 not in table and 7 not in table
+    assert table._rows.nbytes <= 2 * 5000 * 56  # rows, not objects

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import time
+from array import array
 from typing import Protocol
 
 import numpy as np
@@ -148,7 +149,7 @@ class _Latency:
 
     def __init__(self):
         self.sent: dict[int, float] = {}
-        self.latency: list[float] = []
+        self.latency = array("d")  # s; 8 bytes a tick, not a float object's 32 (a long run)
         self.last_command_wall = time.perf_counter()
 
     def command_taken(self, stamp: int) -> None:
@@ -168,7 +169,9 @@ def run_realtime(node) -> int:
     _started(node)
     lat = node.latency = _Latency()
     n_ticks = _ticks(node)
-    jitter, held, misses, overruns = [], 0, 0, 0
+    # lateness of each tick (s), 8 bytes each: a 10-minute soak's list of floats grew the plant
+    # by 24 MB
+    jitter, held, misses, overruns = array("d"), 0, 0, 0
     # the arm is enabled once a controller answers its first state (as the real one was):
     # t = 0 goes out, again every 0.25 s, until a command for it arrives (a controller may
     # still be loading its model) or startup_timeout_s ends it

@@ -35,6 +35,7 @@ from rrc_ros.ros_qos import LATCHED_QOS
 from rrc_ros.ros_wire import PoseStampedWire
 
 from .iso_metrics import MetricsError, quaternion_matrix, score_path
+from .pose_table import PoseTable
 
 __all__ = ["POSE_QOS", "NS", "PARAMETERS", "pose_arrays", "MetricsNode", "main"]
 
@@ -95,8 +96,8 @@ class MetricsNode(Node):
         self.plant_end: tuple[str, int] | None = None  # its last message, /tool_pose sent
         self.failure: str | None = None
         self.last_progress = time.monotonic()
-        self.cmd: dict[int, tuple] = {}  # stamp ns -> pose (x, y, z m, qx, qy, qz, qw)
-        self.act: dict[int, tuple] = {}
+        # stamp ns -> pose (x, y, z m, qx, qy, qz, qw), kept compactly until the run is scored
+        self.cmd, self.act = PoseTable(), PoseTable()
         self._pose_wire = PoseStampedWire("base_link")
         self.result: dict | None = None
         self.pairs = 0
@@ -119,10 +120,12 @@ class MetricsNode(Node):
     def _on_info(self, msg: String) -> None:
         self.info = yaml.safe_load(msg.data)
         self.period_ns = int(round(self.info["hc_s"] * NS))
+        for store in (self.cmd, self.act):
+            store.set_period(self.period_ns)
         seg = self.info["segments"]
         self.need = seg["circle"][0] + self.info["circle_points"] * self.info["repetitions"]
 
-    def _on_pose(self, store: dict, raw: bytes) -> None:
+    def _on_pose(self, store: PoseTable, raw: bytes) -> None:
         try:
             stamp, pose = read_pose(raw, self._pose_wire)
         except Exception as exc:  # rclpy raises its own error types for bytes it cannot decode
