@@ -41,7 +41,7 @@ def _record(**changes):
     return record
 
 
-def test_a_steady_run_passes_and_each_drift_fails_its_own_check():
+def test_a_steady_run_passes_and_each_drift_fails_its_own_check(tmp_path):
     assert all(c["passed"] for c in checks(_record(), "ect", "baseline", 1))
     leak = _record(
         memory={
@@ -58,12 +58,13 @@ def test_a_steady_run_passes_and_each_drift_fails_its_own_check():
     )
     lost = _record(
         bag={
-            "path": "unused",
-            "sent": {"/joint_states": 600_000},
-            "written": {"/joint_states": 599_999},
+            "path": str(tmp_path),
+            "sent": {"/joint_states": 600_000, "/tf": 10, "/control_joint_states": 5},
+            "written": {"/joint_states": 599_999, "/tf": 20},  # /tf: the trajectory's too
         },
         mode="realtime",
     )
+    (tmp_path / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
     tripped = _record(faults=[{"message": "t=3.0 s: joint_4 rate beyond 2; arm disabled"}])
     for record, failing in (
         (leak, "RSS flat"),

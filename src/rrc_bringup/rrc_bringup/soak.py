@@ -23,6 +23,7 @@ __all__ = ["RSS_FLAT_PCT", "MISSES_PCT", "repetitions_for", "soak", "checks"]
 
 RSS_FLAT_PCT = 5.0  # the bound on each node's memory growth after the first minute
 MISSES_PCT = 0.5  # real time: deadline misses, % of the ticks
+PLANT_ONLY_TOPICS = ("/clock", "/joint_states", "/tool_pose")  # recorded, the plant's alone
 
 
 def repetitions_for(minutes: float, hc_s: float) -> int:
@@ -93,15 +94,25 @@ def checks(record: dict, controller: str, case: str, reps: int) -> list[dict]:
         )
     bag = record.get("bag")
     if bag:
-        from .bag_tools import score
+        from .bag_tools import recording_losses, score
 
+        # the plant's own recorded topics, sent against written (/tf and /diagnostics have other
+        # publishers too; /control_joint_states is not recorded), and what the recorder counted
         sent, written = bag.get("sent") or {}, bag.get("written") or {}
-        lost = {t: n - written.get(t, 0) for t, n in sent.items() if written.get(t, 0) != n}
+        lost = {
+            t: sent[t] - written.get(t, 0)
+            for t in PLANT_ONLY_TOPICS
+            if t in sent and written.get(t, 0) != sent[t]
+        }
+        losses = recording_losses(bag["path"]) or {}
+        lost.update({k: v for k in ("lost", "missing_ticks", "gaps") if (v := losses.get(k))})
         out.append(
             {
                 "check": "every message the plant sent is in the bag",
                 "passed": bool(sent) and not lost,
-                "figures": {"lost": lost} if lost else f"{sum(sent.values())} messages",
+                "figures": {"lost": lost}
+                if lost
+                else {t: written.get(t) for t in PLANT_ONLY_TOPICS if t in sent},
             }
         )
         if not record["faults"] and record["mode"] == "lockstep":
