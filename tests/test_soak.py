@@ -83,11 +83,12 @@ def test_memory_is_read_over_a_run_shorter_than_its_settling_minute_too():
     from rrc_bringup.node_cpu import CpuSamples
 
     samples = CpuSamples()
-    samples.series["plant"] = ([100.0 + 0.05 * k for k in range(100)], [0.0] * 100)
-    samples.rss["plant"] = [200.0 + k for k in range(100)]
+    walls = [100.0 + 0.05 * k for k in range(100)]
+    samples.series["plant"] = (walls, [0.0] * 100, [200.0 + k for k in range(100)])
     short = samples.memory(100.0, 104.0)["plant"]
     assert short["rss_end_mb"] == 280.0 and short["growth_pct"] == 0.0
-    samples.series["plant"] = ([100.0 + 1.0 * k for k in range(200)], [0.0] * 200)
-    samples.rss["plant"] = [200.0] * 61 + [210.0] * 139  # +5% after the first minute
+    walls = [100.0 + 1.0 * k for k in range(200)]
+    rss = [200.0] * 61 + [210.0] * 139  # +5% after the first minute
+    samples.series["plant"] = (walls, [0.0] * 200, rss)
     long = samples.memory(100.0, 299.0)["plant"]
     assert long["rss_settled_mb"] == 200.0 and long["growth_pct"] == 5.0

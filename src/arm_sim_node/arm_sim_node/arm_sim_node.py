@@ -19,7 +19,6 @@ summary (rrc_ros.summary) to summary_path, if given.
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
 
@@ -62,6 +61,7 @@ from rrc_ros.ros_wire import (
     ClockWire,
     JointStateWire,
     PoseStampedWire,
+    all_finite,
     raw_publish,
     read_joint_vector,
     subscription_counter,
@@ -309,7 +309,7 @@ class ArmSimNode(Node):
                 self._echoes[raw] = self._echoes.get(raw, 0) + 1
                 while len(self._echoes) > ECHOES_KEPT:  # echoes a full history dropped
                     self._echoes.pop(next(iter(self._echoes)))
-            if math.isfinite(sum(tc.tolist())):  # (a Python sum of 7 floats: 0.5 us)
+            if all_finite(tc.tolist()):
                 self._take_command(topic, stamp, tc, None)
             else:
                 self._on_command(raw, topic)

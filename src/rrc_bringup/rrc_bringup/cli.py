@@ -300,10 +300,12 @@ def cmd_bringup(args) -> int:
     from rrc_control.case import case as named_case
     from rrc_control.case import with_settings
 
-    if args.interface and args.controller != "none":
-        raise SystemExit("rrcsim bringup: --interface goes with --controller none")
+    from .bringup import FOREIGN
+
+    if args.interface and args.controller != FOREIGN:
+        raise SystemExit(f"rrcsim bringup: --interface goes with --controller {FOREIGN}")
     interface = args.interface or "pd"
-    scheme = interface if args.controller == "none" else args.controller
+    scheme = interface if args.controller == FOREIGN else args.controller
     settings = _settings(args.set or [])
     case = (
         args.case

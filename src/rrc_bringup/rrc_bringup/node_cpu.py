@@ -17,13 +17,13 @@ __all__ = ["CpuSamples"]
 
 
 class CpuSamples:
-    """`sample(procs)` records (wall Unix s, CPU s) for each (name, pid); `between(t0, t1)`
+    """`sample(procs)` records (wall Unix s, CPU s, RSS MB) for each (name, pid); `between(t0, t1)`
     gives each name's CPU seconds from the last sample at or before t0 to the first at or after
     t1 (the nearest there is where none lies beyond)."""
 
     def __init__(self):
-        self.series: dict[str, tuple[list[float], list[float]]] = {}
-        self.rss: dict[str, list[float]] = {}  # MB, at the same instants as `series`
+        # name -> (wall Unix s, CPU s, resident memory MB), one entry of each per sample
+        self.series: dict[str, tuple[list[float], list[float], list[float]]] = {}
 
     def sample(self, procs: list[tuple[str, int]]) -> None:
         for name, pid in procs:
@@ -32,19 +32,18 @@ class CpuSamples:
                 cpu, rss = process.cpu_times(), process.memory_info().rss
             except (psutil.NoSuchProcess, psutil.ZombieProcess, psutil.AccessDenied):
                 continue  # it has ended: its last sample stands
-            walls, cpus = self.series.setdefault(name, ([], []))
+            walls, cpus, rsses = self.series.setdefault(name, ([], [], []))
             walls.append(time.time())
             cpus.append(cpu.user + cpu.system)
-            self.rss.setdefault(name, []).append(rss / 1e6)
+            rsses.append(rss / 1e6)
 
     def memory(self, t0: float, t1: float, settle_s: float = 60.0) -> dict[str, dict]:
         """Each name's resident memory (MB) settle_s after t0 (or at t1, if sooner) and at t1,
         and its growth in between (%, of the first): a leak shows as growth once start-up's
         allocations are done."""
         out = {}
-        for name, (walls, _) in self.series.items():
-            rss = self.rss.get(name, [])
-            if not walls or len(rss) != len(walls):
+        for name, (walls, _, rss) in self.series.items():
+            if not walls:
                 continue
             # a run shorter than settle_s: its end stands for both
             i1 = min(bisect.bisect_left(walls, t1), len(walls) - 1)
@@ -60,7 +59,7 @@ class CpuSamples:
 
     def between(self, t0: float, t1: float) -> dict[str, float]:
         out = {}
-        for name, (walls, cpus) in self.series.items():
+        for name, (walls, cpus, _) in self.series.items():
             if not walls:
                 continue
             i0 = max(bisect.bisect_right(walls, t0) - 1, 0)

@@ -35,6 +35,8 @@ __all__ = [
     "read_joint_vectors",
     "read_joint_vector",
     "raw_publish",
+    "all_finite",
+    "subscription_counter",
 ]
 
 STAMP_AT = 4  # every std_msgs/Header and Clock: the stamp right after the 4-byte CDR header
@@ -238,6 +240,13 @@ class ClockWire:
         return bytes(self.buffer)
 
 
+def all_finite(values) -> bool:
+    """Whether every value (a sequence of floats) is finite, at the cost of one Python sum: a sum
+    is finite only if every value is (one that overflows says False: the caller's slower path
+    then looks value by value)."""
+    return math.isfinite(sum(values))
+
+
 def read_joint_vectors(
     raw: bytes, wire: JointStateWire, fields: tuple[str, ...]
 ) -> tuple[int, list[np.ndarray] | None, str | None]:
@@ -247,8 +256,7 @@ def read_joint_vectors(
     parsed = wire.read(raw) if all(f in wire.offsets for f in fields) else None
     if parsed is not None:
         values = [parsed[1][f] for f in fields]
-        # a sum is finite only if every value is (a finite sum that overflows is decoded below)
-        if all(math.isfinite(sum(v)) for v in values):
+        if all(all_finite(v) for v in values):
             return parsed[0], [np.array(v) for v in values], None
     try:
         msg = deserialize_message(raw, JointState)
