@@ -40,6 +40,7 @@ from array import array
 from pathlib import Path
 
 import rclpy
+import rclpy.task
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.experimental import EventsExecutor
@@ -79,7 +80,9 @@ __all__ = [
 PROGRESS_TOPIC = "/recorder/written"
 MATCHED_TOPIC = RECORDER_MATCHED
 MATCHED_EVERY_S = 0.05
-PROGRESS_EVERY_NS = 5_000_000  # report progress every 5 ms of sim time written
+CHECK_EVERY_S = 0.05  # the recording loop looks at stop signals and the plant's end this often
+# progress every 20 ms of sim time written: five reports in bring-up's RECORDER_LAG_S
+PROGRESS_EVERY_NS = 20_000_000
 DRAIN_QUIET_S, DRAIN_MAX_S = (
     0.5,
     10.0,
@@ -310,9 +313,12 @@ def _record(node: Recorder) -> int:
     # every message); at 2 kHz of state and clock only the former keeps up.
     executor = EventsExecutor(context=node.context)
     executor.add_node(node)
+    # spin_once takes one message per Python round; this takes every message of 50 ms in C++,
+    # and the stop signal, the matches and the end are looked at between those spans
+    never = rclpy.task.Future()
     try:
         while rclpy.ok() and not stop:
-            executor.spin_once(timeout_sec=0.05)
+            executor.spin_until_future_complete(never, timeout_sec=CHECK_EVERY_S)
             node.report_matched(time.monotonic())
             if (
                 node.until_done
@@ -329,7 +335,7 @@ def _record(node: Recorder) -> int:
             and time.monotonic() - max(node.last_message, start) < DRAIN_QUIET_S
             and time.monotonic() - start < DRAIN_MAX_S
         ):
-            executor.spin_once(timeout_sec=0.02)
+            executor.spin_until_future_complete(never, timeout_sec=0.02)
     finally:
         summary = node.close()
         executor.shutdown()
