@@ -82,3 +82,61 @@ def test_payload_adds_the_beam_at_the_tool(model):
     under, over = beam.scaled(0.75), beam.scaled(1.25)
     assert under.mass_kg == pytest.approx(9.15) and over.mass_kg == pytest.approx(15.25)
     assert over.inertia_kg_m2[0][0] == pytest.approx(1.875) and under.com_m == beam.com_m
+
+
+def test_every_link_is_a_physical_rigid_body(model):
+    """Issue 24: each link's inertia about its CM is positive definite and its principal moments
+    satisfy the triangle inequality I1 + I2 >= I3 (what Drake, MuJoCo and Gazebo check on load).
+    SAL gave a roll module's distal link its axial Izz alone (links 1, 3, 5, 7 failed)."""
+    for name in ref.LINK_NAMES:
+        inertia = model.inertias[model.getJointId(name.replace("link", "joint"))]
+        assert inertia.mass > 0.0, name
+        moments = np.linalg.eigvalsh(inertia.inertia)
+        assert moments[0] > 0.0, (name, moments)
+        tol = 1e-9 * moments[2]
+        assert moments[0] + moments[1] >= moments[2] - tol, (name, moments)
+
+
+# SAL's own assembly (sal-math_float_rrc_k1607_nominal.adb): each roll module's distal Izz alone in
+# the distal link, its transverse moments left in the proximal one.
+_ROT = -np.pi / 2
+SAL_BODIES = (
+    (ref.MassPart(53.0, (0.0, -1.90, -1.0), (5.7, 5.5 + 4.1, 3.6), rot_x_rad=_ROT),),
+    (
+        ref.MassPart(67.5, (-0.70, 0.40, 1.20), (3.6, 2.1, 3.0)),
+        ref.MassPart(64.0, (0, 0, 13.25), (5.0, 5.0, 1.4), (-5.625, 0, 0), _ROT),
+    ),
+    (ref.MassPart(19.0, (1.50, -0.90, -0.50), (1.1, 1.3 + 0.8, 0.94), rot_x_rad=_ROT),),
+    (
+        ref.MassPart(25.0, (1.25, 0.50, 0.75), (1.0, 1.2, 0.92)),
+        ref.MassPart(25.5, (0, 0, 11.25), (2.07, 2.07, 0.15), (4.250, 0, 0), _ROT),
+    ),
+    (ref.MassPart(7.5, (1.10, -0.70, -0.40), (0.33, 0.39 + 0.8, 0.28), rot_x_rad=_ROT),),
+    (ref.MassPart(15.5, (1.50, 0.35, 0.20), (0.58, 0.44, 0.62), extra_mass_kg=-0.5),),
+    (ref.MassPart(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.014), extra_mass_kg=0.5),),
+)
+
+
+def test_moving_the_distal_moments_leaves_the_dynamics_as_sal_lumped_them(model):
+    """Moving each roll module's distal transverse moment (massless, symmetric about the roll
+    axis) from the proximal to the distal link changes neither M(q) nor g(q): they equal SAL's
+    lumping to the URDF's 9 printed digits."""
+    import pinocchio as pin
+
+    from rrc_description.urdf_builder import body_inertia
+
+    sal = build_model()
+    for i, parts in enumerate(SAL_BODIES):
+        sal.inertias[i + 1] = pin.Inertia(*body_inertia(parts))
+    rng = np.random.default_rng(0)
+    for q in rng.uniform(-np.pi, np.pi, (20, 7)):
+        np.testing.assert_allclose(
+            inertia_matrix(model, model.createData(), q),
+            inertia_matrix(sal, sal.createData(), q),
+            atol=1e-8,
+        )
+        np.testing.assert_allclose(
+            holding_torque(model, model.createData(), q),
+            holding_torque(sal, sal.createData(), q),
+            atol=1e-8,
+        )

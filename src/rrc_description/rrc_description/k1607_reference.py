@@ -107,29 +107,83 @@ class MassPart:
 
 
 _ROT = -math.pi / 2
-# Bodies 1..7 (moving with joint i), assembled as SAL does (reference table "Mass properties").
+
+# Roll modules (joints 1, 3, 5, 7) were not split at the joint: the reference (and SAL) keep the
+# distal part's mass in the proximal link's CG and its transverse moments in the proximal link's
+# Ixx/Iyy, and list only its axial moment Izz for the distal link. SAL adds that Izz alone to the
+# distal clevis (body 7: Izz alone), which makes the distal link no rigid body: a lone axial
+# moment breaks Ixx + Iyy >= Izz (links 1, 3, 5, 7 failed it). The distal part's own transverse
+# moment (massless here, symmetric about the joint axis) gives the same kinetic energy whether
+# the proximal or the distal link carries it (turning about the axis leaves it unchanged), so it
+# is moved to the distal link, beside its Izz: M(q) and g(q) stay as they were, and every link is
+# physical. Its size is not published; the least a body of axial moment Izz can have, Izz / 2 (a
+# flat disc or ring), is taken. Joint 1's proximal link is the fixed base (not modelled): there
+# is nothing to take the moment from, and link 1, which turns only about the fixed axis 1, gets
+# no inertia from it either.
+J1_DISTAL_IZZ = 4.1
+J3_DISTAL_IZZ = 0.8
+J5_DISTAL_IZZ = 0.8  # SAL reuses J3's distal Izz here; the check values carry it
+J7_DISTAL_IZZ = 0.014
+
+
+def _roll_distal(izz: float) -> MassPart:
+    """A roll module's distal part, in the distal joint frame: Izz about the axis z and the
+    flat-disc transverse moments Izz / 2 (its mass stays in the proximal link)."""
+    return MassPart(0.0, (0.0, 0.0, 0.0), (izz / 2, izz / 2, izz))
+
+
+# Bodies 1..7 (moving with joint i), assembled as SAL does (reference table "Mass properties"),
+# except for each roll module's distal transverse moment (above): the J3 and J5 roll parts' local
+# z and body 6's y are the next roll axis, so their transverse moments there lose Izz / 2.
 BODIES: tuple[tuple[MassPart, ...], ...] = (
-    (MassPart(53.0, (0.0, -1.90, -1.0), (5.7, 5.5 + 4.1, 3.6), rot_x_rad=_ROT),),
+    (
+        MassPart(53.0, (0.0, -1.90, -1.0), (5.7, 5.5, 3.6), rot_x_rad=_ROT),
+        _roll_distal(J1_DISTAL_IZZ),
+    ),
     (
         MassPart(67.5, (-0.70, 0.40, 1.20), (3.6, 2.1, 3.0)),
         MassPart(
-            64.0, (0.0, 0.0, 13.25), (5.0, 5.0, 1.4), origin_in=(-5.625, 0.0, 0.0), rot_x_rad=_ROT
+            64.0,
+            (0.0, 0.0, 13.25),
+            (5.0 - J3_DISTAL_IZZ / 2, 5.0 - J3_DISTAL_IZZ / 2, 1.4),
+            origin_in=(-5.625, 0.0, 0.0),
+            rot_x_rad=_ROT,
         ),
     ),
-    (MassPart(19.0, (1.50, -0.90, -0.50), (1.1, 1.3 + 0.8, 0.94), rot_x_rad=_ROT),),
+    (
+        MassPart(19.0, (1.50, -0.90, -0.50), (1.1, 1.3, 0.94), rot_x_rad=_ROT),
+        _roll_distal(J3_DISTAL_IZZ),
+    ),
     (
         MassPart(25.0, (1.25, 0.50, 0.75), (1.0, 1.2, 0.92)),
         MassPart(
             25.5,
             (0.0, 0.0, 11.25),
-            (2.07, 2.07, 0.15),
+            (2.07 - J5_DISTAL_IZZ / 2, 2.07 - J5_DISTAL_IZZ / 2, 0.15),
             origin_in=(4.250, 0.0, 0.0),
             rot_x_rad=_ROT,
         ),
     ),
-    (MassPart(7.5, (1.10, -0.70, -0.40), (0.33, 0.39 + 0.8, 0.28), rot_x_rad=_ROT),),
-    (MassPart(15.5, (1.50, 0.35, 0.20), (0.58, 0.44, 0.62), extra_mass_kg=-0.5),),
-    (MassPart(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.014), extra_mass_kg=0.5),),
+    (
+        MassPart(7.5, (1.10, -0.70, -0.40), (0.33, 0.39, 0.28), rot_x_rad=_ROT),
+        _roll_distal(J5_DISTAL_IZZ),
+    ),
+    (
+        MassPart(
+            15.5,
+            (1.50, 0.35, 0.20),
+            (0.58 - J7_DISTAL_IZZ / 2, 0.44, 0.62 - J7_DISTAL_IZZ / 2),
+            extra_mass_kg=-0.5,
+        ),
+    ),
+    (
+        MassPart(
+            0.0,
+            (0.0, 0.0, 0.0),
+            (J7_DISTAL_IZZ / 2, J7_DISTAL_IZZ / 2, J7_DISTAL_IZZ),
+            extra_mass_kg=0.5,
+        ),
+    ),
 )
 
 # Check values (tool plate 0.16764 m, gravity (0, 0, -9.80665) m/s^2).

@@ -24,7 +24,7 @@
     <inertial>
       <origin xyz="0 -0.0254 0.04826" rpy="0 0 0"/>
       <mass value="24.040376"/>
-      <inertia ixx="0.64401336" ixy="0" ixz="0" iyy="0.40674528" iyz="-4.15099421e-17" izz="1.08465408"/>
+      <inertia ixx="0.8756322" ixy="0" ixz="0" iyy="0.63836412" iyz="-1.3144815e-17" izz="1.08465408"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -43,7 +43,7 @@
     <inertial>
       <origin xyz="-0.0786627376 0.169011407 0.0156456274" rpy="0 0 0"/>
       <mass value="59.647348"/>
-      <inertia ixx="2.5729521" ixy="0.608415369" ixz="-0.0568169994" iyy="0.642476971" iyz="0.148243339" izz="2.72450392"/>
+      <inertia ixx="2.52775818" ixy="0.608415369" ixz="-0.0568169994" iyy="0.642476971" iyz="0.148243339" izz="2.67931"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -67,7 +67,7 @@
     <inertial>
       <origin xyz="0.0381 -0.0127 0.02286" rpy="0 0 0"/>
       <mass value="8.618248"/>
-      <inertia ixx="0.12428328" ixy="0" ixz="0" iyy="0.106205712" iyz="-8.02525547e-18" izz="0.23726808"/>
+      <inertia ixx="0.1694772" ixy="0" ixz="0" iyy="0.151399632" iyz="-2.49059653e-18" izz="0.23726808"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -91,7 +91,7 @@
     <inertial>
       <origin xyz="0.0702272277 0.150576733 0.00943069307" rpy="0 0 0"/>
       <mass value="22.906396"/>
-      <inertia ixx="0.775853523" ixy="-0.119138286" ixz="0.00831197348" iyy="0.187855367" iyz="0.0297845716" izz="0.797984639"/>
+      <inertia ixx="0.730659603" ixy="-0.119138286" ixz="0.00831197348" iyy="0.187855367" iyz="0.0297845716" izz="0.752790719"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -115,7 +115,7 @@
     <inertial>
       <origin xyz="0.02794 -0.01016 0.01778" rpy="0 0 0"/>
       <mass value="3.40194"/>
-      <inertia ixx="0.037284984" ixy="0" ixz="0" iyy="0.031635744" iyz="-6.29567455e-18" izz="0.134451912"/>
+      <inertia ixx="0.082478904" ixy="0" ixz="0" iyy="0.076829664" iyz="-7.61015605e-19" izz="0.134451912"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -139,7 +139,7 @@
     <inertial>
       <origin xyz="0.0381 0.00889 0.00508" rpy="0 0 0"/>
       <mass value="6.530676"/>
-      <inertia ixx="0.065531184" ixy="0" ixz="0" iyy="0.049713312" iyz="0" izz="0.070050576"/>
+      <inertia ixx="0.0647402904" ixy="0" ixz="0" iyy="0.049713312" iyz="0" izz="0.0692596824"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -163,7 +163,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.5"/>
-      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0.0015817872"/>
+      <inertia ixx="0.0007908936" ixy="0" ixz="0" iyy="0.0007908936" iyz="0" izz="0.0015817872"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
