@@ -9,6 +9,7 @@ from rrc_bringup.model_facts import disturbance_inertias
 from rrc_control import drive_tf
 from rrc_control.disturbance import discrete_disturbance_step
 from rrc_control.model_following import (
+    CTCMF_BASELINE,
     CTDMF_BASELINE,
     ModelFollowingSpec,
     continuous_design,
@@ -141,3 +142,39 @@ def test_disturbance_rejection_matches_figs_4_8_and_4_17(drives, envelope):
     assert abs(final["unloaded"][6]) > 10 * abs(final["unloaded"][0])
     assert abs(final["payload"][5]) < 0.05 and abs(final["payload"][6]) < 0.05
     assert abs(final["payload"][6]) < abs(final["unloaded"][6]) / 10
+
+
+def _held_link_loop(d):
+    """The RRC loop Ts/Tc with the link held still (Jl -> infinity): the drive of Eq. 3.12."""
+    b = d.N * d.Kc * np.polymul([d.T1, 1.0], [d.Bf, d.Kf])
+    a = np.polyadd(np.polymul([d.T2, 1.0], [d.N**2 * d.Jm, d.N**2 * d.Bm + d.Bf, d.Kf]), b)
+    return b, a
+
+
+def _dc(num, den):
+    return np.polyval(num, 0.0) / np.polyval(den, 0.0)
+
+
+@pytest.mark.parametrize("joint", range(7))
+def test_continuous_dc_gain_is_one_on_a_free_link_and_not_on_a_held_one(drives, envelope, joint):
+    """Issue 24 item 1. On the plant it is designed for (Eq. 3.25: a free link) CTCMF's Td -> Ts
+    DC gain is 1 at every Jl of the range, since A(0) and B(0) do not depend on Jl. On a held
+    link (a posture held against gravity: zero link rate) it is 1 / (1 - delta),
+    delta = Kf Bm / (T2 Jl_min Jm a^2 wn^2): R = B / A4 cancels the free link's DC, where the
+    motor's damping Bm absorbs torque, and a held link has no motor rate. The same delta is the
+    free link's Ts per unit disturbance torque: the thesis's "not robust with respect to
+    disturbance torques" at joints 6 and 7 (Sec. 4.3.2, as Fig. 4.8 for CTDMF)."""
+    d = drives[joint]
+    jl_min = envelope.minimum[joint]
+    design = continuous_design(d, jl_min)
+    for jl in (jl_min, envelope.median[joint], envelope.maximum[joint]):
+        loop = drive_tf.rrc_loop(d, jl)
+        assert _dc(*design.closed_loop(loop.num, loop.den)) == pytest.approx(1.0, rel=1e-9)
+
+    def delta(d, jl):
+        return d.Kf * d.Bm / (d.T2 * jl * d.Jm * CTCMF_BASELINE.a**2 * CTCMF_BASELINE.wn**2)
+
+    held = _dc(*design.closed_loop(*_held_link_loop(d)))
+    assert held == pytest.approx(1.0 / (1.0 - delta(d, jl_min)), rel=1e-9)
+    if joint in (5, 6):  # the wrist: 8.0% (joint 6) and 4.7% (joint 7), 3-6x joint 1's 1.3%
+        assert delta(d, jl_min) > 3.0 * delta(drives[0], envelope.minimum[0])
