@@ -17,7 +17,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from rrc_control.case import Case, for_scheme
+from rrc_control.case import CASES, Case, for_scheme
+from rrc_control.case import case as named_case
 from rrc_control.schemes import LAW_TOPICS, SCHEMES
 from rrc_description.drive_params import load_drives
 from rrc_ros.summary import read_summary
@@ -25,8 +26,6 @@ from trajectory_node.excitation import ExcitationSpec, plan_excitation
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 
-from .cases import CASES
-from .cases import case as named_case
 from .node_cpu import CpuSamples
 
 __all__ = [
@@ -440,8 +439,11 @@ def run_graph(
     compose: bool = False,
     excitation: ExcitationSpec | None = None,
     interface: str = "pd",
+    launched_unix_s: float | None = None,
 ) -> dict:
-    """executor: every node's (ros_main.EXECUTORS); rt_priority > 0: the nodes on the 1 kHz path
+    """launched_unix_s: when the command that runs the graph started (s, Unix time; default:
+    this call), the start of startup_s; executor: every node's (ros_main.EXECUTORS);
+    rt_priority > 0: the nodes on the 1 kHz path
     (plant, controllers, 1 kHz loop, trajectory) ask SCHED_FIFO at that priority and mlockall
     (rrc_ros.realtime; a refusal is reported in the summary, never fatal); compose: the
     controllers (motion controllers, and the 1 kHz loop if the graph has one) run in the plant's
@@ -498,7 +500,8 @@ def run_graph(
 
     for s in previous:
         signal.signal(s, on_signal)
-    wall0, launched_unix_s = time.perf_counter(), time.time()
+    wall0 = time.perf_counter()
+    launched_unix_s = time.time() if launched_unix_s is None else launched_unix_s
     cpu = CpuSamples()
     try:
         recorder = None

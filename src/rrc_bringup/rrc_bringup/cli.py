@@ -281,6 +281,13 @@ def cmd_demo(args) -> int:
 DEFAULT_RT_PRIORITY = {"realtime": 50, "lockstep": 0}
 
 
+def _started_unix_s() -> float:
+    """When this command's process started (s, Unix time): start-up counts its own imports."""
+    import psutil
+
+    return psutil.Process().create_time()
+
+
 def cmd_bringup(args) -> int:
     from .bringup import run_graph
 
@@ -330,6 +337,7 @@ def cmd_bringup(args) -> int:
         compose=args.compose,
         excitation=excitation,
         interface=interface,
+        launched_unix_s=_started_unix_s(),
     )
     if args.json != "-":
         if record["metrics"]:
@@ -579,9 +587,8 @@ def build_parser() -> argparse.ArgumentParser:
         "repetition each: graph_rtf, startup_s and each node's CPU per simulated ms",
     )
     p.set_defaults(func=cmd_bench)
+    from rrc_control.case import CASES
     from rrc_control.schemes import CONTROLLERS
-
-    from .cases import CASES
 
     p = sub.add_parser(
         "run", help="one controller on one case of the ISO 9283 test, headless, scored"
