@@ -149,9 +149,14 @@ def _leave_refused(code: int) -> None:
     os._exit(code)
 
 
-def graph_subscribers(node, topic: str, ignore: tuple[str, ...] = ("recorder",)) -> int:
-    """Subscriptions to `topic` from nodes of the graph, not counting a recorder: a node that
-    waits for its consumers must not take the recorder for one."""
+# the nodes that only watch the graph: a recorder, and a Foxglove server (rrc_bringup.ros_foxglove,
+# or foxglove_bridge) reading a topic because a viewer subscribed to it
+WATCHERS = ("recorder", "foxglove_server", "foxglove_bridge")
+
+
+def graph_subscribers(node, topic: str, ignore: tuple[str, ...] = WATCHERS) -> int:
+    """Subscriptions to `topic` from nodes of the graph, not counting a recorder or a Foxglove
+    server: a node that waits for its consumers must not take one of those for one."""
     return sum(
         1 for info in node.get_subscriptions_info_by_topic(topic) if info.node_name not in ignore
     )
