@@ -440,6 +440,7 @@ def run_graph(
     compose: bool = False,
     excitation: ExcitationSpec | None = None,
     interface: str = "pd",
+    foxglove: tuple[str, int] | None = None,
 ) -> dict:
     """executor: every node's (ros_main.EXECUTORS); rt_priority > 0: the nodes on the 1 kHz path
     (plant, controllers, 1 kHz loop, trajectory) ask SCHED_FIFO at that priority and mlockall
@@ -448,7 +449,9 @@ def run_graph(
     process (rrc_bringup.ros_compose);
     excitation: run the identification path (no metrics; record it with record_dir);
     controller "none" (FOREIGN): no built-in controller, the plant takes the command of the
-    scheme `interface` from one of the user's, waited for FOREIGN_WAIT_S."""
+    scheme `interface` from one of the user's, waited for FOREIGN_WAIT_S;
+    foxglove (host, port): a Foxglove WebSocket server on the graph (rrc_bringup.ros_foxglove, a
+    process of its own, started first; the address refused before any node starts)."""
     from rrc_ros.realtime import MLOCK_ENV, SCHED_ENV
     from rrc_ros.ros_main import EXECUTOR_ENV, EXECUTORS
 
@@ -467,6 +470,12 @@ def run_graph(
             "--compose hosts the built-in controllers in the plant's process; with --controller "
             "none there is none to host"
         )
+    if foxglove is not None:
+        from .foxglove_live import check_listen, free_port
+
+        check_listen(*foxglove)
+        if foxglove[1] == 0:  # any free port: chosen here, so that bring-up can say which
+            foxglove = (foxglove[0], free_port(foxglove[0]))
     logs = Path(log_dir or tempfile.mkdtemp(prefix="rrcsim-graph-"))
     logs.mkdir(parents=True, exist_ok=True)
     metrics_json = logs / "metrics.json"
@@ -501,6 +510,13 @@ def run_graph(
     wall0, launched_unix_s = time.perf_counter(), time.time()
     cpu = CpuSamples()
     try:
+        if foxglove is not None:
+            host, port = foxglove
+            # named: its log and its CPU figure are foxglove_server's
+            params = [f"host:={host}", f"port:={port}", "__node:=foxglove_server"]
+            graph.start("rrc_bringup.ros_foxglove", params, logs)
+            url = f"ws://{f'[{host}]' if ':' in host else host}:{port}"
+            say(f"Foxglove: Open connection > Foxglove WebSocket {url}")
         recorder = None
         if record_dir:
             recorder = graph.start(

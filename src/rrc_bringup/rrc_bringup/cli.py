@@ -17,6 +17,8 @@ __all__ = [
     "DEFAULT_RT_PRIORITY",
     "cmd_bringup",
     "cmd_record",
+    "cmd_foxglove",
+    "cmd_plot",
     "cmd_score",
     "cmd_info",
     "cmd_recover",
@@ -330,6 +332,7 @@ def cmd_bringup(args) -> int:
         compose=args.compose,
         excitation=excitation,
         interface=interface,
+        foxglove=None if args.foxglove is None else (args.foxglove_host, args.foxglove),
     )
     if args.json != "-":
         if record["metrics"]:
@@ -392,6 +395,23 @@ def cmd_record(args) -> int:
         params.append(f"topics:=[{','.join(args.topics)}]")
     ros_args = [a for p in params for a in ("-p", p)]
     return record_main(["rrcsim-record", "--ros-args", *ros_args])
+
+
+def cmd_foxglove(args) -> int:
+    from .ros_foxglove import main as foxglove_main
+
+    params = [f"host:={args.host}", f"port:={args.port}"]
+    return foxglove_main(
+        ["rrcsim-foxglove", "--ros-args", *(a for p in params for a in ("-p", p))]
+    )
+
+
+def cmd_plot(args) -> int:
+    from .bag_plots import plot_bag
+
+    for path in plot_bag(args.bag, args.out):
+        print(path)
+    return 0
 
 
 def cmd_score(args) -> int:
@@ -682,6 +702,21 @@ def build_parser() -> argparse.ArgumentParser:
         help="record every topic of the graph into the bag DIR (MCAP, rosbag2 v9)",
     )
     p.add_argument(
+        "--foxglove",
+        nargs="?",
+        type=int,
+        const=8765,
+        metavar="PORT",
+        help="watch it live: a Foxglove WebSocket server on the graph (default port 8765; "
+        "Foxglove > Open connection > Foxglove WebSocket ws://127.0.0.1:PORT)",
+    )
+    p.add_argument(
+        "--foxglove-host",
+        default="127.0.0.1",
+        metavar="ADDR",
+        help="the address the Foxglove server listens on (default 127.0.0.1: this machine only)",
+    )
+    p.add_argument(
         "--standby",
         metavar="C1,C2",
         help="more controllers, configured and inactive, for runtime swaps (e.g. ect,ctdmf)",
@@ -780,6 +815,23 @@ def build_parser() -> argparse.ArgumentParser:
         help="stop by itself once the plant reports done or a fault",
     )
     p.set_defaults(func=cmd_record)
+    p = sub.add_parser(
+        "foxglove",
+        help="a Foxglove WebSocket server on the running graph (read only; Ctrl-C stops it)",
+    )
+    p.add_argument("--port", type=int, default=8765, help="TCP port (default 8765; 0: any free)")
+    p.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address to listen on (default 127.0.0.1: this machine)",
+    )
+    p.set_defaults(func=cmd_foxglove)
+    p = sub.add_parser(
+        "plot", help="PNG time series of a bag: q against q_d, torques, path errors, swaps marked"
+    )
+    p.add_argument("bag")
+    p.add_argument("--out", required=True, metavar="DIR", help="where the PNG files go")
+    p.set_defaults(func=cmd_plot)
     p = sub.add_parser("score", help="the five ISO measures from a bag alone")
     p.add_argument("bag")
     p.add_argument("--json", metavar="FILE|-")
