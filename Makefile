@@ -9,6 +9,9 @@ STAMP := $(VENV)/.rrcsim-setup
 TF2_MSGS := interfaces/tf2_msgs
 TF2_BUILD := $(VENV)/build/tf2_msgs
 PREFIX = $(abspath $(VENV))
+# Foxglove's own client (npm, exact versions in its package-lock.json) for tests/test_foxglove_live.py
+JS_CLIENT := tests/js
+JS_STAMP := $(JS_CLIENT)/node_modules/.package-lock.json
 # One BLAS thread per process: the plant's matrices are small, and threads only add overhead.
 export OPENBLAS_NUM_THREADS := 1
 export OMP_NUM_THREADS := 1
@@ -16,7 +19,12 @@ export MPLBACKEND := Agg
 
 .PHONY: setup lint test demo bench analyze check reproduce clean
 
-setup: $(STAMP)
+setup: $(STAMP) $(JS_STAMP)
+
+$(JS_STAMP): $(JS_CLIENT)/package.json $(JS_CLIENT)/package-lock.json
+	@command -v npm >/dev/null || { echo "make setup: the Foxglove client test needs Node.js 20 and npm (apt-get install nodejs npm)"; exit 1; }
+	npm ci --prefix $(JS_CLIENT) --no-audit --no-fund --loglevel=error
+	@touch $(JS_STAMP)
 
 $(STAMP): requirements.txt $(foreach p,$(PACKAGES),src/$(p)/setup.py src/$(p)/package.xml) $(wildcard $(TF2_MSGS)/*.* $(TF2_MSGS)/*/*)
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
