@@ -28,16 +28,36 @@ settings.load_profile("ci")
 
 def pytest_collection_modifyitems(items):
     """hang_guard(seconds, awaits) marker -> pytest-timeout's timeout for that test; the xdist
-    group of each test (`make test` runs two workers, --dist loadgroup): its module's, so a
-    module's fixtures are built once, except the real-time runs (marker realtime), which share one
-    group and so never run beside one another (their SCHED_FIFO processes would compete; beside a
-    lockstep test they only take its CPU, which lockstep never depends on)."""
+    group of each test (`make test` runs its workers with --dist loadgroup): the real-time runs
+    (marker realtime) share one group and so never run beside one another (their SCHED_FIFO
+    processes would compete; beside a lockstep test they only take its CPU, which lockstep never
+    depends on); a test that uses a module's (or a class's) fixture is in its module's group, so
+    that fixture is built once; any other test is a group of its own, run by whichever worker is
+    free (a module of graph runs is not one worker's queue)."""
     for item in items:
         guard = item.get_closest_marker("hang_guard")
         if guard is not None:
             item.add_marker(pytest.mark.timeout(guard.args[0]))
-        group = "realtime" if item.get_closest_marker("realtime") else item.module.__name__
+        if item.get_closest_marker("realtime"):
+            group = "realtime"
+        elif _uses_shared_fixture(item):
+            group = item.module.__name__
+        else:
+            group = item.nodeid
         item.add_marker(pytest.mark.xdist_group(group))
+
+
+def _uses_shared_fixture(item) -> bool:
+    """Whether the test uses a fixture built once for its module or class (not one per test,
+    nor a session's, which each worker builds for itself)."""
+    info = getattr(item, "_fixtureinfo", None)
+    if info is None:
+        return True
+    return any(
+        d.scope in ("module", "class", "package")
+        for defs in info.name2fixturedefs.values()
+        for d in defs
+    )
 
 
 def pytest_sessionfinish(session):
