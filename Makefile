@@ -4,10 +4,10 @@ VENV := .venv
 BIN := $(VENV)/bin
 PACKAGES := rrc_description rrc_control rrc_ros torque_loop_node arm_sim_node ct_controller_node trajectory_node metrics_node rrc_bringup
 STAMP := $(VENV)/.rrcsim-setup
-# tf2_msgs has no wheel on PyPI: built here with rosidl (cmake, gcc, the generator wheels of
-# requirements.txt) into the venv's prefix, where the ROS 2 wheels keep their own interfaces.
-TF2_MSGS := interfaces/tf2_msgs
-TF2_BUILD := $(VENV)/build/tf2_msgs
+# tf2_msgs and controller_manager_msgs have no wheel on PyPI: built here with rosidl (cmake, gcc,
+# the generator wheels of requirements.txt) into the venv's prefix, where the ROS 2 wheels keep
+# their own interfaces; in this order (each log: .venv/build/<package>.log).
+INTERFACES := tf2_msgs controller_manager_msgs
 PREFIX = $(abspath $(VENV))
 # Foxglove's own client (npm, exact versions in its package-lock.json) for tests/test_foxglove_live.py
 JS_CLIENT := tests/js
@@ -26,19 +26,21 @@ $(JS_STAMP): $(JS_CLIENT)/package.json $(JS_CLIENT)/package-lock.json
 	npm ci --prefix $(JS_CLIENT) --no-audit --no-fund --loglevel=error
 	@touch $(JS_STAMP)
 
-$(STAMP): requirements.txt $(foreach p,$(PACKAGES),src/$(p)/setup.py src/$(p)/package.xml) $(wildcard $(TF2_MSGS)/*.* $(TF2_MSGS)/*/*)
+$(STAMP): requirements.txt $(foreach p,$(PACKAGES),src/$(p)/setup.py src/$(p)/package.xml) $(wildcard $(foreach i,$(INTERFACES),interfaces/$(i)/*.* interfaces/$(i)/*/*))
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -r requirements.txt
 	@command -v cmake >/dev/null && command -v gcc >/dev/null && command -v g++ >/dev/null || \
-	  { echo "make setup: building tf2_msgs needs cmake, gcc and g++ (apt-get install cmake build-essential)"; exit 1; }
-	rm -rf $(TF2_BUILD) && mkdir -p $(VENV)/build
-	@echo "building $(TF2_MSGS) with rosidl into $(VENV) (log: $(TF2_BUILD).log)"
-	@{ PATH="$(PREFIX)/bin:$$PATH" AMENT_PREFIX_PATH="$(PREFIX)" cmake -S $(TF2_MSGS) -B $(TF2_BUILD) \
-	    -DCMAKE_INSTALL_PREFIX="$(PREFIX)" -DCMAKE_PREFIX_PATH="$(PREFIX)" -DPython3_EXECUTABLE="$(PREFIX)/bin/python" \
-	    -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF && \
-	  PATH="$(PREFIX)/bin:$$PATH" cmake --build $(TF2_BUILD) -j 2 && cmake --install $(TF2_BUILD); } > $(TF2_BUILD).log 2>&1 || \
-	  { tail -40 $(TF2_BUILD).log; echo "make setup: the tf2_msgs build failed (log: $(TF2_BUILD).log)"; exit 1; }
+	  { echo "make setup: building $(INTERFACES) needs cmake, gcc and g++ (apt-get install cmake build-essential)"; exit 1; }
+	@mkdir -p $(VENV)/build && for i in $(INTERFACES); do \
+	  build=$(VENV)/build/$$i; rm -rf $$build; \
+	  echo "building interfaces/$$i with rosidl into $(VENV) (log: $$build.log)"; \
+	  { PATH="$(PREFIX)/bin:$$PATH" AMENT_PREFIX_PATH="$(PREFIX)" cmake -S interfaces/$$i -B $$build \
+	      -DCMAKE_INSTALL_PREFIX="$(PREFIX)" -DCMAKE_PREFIX_PATH="$(PREFIX)" -DPython3_EXECUTABLE="$(PREFIX)/bin/python" \
+	      -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF && \
+	    PATH="$(PREFIX)/bin:$$PATH" cmake --build $$build -j 2 && cmake --install $$build; } > $$build.log 2>&1 || \
+	    { tail -40 $$build.log; echo "make setup: the $$i build failed (log: $$build.log)"; exit 1; }; \
+	done
 	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation $(foreach p,$(PACKAGES),-e src/$(p))
 	@$(BIN)/python -c "from rrc_bringup.bench import warm_up; print(f'compiled kernels built and cached ({warm_up():.0f} s)')"
 	@touch $(STAMP)
