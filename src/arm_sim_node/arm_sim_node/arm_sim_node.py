@@ -415,8 +415,16 @@ class ArmSimNode(Node):
     def report(self, level: int, message: str, values: dict | None = None) -> None:
         """A log line (info, warning or error by level) and a /diagnostics status."""
         text = (values or {}).get("reason", message)
-        log = self.get_logger()
-        {0: log.info, 1: log.warning}.get(level_int(level), log.error)(text)
+        # one call line per severity: rclpy keys a log call by its line and raises
+        # "Logger severity cannot be changed between calls" if one line logs two severities (a
+        # refused swap, WARN, then a done one, INFO, ended the plant)
+        log, kind = self.get_logger(), level_int(level)
+        if kind == 0:
+            log.info(text)
+        elif kind == 1:
+            log.warning(text)
+        else:
+            log.error(text)
         self.diagnose(level, message, values)
 
     def diagnose(self, level, message: str, values: dict | None = None) -> None:
