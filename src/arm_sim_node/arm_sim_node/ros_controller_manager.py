@@ -19,6 +19,9 @@ swap is done or refused. A request whose at_s has passed when it arrives is refu
 configured if
 needed and activated only after the old ones are deactivated; if any step fails the old nodes
 are re-activated, the plant keeps its loop, and the reason is returned.
+
+The same manager speaks ros2_control's service interface (`/controller_manager/list_controllers`,
+`switch_controller`, ...: ros_cm_services), whose switch is a translation onto swap_and_wait.
 """
 
 from __future__ import annotations
@@ -48,6 +51,7 @@ from rrc_ros.ros_qos import STATE_QOS
 from rrc_ros.ros_services import RESEND_S, call_resending
 from rrc_ros.summary import ERROR_LEVEL, SWAP_DONE, SWAP_REFUSED, level_of
 
+from .ros_cm_services import ControllerManagerServices
 from .swap_request import SwapRequestError, read_swap_request
 
 __all__ = [
@@ -147,6 +151,14 @@ class ControllerSwitch:
         except SwapRequestError as exc:
             response.results = [SetParametersResult(successful=False, reason=str(exc))]
             return response
+        ok, reason = self.swap_and_wait(target, at_s)
+        response.results = [SetParametersResult(successful=ok, reason=reason)]
+        return response
+
+    def swap_and_wait(self, target: str, at_s: float) -> tuple[bool, str]:
+        """Queue a swap to `target` at at_s (NEXT_INSTANT: the next control instant) and block
+        this (a service's) thread until the plant has done or refused it: (ok, reason). Every
+        service's swap comes through here (this one's and ros_cm_services')."""
         with (
             self._lock
         ):  # the check and the queueing at once: the plant cannot pass at_s in between
@@ -155,18 +167,13 @@ class ControllerSwitch:
             )
             done = None if passed else self._enqueue(target, at_s)
         if done is None:
-            ok, reason = self.refuse_past(target, at_s)
-        else:
-            answered = threading.Event()
-            done.add_done_callback(lambda _f: answered.set())
-            while not answered.wait(0.5):
-                if not self.service_node.context.ok():
-                    break
-            ok, reason = (
-                done.result() if done.done() else (False, "the plant shut down before the swap")
-            )
-        response.results = [SetParametersResult(successful=ok, reason=reason)]
-        return response
+            return self.refuse_past(target, at_s)
+        answered = threading.Event()
+        done.add_done_callback(lambda _f: answered.set())
+        while not answered.wait(0.5):
+            if not self.service_node.context.ok():
+                break
+        return done.result() if done.done() else (False, "the plant shut down before the swap")
 
     def request(self, target: str, at_s: float) -> Future:
         """Queue a swap to `target` at the first control instant at or after at_s (s); the
@@ -334,6 +341,9 @@ class Hardware(Protocol):
     @property
     def t_s(self) -> float: ...  # the plant's time (s)
 
+    mode: str  # lockstep or realtime
+    tick_s: float  # the plant's tick (s)
+
     def take_scheme(
         self, target: str
     ) -> np.ndarray: ...  # the plant's loop for `target`; the command the DAC holds
@@ -365,6 +375,10 @@ class ControllerManager:
         self.switch = ControllerSwitch(node, active, hc_s, self._refuse_past)
         if call_timeout_s is not None:
             self.switch.call_timeout_s = call_timeout_s
+        # ros2_control's services (/controller_manager/...), on the switch service's executor
+        self.services = ControllerManagerServices(
+            self.switch, hardware.mode, hc_s, hardware.tick_s
+        )
         self.records: list[
             dict
         ] = []  # every swap done or refused, as `rrcsim bringup --json` lists them
@@ -401,6 +415,7 @@ class ControllerManager:
 
     def destroy(self) -> None:
         self.switch.destroy()
+        self.services.destroy()
 
     def _refuse_past(self, target: str, at_s: float) -> tuple[bool, str]:
         """PAST_SWAP_RULE: answer a request for an instant already passed, at once."""
