@@ -320,7 +320,7 @@ def swept(tmp_path_factory):
 
 def test_a_sweep_writes_one_row_per_run_a_summary_and_plots(swept):
     d, summary, rows = swept
-    assert [r["run_id"] for r in rows] == [rid for rid, _, _ in plan(load_spec(d / "tiny.yaml"))]
+    assert [r["run_id"] for r in rows] == [rid for rid, *_ in plan(load_spec(d / "tiny.yaml"))]
     assert (summary["runs"], summary["completed"], summary["faulted"], summary["lost"]) == (
         8,
         6,

@@ -476,7 +476,8 @@ def dac_lsb(drives: DriveSet, plant_loop: str, bits: int) -> tuple[float, ...]:
 def arm_of_case(values, drives: DriveSet, plant_loop: str, dt_s: float = PlantConfig.dt_s) -> dict:
     """FlexibleArmPlant's arguments (drives, config, payload, design_drives) for the simulated arm
     of a case's plant part (keys of rrc_control.case.NODE_FIELDS["arm_sim_node"]: kc_scale,
-    friction_scale, resolver_lsb_rad, dac_bits, payload_scale, model_kc_scale) and the drive
+    friction_scale, resolver_lsb_rad, dac_bits, payload_scale, model_kc_scale, jm_scale, kf_scale,
+    model_jm_scale) and the drive
     file's `drives`: what the headless runner and the plant node both build. The analog
     model-following loop (CTCMF) is designed on the controllers' model of the drives, as the
     real circuit was designed on the data its designers had, never on the arm's hidden Kc."""
@@ -488,8 +489,14 @@ def arm_of_case(values, drives: DriveSet, plant_loop: str, dt_s: float = PlantCo
         dac_lsb=dac_lsb(drives, plant_loop, int(values["dac_bits"])),
     )
     return {
-        "drives": real_drives(drives, values["kc_scale"]),
+        "drives": real_drives(drives, values["kc_scale"], values["jm_scale"], values["kf_scale"]),
         "config": config,
         "payload": payload_of(float(values["payload_scale"])),
-        "design_drives": model_drives(drives, values["model_kc_scale"]),
+        "design_drives": model_drives(
+            drives,
+            values["model_kc_scale"],
+            values["jm_scale"],
+            values["kf_scale"],
+            values["model_jm_scale"],
+        ),
     }

@@ -177,6 +177,32 @@ PARAMETERS = (
         length=7,
     ),
     Param(
+        "jm_scale",
+        [1.0] * 7,
+        "the arm's motor rotor inertia Jm per joint, x the drive file's (known to the "
+        "controllers)",
+        low=0.0,
+        low_open=True,
+        length=7,
+    ),
+    Param(
+        "kf_scale",
+        [1.0] * 7,
+        "the arm's drive stiffness Kf (and Bf) per joint, x the drive file's (known to the "
+        "controllers)",
+        low=0.0,
+        low_open=True,
+        length=7,
+    ),
+    Param(
+        "model_jm_scale",
+        [1.0] * 7,
+        "the controllers' model of each motor's Jm, x the arm's (ECT's N Jm/Kc feed-forward)",
+        low=0.0,
+        low_open=True,
+        length=7,
+    ),
+    Param(
         "friction_scale",
         0.0,
         "0: no Coulomb friction (Ch. 4); 1: the drive file's (Ch. 5)",

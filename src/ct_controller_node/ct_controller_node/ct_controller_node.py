@@ -139,6 +139,35 @@ PARAMETERS = (
         read_only=False,
     ),
     Param(
+        "jm_scale",
+        [1.0] * 7,
+        "the arm's motor rotor inertia Jm per joint, x the drive file's (known to the "
+        "controllers)",
+        low=0.0,
+        low_open=True,
+        length=7,
+        read_only=False,
+    ),
+    Param(
+        "kf_scale",
+        [1.0] * 7,
+        "the arm's drive stiffness Kf (and Bf) per joint, x the drive file's (known to the "
+        "controllers)",
+        low=0.0,
+        low_open=True,
+        length=7,
+        read_only=False,
+    ),
+    Param(
+        "model_jm_scale",
+        [1.0] * 7,
+        "the controllers' model of each motor's Jm, x the arm's (ECT's N Jm/Kc feed-forward)",
+        low=0.0,
+        low_open=True,
+        length=7,
+        read_only=False,
+    ),
+    Param(
         "model_coulomb_nm",
         [0.0] * 7,
         "the controller's model of each gear output's Coulomb friction (ECT feeds it "
@@ -215,7 +244,13 @@ class CtControllerNode(LifecycleNode):
             self.controller = MotionController(
                 law,
                 gains,
-                model_drives(load_drives(), g("model_kc_scale")),
+                model_drives(
+                    load_drives(),
+                    g("model_kc_scale"),
+                    g("jm_scale"),
+                    g("kf_scale"),
+                    g("model_jm_scale"),
+                ),
                 payload_of(float(g("payload_estimate_scale"))),
                 g("model_coulomb_nm"),
             )

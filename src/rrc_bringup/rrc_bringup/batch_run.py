@@ -284,9 +284,12 @@ def run_iso_batch(
     for item in items:
         c = as_case(*(item if isinstance(item, tuple) else (item,)))
         setup = arm_setup(c, drives)
-        if c.hc_s not in paths:
-            paths[c.hc_s] = plan(PathSpec(hc_s=c.hc_s, repetitions=repetitions), drives)
-        path = paths[c.hc_s]
+        key = (c.hc_s, c.speed_m_s)
+        if key not in paths:
+            paths[key] = plan(
+                PathSpec(hc_s=c.hc_s, repetitions=repetitions, speed_m_s=c.speed_m_s), drives
+            )
+        path = paths[key]
         runs.append((c, setup, path))
         lanes.append(Lane(c.scheme, setup, path.desired, path.duration_s, c.gains))
     wall0 = time.perf_counter()

@@ -82,11 +82,13 @@ def _as_case(case: Case | str, controller: str) -> Case:
 
 
 @functools.lru_cache(maxsize=None)
-def iso_duration_s(hc_s: float, repetitions: int) -> float:
-    """The ISO path's duration (s) at this rate: planned through the IK (which also refuses an
-    unreachable path before any node starts) once per rate and repetitions, not once per graph
-    (the launch files' 36 graphs planned it 36 times: 86 s of a suite run)."""
-    return plan(PathSpec(hc_s=hc_s, repetitions=repetitions), load_drives()).duration_s
+def iso_duration_s(hc_s: float, repetitions: int, speed_m_s: float = 0.25) -> float:
+    """The ISO path's duration (s) at this rate and speed: planned through the IK (which also
+    refuses an unreachable path before any node starts) once per rate, repetitions and speed, not
+    once per graph (the launch files' 36 graphs planned it 36 times: 86 s of a suite run)."""
+    return plan(
+        PathSpec(hc_s=hc_s, repetitions=repetitions, speed_m_s=speed_m_s), load_drives()
+    ).duration_s
 
 
 def graph_nodes(
@@ -150,7 +152,7 @@ def graph_nodes(
             )
         ]
     else:
-        duration_s = iso_duration_s(c.hc_s, repetitions)
+        duration_s = iso_duration_s(c.hc_s, repetitions, c.speed_m_s)
         nodes = [
             (
                 "trajectory_node.trajectory_node",

@@ -21,7 +21,13 @@ def arm_setup(c: Case, drives: DriveSet) -> ArmSetup:
     return ArmSetup(
         arm["drives"],
         payload=arm["payload"],
-        model_drives=model_drives(drives, model["model_kc_scale"]),
+        model_drives=model_drives(
+            drives,
+            model["model_kc_scale"],
+            model["jm_scale"],
+            model["kf_scale"],
+            model["model_jm_scale"],
+        ),
         payload_estimate=payload_of(model["payload_estimate_scale"]),
         plant_config=arm["config"],
         model_coulomb_nm=tuple(model["model_coulomb_nm"]),

@@ -509,6 +509,23 @@ def cmd_reproduce(args) -> int:
     print(
         f"{len(records)} runs in {wall:.1f} s; wrote {report}, {Path(args.out) / 'results.json'}"
     )
+    if args.robustness:
+        from .reproduce import add_robustness
+        from .robustness import run_robustness
+
+        result = run_robustness(
+            Path(args.out) / "robustness",
+            args.robustness,
+            samples=args.samples,
+            workers=args.workers or args.jobs,
+        )
+        add_robustness(args.out, result)
+        for f in result["findings"]:
+            share = "-" if f["share_holds"] is None else f"{100 * f['share_holds']:.0f}%"
+            print(
+                f"  holds on {f['counts']['holds']} of {f['arms']} arms ({share}): {f['finding']}"
+            )
+        print(f"robustness: {result['runs']} runs in {result['wall_s']:.1f} s; added to {report}")
     return 0
 
 
@@ -897,6 +914,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--repetitions", type=int, default=5, help="circle repetitions per run (default 5)"
     )
+    from .robustness import FINDINGS_SPEC
+
+    p.add_argument(
+        "--robustness",
+        nargs="?",
+        const=str(FINDINGS_SPEC),
+        metavar="SPEC",
+        help="then test each finding that does not hold on plausible arms: a sweep spec with "
+        "`findings:` (default config/sweeps/findings.yaml) into DIR/robustness, the share per "
+        "finding in report.md and findings.json",
+    )
+    p.add_argument(
+        "--samples", type=int, help="arms to draw for --robustness (default: the spec's)"
+    )
+    p.add_argument("--workers", type=int, help="Dask workers for --robustness (default: --jobs)")
     p.set_defaults(func=cmd_reproduce)
     return parser
 

@@ -12,7 +12,17 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["DIRECTION", "KEYS_T", "KEYS_O", "ALL", "FINDINGS", "REASONS", "evaluate"]
+__all__ = [
+    "DIRECTION",
+    "KEYS_T",
+    "KEYS_O",
+    "ALL",
+    "FINDINGS",
+    "REASONS",
+    "COMPARISONS",
+    "runs_of",
+    "evaluate",
+]
 
 DIRECTION = "direction"  # the change has the thesis's sign, its size is outside the stated range
 KEYS_T = ("L2_T_mm", "Linf_T_mm")
@@ -207,6 +217,43 @@ FINDINGS: list[tuple[str, Callable]] = [
         _f_hw("hardware_payload", ALL, 0.15, 0.85),
     ),
 ]
+
+
+# What each finding compares: (run, against run), "controller[/case]" (case default baseline).
+# The runs a finding needs are these runs (the robustness study runs only them on each arm).
+_CT = ("ect", "ctcmf", "ctdmf")
+COMPARISONS: dict[str, tuple[tuple[str, str], ...]] = {
+    FINDINGS[0][0]: tuple(("ect", c) for c in ("pd", "ctcmf", "ctdmf")),
+    FINDINGS[1][0]: (("ctcmf", "pd"), ("ctcmf", "ctdmf")),
+    FINDINGS[2][0]: (("ctdmf", "pd"),),
+    FINDINGS[3][0]: tuple((c, "pd") for c in _CT),
+    FINDINGS[4][0]: (("ect/rate100", "ect"),),
+    FINDINGS[5][0]: (("ctcmf/rate100", "ctcmf"),),
+    FINDINGS[6][0]: (("pd/rate100", "pd"),),
+    FINDINGS[7][0]: (("ctdmf/rate100", "ctdmf"),),
+    FINDINGS[8][0]: (("pd/payload", "pd"),),
+    FINDINGS[9][0]: (("ect/payload", "ect"),),
+    FINDINGS[10][0]: (("ect/payload_under", "ect/payload"), ("ect/payload_over", "ect/payload")),
+    FINDINGS[11][0]: (("ctcmf/payload", "ctcmf"),),
+    FINDINGS[12][0]: tuple(
+        (f"ctdmf/{c}", "ctdmf") for c in ("payload", "payload_under", "payload_over")
+    ),
+    FINDINGS[13][0]: tuple((f"{c}/no_acc", c) for c in _CT),
+    FINDINGS[14][0]: tuple((f"{c}/no_acc_vel", f"{c}/no_acc") for c in _CT),
+    FINDINGS[15][0]: (("ect/hardware", "pd/hardware"),),
+    FINDINGS[16][0]: (("ect/hardware", "pd/hardware"),),
+    FINDINGS[17][0]: (("ect/hardware_payload", "pd/hardware_payload"),),
+}
+
+
+def runs_of(statement: str) -> list[tuple[str, str]]:
+    """The (controller, case) runs finding `statement` needs, in a fixed order."""
+    if statement not in COMPARISONS:
+        raise ValueError(
+            f"unknown finding {statement!r}; the findings (SPEC section 8) are: "
+            + "; ".join(repr(s) for s, _ in FINDINGS)
+        )
+    return list(dict.fromkeys(_run(x) for pair in COMPARISONS[statement] for x in pair))
 
 
 def _pct(r, better: str, worse: str, key: str) -> str:

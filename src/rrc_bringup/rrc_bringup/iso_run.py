@@ -87,7 +87,7 @@ def run_iso(
     drives = drives or load_drives()
     c = as_case(controller, case)
     setup = arm_setup(c, drives)
-    path = plan(PathSpec(hc_s=c.hc_s, repetitions=repetitions), drives)
+    path = plan(PathSpec(hc_s=c.hc_s, repetitions=repetitions, speed_m_s=c.speed_m_s), drives)
     wall0 = time.perf_counter()
     result = simulate(c.scheme, setup, path.desired, path.duration_s, c.gains, progress)
     return iso_result(c, setup, drives, path, result, repetitions, wall0)

@@ -20,7 +20,7 @@ from .cases import CASES
 from .findings import evaluate
 from .plots import LABELS, case_bar_chart
 
-__all__ = ["THESIS_FIGURES", "run_record", "run_matrix", "write_report"]
+__all__ = ["THESIS_FIGURES", "run_record", "run_matrix", "write_report", "add_robustness"]
 
 THESIS_FIGURES = {
     "baseline": "Fig. 4.6",
@@ -150,3 +150,35 @@ def write_report(records: list[dict], wall_s: float, out_dir: Path | str, jobs: 
     (out / "findings.json").write_text(json.dumps(findings, indent=2) + "\n")
     (out / "report.md").write_text("\n".join(lines) + "\n")
     return out / "report.md"
+
+
+def add_robustness(out_dir: Path | str, result: dict) -> Path:
+    """Append the robustness study (`robustness.run_robustness`) to DIR/report.md after the
+    findings table, and each finding's share of plausible arms to DIR/findings.json."""
+    from .robustness import robustness_section
+
+    out = Path(out_dir)
+    report = out / "report.md"
+    lines = report.read_text().split("\n")
+    at = next(
+        (
+            i
+            for i, line in enumerate(lines)
+            if line.startswith("## ") and i > 0 and "Findings" not in line
+        ),
+        len(lines),
+    )
+    lines[at:at] = robustness_section(result) + [""]
+    report.write_text("\n".join(lines))
+    findings = json.loads((out / "findings.json").read_text())
+    by_name = {f["finding"]: f for f in result["findings"]}
+    for f in findings:
+        if f["finding"] in by_name:
+            r = by_name[f["finding"]]
+            f["robustness"] = {
+                "arms": r["arms"],
+                "share_holds": r["share_holds"],
+                "counts": r["counts"],
+            }
+    (out / "findings.json").write_text(json.dumps(findings, indent=2) + "\n")
+    return report

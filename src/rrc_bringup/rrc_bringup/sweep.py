@@ -153,30 +153,31 @@ def run_chunk(cases: list[Case], repetitions: int, identify: bool = False) -> li
     return rows
 
 
-def run_id(sample: int, controller: str) -> str:
-    return f"{sample:06d}/{controller}"
+def run_id(sample: int, controller: str, case_name: str | None = None) -> str:
+    return f"{sample:06d}/{controller}" + (f"/{case_name}" if case_name else "")
 
 
-def plan(spec: SweepSpec) -> list[tuple[str, int, str]]:
-    """Every run (id, sample, controller), sample-major: the controllers of one sample side by
-    side."""
-    return [(run_id(k, c), k, c) for k in range(spec.n_samples) for c in spec.controllers]
+def plan(spec: SweepSpec) -> list[tuple[str, int, str, str | None]]:
+    """Every run (id, sample, controller, named case or None: the spec's base), sample-major:
+    the runs of one sample side by side."""
+    return [(run_id(k, c, cn), k, c, cn) for k in range(spec.n_samples) for c, cn in spec.run_keys]
 
 
-def command(spec: SweepSpec, c: Case) -> str:
-    """The `rrcsim run` command that reruns Case `c` (its fields set on the spec's named base
-    case)."""
+def command(spec: SweepSpec, c: Case, case_name: str | None = None) -> str:
+    """The `rrcsim run` command that reruns Case `c` (its fields set on the named case: the
+    run's, else the spec's base)."""
+    base = case_name or spec.base_case
     words = [
         "rrcsim",
         "run",
         "--controller",
         c.scheme,
         "--case",
-        spec.base_case,
+        base,
         "--repetitions",
         str(spec.repetitions),
     ]
-    sets = [f"{k}={v}" for k, v in settings_of(c, case(spec.base_case, c.scheme)).items()]
+    sets = [f"{k}={v}" for k, v in settings_of(c, case(base, c.scheme)).items()]
     if sets:
         words += ["--set", *sets]
     return " ".join(shlex.quote(w) for w in words)
@@ -222,6 +223,8 @@ def simulation_build() -> str:
 
 def schema(spec: SweepSpec) -> pa.Schema:
     cols = [("run_id", pa.string()), ("sample", pa.int64()), ("controller", pa.string())]
+    if spec.runs:
+        cols.append(("case", pa.string()))
     cols += [(f"sampled.{label}", pa.float64()) for label in spec.sampled_labels()]
     for k in SETTABLE:
         kind = (
@@ -255,8 +258,12 @@ def schema(spec: SweepSpec) -> pa.Schema:
     return pa.schema(cols, metadata=meta)
 
 
-def full_row(spec: SweepSpec, rid: str, k: int, c: Case, row: dict) -> dict:
+def full_row(
+    spec: SweepSpec, rid: str, k: int, c: Case, row: dict, case_name: str | None = None
+) -> dict:
     out = {"run_id": rid, "sample": k, "controller": c.scheme}
+    if spec.runs:
+        out["case"] = case_name
     out.update({f"sampled.{label}": v for label, v in spec.sampled_columns(k, c.scheme).items()})
     out.update(
         {
@@ -271,7 +278,7 @@ def full_row(spec: SweepSpec, rid: str, k: int, c: Case, row: dict) -> dict:
         sim_time_s=row["sim_time_s"],
         wall_s=row["wall_s"],
         worker=row["worker"],
-        command=command(spec, c),
+        command=command(spec, c, case_name),
     )
     return out
 
@@ -315,8 +322,11 @@ def _merge(out: Path, spec: SweepSpec) -> pa.Table | None:
     table = read_table(out, spec)
     if table is None:
         return None
-    order = table.column("sample").to_numpy() * len(spec.controllers) + np.array(
-        [spec.controllers.index(c) for c in table.column("controller").to_pylist()]
+    keys = spec.run_keys
+    names = table.column("case").to_pylist() if spec.runs else [None] * table.num_rows
+    order = table.column("sample").to_numpy() * len(keys) + np.array(
+        [keys.index((c, n)) for c, n in zip(table.column("controller").to_pylist(), names)],
+        dtype=int,
     )
     table = table.take(np.argsort(order, kind="stable")).replace_schema_metadata(
         schema(spec).metadata
@@ -382,7 +392,8 @@ def run_sweep(
     # runs ordered by controller (the run ids, and so the table, do not depend on it)
     order = {c: i for i, c in enumerate(spec.controllers)}
     todo = sorted(
-        (r for r in plan(spec) if r[0] not in done_ids), key=lambda r: (order[r[2]], r[1])
+        (r for r in plan(spec) if r[0] not in done_ids),
+        key=lambda r: (order[r[2]], r[3] or "", r[1]),
     )
     token = uuid.uuid4().hex[:8]
     executed = lost = faulted = 0
@@ -404,7 +415,7 @@ def run_sweep(
                 client.register_plugin(plugin)
             futures = {}
             for i, chunk in enumerate(chunks):
-                cases = [spec.case_of(k, c) for _, k, c in chunk]
+                cases = [spec.case_of(k, c, cn) for _, k, c, cn in chunk]
                 fut = client.submit(
                     run_chunk,
                     cases,
@@ -430,7 +441,7 @@ def run_sweep(
                     # noqa: BLE001  e.g. KilledWorker: Dask gave up on the chunk
                     except Exception as exc:
                         lost += len(chunk)
-                        lost_ids += [rid for rid, _, _ in chunk]
+                        lost_ids += [rid for rid, *_ in chunk]
                         bar.write(
                             f"lost {len(chunk)} runs ({chunk[0][0]} ...): {type(exc).__name__}: "
                             f"{exc}; --resume retries them"
@@ -441,8 +452,8 @@ def run_sweep(
                     # reproduces it
                     table = pa.Table.from_pylist(
                         [
-                            full_row(spec, rid, k, row.pop("case", c), row)
-                            for (rid, k, _), c, row in zip(chunk, cases, rows)
+                            full_row(spec, rid, k, row.pop("case", c), row, cn)
+                            for (rid, k, _, cn), c, row in zip(chunk, cases, rows)
                         ],
                         schema=schema(spec),
                     )
@@ -482,7 +493,7 @@ def run_sweep(
         "repetitions": spec.repetitions,
         "interrupted": interrupted,
         "runs": len(rows),
-        "planned": len(spec.controllers) * spec.n_samples,
+        "planned": len(spec.run_keys) * spec.n_samples,
         "completed": sum(r["fault"] is None for r in rows),
         "faulted": sum(r["fault"] is not None for r in rows),
         "executed": executed,

@@ -30,6 +30,17 @@ varied too); payload_estimate_error e -> payload_estimate_scale = payload_scale 
 kp, kd of the controllers they name (PD's kp is in 1/s,
 CT/ECT's in 1/s^2: one entry never mixes them; a list of entries gives each family its own);
 command_rate_hz -> hc_s = 1/rate (a grid of whole plant ticks).
+
+The findings' robustness study (`rrcsim reproduce --robustness`, config/sweeps/findings.yaml)
+varies the unknowns the thesis does not state: jm_factor -> jm_scale and kf_factor -> kf_scale
+(the arm's motor inertia and drive stiffness per joint, known to the controllers as in the
+thesis's simulation; `joints: [..]` draws only those joints, a list of entries gives each set of
+joints its own range), motor_inertia_estimate_error e -> model_jm_scale = 1 + e (the
+controllers' Jm: ECT's N Jm/Kc feed-forward; `controllers: [..]` says whose), path_speed_m_s ->
+speed_m_s. `findings: [statement, ...]` (SPEC section 8, rrc_bringup.findings) makes each drawn
+arm run every (controller, named case) those findings compare (`controllers` is then derived);
+`cases: {case: [controller, ...]}` (or a list of cases: every controller) names the runs
+directly. Their run ids are sample/controller/case.
 """
 
 from __future__ import annotations
@@ -71,6 +82,8 @@ TOP_KEYS = (
     "seed",
     "parameters",
     "identify",
+    "cases",
+    "findings",
 )
 # name -> (lower bound, bound included, what it is); the domain every value and bound must lie in
 PARAMETERS = {
@@ -89,8 +102,31 @@ PARAMETERS = {
         False,
         "the motion controller's rate (-> hc_s = 1/rate), whole plant ticks",
     ),
+    "jm_factor": (
+        0.0,
+        False,
+        "the arm's motor rotor inertia Jm / the drive file's, per joint (-> jm_scale; known to "
+        "the controllers)",
+    ),
+    "kf_factor": (
+        0.0,
+        False,
+        "the arm's drive stiffness Kf (Bf with it) / the drive file's, per joint (-> kf_scale; "
+        "known to the controllers)",
+    ),
+    "motor_inertia_estimate_error": (
+        -1.0,
+        False,
+        "the controllers' motor inertia / the arm's - 1 (-> model_jm_scale: ECT's N Jm/Kc "
+        "feed-forward)",
+    ),
+    "path_speed_m_s": (0.0, False, "the ISO path's tool speed, m/s (-> speed_m_s)"),
 }
 GAINS = ("kp", "kd")
+# parameters whose `controllers: [..]` says which controllers' runs they change
+SCOPED = GAINS + ("motor_inertia_estimate_error",)
+# parameters drawn per joint (`joints: [..]`: only those), with the Case field they set
+PER_JOINT = {"kc_factor": "kc_scale", "jm_factor": "jm_scale", "kf_factor": "kf_scale"}
 DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std", "low", "high")}
 
 
@@ -115,6 +151,7 @@ class Dimension:
     args: tuple[float, ...] = ()
     controllers: tuple[str, ...] = ()
     joint: int | None = None
+    scoped: bool = False  # True: only the runs of `controllers` take it
 
     def draw(self, seed: int, draw: int) -> float:
         """This dimension's value in random draw `draw` (depends only on seed, draw and label)."""
@@ -156,6 +193,14 @@ class SweepSpec:
     # identify the controllers' model on each sampled arm first (issue 14): an ECT excitation
     # run, identified from its signals, then the ISO run with the identified model
     identify: bool = False
+    # (controller, named case) of each run of a drawn arm; empty: every controller on the base
+    runs: tuple[tuple[str, str], ...] = ()
+    findings: tuple[str, ...] = ()  # the SPEC 8 findings the runs are for (robustness study)
+
+    @property
+    def run_keys(self) -> list[tuple[str, str | None]]:
+        """(controller, case name or None: the base) of each run of one sample, in plan order."""
+        return list(self.runs) if self.runs else [(c, None) for c in self.controllers]
 
     @property
     def dimensions(self) -> tuple[Dimension, ...]:
@@ -192,6 +237,8 @@ class SweepSpec:
                 [d.label, d.values, d.kind, d.args, d.controllers] for d in self.dimensions
             ],
         }
+        if self.runs:  # (a spec without them keeps its fingerprint)
+            record["runs"] = self.runs
         return hashlib.sha256(
             json.dumps(record, sort_keys=True, default=list).encode()
         ).hexdigest()[:16]
@@ -208,26 +255,33 @@ class SweepSpec:
             )
         return out
 
-    def base(self, controller: str) -> Case:
+    def base(self, controller: str, case_name: str | None = None) -> Case:
         """The base case under `controller` (the named case, then the spec's base settings)."""
-        return with_settings(case(self.base_case, controller), self.base_settings)
+        return with_settings(case(case_name or self.base_case, controller), self.base_settings)
 
-    def case_of(self, k: int, controller: str) -> Case:
-        """The Case of run (sample k, controller)."""
-        base = self.base(controller)
+    def case_of(self, k: int, controller: str, case_name: str | None = None) -> Case:
+        """The Case of run (sample k, controller[, named case of a spec with runs])."""
+        base = self.base(controller, case_name)
         values = self.sample(k)
         changes: dict[str, object] = {}
-        kc = list(base.kc_scale)
+        vectors = {f: list(getattr(base, f)) for f in PER_JOINT.values()}
         payload_scale = base.payload_scale
         error = None
         for d in self.dimensions:
             v = values[d.label]
-            if d.parameter == "kc_factor":
+            if d.scoped and controller not in d.controllers:
+                continue
+            if d.parameter in PER_JOINT:
+                vec = vectors[PER_JOINT[d.parameter]]
                 if d.joint is None:  # a grid's point: 7 factors
-                    kc = [float(x) for x in v]
+                    vec[:] = [float(x) for x in v]
                 else:
-                    kc[d.joint - 1] = float(v)
-                changes["kc_scale"] = tuple(kc)
+                    vec[d.joint - 1] = float(v)
+                changes[PER_JOINT[d.parameter]] = tuple(vec)
+            elif d.parameter == "motor_inertia_estimate_error":
+                changes["model_jm_scale"] = (1.0 + float(v),) * 7
+            elif d.parameter == "path_speed_m_s":
+                changes["speed_m_s"] = float(v)
             elif d.parameter == "friction_scale":
                 changes["friction_scale"] = float(v)
             elif d.parameter == "payload_mass_kg":
@@ -237,20 +291,24 @@ class SweepSpec:
             elif d.parameter == "payload_estimate_error":
                 error = float(v)
             elif d.parameter in GAINS:
-                if controller in d.controllers:
-                    changes[d.parameter] = float(v)
+                changes[d.parameter] = float(v)
             elif d.parameter == "command_rate_hz":
                 changes["hc_s"] = 1.0 / float(v)
         if error is not None:
             changes["payload_estimate_scale"] = payload_scale * (1.0 + error)
         c = with_settings(base, changes)
-        return replace(c, name=f"{self.name}/{k}", description=f"sweep {self.name}, sample {k}")
+        where = f"/{case_name}" if case_name else ""
+        return replace(
+            c,
+            name=f"{self.name}/{k}{where}",
+            description=f"sweep {self.name}, sample {k}{where}",
+        )
 
     def sampled_columns(self, k: int, controller: str) -> dict[str, float]:
         """Sample k's drawn numbers as columns (a gain the controller does not take: NaN)."""
         out = {}
         for d, v in zip(self.dimensions, self.sample(k).values()):
-            if d.parameter in GAINS and controller not in d.controllers:
+            if d.scoped and controller not in d.controllers:
                 v = math.nan
             if isinstance(v, (list, tuple)):
                 for j, x in enumerate(v, 1):
@@ -286,6 +344,11 @@ def parse_spec(text: str, default_name: str = "sweep", where: str = "spec") -> S
     unknown = [k for k in raw if k not in TOP_KEYS]
     if unknown:
         fail(str(unknown[0]), f"unknown key; the keys are {', '.join(TOP_KEYS)}")
+    runs, findings = _runs(raw, fail)
+    if runs:  # the runs name their controllers
+        if "controllers" in raw:
+            fail("controllers", "given by `findings` or `cases`: leave it out")
+        raw = dict(raw, controllers=list(dict.fromkeys(c for c, _ in runs)))
     for key in ("controllers", "seed"):
         if key not in raw:
             fail(key, "required")
@@ -320,11 +383,11 @@ def parse_spec(text: str, default_name: str = "sweep", where: str = "spec") -> S
             "base" if not isinstance(base, dict) else "base.case",
             f"unknown case {base_name!r}; choose from {', '.join(CASES)}",
         )
-    for c in controllers:
+    for c, k in runs or [(c, base_name) for c in controllers]:
         try:
-            with_settings(case(base_name, c), settings)
+            with_settings(case(k, c), settings)
         except ValueError as exc:
-            fail("base", str(exc))
+            fail("base", f"{c}/{k}: {exc}")
 
     def integer(key: str, default, low: int):
         v = raw.get(key, default)
@@ -345,7 +408,10 @@ def parse_spec(text: str, default_name: str = "sweep", where: str = "spec") -> S
         entries = (
             entry
             if (
-                pname in GAINS and isinstance(entry, list) and entry and isinstance(entry[0], dict)
+                (pname in SCOPED or pname in PER_JOINT)
+                and isinstance(entry, list)
+                and entry
+                and isinstance(entry[0], dict)
             )
             else [entry]
         )
@@ -358,6 +424,9 @@ def parse_spec(text: str, default_name: str = "sweep", where: str = "spec") -> S
                 if c in taken:
                     fail(key, f"controller {c} already has a {pname} entry")
                 taken.add(c)
+        labels = [d.label for d in dims]
+        if len(set(labels)) != len(labels):
+            fail(f"parameters.{pname}", "two entries draw the same joint")
         parameters.append(Parameter(pname, tuple(dims)))
     if "payload_estimate_error" in params_raw and "payload_mass_kg" not in params_raw:
         scales = {case(base_name, c).payload_scale for c in controllers}
@@ -381,16 +450,60 @@ def parse_spec(text: str, default_name: str = "sweep", where: str = "spec") -> S
         text,
         str(raw.get("description", "")),
         identify,
+        runs,
+        findings,
     )
-    for c in (
-        controllers
-    ):  # every value the spec can give makes a valid Case (grid points; a draw's bounds)
+    # every value the spec can give makes a valid Case (grid points; a draw's bounds)
+    for c, cn in spec.run_keys:
         for k in range(len(spec.grid)):
             try:
-                spec.case_of(k, c)
+                spec.case_of(k, c, cn)
             except ValueError as exc:
                 fail("parameters", f"grid point {k} under {c}: {exc}")
     return spec
+
+
+def _runs(raw: dict, fail) -> tuple[tuple[tuple[str, str], ...], tuple[str, ...]]:
+    """The (controller, case) runs of each drawn arm from `findings` or `cases` (else none)."""
+    if "findings" in raw and "cases" in raw:
+        fail("cases", "give `findings` or `cases`, not both")
+    if "findings" in raw:
+        from .findings import runs_of
+
+        items = raw["findings"]
+        if not isinstance(items, list) or not items or not all(isinstance(x, str) for x in items):
+            fail("findings", "must be a non-empty list of findings (SPEC section 8 statements)")
+        runs: list[tuple[str, str]] = []
+        for i, statement in enumerate(items):
+            try:
+                runs += runs_of(statement)
+            except ValueError as exc:
+                fail(f"findings[{i}]", str(exc))
+        return tuple(dict.fromkeys(runs)), tuple(items)
+    if "cases" not in raw:
+        return (), ()
+    cases = raw["cases"]
+    if isinstance(cases, list):
+        every = raw.get("controllers")
+        if not isinstance(every, list) or not every:
+            fail("cases", "a list of cases runs under `controllers`: give them")
+        cases = {k: every for k in cases}
+        raw.pop("controllers")
+    if not isinstance(cases, dict) or not cases:
+        fail("cases", "must be a list of named cases or a mapping case -> [controller, ...]")
+    runs = []
+    for k, cs in cases.items():
+        if k not in CASES:
+            fail(f"cases.{k}", f"unknown case; choose from {', '.join(CASES)}")
+        if not isinstance(cs, list) or not cs:
+            fail(f"cases.{k}", "must be a non-empty list of controllers")
+        for c in cs:
+            if c not in CONTROLLERS:
+                fail(
+                    f"cases.{k}", f"unknown controller {c!r}; choose from {', '.join(CONTROLLERS)}"
+                )
+            runs.append((c, k))
+    return tuple(dict.fromkeys(runs)), ()
 
 
 def _number(v, key: str, fail) -> float:
@@ -413,7 +526,11 @@ def _dimensions(pname: str, entry, key: str, controllers, several: bool, fail) -
         entry = {"grid": entry}
     if not isinstance(entry, dict):
         fail(key, "must be a list (a grid) or a mapping with one of grid, uniform, normal")
-    allowed = ("grid", *DISTRIBUTIONS) + (("controllers",) if pname in GAINS else ())
+    allowed = (
+        ("grid", *DISTRIBUTIONS)
+        + (("controllers",) if pname in SCOPED else ())
+        + (("joints",) if pname in PER_JOINT else ())
+    )
     for k in entry:
         if k not in allowed:
             fail(f"{key}.{k}", f"unknown key; choose from {', '.join(allowed)}")
@@ -423,16 +540,36 @@ def _dimensions(pname: str, entry, key: str, controllers, several: bool, fail) -
     kind = kinds[0]
     applies: tuple[str, ...] = ()
     label = pname
-    if pname in GAINS:
-        applies = tuple(entry.get("controllers", controllers))
+    if pname in SCOPED:
+        applies = entry.get("controllers", controllers)
         ckey = f"{key}.controllers"
-        if not isinstance(applies, tuple) or not applies:
+        if not isinstance(applies, (list, tuple)) or not applies:
             fail(ckey, "must be a non-empty list of the sweep's controllers")
+        applies = tuple(applies)
         for c in applies:
             if c not in controllers:
                 fail(
                     ckey, f"{c!r} is not one of the sweep's controllers ({', '.join(controllers)})"
                 )
+        if several:
+            label = f"{pname}[{','.join(applies)}]"
+    joints = tuple(range(1, 8))
+    if "joints" in entry:
+        joints = entry["joints"]
+        jkey = f"{key}.joints"
+        if kind == "grid":
+            fail(jkey, "a grid gives 7 factors (one per joint): `joints` is for a distribution")
+        if (
+            not isinstance(joints, list)
+            or not joints
+            or not all(
+                isinstance(j, int) and not isinstance(j, bool) and 1 <= j <= 7 for j in joints
+            )
+            or len(set(joints)) != len(joints)
+        ):
+            fail(jkey, f"must be a list of distinct joints 1..7, got {joints!r}")
+        joints = tuple(joints)
+    if pname in GAINS:
         laws = {SCHEMES[c].law == "pd" for c in applies}
         if len(laws) > 1:
             fail(
@@ -445,8 +582,6 @@ def _dimensions(pname: str, entry, key: str, controllers, several: bool, fail) -
                 ckey if "controllers" in entry else key,
                 "PD has no kd (its velocity loop is analog); name only CT/ECT controllers",
             )
-        if several:
-            label = f"{pname}[{','.join(applies)}]"
     if kind == "grid":
         values = entry["grid"]
         if not isinstance(values, list) or not values:
@@ -454,7 +589,7 @@ def _dimensions(pname: str, entry, key: str, controllers, several: bool, fail) -
         out = []
         for i, v in enumerate(values):
             vkey = f"{key}.grid[{i}]"
-            if pname == "kc_factor" and isinstance(v, list):
+            if pname in PER_JOINT and isinstance(v, list):
                 if len(v) != 7:
                     fail(vkey, f"must be one number or 7 (one per joint), got {len(v)}")
                 vec = tuple(_number(x, f"{vkey}[{j}]", fail) for j, x in enumerate(v))
@@ -464,7 +599,7 @@ def _dimensions(pname: str, entry, key: str, controllers, several: bool, fail) -
                 continue
             x = _number(v, vkey, fail)
             _in_domain(pname, x, vkey, fail)
-            if pname == "kc_factor":  # one factor for every joint
+            if pname in PER_JOINT:  # one factor for every joint
                 out.append((x,) * 7)
                 continue
             if pname == "command_rate_hz":
@@ -479,7 +614,9 @@ def _dimensions(pname: str, entry, key: str, controllers, several: bool, fail) -
             out.append(x)
         if len(set(out)) != len(out):
             fail(f"{key}.grid", "lists a value twice")
-        return [Dimension(label, pname, values=tuple(out), controllers=applies)]
+        return [
+            Dimension(label, pname, values=tuple(out), controllers=applies, scoped=pname in SCOPED)
+        ]
     if pname == "command_rate_hz":
         fail(
             f"{key}.{kind}",
@@ -519,8 +656,10 @@ def _dimensions(pname: str, entry, key: str, controllers, several: bool, fail) -
     if not low < high:
         fail(f"{dkey}.high", f"must be > low ({low!r}), got {high!r}")
     _in_domain(pname, low, f"{dkey}.low", fail)
-    if pname == "kc_factor":
-        return [
-            Dimension(f"{pname}_{j}", pname, kind=kind, args=values, joint=j) for j in range(1, 8)
-        ]
-    return [Dimension(label, pname, kind=kind, args=values, controllers=applies)]
+    if pname in PER_JOINT:
+        return [Dimension(f"{pname}_{j}", pname, kind=kind, args=values, joint=j) for j in joints]
+    return [
+        Dimension(
+            label, pname, kind=kind, args=values, controllers=applies, scoped=pname in SCOPED
+        )
+    ]

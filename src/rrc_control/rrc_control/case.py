@@ -64,7 +64,12 @@ class Case:
     The arm: payload_scale (the 12.2 kg beam x this at tool0; 0: none), kc_scale (real Kc / the
     drive file's, per joint), friction_scale (x the drive file's Coulomb friction),
     resolver_lsb_rad
-    (0: ideal), dac_bits (0: ideal)."""
+    (0: ideal), dac_bits (0: ideal); jm_scale and kf_scale (the arm's motor rotor inertia Jm and
+    drive stiffness Kf, Bf with it, / the drive file's, per joint: proprietary values the
+    findings' robustness study varies; the controllers know them, as in the thesis's
+    simulation), model_jm_scale (the controllers' Jm / the arm's: ECT's motor-inertia
+    feed-forward N Jm/Kc of Eq. 3.57, and the torque-loop designs' Jm), speed_m_s (the ISO
+    path's tool speed, Ch. 4.2: 0.25 m/s)."""
 
     name: str
     scheme: str
@@ -81,11 +86,15 @@ class Case:
     friction_scale: float = 0.0
     resolver_lsb_rad: float = 0.0
     dac_bits: int = 0
+    jm_scale: tuple[float, ...] = ONES
+    kf_scale: tuple[float, ...] = ONES
+    model_jm_scale: tuple[float, ...] = ONES
+    speed_m_s: float = 0.25
     description: str = field(default="", compare=False)
 
     def __post_init__(self):
         scheme(self.scheme)  # a clear error for an unknown scheme
-        for name in ("kc_scale", "model_kc_scale"):
+        for name in ("kc_scale", "model_kc_scale", "jm_scale", "kf_scale", "model_jm_scale"):
             value = tuple(float(v) for v in getattr(self, name))
             if len(value) != 7 or not all(math.isfinite(v) and v > 0 for v in value):
                 raise ValueError(
@@ -111,6 +120,15 @@ class Case:
                 raise ValueError(
                     f"case {self.name}: {name} must be a finite number >= 0, got {value!r}"
                 )
+        if not (
+            isinstance(self.speed_m_s, (int, float))
+            and math.isfinite(self.speed_m_s)
+            and self.speed_m_s > 0
+        ):
+            raise ValueError(
+                f"case {self.name}: speed_m_s must be a positive finite speed (m/s), got "
+                f"{self.speed_m_s!r}"
+            )
         if not (isinstance(self.dac_bits, int) and 0 <= self.dac_bits <= 24):
             raise ValueError(
                 f"case {self.name}: dac_bits must be an integer in [0, 24] (0: ideal), got "
@@ -189,6 +207,10 @@ class Case:
             "coulomb_nm": coulomb,
             "viscous_nm_s": viscous,
             "model_coulomb_nm": list(self.model_coulomb_nm),
+            "jm_scale": list(self.jm_scale),
+            "kf_scale": list(self.kf_scale),
+            "model_jm_scale": list(self.model_jm_scale),
+            "speed_m_s": self.speed_m_s,
         }
 
 
@@ -205,6 +227,9 @@ NODE_FIELDS = {
         "resolver_lsb_rad",
         "dac_bits",
         "model_kc_scale",
+        "jm_scale",
+        "kf_scale",
+        "model_jm_scale",
     ),
     "ct_controller_node": (
         "scheme",
@@ -216,22 +241,49 @@ NODE_FIELDS = {
         "payload_estimate_scale",
         "model_kc_scale",
         "model_coulomb_nm",
+        "jm_scale",
+        "kf_scale",
+        "model_jm_scale",
     ),
-    "torque_loop_node": ("hc_s", "payload_estimate_scale", "model_kc_scale"),
-    "trajectory_node": ("hc_s",),
+    "torque_loop_node": (
+        "hc_s",
+        "payload_estimate_scale",
+        "model_kc_scale",
+        "jm_scale",
+        "kf_scale",
+        "model_jm_scale",
+    ),
+    "trajectory_node": ("hc_s", "speed_m_s"),
 }
 
 
-def real_drives(drives: DriveSet, kc_scale) -> DriveSet:
-    """The simulated arm's drives: the drive file's with each Kc scaled (the hardware case)."""
-    return DriveSet(tuple(replace(j, Kc=j.Kc * float(f)) for j, f in zip(drives.joints, kc_scale)))
-
-
-def model_drives(drives: DriveSet, model_kc_scale) -> DriveSet:
-    """The controllers' model of the drives (the drive file's unless identified otherwise)."""
-    if all(float(f) == 1.0 for f in model_kc_scale):
+def _scaled(drives: DriveSet, kc=ONES, jm=ONES, kf=ONES) -> DriveSet:
+    """`drives` with each joint's Kc, Jm and Kf (Bf with it: Kf/Bf kept) times its factor."""
+    if all(float(f) == 1.0 for f in (*kc, *jm, *kf)):
         return drives
-    return real_drives(drives, model_kc_scale)
+    return DriveSet(
+        tuple(
+            replace(
+                j, Kc=j.Kc * float(a), Jm=j.Jm * float(b), Kf=j.Kf * float(c), Bf=j.Bf * float(c)
+            )
+            for j, a, b, c in zip(drives.joints, kc, jm, kf)
+        )
+    )
+
+
+def real_drives(drives: DriveSet, kc_scale, jm_scale=ONES, kf_scale=ONES) -> DriveSet:
+    """The simulated arm's drives: the drive file's with each Kc scaled (the hardware case), and
+    each Jm and Kf (jm_scale, kf_scale: the findings' robustness study)."""
+    return _scaled(drives, kc_scale, jm_scale, kf_scale)
+
+
+def model_drives(
+    drives: DriveSet, model_kc_scale, jm_scale=ONES, kf_scale=ONES, model_jm_scale=ONES
+) -> DriveSet:
+    """The controllers' model of the drives: the drive file's (the arm's Jm and Kf, which they
+    know, and their own Kc unless identified otherwise; their Jm x model_jm_scale)."""
+    jm = tuple(float(a) * float(b) for a, b in zip(jm_scale, model_jm_scale))
+    return _scaled(drives, model_kc_scale, jm, kf_scale)
 
 
 def payload_of(scale: float) -> Payload | None:
@@ -326,7 +378,14 @@ def case(name: str, scheme_name: str) -> Case:
 
 # The fields `rrcsim run --set KEY=VALUE` (and a sweep's rows) may change on a named case.
 SETTABLE = tuple(f.name for f in fields(Case) if f.name not in ("name", "scheme", "description"))
-VECTOR_FIELDS = ("kc_scale", "model_kc_scale", "model_coulomb_nm")
+VECTOR_FIELDS = (
+    "kc_scale",
+    "model_kc_scale",
+    "model_coulomb_nm",
+    "jm_scale",
+    "kf_scale",
+    "model_jm_scale",
+)
 _FLAGS = ("use_acceleration", "use_velocity")
 
 

@@ -81,6 +81,32 @@ PARAMETERS = (  # read once at start
         low_open=True,
         length=7,
     ),
+    Param(
+        "jm_scale",
+        [1.0] * 7,
+        "the arm's motor rotor inertia Jm per joint, x the drive file's (known to the "
+        "controllers)",
+        low=0.0,
+        low_open=True,
+        length=7,
+    ),
+    Param(
+        "kf_scale",
+        [1.0] * 7,
+        "the arm's drive stiffness Kf (and Bf) per joint, x the drive file's (known to the "
+        "controllers)",
+        low=0.0,
+        low_open=True,
+        length=7,
+    ),
+    Param(
+        "model_jm_scale",
+        [1.0] * 7,
+        "the controllers' model of each motor's Jm, x the arm's (ECT's N Jm/Kc feed-forward)",
+        low=0.0,
+        low_open=True,
+        length=7,
+    ),
 )
 
 
@@ -106,7 +132,10 @@ class TorqueLoopNode(LifecycleNode):
     def on_configure(self, state: State) -> TransitionCallbackReturn:
         """The controllers' model (payload estimate, Kc) and the loop's design; the publisher."""
         beam = payload_of(self.params["payload_estimate_scale"])
-        drives = model_drives(load_drives(), self.params["model_kc_scale"])
+        p = self.params
+        drives = model_drives(
+            load_drives(), p["model_kc_scale"], p["jm_scale"], p["kf_scale"], p["model_jm_scale"]
+        )
         self.model = build_model(beam)
         self.data = self.model.createData()
         self.loop = DiscreteModelFollowingLoop(drives)
