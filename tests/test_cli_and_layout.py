@@ -79,6 +79,10 @@ def test_analyze_writes_every_figure_and_an_index(tmp_path):
         "4_17",
     ):
         assert any(f"fig_{fig}" in name for name in pngs), fig
+    for scheme in ("pd", "ect", "ctcmf", "ctdmf"):  # issue 24: step responses, DC-gain table
+        assert f"step_{scheme}.png" in pngs
+    assert "dc_gains.csv" in index and (tmp_path / "dc_gains.csv").exists()
+    assert "## DC gain of each scheme's torque or velocity loop" in index
     for name in pngs:
         assert name in index
         assert (tmp_path / name).stat().st_size > 10_000

@@ -9,7 +9,14 @@ from pathlib import Path
 import control
 import matplotlib
 
-__all__ = ["figures", "stability_table", "write_analysis"]
+__all__ = [
+    "figures",
+    "stability_table",
+    "dc_gain_table",
+    "write_dc_gains",
+    "step_figures",
+    "write_analysis",
+]
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -23,6 +30,15 @@ from rrc_description.inertia_range import RATED_PAYLOAD_FACTOR, inertia_envelope
 
 from .model_facts import disturbance_inertias  # noqa: E402
 from .single_joint import StabilityMap, stability_map  # noqa: E402
+from .torque_loops import (  # noqa: E402
+    LOOP_TEXT,
+    LOOPS,
+    DcGain,
+    dc_gains,
+    joint_loop,
+    model_response,
+    stable,
+)
 
 
 def _cases(env, j: int) -> list[tuple[str, float]]:
@@ -302,6 +318,117 @@ def stability_table(drives: DriveSet, smap: StabilityMap) -> list[str]:
     ]
 
 
+DC_CSV = "dc_gains.csv"
+# step-response windows (s): the velocity loop is slow (bandwidth 2-67 rad/s, PI zero 0.5-2 rad/s)
+STEP_WINDOW_S = {"pd": 3.0, "ect": 0.04, "ctcmf": 0.03, "ctdmf": 0.03}
+
+
+def write_dc_gains(gains: list[DcGain], path: Path) -> Path:
+    """The DC-gain table as CSV: one row per loop, joint and Jl case."""
+    head = (
+        "loop,joint,jl_case,jl_kg_m2,free_dc,free_closed_form,held_dc,held_closed_form,"
+        "free_stable,held_stable"
+    )
+    rows = [
+        f"{g.loop},{g.joint},{g.jl_case},{g.jl:.6g},{g.free:.9f},{g.free_closed_form:.9f},"
+        f"{g.held:.9f},{g.held_closed_form:.9f},{str(g.free_stable).lower()},"
+        f"{str(g.held_stable).lower()}"
+        for g in gains
+    ]
+    path.write_text("\n".join([head, *rows]) + "\n")
+    return path
+
+
+def dc_gain_table(gains: list[DcGain]) -> list[str]:
+    """Markdown: per loop and joint the DC gain at min / median / max Jl, free and held."""
+    lines = [
+        "## DC gain of each scheme's torque or velocity loop, free and held link",
+        "",
+        f"Command -> output at DC, each joint alone ({DC_CSV} has every value beside its closed "
+        "form, rrc_bringup.torque_loops). Free: the link turns (the plant the loops are designed "
+        "for, Eq. 3.25); held: q = q' = 0 (a posture held against gravity). Jl: each joint's "
+        "minimum / median / maximum (joint 7: no payload / the beam / rated payload). PD's held "
+        "value is 0 by construction (its output q' is held; its PI integrator winds up). "
+        "**unstable**: the loop diverges there (the value is its transfer function's at DC, never "
+        "reached).",
+        "",
+        "| loop | joint | free: min / median / max Jl | held: min / median / max Jl |",
+        "|---|---|---|---|",
+    ]
+    for loop in LOOPS:
+        for j in range(1, 8):
+            mine = [g for g in gains if g.loop == loop and g.joint == j]
+            free = " / ".join(
+                f"{g.free:.4f}" + ("" if g.free_stable else " (**unstable**)") for g in mine
+            )
+            held = " / ".join(
+                f"{g.held:.4f}" + ("" if g.held_stable else " (**unstable**)") for g in mine
+            )
+            lines.append(f"| {LOOP_TEXT[loop]} | {j} | {free} | {held} |")
+    return lines
+
+
+def step_figures(drives: DriveSet, env, out: Path) -> list[tuple[str, str]]:
+    """One PNG per scheme: each joint's step response at min / median / max Jl on a free link
+    (solid), on a held link (dashed, median Jl), and the model (model-following schemes; the
+    thesis's Figs. 3.20-3.21 for CTCMF). Returns (file name, title) pairs."""
+    written = []
+    for loop in ("pd", "ect", "ctcmf", "ctdmf"):
+        t_end = STEP_WINDOW_S[loop]
+        fig, axes = plt.subplots(4, 2, figsize=(11, 12))
+        for j, ax in enumerate(axes.flat[:7]):
+            jls = (env.minimum[j], env.median[j], env.maximum[j])
+            links = [("free", n, jl) for n, jl in zip(("min", "median", "max"), jls)]
+            if loop != "pd":
+                links.append(("held", "median", env.median[j]))
+            for link, name, jl in links:
+                sys = joint_loop(loop, drives, j, float(jl), link, env.minimum)
+                if sys.dt:
+                    n = int(round(t_end / sys.dt))
+                    resp = control.step_response(sys, np.arange(n + 1) * sys.dt)
+                else:
+                    resp = control.step_response(
+                        sys, np.linspace(0.0, t_end, 6000 if loop == "pd" else 1500)
+                    )
+                ok = stable(sys)
+                ax.plot(
+                    resp.time * 1e3,
+                    np.squeeze(resp.outputs),
+                    "--" if link == "held" else "-",
+                    drawstyle="steps-post" if sys.dt else "default",
+                    label=f"{link}, {name} Jl {float(jl):.3g}" + ("" if ok else " (UNSTABLE)"),
+                )
+                if not ok:
+                    ax.set_ylim(-1.0, 3.0)
+            if loop in ("ctcmf", "ctdmf"):
+                m = model_response(loop)
+                t = (
+                    np.arange(int(round(t_end / m.dt)) + 1) * m.dt
+                    if m.dt
+                    else np.linspace(0.0, t_end, 1500)
+                )
+                resp = control.step_response(m, t)
+                ax.plot(resp.time * 1e3, np.squeeze(resp.outputs), "k:", lw=2, label="model")
+            ax.set_title(f"{drives[j].name}", fontsize=9)
+            ax.set_xlabel("time (ms)", fontsize=8)
+            ax.set_ylabel("q' per w_c" if loop == "pd" else "Ts per N m of Td", fontsize=8)
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=6)
+        axes.flat[7].axis("off")
+        title = f"Step response per joint, {LOOP_TEXT[loop]}"
+        if loop == "ctcmf":
+            title += " (Figs. 3.20-3.21)"
+        elif loop == "ctdmf":
+            title += " (Figs. 3.22-3.23)"
+        fig.suptitle(title, fontsize=10)
+        fig.tight_layout()
+        name = f"step_{loop}.png"
+        fig.savefig(out / name, dpi=90)
+        plt.close(fig)
+        written.append((name, title))
+    return written
+
+
 def write_analysis(
     out_dir: Path | str,
     drives: DriveSet | None = None,
@@ -323,6 +450,18 @@ def write_analysis(
         *stability_table(drives, smap),
         "",
     ]
+    gains = dc_gains(drives, env)
+    written.append(write_dc_gains(gains, out / DC_CSV))
+    lines += [
+        *dc_gain_table(gains),
+        "",
+        f"Every value beside its closed form: [{DC_CSV}]({DC_CSV})",
+    ]
+    lines += ["", "Step responses per scheme (each joint, free and held link):", ""]
+    for name, title in step_figures(drives, env, out):
+        written.append(out / name)
+        lines.append(f"- [{title}]({name})")
+    lines += ["", "## Figures", ""]
     figs = figures(drives, smap)
     for k, (name, (title, draw)) in enumerate(figs.items(), 1):
         fig, ax = plt.subplots(figsize=(7, 4.5))
