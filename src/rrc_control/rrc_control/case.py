@@ -189,6 +189,13 @@ class Case:
         estimates."""
         coulomb = [self.friction_scale * j.coulomb for j in drives.joints]
         viscous = [j.N**2 * j.Bm for j in drives.joints]
+        # the robustness study's fields, listed only where set (the named cases' records as
+        # before)
+        extra = {
+            k: (list(getattr(self, k)) if k in VECTOR_FIELDS else getattr(self, k))
+            for k in ("jm_scale", "kf_scale", "model_jm_scale", "speed_m_s")
+            if getattr(self, k) != getattr(Case, k)
+        }
         return {
             "case": self.name,
             "scheme": self.scheme,
@@ -207,10 +214,7 @@ class Case:
             "coulomb_nm": coulomb,
             "viscous_nm_s": viscous,
             "model_coulomb_nm": list(self.model_coulomb_nm),
-            "jm_scale": list(self.jm_scale),
-            "kf_scale": list(self.kf_scale),
-            "model_jm_scale": list(self.model_jm_scale),
-            "speed_m_s": self.speed_m_s,
+            **extra,
         }
 
 
