@@ -57,6 +57,7 @@ def test_every_finding_names_its_runs_and_the_shipped_spec_loads():
         (TINY.replace("Payload: ECT", "Payload: PID"), "findings[0]: unknown finding"),
         (TINY + "cases: [baseline]\n", "cases: give `findings` or `cases`"),
         (TINY + "controllers: [ect]\n", "controllers: given by `findings`"),
+        (TINY + "base: hardware\n", "base: with `findings` or `cases`"),
         (TINY.replace("joints: [5, 6, 7]", "joints: [5, 8]"), "joints: must be a list"),
         (
             TINY.replace(

@@ -383,6 +383,12 @@ def parse_spec(text: str, default_name: str = "sweep", where: str = "spec") -> S
             "base" if not isinstance(base, dict) else "base.case",
             f"unknown case {base_name!r}; choose from {', '.join(CASES)}",
         )
+    if runs and base_name != "baseline":
+        fail(
+            "base" if not isinstance(base, dict) else "base.case",
+            f"with `findings` or `cases` each run's named case is its own: base may only set "
+            f"fields (on baseline), got case {base_name!r}",
+        )
     for c, k in runs or [(c, base_name) for c in controllers]:
         try:
             with_settings(case(k, c), settings)
