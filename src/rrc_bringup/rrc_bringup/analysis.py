@@ -408,7 +408,14 @@ def step_figures(drives: DriveSet, env, out: Path) -> list[tuple[str, str]]:
                     else np.linspace(0.0, t_end, 1500)
                 )
                 resp = control.step_response(m, t)
-                ax.plot(resp.time * 1e3, np.squeeze(resp.outputs), "k:", lw=2, label="model")
+                ax.plot(
+                    resp.time * 1e3,
+                    np.squeeze(resp.outputs),
+                    "k:",
+                    lw=2,
+                    drawstyle="steps-post" if m.dt else "default",
+                    label="model (the design's Bm/Am)",
+                )
             ax.set_title(f"{drives[j].name}", fontsize=9)
             ax.set_xlabel("time (ms)", fontsize=8)
             ax.set_ylabel("q' per w_c" if loop == "pd" else "Ts per N m of Td", fontsize=8)
