@@ -46,7 +46,7 @@ $(STAMP): requirements.txt $(foreach p,$(PACKAGES),src/$(p)/setup.py src/$(p)/pa
 	@touch $(STAMP)
 
 test: setup lint
-	$(BIN)/python -m pytest -q -n 2 --dist loadgroup --durations=15 tests
+	$(BIN)/python -m pytest -q -n 3 --dist loadgroup --durations=15 tests
 
 lint: setup
 	$(BIN)/ruff check src tests examples

@@ -1,8 +1,9 @@
 """ros2_control's controller manager services on the plant (issue 21 item 4): list_controllers,
 switch_controller, list_controller_types and list_hardware_interfaces of controller_manager_msgs
 (Jazzy), called by a plain rclpy client as a user (or `ros2 control`) calls them, against a
-running lockstep graph; and the translation of a SwitchController request into one scheme swap
-(arm_sim_node.controller_view), which refuses by name whatever it cannot do."""
+running graph (in real time: see the session fixture); and the translation of a
+SwitchController request into one scheme swap (arm_sim_node.controller_view), which refuses by
+name whatever it cannot do."""
 
 import json
 import re
@@ -26,11 +27,14 @@ from conftest import rclpy_in_test, ros_env, stop_bringup
 from rrc_control.schemes import LIFECYCLE_NODES, SCHEMES
 
 GRAPH_HANG_GUARD_S = 500
-pytestmark = pytest.mark.hang_guard(
-    GRAPH_HANG_GUARD_S + 120,
-    "an ECT graph with PD, CTCMF and CTDMF standing by, its /controller_manager services' "
-    "answers and the end of the run",
-)
+pytestmark = [
+    pytest.mark.hang_guard(
+        GRAPH_HANG_GUARD_S + 120,
+        "an ECT graph with PD, CTCMF and CTDMF standing by, its /controller_manager services' "
+        "answers and the end of the run",
+    ),
+    pytest.mark.realtime,
+]
 
 JOINTS = [f"joint_{i}" for i in range(1, 8)]
 
@@ -233,12 +237,17 @@ BAD = [
 @pytest.fixture(scope="module")
 def session(tmp_path_factory):
     """An ECT graph with PD, CTCMF (kp = -5: it stays unconfigured) and CTDMF standing by, in
-    lockstep; through the services: the listing once every node reports its state, the bad
+    real time; through the services: the listing once every node reports its state, the bad
     requests, a swap to CTCMF (refused: its gains), the swap to PD as `ros2 control
     switch_controllers --activate pd_controller --deactivate ect_controller` sends it
     (strictness unset, timeout 5 s), two requests after it, the listing after; then the run's
-    JSON record. Five repetitions (72 s of sim time) leave the requests room on a slow host:
-    lockstep waits for the controllers, so the graph slows with the host and the client too."""
+    JSON record. Real time, one repetition (21.6 s): a SwitchController has no time field, so
+    the swap lands at the control instant after the request arrives. In lockstep that instant
+    followed the host's speed (6-8 s at ~10x), and a swap ECT -> PD at 7.050 s, just after the
+    ISO corner's start (q_d'' 18 rad/s^2 at 7.0 s), trips joint_3's rate limit (reproduced with
+    `rrcsim bringup --controller ect --swap 7.05:pd`; the integrator of PD's velocity loop takes
+    ECT's Tc of that instant). In real time the requests land in the first seconds, where the
+    path settles the arm at rest (0-5 s), and the run cannot end before them."""
     import rclpy
     from controller_manager_msgs.srv import ListControllerTypes, ListHardwareInterfaces
 
@@ -253,7 +262,9 @@ def session(tmp_path_factory):
             "rrc_bringup.cli",
             "bringup",
             "--repetitions",
-            "5",
+            "1",
+            "--mode",
+            "realtime",
             "--logs",
             str(tmp / "logs"),
             "--json",
@@ -336,7 +347,7 @@ def test_list_controllers_shows_the_active_and_standby_controllers(session):
     ect, pd = listed["ect_controller"], listed["pd_controller"]
     effort = [f"{j}/effort" for j in JOINTS]
     assert ect.claimed_interfaces == effort and ect.required_command_interfaces == effort
-    assert ect.type == "ct_controller_node/ECT" and ect.update_rate == 40 and not ect.is_async
+    assert ect.type == "ct_controller_node/ECT" and ect.update_rate == 40 and ect.is_async
     assert pd.claimed_interfaces == [] and pd.required_command_interfaces == [
         f"{j}/velocity" for j in JOINTS
     ]

@@ -399,6 +399,20 @@ def error_lines(log: Path) -> list[str]:
     return out
 
 
+# A metrics node that cannot score because the plant ended (a fault) exits as the plant does;
+# the wall time (s) bring-up gives the plant to end before it calls the metrics node dead (a
+# hang guard: the plant ends within milliseconds of the end it reported)
+PLANT_END_GRACE_S = 10.0
+
+
+def _ends_within(proc: subprocess.Popen, seconds: float) -> bool:
+    try:
+        proc.wait(timeout=seconds)
+        return True
+    except subprocess.TimeoutExpired:
+        return False
+
+
 def _died(proc: subprocess.Popen) -> str:
     """What bring-up says when a node exits: its own error lines, then where its log is."""
     errors = error_lines(proc.log_path)
@@ -564,10 +578,11 @@ def run_graph(
                 0,
             ):  # 0: it closed its bag after the plant's end
                 dead = [recorder]
-            if metrics_proc is not None and metrics_proc.poll() not in (
-                None,
-                0,
-            ):  # refused at start (0: it scored, as it should at the end)
+            if (
+                metrics_proc is not None
+                and metrics_proc.poll() not in (None, 0)
+                and not _ends_within(plant, PLANT_END_GRACE_S)
+            ):  # refused at start (0: it scored; beside a plant that ends, the plant's fault)
                 dead = [metrics_proc]
             if dead:
                 raise RuntimeError(_died(dead[0]))

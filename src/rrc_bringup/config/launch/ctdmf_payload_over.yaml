@@ -3,6 +3,7 @@
 trajectory_node:
   ros__parameters:
     hc_s: 0.025
+    speed_m_s: 0.25
     repetitions: 5
     controller: ctdmf
     require_pose_subscriber: true
@@ -31,12 +32,60 @@ ct_controller_node:
     - 0.0
     - 0.0
     - 0.0
+    jm_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    kf_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    model_jm_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
     autostart: true
 torque_loop_node:
   ros__parameters:
     hc_s: 0.025
     payload_estimate_scale: 1.25
     model_kc_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    jm_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    kf_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    model_jm_scale:
     - 1.0
     - 1.0
     - 1.0
@@ -63,6 +112,30 @@ arm_sim_node:
     resolver_lsb_rad: 0.0
     dac_bits: 0
     model_kc_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    jm_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    kf_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    model_jm_scale:
     - 1.0
     - 1.0
     - 1.0

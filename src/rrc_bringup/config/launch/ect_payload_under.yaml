@@ -3,6 +3,7 @@
 trajectory_node:
   ros__parameters:
     hc_s: 0.025
+    speed_m_s: 0.25
     repetitions: 5
     controller: ect
     require_pose_subscriber: true
@@ -31,6 +32,30 @@ ct_controller_node:
     - 0.0
     - 0.0
     - 0.0
+    jm_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    kf_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    model_jm_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
     autostart: true
 arm_sim_node:
   ros__parameters:
@@ -50,6 +75,30 @@ arm_sim_node:
     resolver_lsb_rad: 0.0
     dac_bits: 0
     model_kc_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    jm_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    kf_scale:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    - 1.0
+    model_jm_scale:
     - 1.0
     - 1.0
     - 1.0
