@@ -7,7 +7,7 @@ from rrc_control.schedule import whole_ticks
 from rrc_control.schemes import SCHEMES
 from rrc_control.schemes import scheme as scheme_record
 from rrc_description.drive_params import load_drives
-from rrc_ros.ros_parameters import Param
+from rrc_ros.ros_parameters import Param, drive_scale_params
 
 __all__ = ["PARAMETERS"]
 
@@ -176,32 +176,7 @@ PARAMETERS = (
         low_open=True,
         length=7,
     ),
-    Param(
-        "jm_scale",
-        [1.0] * 7,
-        "the arm's motor rotor inertia Jm per joint, x the drive file's (known to the "
-        "controllers)",
-        low=0.0,
-        low_open=True,
-        length=7,
-    ),
-    Param(
-        "kf_scale",
-        [1.0] * 7,
-        "the arm's drive stiffness Kf (and Bf) per joint, x the drive file's (known to the "
-        "controllers)",
-        low=0.0,
-        low_open=True,
-        length=7,
-    ),
-    Param(
-        "model_jm_scale",
-        [1.0] * 7,
-        "the controllers' model of each motor's Jm, x the arm's (ECT's N Jm/Kc feed-forward)",
-        low=0.0,
-        low_open=True,
-        length=7,
-    ),
+    *drive_scale_params(),
     Param(
         "friction_scale",
         0.0,

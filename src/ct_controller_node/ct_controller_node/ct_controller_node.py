@@ -31,7 +31,7 @@ from rrc_control.schemes import LAW_TOPICS, SCHEMES, scheme
 from rrc_description.drive_params import load_drives
 from rrc_ros.messages import CONTROL_STATES
 from rrc_ros.ros_main import run_node, spin
-from rrc_ros.ros_parameters import NodeParameters, Param, publisher_history
+from rrc_ros.ros_parameters import NodeParameters, Param, drive_scale_params, publisher_history
 from rrc_ros.ros_qos import COMMAND_QOS, RECORDABLE, STATE_QOS
 from rrc_ros.ros_wire import JointStateWire, raw_publish, read_joint_vector, read_joint_vectors
 
@@ -138,35 +138,7 @@ PARAMETERS = (
         length=7,
         read_only=False,
     ),
-    Param(
-        "jm_scale",
-        [1.0] * 7,
-        "the arm's motor rotor inertia Jm per joint, x the drive file's (known to the "
-        "controllers)",
-        low=0.0,
-        low_open=True,
-        length=7,
-        read_only=False,
-    ),
-    Param(
-        "kf_scale",
-        [1.0] * 7,
-        "the arm's drive stiffness Kf (and Bf) per joint, x the drive file's (known to the "
-        "controllers)",
-        low=0.0,
-        low_open=True,
-        length=7,
-        read_only=False,
-    ),
-    Param(
-        "model_jm_scale",
-        [1.0] * 7,
-        "the controllers' model of each motor's Jm, x the arm's (ECT's N Jm/Kc feed-forward)",
-        low=0.0,
-        low_open=True,
-        length=7,
-        read_only=False,
-    ),
+    *drive_scale_params(read_only=False),
     Param(
         "model_coulomb_nm",
         [0.0] * 7,

@@ -27,7 +27,14 @@ from rcl_interfaces.msg import (
 
 from rrc_description.validation import ParameterError
 
-__all__ = ["INT64_MAX", "Param", "NodeParameters", "refuse_unknown", "publisher_history"]
+__all__ = [
+    "INT64_MAX",
+    "Param",
+    "NodeParameters",
+    "refuse_unknown",
+    "publisher_history",
+    "drive_scale_params",
+]
 
 INT64_MAX = 2**63 - 1
 
@@ -321,4 +328,33 @@ def refuse_unknown(node) -> None:
         f"{node.get_name()}: unknown parameter{'s' if len(unknown) > 1 else ''} "
         f"{', '.join(hints)}; "
         f"it takes {', '.join(takes)}"
+    )
+
+
+def drive_scale_params(read_only: bool = True) -> tuple[Param, ...]:
+    """The drive unknowns a case scales (rrc_control.case: jm_scale, kf_scale, model_jm_scale),
+    declared alike by every node that builds the drives (the plant, the motion controller, the
+    1 kHz loop); read_only False for a node that may take them again at configure."""
+    common = dict(low=0.0, low_open=True, length=7, read_only=read_only)
+    return (
+        Param(
+            "jm_scale",
+            [1.0] * 7,
+            "the arm's motor rotor inertia Jm per joint, x the drive file's (known to the "
+            "controllers)",
+            **common,
+        ),
+        Param(
+            "kf_scale",
+            [1.0] * 7,
+            "the arm's drive stiffness Kf (and Bf) per joint, x the drive file's (known to the "
+            "controllers)",
+            **common,
+        ),
+        Param(
+            "model_jm_scale",
+            [1.0] * 7,
+            "the controllers' model of each motor's Jm, x the arm's (ECT's N Jm/Kc feed-forward)",
+            **common,
+        ),
     )

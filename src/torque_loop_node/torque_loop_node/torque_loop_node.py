@@ -33,7 +33,7 @@ from rrc_description.drive_params import load_drives
 from rrc_description.robot_model import build_model, inertia_matrix
 from rrc_ros.messages import MessageError, joint_vector, to_ns
 from rrc_ros.ros_main import run_node, spin
-from rrc_ros.ros_parameters import NodeParameters, Param, publisher_history
+from rrc_ros.ros_parameters import NodeParameters, Param, drive_scale_params, publisher_history
 from rrc_ros.ros_qos import COMMAND_QOS, RECORDABLE, STATE_QOS
 from rrc_ros.ros_wire import (
     JointStateWire,
@@ -81,32 +81,7 @@ PARAMETERS = (  # read once at start
         low_open=True,
         length=7,
     ),
-    Param(
-        "jm_scale",
-        [1.0] * 7,
-        "the arm's motor rotor inertia Jm per joint, x the drive file's (known to the "
-        "controllers)",
-        low=0.0,
-        low_open=True,
-        length=7,
-    ),
-    Param(
-        "kf_scale",
-        [1.0] * 7,
-        "the arm's drive stiffness Kf (and Bf) per joint, x the drive file's (known to the "
-        "controllers)",
-        low=0.0,
-        low_open=True,
-        length=7,
-    ),
-    Param(
-        "model_jm_scale",
-        [1.0] * 7,
-        "the controllers' model of each motor's Jm, x the arm's (ECT's N Jm/Kc feed-forward)",
-        low=0.0,
-        low_open=True,
-        length=7,
-    ),
+    *drive_scale_params(),
 )
 
 
