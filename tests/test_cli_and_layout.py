@@ -79,8 +79,12 @@ def test_analyze_writes_every_figure_and_an_index(tmp_path):
         "4_17",
     ):
         assert any(f"fig_{fig}" in name for name in pngs), fig
-    for scheme in ("pd", "ect", "ctcmf", "ctdmf"):  # issue 24: step responses, DC-gain table
-        assert f"step_{scheme}.png" in pngs
+    # each scheme's step responses, in this order in the index, and the DC-gain table
+    steps = [f"step_{scheme}.png" for scheme in ("pd", "ect", "ctcmf", "ctdmf")]
+    assert [n for n in steps if n in pngs] == steps
+    assert sorted(steps, key=index.index) == steps
+    for name in steps:
+        assert (tmp_path / name).stat().st_size > 20_000
     assert "dc_gains.csv" in index and (tmp_path / "dc_gains.csv").exists()
     assert "## DC gain of each scheme's torque or velocity loop" in index
     for name in pngs:

@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from rrc_bringup.analysis import dc_gain_table, step_figures, write_dc_gains
+from rrc_bringup.analysis import dc_gain_table, write_dc_gains
 from rrc_bringup.torque_loops import LOOPS, dc_gains, joint_loop
 from rrc_control.model_following import CTCMF_BASELINE, CTDMF_BASELINE
 
@@ -59,14 +59,11 @@ def test_the_free_link_has_no_angle_state(drives, envelope):
         assert free.nstates == 4 + extra and held.nstates == 3 + extra
 
 
-def test_the_table_and_the_step_figures_are_written(gains, drives, envelope, tmp_path):
+def test_the_table_is_written(gains, tmp_path):
+    """The CSV and markdown tables (the step figures are checked with the rest of `rrcsim
+    analyze`'s output: tests/test_cli_and_layout.py)."""
     csv = write_dc_gains(gains, tmp_path / "dc_gains.csv").read_text().splitlines()
     assert csv[0].startswith("loop,joint,jl_case") and len(csv) == 1 + len(gains)
     md = "\n".join(dc_gain_table(gains))
     assert "| CTCMF: analog model following (designed at min Jl), Td -> Ts | 6 |" in md
     assert "1.0803 / 1.0803 / 1.0803" in md
-    names = [n for n, _ in step_figures(drives, envelope, tmp_path)]
-    assert names == ["step_pd.png", "step_ect.png", "step_ctcmf.png", "step_ctdmf.png"]
-    for n in names:
-        assert (tmp_path / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-        assert (tmp_path / n).stat().st_size > 20_000

@@ -428,7 +428,8 @@ def step_figures(drives: DriveSet, env, out: Path) -> list[tuple[str, str]]:
         elif loop == "ctdmf":
             title += " (Figs. 3.22-3.23)"
         fig.suptitle(title, fontsize=10)
-        fig.tight_layout()
+        # fixed margins: tight_layout drew each figure once more, a fifth of this function's time
+        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.05, top=0.94, hspace=0.45, wspace=0.25)
         name = f"step_{loop}.png"
         fig.savefig(out / name, dpi=90)
         plt.close(fig)
