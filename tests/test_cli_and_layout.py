@@ -221,3 +221,16 @@ def test_the_readme_speaks_of_the_project_alone():
     assert "../shared" not in text and "/work/" not in text
     headings = [h for h in re.findall(r"^#+ .*$", text, re.M) if re.search(r"\bissue\b", h)]
     assert headings == [], headings
+
+
+def test_the_parser_does_not_import_the_simulator():
+    """Every `rrcsim` command builds the whole parser first: it must not import the plant (numba,
+    scipy: 1.3-2 s before a bring-up could start its first node)."""
+    code = (
+        "import sys; from rrc_bringup.cli import build_parser; build_parser(); "
+        "print(sorted(m for m in ('numba', 'scipy.linalg', 'arm_sim_node.plant', "
+        "'rrc_bringup.sweep') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]", out.stdout

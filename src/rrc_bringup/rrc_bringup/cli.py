@@ -511,11 +511,11 @@ def cmd_reproduce(args) -> int:
     )
     if args.robustness:
         from .reproduce import add_robustness
-        from .robustness import run_robustness
+        from .robustness import FINDINGS_SPEC, run_robustness
 
         result = run_robustness(
             Path(args.out) / "robustness",
-            args.robustness,
+            FINDINGS_SPEC if args.robustness is True else args.robustness,
             samples=args.samples,
             workers=args.workers or args.jobs,
         )
@@ -914,12 +914,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--repetitions", type=int, default=5, help="circle repetitions per run (default 5)"
     )
-    from .robustness import FINDINGS_SPEC
-
     p.add_argument(
         "--robustness",
         nargs="?",
-        const=str(FINDINGS_SPEC),
+        const=True,  # the shipped spec, robustness.FINDINGS_SPEC (its module is not imported
+        # here: it imports the plant, which every command's parser would then wait for)
         metavar="SPEC",
         help="then test each finding that does not hold on plausible arms: a sweep spec with "
         "`findings:` (default config/sweeps/findings.yaml) into DIR/robustness, the share per "
