@@ -2,6 +2,7 @@
 the project) drive the plant through the interface of docs/interface.md alone."""
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -15,6 +16,9 @@ from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+# examples/gravity_pd.py's lockstep figures, one repetition of the baseline (docs/interface.md;
+# lockstep is deterministic: pinned by the lockstep test, the real-time test's reference)
+GRAVITY_PD_LOCKSTEP = {"L2_T_mm": 23.9, "L2_O_mrad": 27.1, "CO_mm": 55.3}
 
 pytestmark = pytest.mark.hang_guard(
     300, "a lockstep graph driven by an example controller to end and be scored"
@@ -69,9 +73,10 @@ def test_a_users_velocity_pd_drives_the_plant_and_scores_as_the_built_in_pd(tmp_
         assert got[key] == pytest.approx(value, rel=1e-9), key
 
 
-def _bringup_with(example: str, tmp_path, *args) -> tuple[dict, str]:
+def _bringup_with(example: str, tmp_path, *args, check: bool = True) -> tuple[dict, str]:
     """`rrcsim bringup --controller none ARGS` with examples/EXAMPLE started beside it: (the
-    JSON record, bring-up's stderr)."""
+    JSON record, bring-up's stderr); check: bring-up must exit 0 (else its exit code is the
+    record's "exit_code")."""
     env = ros_env()
     bringup = subprocess.Popen(
         [sys.executable, "-m", "rrc_bringup.cli", "bringup", "--controller", "none", *args]
@@ -95,10 +100,11 @@ def _bringup_with(example: str, tmp_path, *args) -> tuple[dict, str]:
             pytest.fail(f"hang guard: bring-up with {example} did not end in 240 s")
     finally:
         stop_nodes([bringup, user])
-    assert bringup.returncode == 0, err
+    assert bringup.returncode == 0 or not check, err
+    assert "Traceback" not in err, err[-3000:]
     nodes = sorted(p.name.split(".")[0] for p in (tmp_path / "logs").glob("*_node*.log"))
     assert not any(n.startswith(("ct_controller", "torque_loop")) for n in nodes), nodes
-    return json.loads(out), err
+    return dict(json.loads(out), exit_code=bringup.returncode), err
 
 
 def test_bringup_with_no_controller_waits_for_the_users_and_scores_it(tmp_path):
@@ -127,6 +133,56 @@ def test_a_users_gravity_compensating_pd_drives_the_torque_loops_between_pd_and_
     ect = run_iso("ect", "baseline", repetitions=1).record()["metrics"]
     for key, value in record["metrics"].items():
         assert ect[key] < value < pd[key], (key, ect[key], value, pd[key])
+    for key, value in GRAVITY_PD_LOCKSTEP.items():  # the figures docs/interface.md gives
+        assert record["metrics"][key] == pytest.approx(value, abs=0.05), key
+
+
+@pytest.mark.realtime
+@pytest.mark.hang_guard(
+    300, "a real-time graph (21.6 s of wall time) driven by an example controller, scored"
+)
+@pytest.mark.parametrize(
+    "example, interface", [("velocity_pd.py", "pd"), ("gravity_pd.py", "ect")]
+)
+def test_the_examples_in_real_time_complete_near_their_lockstep_figures_or_trip_safely(
+    example, interface, tmp_path
+):
+    """`--mode realtime`: the plant is paced by the wall clock and holds the last command when
+    an answer comes late (the example's Python shares 2 cores with the graph). What real time
+    promises on any host is asserted: the run completes, scored within 25% of its lockstep
+    figures (velocity_pd: the built-in PD's, headless; gravity_pd: GRAVITY_PD_LOCKSTEP), or a
+    named safety limit (or the watchdog) ends it with the arm disabled at that tick; every tick,
+    held command and miss is counted. Measured here (2 cores, load ~6), both completed: L2(T)
+    25.08 mm (lockstep 25.08; 2 commands held), 23.92 mm (lockstep 23.9; 25 held)."""
+    record, err = _bringup_with(
+        example, tmp_path, "--interface", interface, "--mode", "realtime", check=False
+    )
+    summary = record["realtime"]
+    ticks = summary["ticks"]
+    assert 0 <= summary["held_commands"] <= ticks and 0 <= summary["deadline_misses"] <= ticks
+    assert summary["jitter_p50_us"] <= summary["jitter_p99_us"] <= summary["jitter_max_us"]
+    assert summary["latency_p50_ms"] <= summary["latency_p99_ms"] <= summary["latency_max_ms"]
+    if record["faults"]:
+        assert record["exit_code"] == 1 and record["metrics"] is None, record
+        (fault,) = record["faults"]
+        tripped = re.fullmatch(
+            r"t=(\d+\.\d+) s: (joint_[1-7]: .+ beyond .+|all: watchdog: no valid command for "
+            r"2 s); arm disabled",
+            fault["message"],
+        )
+        assert tripped, fault
+        # counted: the ticks before the one that tripped (a limit is seen after the tick's
+        # step, the watchdog before it)
+        stepped = 0 if "watchdog" in fault["message"] else 1
+        assert ticks == round(float(tripped[1]) * 1000) - stepped, (ticks, fault)
+        return
+    assert record["exit_code"] == 0 and ticks == 21600, record
+    if example == "velocity_pd.py":
+        ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
+    else:
+        ref = GRAVITY_PD_LOCKSTEP
+    for key in ("L2_T_mm", "L2_O_mrad"):
+        assert record["metrics"][key] == pytest.approx(ref[key], rel=0.25), key
 
 
 @pytest.mark.parametrize(
