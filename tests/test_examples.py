@@ -137,6 +137,88 @@ def test_a_users_gravity_compensating_pd_drives_the_torque_loops_between_pd_and_
         assert record["metrics"][key] == pytest.approx(value, abs=0.05), key
 
 
+# a user's node that is not a lifecycle node, as a user would write one (plain rclpy)
+PLAIN_NODE = """
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+rclpy.init()
+node = Node("plain_controller")
+try:
+    rclpy.spin(node)
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass
+"""
+
+
+def test_a_swap_to_a_users_lifecycle_node_and_back_refusing_what_it_cannot_activate(tmp_path):
+    """`rrcsim bringup --controller pd --user-controller ... --swap ...`, in lockstep:
+    examples/lifecycle_velocity_pd.py (rclpy.lifecycle, the thesis's PD law) takes the arm at
+    3 s and gives it back to the built-in PD at 6 s. Between them a swap to a registered node
+    that is not in the graph (5 s) and one to a plain rclpy node (4 s, not a lifecycle node) are
+    refused by name, and the user's node keeps the arm. The user's node answered exactly the
+    instants 3.000 .. 5.975 s, the built-in PD every other, and since the laws are the same the
+    run scores as the unswapped PD, headless, to 1e-9: the hand-overs cost nothing."""
+    source = (EXAMPLES / "lifecycle_velocity_pd.py").read_text()
+    assert "rrc_" not in source and "_node import" not in source  # nothing of the project
+    env = ros_env()
+    users = [
+        subprocess.Popen(
+            [sys.executable, *args],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        for args in ([str(EXAMPLES / "lifecycle_velocity_pd.py")], ["-c", PLAIN_NODE])
+    ]
+    bringup = subprocess.Popen(
+        [sys.executable, "-m", "rrc_bringup.cli", "bringup", "--controller", "pd"]
+        + ["--user-controller", "user_lifecycle_pd:pd", "plain_controller:pd", "absent_pd:pd"]
+        + ["--swap", "3:user_lifecycle_pd", "4:plain_controller", "5:absent_pd", "6:pd"]
+        + ["--repetitions", "1", "--json", "-", "--logs", str(tmp_path / "logs")],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        try:
+            out, err = bringup.communicate(timeout=240)  # hang guard: the run and its scoring
+        except subprocess.TimeoutExpired:
+            pytest.fail("hang guard: the swapped graph did not end in 240 s")
+    finally:
+        stop_nodes([bringup, *users])
+    assert bringup.returncode == 0, err[-3000:]
+    record = json.loads(out)
+    swaps = [(s["t_s"], s["from"], s["to"], s["result"]) for s in record["swaps"]]
+    assert swaps == [
+        (3.0, "pd", "user_lifecycle_pd", "ok"),
+        (4.0, "user_lifecycle_pd", "plain_controller", "refused"),
+        (5.0, "user_lifecycle_pd", "absent_pd", "refused"),
+        (6.0, "user_lifecycle_pd", "pd", "ok"),
+    ], record["swaps"]
+    plain, absent = record["swaps"][1]["reason"], record["swaps"][2]["reason"]
+    assert (
+        "plain_controller is not a lifecycle node: it serves no /plain_controller/get_state "
+        "(lifecycle_msgs/srv/GetState)"
+        in plain
+        and plain.endswith("user_lifecycle_pd stays active")
+    ), plain
+    assert (
+        "no node absent_pd in the graph within 5 s (absent_pd is your controller on pd's "
+        "interface" in absent
+    ), absent
+    said = users[0].stdout.read()
+    assert "deactivated: answered 120 states, t=3.000 to 5.975 s" in said, said
+    pd_log = (tmp_path / "logs" / "pd_controller.log").read_text()
+    assert "inactive after t=2.975 s" in pd_log and "active at t=6.000 s" in pd_log, pd_log
+    ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
+    for key, value in ref.items():
+        assert record["metrics"][key] == pytest.approx(value, rel=1e-9), key
+
+
 @pytest.mark.realtime
 @pytest.mark.hang_guard(
     300, "a real-time graph (21.6 s of wall time) driven by an example controller, scored"
@@ -188,9 +270,26 @@ def test_the_examples_in_real_time_complete_near_their_lockstep_figures_or_trip_
 @pytest.mark.parametrize(
     "args, says",
     [
-        (["--controller", "none", "--standby", "ect"], "no --standby or --swap"),
+        (["--controller", "none", "--standby", "ect"], "no --standby, --swap"),
         (["--controller", "none", "--compose"], "with --controller none there is none to host"),
         (["--controller", "ect", "--interface", "pd"], "--interface goes with --controller none"),
+        (
+            ["--controller", "none", "--user-controller", "my_pd:pd"],
+            "no --standby, --swap or --user-controller",
+        ),
+        (
+            ["--controller", "pd", "--user-controller", "my_pd"],
+            "user controller 'my_pd': expected NODE:INTERFACE, e.g. my_pd:pd",
+        ),
+        (
+            ["--controller", "pd", "--user-controller", "my_pd:lqr"],
+            "interface 'lqr' is none of pd, ect, ctcmf, ctdmf",
+        ),
+        (
+            ["--controller", "pd", "--user-controller", "my_pd:pd", "--swap", "3:your_pd"],
+            "unknown controller 'your_pd'; choose one of pd, ect, ctcmf, ctdmf or a user "
+            "controller (my_pd)",
+        ),
         (["--controller", "none", "--interface", "xyz"], "invalid choice: 'xyz'"),
     ],
 )

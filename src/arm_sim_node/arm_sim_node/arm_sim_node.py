@@ -69,6 +69,7 @@ from rrc_ros.ros_wire import (
 from rrc_ros.summary import LEVEL_NAMES, level_int, write_summary
 
 from .command_gate import CommandGate
+from .controller_table import ControllerTable
 from .plant import FlexibleArmPlant, arm_of_case
 from .plant_parameters import PARAMETERS
 from .ros_controller_manager import ControllerManager
@@ -143,6 +144,7 @@ class ArmSimNode(Node):
         self._echoes: dict[bytes, int] = {}
         self._make_subscriptions()
         swap_plan = [x for x in v["swap_plan"] if x]
+        user_controllers = [x for x in v["user_controllers"] if x]
         self.manager = None
         if v["switch_controllers"]:
             # lockstep: the plant waits for the swap, its lifecycle calls are hang-guarded only
@@ -152,6 +154,7 @@ class ArmSimNode(Node):
                 start_scheme.name,
                 self.hc_s,
                 self.hang_guard_s if self.mode == "lockstep" else None,
+                ControllerTable(user_controllers),
             )
             for item in swap_plan:
                 at, _, to = item.partition(":")
@@ -159,12 +162,12 @@ class ArmSimNode(Node):
                     self.manager.request(to, float(at))
                 except ValueError as exc:
                     raise ValueError(
-                        f"arm_sim_node: swap_plan item {item!r}: expected T_S:SCHEME ({exc})"
+                        f"arm_sim_node: swap_plan item {item!r}: expected T_S:CONTROLLER ({exc})"
                     ) from None
-        elif swap_plan:
+        elif swap_plan or user_controllers:
             raise ValueError(
-                "arm_sim_node: swap_plan needs switch_controllers:=true (swaps between lifecycle "
-                "controllers)"
+                f"arm_sim_node: {'swap_plan' if swap_plan else 'user_controllers'} needs "
+                "switch_controllers:=true (swaps between lifecycle controllers)"
             )
         # every spin of the plant goes through its own executor (ros_main.make_executor)
         self.spinner = make_executor(self.context)
@@ -254,8 +257,9 @@ class ArmSimNode(Node):
         return self.plant.t
 
     def take_scheme(self, target: str) -> np.ndarray:
-        """Hand the drives to `target`'s analog loop (between two ticks); the new schedule; only
-        the new law's answers from now on. Returns the command the DAC holds."""
+        """Hand the drives to scheme `target`'s analog loop (between two ticks; a user's
+        controller takes its interface's); the new schedule; only the new law's answers from
+        now on. Returns the command the DAC holds."""
         new = scheme_record(target)
         held = self.plant.switch_mode(new.plant_loop)
         self.schedule = TickSchedule.of(new, self.hc_s, self.tick_s)
@@ -533,11 +537,15 @@ class ArmSimNode(Node):
         return why
 
     def active_nodes_gone(self) -> list[str]:
-        """The active scheme's nodes once seen in the graph and no longer in it (names as
-        bring-up gives them; nodes of other names, run one by one, are not looked for)."""
-        scheme = self.manager.active if self.manager is not None else self.start_scheme
+        """The active controller's nodes once seen in the graph and no longer in it (names as
+        bring-up gives them, or a user controller's own; nodes of other names, run one by one,
+        are not looked for)."""
         names = set(self.get_node_names())
-        wanted = scheme_record(scheme).nodes
+        wanted = (
+            self.manager.active_nodes
+            if self.manager is not None
+            else scheme_record(self.start_scheme).nodes
+        )
         self.seen_nodes.update(n for n in wanted if n in names)
         return [n for n in wanted if n in self.seen_nodes and n not in names]
 

@@ -32,14 +32,23 @@ controller in both lists (a restart: the plant swaps between schemes), and an ou
 one whole scheme. `timeout` and `activate_asap` are read (a malformed timeout is refused) and
 change nothing: the swap happens at the next control instant, whatever the host's speed, and the
 answer comes when it is done (lockstep: the plant waits for it, as for `rrcsim swap`).
+
+The user's lifecycle nodes registered with the manager (controller_table: `NODE:INTERFACE`) are
+controllers too, each on its own node, named by its node's name: type `user/<interface>`, the
+interface's rate, claiming its command interface on the hardware (`joint_i/velocity` or
+`joint_i/effort`; on ctdmf's interface, Tc every tick, the loop's role), required state
+interfaces all the hardware's (what it reads is its own business). A switch to one is a switch
+to a whole controller, like a scheme's.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from rrc_control.schemes import LIFECYCLE_NODES, SCHEMES, scheme
+from rrc_control.schemes import LIFECYCLE_NODES, SCHEMES
 from rrc_description.k1607_reference import JOINT_NAMES
+
+from .controller_table import ControllerTable
 
 __all__ = [
     "BEST_EFFORT",
@@ -50,6 +59,7 @@ __all__ = [
     "ControllerInfo",
     "SwitchRefused",
     "controllers",
+    "user_controllers",
     "controller_types",
     "hardware_interfaces",
     "plan_switch",
@@ -143,6 +153,25 @@ def controllers(hc_s: float, tick_s: float) -> dict[str, ControllerInfo]:
     return out
 
 
+USER_TYPE = "user/{interface}"  # a user's controller's type, by its interface
+
+
+def user_controllers(table: ControllerTable, hc_s: float, tick_s: float) -> dict:
+    """{node: ControllerInfo} of the user's controllers in `table`."""
+    out = {}
+    for c in table.users:
+        s = SCHEMES[c.interface]
+        out[c.name] = ControllerInfo(
+            c.name,
+            USER_TYPE.format(interface=c.interface),
+            CONTROLLER_BASE,
+            round(1.0 / s.command_period_s(hc_s, tick_s)),
+            _joints(s.command.field),
+            _reads(STATE_INTERFACES),
+        )
+    return out
+
+
 def controller_types(hc_s: float = 0.025, tick_s: float = 0.001) -> list[tuple[str, str]]:
     """(type, base class) of every controller type, each once (ListControllerTypes)."""
     return list(dict.fromkeys((c.type, c.base_class) for c in controllers(hc_s, tick_s).values()))
@@ -163,13 +192,9 @@ def _names(names) -> str:
     return ", ".join(names)
 
 
-def _scheme_of(node: str) -> str:
-    return next(s.name for s in SCHEMES.values() if node in s.nodes)
-
-
-def _choices(active: str) -> str:
+def _choices(active: str, table: ControllerTable) -> str:
     return "; ".join(
-        f"{s.name}: {' + '.join(s.nodes)}" for s in SCHEMES.values() if s.name != active
+        f"{c.name}: {' + '.join(c.nodes)}" for c in table.controllers.values() if c.name != active
     )
 
 
@@ -180,10 +205,13 @@ def plan_switch(
     active: str,
     timeout_sec: int = 0,
     timeout_nanosec: int = 0,
+    table: ControllerTable | None = None,
 ) -> str | None:
-    """The scheme a SwitchController request swaps to (from `active`), None if a best-effort
-    request is left with nothing to change (answered ok, NOTHING_TO_SWITCH); raises
-    SwitchRefused naming what is wrong (module docstring)."""
+    """The controller (a scheme, or a user's of `table`) a SwitchController request swaps to
+    (from `active`), None if a best-effort request is left with nothing to change (answered
+    ok, NOTHING_TO_SWITCH); raises SwitchRefused naming what is wrong (module docstring)."""
+    table = table or ControllerTable()
+    known = table.nodes
     activate, deactivate = list(activate), list(deactivate)
     if strictness not in (0, *STRICTNESS_NAMES):
         raise SwitchRefused(
@@ -196,11 +224,11 @@ def plan_switch(
             f"timeout must be a Duration of 0 s or more (sec >= 0, 0 <= nanosec < 1e9), got "
             f"sec={timeout_sec} nanosec={timeout_nanosec}"
         )
-    on_now = scheme(active).nodes
+    on_now = table.get(active).nodes
     if not activate and not deactivate:
         raise SwitchRefused(
             "empty request: activate_controllers and deactivate_controllers are both empty; "
-            f"name the controllers to activate ({_choices(active)}) and the active ones to "
+            f"name the controllers to activate ({_choices(active, table)}) and the active ones to "
             f"deactivate ({_names(on_now)})"
         )
     lists = {"deactivate": deactivate, "activate": activate}
@@ -214,13 +242,13 @@ def plan_switch(
             seen.add(n)
         names[:] = list(dict.fromkeys(names))
     for action, names in lists.items():
-        unknown = [n for n in names if n not in LIFECYCLE_NODES]
+        unknown = [n for n in names if n not in known]
         if unknown and (strict or len(unknown) == len(names)):
             raise SwitchRefused(
                 f"Could not {action} controller with name '{unknown[0]}' because no controller "
-                f"with this name exists (this plant's controllers: {_names(LIFECYCLE_NODES)})"
+                f"with this name exists (this plant's controllers: {_names(known)})"
             )
-        names[:] = [n for n in names if n in LIFECYCLE_NODES]
+        names[:] = [n for n in names if n in known]
     both = [n for n in activate if n in deactivate]
     if both:
         raise SwitchRefused(
@@ -244,27 +272,27 @@ def plan_switch(
         return None
     kept = [n for n in on_now if n not in deactivate]
     after = kept + activate
-    for s in SCHEMES.values():
-        if sorted(s.nodes) == sorted(after):
-            return s.name
+    for c in table.controllers.values():
+        if sorted(c.nodes) == sorted(after):
+            return c.name
     if not after:
         raise SwitchRefused(
             f"deactivating {_names(deactivate)} would leave the arm with no controller: the "
             f"plant always runs one scheme; name the one to take over in activate_controllers "
-            f"({_choices(active)})"
+            f"({_choices(active, table)})"
         )
     if kept and activate:  # schemes share no node: those activated are another scheme's
         raise SwitchRefused(
             f"activating {_names(activate)} while {_names(kept)} stays active: the plant runs "
             f"one scheme at a time; deactivate {_names(kept)} in the same request"
         )
-    wanted = dict.fromkeys(_scheme_of(n) for n in after)
+    wanted = dict.fromkeys(table.of_node(n) for n in after)
     if len(wanted) > 1:
         raise SwitchRefused(
             f"activating {_names(activate)} at once: the plant runs one scheme at a time; "
-            f"activate one ({_choices(active)})"
+            f"activate one ({_choices(active, table)})"
         )
-    whole = scheme(next(iter(wanted))).nodes
+    whole = table.get(next(iter(wanted))).nodes
     raise SwitchRefused(
         f"{_names(after)} alone is not a scheme the plant runs: {next(iter(wanted))} runs on "
         f"{' + '.join(whole)}; switch them together"

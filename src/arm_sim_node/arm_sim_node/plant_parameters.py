@@ -5,9 +5,10 @@ from __future__ import annotations
 
 from rrc_control.schedule import whole_ticks
 from rrc_control.schemes import SCHEMES
-from rrc_control.schemes import scheme as scheme_record
 from rrc_description.drive_params import load_drives
 from rrc_ros.ros_parameters import Param, drive_scale_params
+
+from .controller_table import ControllerTable
 
 __all__ = ["PARAMETERS"]
 
@@ -30,15 +31,23 @@ def _tf_period(value: float, values: dict) -> None:
         whole_ticks(1.0 / value, values["tick_s"], "1/tf_rate_hz")
 
 
+def _user_controllers(value, values: dict) -> None:
+    ControllerTable(value)
+
+
 def _swap_items(value, values: dict) -> None:
+    try:
+        table = ControllerTable(values.get("user_controllers", ()))
+    except ValueError:
+        table = ControllerTable()  # user_controllers is refused by its own check
     for item in (x for x in value if x):
         at, sep, to = item.partition(":")
         try:
             if not sep or not (float(at) >= 0 and float(at) < float("inf")):
-                raise ValueError("expected T_S:SCHEME with T_S >= 0")
-            scheme_record(to)
+                raise ValueError("expected T_S:CONTROLLER with T_S >= 0")
+            table.get(to)
         except ValueError as exc:
-            raise ValueError(f"item {item!r}: expected T_S:SCHEME ({exc})") from None
+            raise ValueError(f"item {item!r}: expected T_S:CONTROLLER ({exc})") from None
 
 
 # Every parameter of the plant (rrc_ros.ros_parameters), read once at start (read-only);
@@ -126,12 +135,23 @@ PARAMETERS = (
         "lifecycle nodes <scheme>_controller)",
     ),
     Param(
+        "user_controllers",
+        [""],
+        "the user's lifecycle nodes the manager may swap to, each 'NODE:INTERFACE' (the node's "
+        "name, which a swap names; the scheme whose command it sends); needs switch_controllers",
+        check=_user_controllers,
+        constraint="items NODE:INTERFACE, NODE a ROS node name, INTERFACE one of "
+        + ", ".join(SCHEMES),
+    ),
+    Param(
         "swap_plan",
         [""],
-        "swaps queued at start, each 'T_S:SCHEME' (deterministic in lockstep; the service takes "
-        "more while running)",
+        "swaps queued at start, each 'T_S:CONTROLLER' (deterministic in lockstep; the service "
+        "takes more while running)",
         check=_swap_items,
-        constraint="items T_S:SCHEME, T_S >= 0 s, SCHEME one of " + ", ".join(SCHEMES),
+        constraint="items T_S:CONTROLLER, T_S >= 0 s, CONTROLLER one of "
+        + ", ".join(SCHEMES)
+        + " or a node of user_controllers",
     ),
     Param(
         "payload_scale",

@@ -13,6 +13,10 @@ and `list_hardware_interfaces` of a full ROS 2 install work against the emulator
   the message ("swap ect -> pd at t=3.025 s done", or "... refused: <why>; ect stays active");
 - `/controller_manager/list_controller_types` and `/controller_manager/list_hardware_interfaces`.
 
+The user's lifecycle nodes registered with the manager (controller_table) are listed and switched
+as the built-in ones, by their node's name; one in the graph that serves no get_state (not a
+lifecycle node) is listed in state "unknown", at once.
+
 They are plain callbacks on a node `controller_manager` of their own, spun by the switch
 service's thread and executor (never the plant's): a switch blocks one of that executor's
 threads until its swap is done, as `/arm_sim_node/switch_controller` does. Lifecycle states are
@@ -42,6 +46,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from rrc_ros.ros_services import call_resending
 
+from .controller_table import ControllerTable
 from .controller_view import (
     DATA_TYPE,
     NOTHING_TO_SWITCH,
@@ -50,6 +55,7 @@ from .controller_view import (
     controllers,
     hardware_interfaces,
     plan_switch,
+    user_controllers,
 )
 from .swap_request import NEXT_INSTANT
 
@@ -100,10 +106,15 @@ class ControllerManagerServices:
     """The four services on node CM_NODE, added to `switch`'s service executor (a
     ros_controller_manager.ControllerSwitch)."""
 
-    def __init__(self, switch, mode: str, hc_s: float, tick_s: float):
+    def __init__(
+        self, switch, mode: str, hc_s: float, tick_s: float, table: ControllerTable | None = None
+    ):
         context = switch.service_node.context
         self.switch = switch
+        self.table = table or ControllerTable()
         self.info = controllers(hc_s, tick_s)
+        self.users = user_controllers(self.table, hc_s, tick_s)
+        self.info.update(self.users)
         self.types = controller_types(hc_s, tick_s)
         # ros2_control's is_async: the controller runs beside the manager's loop, which takes its
         # latest output; in lockstep the plant waits for each command, as for a synchronous one
@@ -145,6 +156,9 @@ class ControllerManagerServices:
             for name, client in self._get_state.items():
                 if f"/{name}" not in graph:
                     continue
+                if name in self.users and not self._serves_get_state(name):
+                    out[name] = UNKNOWN  # not a lifecycle node: there is nothing to ask
+                    continue
                 answer = call_resending(
                     client,
                     GetState.Request(),
@@ -153,6 +167,13 @@ class ControllerManagerServices:
                 )
                 out[name] = answer.current_state.label if answer is not None else UNKNOWN
             return out
+
+    def _serves_get_state(self, name: str) -> bool:
+        try:
+            served = dict(self.reader.get_service_names_and_types_by_node(name, "/"))
+        except Exception:  # gone from the graph meanwhile
+            return False
+        return "lifecycle_msgs/srv/GetState" in served.get(f"/{name}/get_state", [])
 
     # ------------------------------------------------------------------ services
     @_answering(_empty)
@@ -235,6 +256,7 @@ class ControllerManagerServices:
                 self.switch.active,
                 request.timeout.sec,
                 request.timeout.nanosec,
+                self.table,
             )
         except SwitchRefused as exc:
             self.node.get_logger().warning(f"switch_controller refused: {exc}")

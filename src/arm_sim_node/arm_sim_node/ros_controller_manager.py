@@ -22,6 +22,12 @@ are re-activated, the plant keeps its loop, and the reason is returned.
 
 The same manager speaks ros2_control's service interface (`/controller_manager/list_controllers`,
 `switch_controller`, ...: ros_cm_services), whose switch is a translation onto swap_and_wait.
+
+A swap names a controller of the manager's table (controller_table): a scheme, or a user's
+lifecycle node registered with the interface it commands (parameter `user_controllers`). The
+manager drives every one through its standard lifecycle services; a node that is in the graph
+but serves none (not a lifecycle node) is refused by name: it could be neither activated nor
+deactivated, so it could never take turns with the others.
 """
 
 from __future__ import annotations
@@ -44,13 +50,14 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.task import Future
 
-from rrc_control.schemes import LIFECYCLE_NODES, scheme, swap_steps
+from rrc_control.schemes import LIFECYCLE_NODES
 from rrc_control.swap_timing import PAST_SWAP_RULE, swap_has_passed
 from rrc_ros.messages import sim_ns
 from rrc_ros.ros_qos import STATE_QOS
 from rrc_ros.ros_services import RESEND_S, call_resending
 from rrc_ros.summary import ERROR_LEVEL, SWAP_DONE, SWAP_REFUSED, level_of
 
+from .controller_table import ControllerTable
 from .ros_cm_services import ControllerManagerServices
 from .swap_request import SwapRequestError, read_swap_request
 
@@ -71,6 +78,13 @@ CALL_TIMEOUT_S = (
 # longest wait for a swap's node to appear in the graph (participants announce every 0.25 s,
 # rrc_ros/fastdds_localhost.xml; a node is seen within ~1 s of its start): then it is refused
 DISCOVERY_GRACE_S = 5.0
+# a node in the graph that lists services but not the lifecycle ones for this long (wall s) is
+# no lifecycle node (a node's endpoints are announced together: they come within ms of another)
+NOT_LIFECYCLE_AFTER_S = 1.0
+LIFECYCLE_SERVICES = {
+    "get_state": "lifecycle_msgs/srv/GetState",
+    "change_state": "lifecycle_msgs/srv/ChangeState",
+}
 REASON_WAIT_S = 10.0  # longest wait for the diagnostic that says why a node refused a transition
 
 
@@ -91,9 +105,12 @@ class ControllerSwitch:
     `start(target)` runs the lifecycle calls in a worker thread on a node of its own (the plant
     keeps ticking in real time), `result()` is None until they are done."""
 
-    def __init__(self, node, active: str, hc_s: float, refuse_past):
+    def __init__(
+        self, node, active: str, hc_s: float, refuse_past, table: ControllerTable | None = None
+    ):
         # (target, at_s) -> (False, reason): answers a request for a passed instant
         self.refuse_past = refuse_past
+        self.table = table or ControllerTable()
         self.node = rclpy.create_node(f"{node.get_name()}_switch", context=node.context)
         self.executor = SingleThreadedExecutor(context=node.context)
         self.executor.add_node(self.node)
@@ -133,7 +150,7 @@ class ControllerSwitch:
         self.node.create_subscription(
             DiagnosticArray, "/diagnostics", self._on_diagnostics, STATE_QOS
         )
-        for name in LIFECYCLE_NODES:
+        for name in self.table.nodes:
             self._client(name)  # discovered now, so a swap makes no first-call discovery wait
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
@@ -178,7 +195,7 @@ class ControllerSwitch:
     def request(self, target: str, at_s: float) -> Future:
         """Queue a swap to `target` at the first control instant at or after at_s (s); the
         future gets (ok, reason) when it is done or refused."""
-        scheme(target)
+        self.table.get(target)
         with self._lock:
             return self._enqueue(target, at_s)
 
@@ -243,6 +260,10 @@ class ControllerSwitch:
             math.inf,  # sent once: a transition is not idempotent
         ).success
         if not ok:
+            if name not in LIFECYCLE_NODES:  # a user's node: it says why in its own log
+                raise SwapError(
+                    f"{name} refused to {label} (its lifecycle callback failed; see its log)"
+                )
             # its diagnostic with the reason (sent before its answer, but on another topic)
             end = time.monotonic() + REASON_WAIT_S
             while name not in self.last_error and time.monotonic() < end:
@@ -291,23 +312,79 @@ class ControllerSwitch:
         graph = set(self.node.get_fully_qualified_node_names())
         return [name for name in names if f"/{name}" not in graph]
 
+    def _services_of(self, name: str) -> dict[str, list[str]] | None:
+        """{service: types} the node `name` (root namespace) serves; None if it is not seen."""
+        try:
+            found = self.node.get_service_names_and_types_by_node(name, "/")
+        except Exception:  # rclpy raises when the node is not (or no longer) in the graph
+            return None
+        return {service: list(types) for service, types in found}
+
+    def lifecycle_missing(self, name: str) -> list[str]:
+        """The standard lifecycle services node `name` does not serve (with their types)."""
+        served = self._services_of(name) or {}
+        return [
+            f"/{name}/{srv} ({kind})"
+            for srv, kind in LIFECYCLE_SERVICES.items()
+            if kind not in served.get(f"/{name}/{srv}", [])
+        ]
+
+    def _not_lifecycle(self, names, target: str) -> None:
+        """Refuse the swap if one of `names` (in the graph) is no lifecycle node: it lists
+        services, none of them the lifecycle ones, for NOT_LIFECYCLE_AFTER_S (or lists none
+        within DISCOVERY_GRACE_S)."""
+        start = time.monotonic()
+        since: dict[str, float] = {}
+        while True:
+            now = time.monotonic()
+            lacking = {n: m for n in names if (m := self.lifecycle_missing(n))}
+            if not lacking:
+                return
+            for n in lacking:
+                if self._services_of(n):
+                    since.setdefault(n, now)
+            late = [
+                n
+                for n in lacking
+                if now - since.get(n, math.inf) >= NOT_LIFECYCLE_AFTER_S
+                or now - start >= DISCOVERY_GRACE_S
+            ]
+            if late:
+                n = late[0]
+                c = self.table.get(self.table.of_node(n))
+                raise SwapError(
+                    f"{n} is not a lifecycle node: it serves no {' and no '.join(lacking[n])}, "
+                    f"so the controller manager can neither activate nor deactivate it (it would "
+                    f"command the arm beside the active controller); write it as an "
+                    f"rclpy.lifecycle.LifecycleNode (examples/lifecycle_velocity_pd.py), or run "
+                    f"it alone: rrcsim bringup --controller none --interface {c.interface}"
+                )
+            time.sleep(0.05)
+
     def execute(self, target: str) -> None:
         """Configure (if needed) and activate the target's nodes, deactivating the active ones
         first; on any failure restore the old set and raise SwapError."""
-        scheme(target)
-        off, on = swap_steps(self.active, target)
+        wanted = self.table.get(target)
+        off, on = self.table.steps(self.active, target)
         # a node that is not in the graph is refused once discovery would have shown it (its
         # services would be waited for up to the hang guard); one that is there but still
         # starting is waited for
         end = time.monotonic() + DISCOVERY_GRACE_S
         while (missing := self._absent(on)) and time.monotonic() < end:
             time.sleep(0.05)
+        if missing and wanted.user:
+            raise SwapError(
+                f"no node {missing[0]} in the graph within {DISCOVERY_GRACE_S:g} s ({target} is "
+                f"your controller on {wanted.interface}'s interface, user_controllers): start it "
+                f"first"
+            )
         if missing:
             raise SwapError(
                 f"no node {' or '.join(missing)} in the graph within {DISCOVERY_GRACE_S:g} s "
                 f"({target} runs on {', '.join(on)}): start it first, e.g. with bring-up's "
                 f"--standby {target}"
             )
+        self._not_lifecycle(on, target)
         for (
             name
         ) in on:  # configure first: a controller with bad gains is refused before anything changes
@@ -370,14 +447,16 @@ class ControllerManager:
         active: str,
         hc_s: float,
         call_timeout_s: float | None = None,
+        table: ControllerTable | None = None,
     ):
         self.hw = hardware
-        self.switch = ControllerSwitch(node, active, hc_s, self._refuse_past)
+        self.table = table or ControllerTable()
+        self.switch = ControllerSwitch(node, active, hc_s, self._refuse_past, self.table)
         if call_timeout_s is not None:
             self.switch.call_timeout_s = call_timeout_s
         # ros2_control's services (/controller_manager/...), on the switch service's executor
         self.services = ControllerManagerServices(
-            self.switch, hardware.mode, hc_s, hardware.tick_s
+            self.switch, hardware.mode, hc_s, hardware.tick_s, self.table
         )
         self.records: list[
             dict
@@ -389,6 +468,11 @@ class ControllerManager:
     @property
     def active(self) -> str:
         return self.switch.active
+
+    @property
+    def active_nodes(self) -> tuple[str, ...]:
+        """The nodes of the active controller (a scheme's, or the user's node)."""
+        return self.table.get(self.switch.active).nodes
 
     @property
     def in_progress(self) -> bool:
@@ -471,7 +555,7 @@ class ControllerManager:
         req, old = self.request_running, self._from
         held = None
         if ok:
-            held = self.hw.take_scheme(req.target)
+            held = self.hw.take_scheme(self.table.get(req.target).interface)
             reason = f"swap {old} -> {req.target} at t={self.hw.t_s:.3f} s done"
         else:
             reason = (

@@ -100,6 +100,7 @@ def graph_nodes(
     swaps: tuple[tuple[float, str], ...] = (),
     excitation: ExcitationSpec | None = None,
     interface: str = "pd",
+    user_controllers: tuple[str, ...] = (),
 ) -> tuple[list[tuple[str, list[str]]], float]:
     """[(module, ros params)] for every node but the plant, the plant's, and the run's duration
     (s).
@@ -109,17 +110,26 @@ def graph_nodes(
     excitation: the identification path instead of the ISO test (issue 14): no metrics node
     (nothing to score), the plant and the path start without waiting for one.
     controller FOREIGN ("none"): no controller node at all; the plant takes the command of the
-    scheme `interface` (its topic, rate and analog loops) from a controller of the user's."""
+    scheme `interface` (its topic, rate and analog loops) from a controller of the user's.
+    user_controllers: the user's lifecycle nodes the plant's manager may swap to, each
+    'NODE:INTERFACE' (arm_sim_node.controller_table; started by the user, not here); a swap names
+    one by its node's name."""
+    from arm_sim_node.controller_table import ControllerTable
+
     foreign = controller == FOREIGN
+    table = ControllerTable(user_controllers)
+    for _, to in swaps:
+        table.get(to)  # a scheme or a registered user controller, else refused naming both
     if foreign:
         if interface not in SCHEMES:
             raise ValueError(
                 f"unknown interface {interface!r}; choose the scheme whose command your "
                 f"controller sends: {', '.join(SCHEMES)}"
             )
-        if standby or swaps:
+        if standby or swaps or user_controllers:
             raise ValueError(
-                "--controller none has no built-in controller to swap: no --standby or --swap"
+                "--controller none has no built-in controller to swap: no --standby, --swap or "
+                "--user-controller"
             )
         controller = interface
     unknown = [c for c in standby if c not in SCHEMES]
@@ -165,9 +175,10 @@ def graph_nodes(
             ),
             ("metrics_node.metrics_node", [f"json_path:={metrics_json}"]),
         ]
+    managed = bool(standby or user_controllers)  # the manager swaps: nodes by scheme names
     builtin = [] if foreign else [(controller, "true")]
     for name, autostart in builtin + [(s, "configure") for s in standby]:
-        rename = [f"__node:={name}_controller"] if standby else []
+        rename = [f"__node:={name}_controller"] if managed else []
         own = _as_case(c, name).to_parameters()["ct_controller_node"]
         nodes.append(
             (
@@ -189,8 +200,10 @@ def graph_nodes(
         plant.append("require_pose_subscriber:=true")
     if foreign:
         plant.append(f"startup_timeout_s:={FOREIGN_WAIT_S!r}")
-    if standby:
+    if managed:
         plant.append("switch_controllers:=true")
+    if user_controllers:
+        plant.append("user_controllers:=[" + ",".join(f"'{u}'" for u in user_controllers) + "]")
     if swaps:  # queued in the plant at start: in lockstep each happens exactly at its instant
         plant.append("swap_plan:=[" + ",".join(f"'{float(t)}:{s}'" for t, s in swaps) + "]")
     return nodes + [("arm_sim_node.arm_sim_node", plant)], duration_s
@@ -457,6 +470,7 @@ def run_graph(
     interface: str = "pd",
     launched_unix_s: float | None = None,
     foxglove: tuple[str, int] | None = None,
+    user_controllers: tuple[str, ...] = (),
 ) -> dict:
     """launched_unix_s: when the command that runs the graph started (s, Unix time; default:
     this call), the start of startup_s; executor: every node's (ros_main.EXECUTORS);
@@ -469,7 +483,9 @@ def run_graph(
     controller "none" (FOREIGN): no built-in controller, the plant takes the command of the
     scheme `interface` from one of the user's, waited for FOREIGN_WAIT_S;
     foxglove (host, port): a Foxglove WebSocket server on the graph (rrc_bringup.ros_foxglove, a
-    process of its own, started first; the address refused before any node starts)."""
+    process of its own, started first; the address refused before any node starts);
+    user_controllers: the user's lifecycle nodes ('NODE:INTERFACE') swaps may name (graph_nodes).
+    """
     from rrc_ros.realtime import MLOCK_ENV, SCHED_ENV
     from rrc_ros.ros_main import EXECUTOR_ENV, EXECUTORS
 
@@ -497,10 +513,18 @@ def run_graph(
     logs = Path(log_dir or tempfile.mkdtemp(prefix="rrcsim-graph-"))
     logs.mkdir(parents=True, exist_ok=True)
     metrics_json = logs / "metrics.json"
-    if swaps and not standby:
-        standby = tuple(dict.fromkeys(to for _, to in swaps))
+    if swaps and not standby:  # the built-in ones a swap names (a user's node is the user's)
+        standby = tuple(dict.fromkeys(to for _, to in swaps if to in SCHEMES))
     nodes, duration = graph_nodes(
-        controller, case, repetitions, str(metrics_json), standby, swaps, excitation, interface
+        controller,
+        case,
+        repetitions,
+        str(metrics_json),
+        standby,
+        swaps,
+        excitation,
+        interface,
+        user_controllers,
     )
     nodes[-1][1].extend([f"mode:={mode}", f"summary_path:={logs / 'arm_sim_node.json'}"])
     if params_file:
@@ -634,7 +658,7 @@ def run_graph(
         }
         plant_summary = read_summary(logs / "arm_sim_node.json") or {}
         if (
-            standby
+            standby or swaps or user_controllers
         ):  # planned or asked live with `rrcsim swap`: every swap the plant did or refused
             record["swaps"] = plant_summary.get("swaps", [])
         if recorder is not None:

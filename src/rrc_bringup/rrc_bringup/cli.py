@@ -341,6 +341,7 @@ def cmd_bringup(args) -> int:
         interface=interface,
         launched_unix_s=_started_unix_s(),
         foxglove=None if args.foxglove is None else (args.foxglove_host, args.foxglove),
+        user_controllers=tuple(args.user_controller or ()),
     )
     if args.json != "-":
         if record["metrics"]:
@@ -750,6 +751,15 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         metavar="T:CONTROLLER",
         help="swap the controller at sim time T s (e.g. 7.5:ect 12:pd); implies --standby",
+    )
+    p.add_argument(
+        "--user-controller",
+        nargs="+",
+        action="extend",
+        metavar="NODE:INTERFACE",
+        help="your lifecycle node NODE, commanding INTERFACE's command (pd, ect, ctcmf, ctdmf), "
+        "as a controller the plant may swap to: --swap T:NODE, rrcsim swap --to NODE, "
+        "/controller_manager/switch_controller (start it yourself; docs/interface.md)",
     )
     p.add_argument(
         "--executor",
