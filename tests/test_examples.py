@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ros_env, start_node, stop_nodes
+from conftest import rclpy_in_test, ros_env, start_node, stop_nodes
 from rrc_bringup.iso_run import run_iso
 from rrc_description.drive_params import load_drives
 from trajectory_node.iso_path import PathSpec
@@ -159,7 +159,9 @@ def test_a_swap_to_a_users_lifecycle_node_and_back_refusing_what_it_cannot_activ
     that is not in the graph (5 s) and one to a plain rclpy node (4 s, not a lifecycle node) are
     refused by name, and the user's node keeps the arm. The user's node answered exactly the
     instants 3.000 .. 5.975 s, the built-in PD every other, and since the laws are the same the
-    run scores as the unswapped PD, headless, to 1e-9: the hand-overs cost nothing."""
+    run scores as the unswapped PD, headless, to 1e-9: the hand-overs cost nothing. While it
+    runs, /controller_manager/list_controllers (a plain rclpy client) lists the user's nodes
+    beside the built-in PD: the lifecycle one as type user/pd, the plain one in state unknown."""
     source = (EXAMPLES / "lifecycle_velocity_pd.py").read_text()
     assert "rrc_" not in source and "_node import" not in source  # nothing of the project
     env = ros_env()
@@ -183,14 +185,20 @@ def test_a_swap_to_a_users_lifecycle_node_and_back_refusing_what_it_cannot_activ
         stderr=subprocess.PIPE,
         text=True,
     )
+    done = rclpy_in_test(env)
     try:
+        listed = _list_users_while_running(bringup)
         try:
             out, err = bringup.communicate(timeout=240)  # hang guard: the run and its scoring
         except subprocess.TimeoutExpired:
             pytest.fail("hang guard: the swapped graph did not end in 240 s")
     finally:
+        done()
         stop_nodes([bringup, *users])
     assert bringup.returncode == 0, err[-3000:]
+    assert listed["user_lifecycle_pd"][0] == "user/pd", listed
+    assert listed["user_lifecycle_pd"][1] in ("unconfigured", "inactive", "active"), listed
+    assert listed["plain_controller"][1] == "unknown" and "pd_controller" in listed, listed
     record = json.loads(out)
     swaps = [(s["t_s"], s["from"], s["to"], s["result"]) for s in record["swaps"]]
     assert swaps == [
@@ -217,6 +225,34 @@ def test_a_swap_to_a_users_lifecycle_node_and_back_refusing_what_it_cannot_activ
     ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
     for key, value in ref.items():
         assert record["metrics"][key] == pytest.approx(value, rel=1e-9), key
+
+
+def _list_users_while_running(bringup) -> dict:
+    """{name: (type, state)} of /controller_manager/list_controllers, asked (with rclpy's
+    defaults) until it lists both user nodes; the plant had to see them by its swap at 3 s, so
+    the graph's end before that fails (hang guard: 120 s)."""
+    import time
+
+    import rclpy
+    from controller_manager_msgs.srv import ListControllers
+
+    node = rclpy.create_node("a_users_listing")
+    client = node.create_client(ListControllers, "/controller_manager/list_controllers")
+    end = time.monotonic() + 120
+    try:
+        while time.monotonic() < end and bringup.poll() is None:
+            if not client.wait_for_service(timeout_sec=0.5):
+                continue
+            future = client.call_async(ListControllers.Request())
+            while not future.done() and time.monotonic() < end and bringup.poll() is None:
+                rclpy.spin_once(node, timeout_sec=0.1)
+            if future.done():
+                listed = {c.name: (c.type, c.state) for c in future.result().controller}
+                if {"user_lifecycle_pd", "plain_controller"} <= set(listed):
+                    return listed
+        pytest.fail("hang guard: list_controllers never listed both user nodes while running")
+    finally:
+        node.destroy_node()
 
 
 @pytest.mark.realtime

@@ -318,13 +318,19 @@ def test_rrcsim_swap_errors_are_clear():
         text=True,
         timeout=60,
     )  # noqa: E731
-    none = cli("--to", "ect", "--wait", "1")
-    assert (
-        none.returncode == 2
-        and "no /arm_sim_node/switch_controller service" in none.stderr
-        and "Traceback" not in none.stderr
-    )
+    # the next control instant: ros2_control's service; a given instant: the plant's own
+    for args, service in (
+        (("--to", "ect"), "/controller_manager/list_controllers"),
+        (("--to", "ect", "--at", "7"), "/arm_sim_node/switch_controller"),
+    ):
+        none = cli(*args, "--wait", "1")
+        assert (
+            none.returncode == 2
+            and f"no {service} service after 1 s" in none.stderr
+            and "Traceback" not in none.stderr
+        ), none.stderr
     bad = cli("--plan", "7ect")
     assert bad.returncode == 2 and "expected TIME_S:CONTROLLER" in bad.stderr
-    unknown = cli("--to", "lqr")
-    assert unknown.returncode == 2 and "unknown controller 'lqr'" in unknown.stderr
+    # a name no node can have (a node's name may be a user controller's, which the graph knows)
+    unknown = cli("--to", "l-q-r")
+    assert unknown.returncode == 2 and "unknown controller 'l-q-r'" in unknown.stderr

@@ -99,3 +99,39 @@ def test_the_plants_swap_plan_takes_a_registered_user_controller_only():
     assert "item '3.0:your_pd': expected T_S:CONTROLLER (unknown controller 'your_pd'" in why
     assert "(my_pd)" in why, why
     assert "expected NODE:INTERFACE" in param["user_controllers"].refusal(["my_pd"], {})
+
+
+@pytest.mark.parametrize(
+    "to, active, activate, deactivate",
+    [
+        ("pd", ["ect_controller"], ["pd_controller"], ["ect_controller"]),
+        ("ctdmf", ["pd_controller"], ["ctdmf_controller", "torque_loop_node"], ["pd_controller"]),
+        ("ect", ["ctdmf_controller", "torque_loop_node"], ["ect_controller"], None),
+        ("my_pd", ["ect_controller"], ["my_pd"], ["ect_controller"]),
+        ("pd", ["my_pd"], ["pd_controller"], ["my_pd"]),
+        ("pd", ["pd_controller"], ["pd_controller"], []),  # STRICT: "... is already active"
+    ],
+)
+def test_rrcsim_swap_asks_switch_controller_for_the_whole_controller(
+    to, active, activate, deactivate
+):
+    """`rrcsim swap --to C`: the STRICT SwitchController request from the controllers listed
+    active (a user's node is its own controller), which plan_switch reads back as C."""
+    from rrc_bringup.ros_swap import switch_request
+
+    req = switch_request(to, active)
+    assert req.activate_controllers == activate and req.strictness == STRICT
+    assert req.deactivate_controllers == (active if deactivate is None else deactivate)
+    now = TABLE.of_node(active[0])
+    if now != to:
+        assert (
+            plan_switch(
+                req.activate_controllers, req.deactivate_controllers, STRICT, now, table=TABLE
+            )
+            == to
+        )
+    else:
+        with pytest.raises(SwitchRefused, match="is already active"):
+            plan_switch(
+                req.activate_controllers, req.deactivate_controllers, STRICT, now, table=TABLE
+            )

@@ -11,7 +11,8 @@ plant has done or refused the swap; the lifecycle calls run in the switch's work
 
 Service type rcl_interfaces/srv/SetParameters (the standard interfaces have no "switch to X"
 service; this one carries named values and answers successful + reason): request parameters
-`controller` (string: pd, ect, ctcmf, ctdmf) and optionally `at_s` (double: swap at the first
+`controller` (string: pd, ect, ctcmf, ctdmf, or a registered user controller's node name) and
+optionally `at_s` (double: swap at the first
 control instant at or after this sim time, s; default the next one), read or refused by
 name by `swap_request`. The answer comes when the
 swap is done or refused. A request whose at_s has passed when it arrives is refused at once
@@ -22,6 +23,8 @@ are re-activated, the plant keeps its loop, and the reason is returned.
 
 The same manager speaks ros2_control's service interface (`/controller_manager/list_controllers`,
 `switch_controller`, ...: ros_cm_services), whose switch is a translation onto swap_and_wait.
+`rrcsim swap` asks a swap at the next control instant there; this service stays for a swap at a
+given instant (`at_s`: `rrcsim swap --at`, `--plan`), which SwitchController cannot carry.
 
 A swap names a controller of the manager's table (controller_table): a scheme, or a user's
 lifecycle node registered with the interface it commands (parameter `user_controllers`). The
@@ -164,7 +167,7 @@ class ControllerSwitch:
 
     def _on_request(self, request, response):
         try:
-            target, at_s = read_swap_request(request.parameters)
+            target, at_s = read_swap_request(request.parameters, self.table.names)
         except SwapRequestError as exc:
             response.results = [SetParametersResult(successful=False, reason=str(exc))]
             return response

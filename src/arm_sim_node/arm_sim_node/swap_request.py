@@ -1,7 +1,8 @@
 """What a `/arm_sim_node/switch_controller` request asks (rcl_interfaces/srv/SetParameters), read
 from its parameters or refused naming what is wrong: the service's one gate (issue 22 item 8).
 
-A request takes `controller` (string: one of the schemes) and, optionally, `at_s` (double, or an
+A request takes `controller` (string: one of the schemes, or a user controller registered with
+the manager, controller_table) and, optionally, `at_s` (double, or an
 integer, of seconds of sim time, >= 0: the swap happens at the first control instant at or after
 it; absent or unset: the next one). Anything else (a misspelt name, a name given twice, another
 type, a NaN or negative time) is refused with a reason that names it, and nothing is queued.
@@ -32,9 +33,10 @@ class SwapRequestError(ValueError):
     """A request refused: the message names the parameter and what is wrong with it."""
 
 
-def read_swap_request(parameters) -> tuple[str, float]:
+def read_swap_request(parameters, controllers=tuple(SCHEMES)) -> tuple[str, float]:
     """(controller, at_s) of a request's parameters (rcl_interfaces/msg/Parameter), at_s
-    NEXT_INSTANT when it names none; raises SwapRequestError otherwise."""
+    NEXT_INSTANT when it names none; raises SwapRequestError otherwise. controllers: the names
+    a swap may give (the manager's table)."""
     values = {}
     for p in parameters:
         if p.name not in ("controller", "at_s"):
@@ -47,13 +49,13 @@ def read_swap_request(parameters) -> tuple[str, float]:
     controller = values["controller"]
     if controller.type != ParameterType.PARAMETER_STRING:
         raise SwapRequestError(
-            f"controller must be a string (one of {', '.join(SCHEMES)}), got a "
+            f"controller must be a string (one of {', '.join(controllers)}), got a "
             f"{_type_name(controller.type)}"
         )
     target = controller.string_value
-    if target not in SCHEMES:
+    if target not in controllers:
         raise SwapRequestError(
-            f"unknown controller {target!r}; choose one of {', '.join(SCHEMES)}"
+            f"unknown controller {target!r}; choose one of {', '.join(controllers)}"
         )
     at = values.get("at_s")
     if at is None or at.type == ParameterType.PARAMETER_NOT_SET:
