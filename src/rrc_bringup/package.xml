@@ -19,6 +19,7 @@
   <exec_depend>python3-psutil</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>controller_manager_msgs</exec_depend>
   <exec_depend>launch_xml</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
