@@ -462,7 +462,11 @@ def test_a_killed_active_controller_is_named_though_a_standby_keeps_its_topic_al
     procs = [
         start_node(env, "trajectory_node.trajectory_node", "repetitions:=1"),
         start_node(
-            env, "ct_controller_node.ct_controller_node", "scheme:=ect", name="ect_controller"
+            env,
+            "ct_controller_node.ct_controller_node",
+            "scheme:=ect",
+            "autostart:=true",  # active (autostart's default, false, left the run at t = 0)
+            name="ect_controller",
         ),
         start_node(
             env,
@@ -476,10 +480,12 @@ def test_a_killed_active_controller_is_named_though_a_standby_keeps_its_topic_al
         time.sleep(2.0)
         plant = start_node(env, "arm_sim_node.arm_sim_node", "switch_controllers:=true")
         procs.append(plant)
-        # the run is under way (the controller has answered, and the plant has looked for the
-        # active nodes at its 1 Hz of sim time); a wall-clock pause here only picks the moment
-        # of the kill
-        time.sleep(10.0)
+        # the run is under way: the plant has looked for the active nodes at its 1 Hz of sim
+        # time twice (t = 1 and 2 s), so it has seen the controller in the graph (a kill before
+        # that, by a wall-clock pause on a loaded host, left a node it never saw: a hang)
+        assert _wait_for_sim_time(env, 2.5, 120.0), (
+            "hang guard: the plant's /clock did not reach 2.5 s within 120 s of wall time"
+        )
         assert plant.poll() is None, plant.stdout.read()
         procs[1].send_signal(signal.SIGKILL)
         try:

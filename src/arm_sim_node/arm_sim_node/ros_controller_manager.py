@@ -82,8 +82,9 @@ CALL_TIMEOUT_S = (
 # rrc_ros/fastdds_localhost.xml; a node is seen within ~1 s of its start): then it is refused
 DISCOVERY_GRACE_S = 5.0
 # a node in the graph that lists services but not the lifecycle ones for this long (wall s) is
-# no lifecycle node (a node's endpoints are announced together: they come within ms of another)
-NOT_LIFECYCLE_AFTER_S = 1.0
+# no lifecycle node: a node's endpoints are announced together and come within ms of another
+# near idle; 3 s leaves a loaded host's discovery room, so a lifecycle node is never refused
+NOT_LIFECYCLE_AFTER_S = 3.0
 LIFECYCLE_SERVICES = {
     "get_state": "lifecycle_msgs/srv/GetState",
     "change_state": "lifecycle_msgs/srv/ChangeState",
