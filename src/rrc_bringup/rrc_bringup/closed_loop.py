@@ -9,7 +9,7 @@ its command, which the DAC then holds until the next instant.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -20,11 +20,22 @@ from ct_controller_node.control_laws import MotionController
 from rrc_control.gains import ControllerGains
 from rrc_control.schedule import TickSchedule
 from rrc_control.schemes import SCHEMES, Scheme
+from rrc_control.swap_timing import swap_instant
 from rrc_description.drive_params import DriveSet
 from rrc_description.payload import Payload
 from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
 
-__all__ = ["RunLog", "RunResult", "ArmSetup", "build", "simulate", "start"]
+__all__ = [
+    "RunLog",
+    "RunResult",
+    "ArmSetup",
+    "build",
+    "simulate",
+    "start",
+    "ClosedLoop",
+    "swap_tick",
+    "take_over",
+]
 
 DesiredSource = Callable[[float], np.ndarray]  # t (s) -> q_d (rad)
 
@@ -99,40 +110,104 @@ def simulate(
     progress: Callable[[float], None] | None = None,
     q_start: np.ndarray | None = None,
     on_tick: Callable[[object, np.ndarray], None] | None = None,
+    swaps: Sequence[tuple[float, str]] = (),
 ) -> RunResult:
     """Run the closed loop for duration_s (s) from rest at q_start (rad; default desired(0)),
     the controller handed over at desired(0). on_tick(measurement, cmd), if given, sees every
     1 ms tick: the measurement at its start and the command held over it (what /joint_states
-    and the command topic carry; rrc_control.identification reads them)."""
-    scheme = SCHEMES[scheme] if isinstance(scheme, str) else scheme
-    plant, controller, loop, cmd, schedule, n_ticks = start(
-        scheme, setup, desired, duration_s, gains, q_start
-    )
-    demand = None
-    log = RunLog()
+    and the command topic carry; rrc_control.identification reads them). swaps: (at_s, scheme)
+    runtime controller swaps, each at the first control instant at or after at_s, as the
+    lockstep graph does them (`take_over`; `gains` is the first scheme's only, each swapped-to
+    scheme runs its baseline gains). RunResult.scheme is the first scheme's name."""
+    run = ClosedLoop(scheme, setup, desired, duration_s, gains, q_start, swaps)
     wall0 = time.perf_counter()
-    for k in range(n_ticks):
-        if schedule.control_instant(k):
-            meas = plant.measurement()
-            q_d = np.asarray(desired(meas.t_s), dtype=float)
-            plant.check_targets(q_d)  # latches a fault for a target beyond the joint limits
-            out = controller.update(q_d, meas.q, meas.qd)
+    run.run(run.n_ticks, progress, on_tick)
+    return run.result(time.perf_counter() - wall0)
+
+
+class ClosedLoop:
+    """One headless run: its blocks, where it is (tick k, the held command, the newest Td) and
+    its log; `run` steps it as the hardware runs (module docstring). A copy (copy.deepcopy) is
+    an independent run from the same instant: rrc_bringup.swap_survey forks one at each swap
+    instant it tries."""
+
+    def __init__(
+        self,
+        scheme: Scheme | str,
+        setup: ArmSetup,
+        desired: DesiredSource,
+        duration_s: float,
+        gains: ControllerGains | None = None,
+        q_start: np.ndarray | None = None,
+        swaps: Sequence[tuple[float, str]] = (),
+    ):
+        self.scheme = SCHEMES[scheme] if isinstance(scheme, str) else scheme
+        self.setup, self.desired = setup, desired
+        self.plant, self.controller, self.loop, self.cmd, self.schedule, self.n_ticks = start(
+            self.scheme, setup, desired, duration_s, gains, q_start
+        )
+        self.pending = sorted(
+            (swap_tick(at_s, self.controller.period_s, self.plant.config.dt_s), SCHEMES[name])
+            for at_s, name in swaps
+        )
+        self.k = 0
+        self.demand = None
+        self.fresh_loop = False  # a swapped-to 1 kHz loop before its first Td
+        self.log = RunLog()
+
+    def swap(self, target: Scheme | str) -> None:
+        """Swap to `target` now (a control instant, before its work), as `take_over` does."""
+        target = SCHEMES[target] if isinstance(target, str) else target
+        self.controller, self.loop, self.schedule = take_over(
+            self.plant, target, self.setup, self.desired, self.controller.period_s
+        )
+        self.fresh_loop = self.loop is not None
+
+    def run(
+        self,
+        until_tick: int,
+        progress: Callable[[float], None] | None = None,
+        on_tick: Callable[[object, np.ndarray], None] | None = None,
+    ) -> Fault | None:
+        """Step ticks k .. until_tick - 1 (or to a fault); the plant's fault, if one latched."""
+        plant, controller, loop, schedule = self.plant, self.controller, self.loop, self.schedule
+        desired, log, pending, n_ticks = self.desired, self.log, self.pending, self.n_ticks
+        cmd, demand = self.cmd, self.demand
+        for k in range(self.k, until_tick):
+            while pending and pending[0][0] == k:
+                self.swap(pending.pop(0)[1])
+                controller, loop, schedule = self.controller, self.loop, self.schedule
+            if schedule.control_instant(k):
+                meas = plant.measurement()
+                q_d = np.asarray(desired(meas.t_s), dtype=float)
+                plant.check_targets(q_d)  # latches a fault for a target beyond the joint limits
+                out = controller.update(q_d, meas.q, meas.qd)
+                if loop is not None:
+                    demand = out
+                    loop.schedule(controller.last_inertia_diag)
+                    if self.fresh_loop:  # its node's first Td: Tc = S Ts, histories at rest
+                        loop.hand_over(meas.ts)
+                        self.fresh_loop = False
+                else:
+                    cmd = out
+                _record(log, meas, q_d, out)
+                if progress is not None and k % (schedule.hc_ticks * 40) == 0:
+                    progress(k / n_ticks)
             if loop is not None:
-                demand = out
-                loop.schedule(controller.last_inertia_diag)
-            else:
-                cmd = out
-            _record(log, meas, q_d, out)
-            if progress is not None and k % (schedule.hc_ticks * 40) == 0:
-                progress(k / n_ticks)
-        if loop is not None:
-            cmd = loop.update(demand, plant.transducer_torque())
-        if on_tick is not None:
-            on_tick(plant.measurement(), cmd)
-        plant.step(cmd)
-        if plant.fault is not None:
-            break
-    return RunResult(scheme.name, log.arrays(), plant.fault, plant.t, time.perf_counter() - wall0)
+                cmd = loop.update(demand, plant.transducer_torque())
+            if on_tick is not None:
+                on_tick(plant.measurement(), cmd)
+            plant.step(cmd)
+            self.k = k + 1
+            if plant.fault is not None:
+                break
+        self.cmd, self.demand = cmd, demand
+        return plant.fault
+
+    def result(self, wall_time_s: float = 0.0) -> RunResult:
+        return RunResult(
+            self.scheme.name, self.log.arrays(), self.plant.fault, self.plant.t, wall_time_s
+        )
 
 
 def start(
@@ -159,6 +234,46 @@ def start(
         loop.schedule(np.diag(_inertia(controller, meas.q)))
         cmd = loop.hand_over(meas.ts)
     return plant, controller, loop, cmd, schedule, schedule.ticks(duration_s)
+
+
+def swap_tick(at_s: float, hc_s: float, tick_s: float) -> int:
+    """The plant tick of a swap asked for at_s (s): its control instant
+    (rrc_control.swap_timing.swap_instant) on the tick grid."""
+    hc_ns, tick_ns = int(round(hc_s * 1e9)), int(round(tick_s * 1e9))
+    return swap_instant(int(round(at_s * 1e9)), hc_ns) // tick_ns
+
+
+def take_over(
+    plant: FlexibleArmPlant,
+    target: Scheme,
+    setup: ArmSetup,
+    desired: DesiredSource,
+    hc_s: float,
+):
+    """A runtime swap to `target` at the present control instant, as the lockstep graph does it
+    (ros_controller_manager.swap_lockstep, then the new nodes' first answer): the plant's analog
+    loop handed over between two ticks (FlexibleArmPlant.switch_mode); the new motion law seeded
+    from the two desired samples published before the instant (MotionController.hand_over with
+    what its node heard while standing by); a new 1 kHz loop (not yet handed over: its node does
+    that at its first Td, this instant's, from this instant's Ts, as `simulate` does). Returns
+    (controller, loop or None, schedule)."""
+    plant.switch_mode(target.plant_loop)
+    model_drives = setup.model_drives or setup.drives
+    controller = MotionController(
+        target.law, target.gains, model_drives, setup.payload_estimate, setup.model_coulomb_nm
+    )
+    now_ns = int(round(plant.t * 1e9))
+    hc_ns = int(round(hc_s * 1e9))
+    heard = [
+        (t_ns, np.asarray(desired(t_ns / 1e9), dtype=float))
+        for t_ns in (now_ns - 2 * hc_ns, now_ns - hc_ns)
+        if t_ns >= 0
+    ]
+    controller.hand_over(now_ns, np.asarray(desired(plant.t), dtype=float), heard)
+    loop = None
+    if target.discrete_loop:
+        loop = DiscreteModelFollowingLoop(model_drives, target.discrete_loop)
+    return controller, loop, TickSchedule.of(target, hc_s, plant.config.dt_s)
 
 
 def _inertia(controller: MotionController, q: np.ndarray) -> np.ndarray:
