@@ -154,6 +154,7 @@ class FlexibleArmPlant:
         self._cmf_designs = None
         self._stacks: dict[str, tuple[AnalogStack, KernelConstants | None]] = {}
         self.limits = SafetyLimits(drives)
+        self._hold_scale = np.array([disturbance_scale(d) for d in drives.joints])  # S, Eq. 3.55
         self._use_stack(config.mode)
         self._disturbance = np.zeros((1, 7))
         self.x = np.zeros(self.layout.size)
@@ -233,11 +234,13 @@ class FlexibleArmPlant:
     def switch_mode(self, mode: str) -> np.ndarray:
         """Hand the drives to another analog loop between two ticks (a runtime controller swap).
 
-        The link, gear and RRC-lead states carry over. The new loop's own states start where its
-        torque command equals the one of the last tick, Tc_prev (bumpless): velocity loop
-        z = Tc_prev / Ki with w_c = q' held; model following at the steady state of
-        R Tc = T Td - S Ts for Tc_prev and the present Ts. Returns that held command in the new
-        loop's unit (w_c rad/s, Tc or Td N m), which keeps Tc until the new controller's first."""
+        The link, gear and RRC-lead states carry over. The new loop's own states start at rest
+        where they hold what is a load, not a command the old law will not continue: the velocity
+        loop's integrator at the holding torque, Ki z = S g(q), with w_c = q' held (so Tc = S g);
+        model following at the steady state of R Tc = T Td - S Ts for Tc_prev and the present Ts.
+        Returns that held command in the new loop's unit (w_c rad/s, Tc or Td N m), which the DAC
+        holds until the new controller's first (real time; lockstep takes that first at once).
+        """
         if mode == self.mode:
             return (
                 self.stack.torque_command(self.x, self._u)
@@ -258,7 +261,16 @@ class FlexibleArmPlant:
         if mode == "torque":
             cmd = tc_prev
         elif mode == "velocity":
-            x[lay.extra(0)] = tc_prev / v("Ki")
+            # The integrator takes the static load, the holding torque S g(q), not Tc_prev: a
+            # PI velocity loop's integrator carries the slowly varying load (over the ISO run,
+            # unswapped PD keeps Ki z within 0.06 tau_max of S g(q), rms 0.02), while Tc_prev of a
+            # model-based law also carries its feed-forward of q_d'' (ECT's at 7.025 s, the ISO
+            # corner: 0.39 tau_max on joint_3 beyond S g), which PD does not continue and which
+            # the integrator would hold as a load (ECT -> PD at 7.050 s then tripped joint_3's
+            # rate 84 ms later; tests/test_swap_handover.py).
+            ki = v("Ki")
+            hold = self._static_load()
+            x[lay.extra(0)] = np.divide(hold, ki, out=np.zeros(7), where=ki > 0)
             cmd = x[lay.qd].copy()
         else:
             # cmf: Tc = (T Td - S Ts) / R at steady state, solved for Td; then the filter's
@@ -273,6 +285,12 @@ class FlexibleArmPlant:
         self._discretise()
         return cmd
 
+    def _static_load(self) -> np.ndarray:
+        """Tc (N m) that holds the links where they are against gravity: S g(q) (Eq. 3.55 at
+        rest, S = (1 + N Kc) / (N Kc))."""
+        gravity = pin.computeGeneralizedGravity(self.model, self.data, self.x[:7])
+        return self._hold_scale * gravity
+
     def holding_command(self) -> np.ndarray:
         """The command, in the present loop's unit, that holds the arm where it is (rad/s or N m):
         w_c = 0 into the velocity loops; Tc = S g(q) into the RRC loops (Eq. 3.55 at rest);
@@ -282,7 +300,7 @@ class FlexibleArmPlant:
         gravity = pin.computeGeneralizedGravity(self.model, self.data, self.x[:7])
         if self._kind == "torque_demand":
             return gravity
-        return np.array([disturbance_scale(d) for d in self.drives.joints]) * gravity
+        return self._hold_scale * gravity
 
     def _expm_store(self) -> None:
         self._stacks[self.mode] = (self.stack, self._kernel)
@@ -437,6 +455,13 @@ class FlexibleArmPlant:
     def torque_command(self) -> np.ndarray:
         """Tc (N m) entering the RRC loops during the last tick."""
         return self.stack.torque_command(self.x, self._u)
+
+    def torque_command_under(self, cmd: np.ndarray) -> np.ndarray:
+        """Tc (N m) the RRC loops would take now with `cmd` (the present loop's unit) held: what
+        the next tick starts from (a swap's bump is measured with it)."""
+        u = self._u.copy()
+        u[CMD] = cmd
+        return self.stack.torque_command(self.x, u)
 
     def measurement(self) -> Measurement:
         return Measurement(
