@@ -16,12 +16,12 @@ from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import START_POSTURE, plan
 
 # The path's two corners after the 5 s settle (5.0 s and 7.0 s: q_d'' up to 18 rad/s^2), every
-# control instant of the 0.3 s around each: the swaps ECT -> PD at 5.050 s and 7.050 s tripped
-# joint_3's rate before the fix (ECT's Tc of 5.025 s and 7.025 s held in PD's integrator).
+# control instant of the 0.25 s around each: the swaps ECT -> PD at 5.050 s and 7.050 s tripped
+# before the fix (ECT's Tc of 5.025 s and 7.025 s held in PD's integrator): at 7.134 s joint_3's
+# rate, at 5.400 s joint_3's commanded rate (PD's w_c on the error the held torque had made).
 INSTANTS = np.round(np.concatenate([np.arange(4.95, 5.2, 0.025), np.arange(6.95, 7.2, 0.025)]), 3)
-# 0.3 s after each swap: the trip came 84 ms after it; PD's outer loop (Kp = 6 /s) has settled
-# the hand-over's rate transient well within this (the peak comes within 0.1 s).
-WINDOW_S = 0.3
+# 0.4 s after each swap: both trips came within it (84 ms and 350 ms after the swap).
+WINDOW_S = 0.4
 # Peak joint rate over the window, fraction of v_max: 1.004 before the fix (a trip); after it the
 # largest is 0.32 (ECT -> PD at 7.050 s, joint_3), the path's own rate there ~0.23. 0.4 leaves
 # the fixed hand-over margin and fails a kept feed-forward by far.

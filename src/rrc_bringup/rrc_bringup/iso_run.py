@@ -81,15 +81,19 @@ def run_iso(
     repetitions: int = 5,
     drives: DriveSet | None = None,
     progress=None,
+    swaps=(),
 ) -> IsoRun:
     """The ISO path under `controller` on the named `case`, or under a Case value (any case a
-    user writes; `case` is then ignored)."""
+    user writes; `case` is then ignored). swaps: (at_s, scheme) runtime swaps as the lockstep
+    graph does them (closed_loop.simulate); the record's controller is the first."""
     drives = drives or load_drives()
     c = as_case(controller, case)
     setup = arm_setup(c, drives)
     path = plan(PathSpec(hc_s=c.hc_s, repetitions=repetitions, speed_m_s=c.speed_m_s), drives)
     wall0 = time.perf_counter()
-    result = simulate(c.scheme, setup, path.desired, path.duration_s, c.gains, progress)
+    result = simulate(
+        c.scheme, setup, path.desired, path.duration_s, c.gains, progress, swaps=swaps
+    )
     return iso_result(c, setup, drives, path, result, repetitions, wall0)
 
 
