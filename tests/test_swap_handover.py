@@ -71,3 +71,12 @@ def test_the_velocity_loops_integrator_takes_the_holding_torque_not_the_last_com
     np.testing.assert_array_equal(cmd, plant.x[7:14])  # w_c = q' held
     np.testing.assert_allclose(plant.torque_command(), s_g, rtol=1e-12, atol=1e-9)
     assert abs(plant.torque_command()[1] - push[1]) > 299.0  # the feed-forward is not kept
+
+
+def test_the_survey_prints_its_table(capsys):
+    from rrc_bringup.swap_survey import main
+
+    assert main(["--pairs", "ect:pd", "--from", "7.025", "--to", "7.075", "--window", "0.2"]) == 0
+    rows = capsys.readouterr().out.splitlines()
+    assert rows[0].startswith("| pair | trips") and len(rows) == 3
+    assert rows[2].startswith("| ect -> pd | 0 () | 0.3")  # 7.050 s: 0.316 of v_max, no trip

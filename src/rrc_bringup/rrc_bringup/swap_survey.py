@@ -7,6 +7,7 @@ v_max and the peak transducer torque as a fraction of tau_max (the plant's state
 arm_sim_node.safety), and the hand-over's torque bump: Tc into the RRC loops in the first tick
 after the swap minus Tc in the last tick before, per joint as a fraction of tau_max (and that
 first Tc against the one the first scheme would have applied in that tick, unswapped).
+`python -m rrc_bringup.swap_survey` prints the table of every pair (`main`).
 """
 
 from __future__ import annotations
@@ -98,3 +99,74 @@ def survey(
             )
         )
     return out
+
+
+def table_rows(results: dict[str, list[SwapOutcome]]) -> list[str]:
+    """One markdown row per pair ("first:target" -> outcomes): trips (instants), the largest peak
+    rate (instant, joint), how many instants reach 0.9 v_max, the largest peak Ts, the largest
+    bump (instant, joint) and the median bump; fractions of the limits."""
+    rows = [
+        "| pair | trips (instants) | peak rate / v_max (at s, joint) | instants >= 0.9 v_max "
+        "| peak Ts / tau_max | bump dTc / tau_max (at s, joint) | median bump |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for pair, got in results.items():
+        trips = [o for o in got if o.fault]
+        at = ", ".join(f"{o.at_s:.3f}" for o in trips)
+        if len(trips) > 4:
+            at = f"{trips[0].at_s:.3f} .. {trips[-1].at_s:.3f}"
+        rate, bump = max(got, key=lambda o: o.rate), max(got, key=lambda o: o.bump)
+        rows.append(
+            f"| {pair.replace(':', ' -> ')} | {len(trips)} ({at}) | {rate.rate:.3f} "
+            f"({rate.at_s:.3f}, {JOINT_NAMES[rate.rate_joint]}) | "
+            f"{sum(o.rate >= 0.9 for o in got)} | {max(o.torque for o in got):.3f} | "
+            f"{bump.bump:.3f} ({bump.at_s:.3f}, {JOINT_NAMES[bump.bump_joint]}) | "
+            f"{float(np.median([o.bump for o in got])):.3f} |"
+        )
+    return rows
+
+
+def main(argv=None) -> int:
+    """python -m rrc_bringup.swap_survey: the table for the baseline arm on one repetition of the
+    ISO path (every pair of schemes by default; ~1 min a pair on one core at the defaults)."""
+    import argparse
+
+    from rrc_description.drive_params import load_drives
+    from trajectory_node.iso_path import PathSpec
+    from trajectory_node.joint_path import plan
+
+    from .cases import arm_setup, case
+
+    parser = argparse.ArgumentParser(prog="python -m rrc_bringup.swap_survey")
+    names = ("pd", "ect", "ctcmf", "ctdmf")
+    every = ",".join(f"{a}:{b}" for a in names for b in names if a != b)
+    parser.add_argument("--pairs", default=every, help="FIRST:TARGET,... (default: all 12)")
+    parser.add_argument("--step", type=float, default=0.025, help="s between swap instants")
+    parser.add_argument("--from", dest="t0", type=float, default=0.025, help="first instant, s")
+    parser.add_argument("--to", dest="t1", type=float, default=None, help="last instant, s")
+    # 0.6 s: every trip the survey found came within 0.35 s of its swap
+    parser.add_argument("--window", type=float, default=0.6, help="s run after each swap")
+    args = parser.parse_args(argv)
+    drives = load_drives()
+    c = case("baseline", "ect")
+    path = plan(PathSpec(hc_s=c.hc_s, repetitions=1, speed_m_s=c.speed_m_s), drives)
+    t1 = path.duration_s - c.hc_s if args.t1 is None else args.t1
+    instants = np.round(np.arange(args.t0, t1 + 1e-9, args.step), 6)
+    results = {}
+    for pair in args.pairs.split(","):
+        first, target = pair.split(":")
+        results[pair] = survey(
+            first,
+            target,
+            instants,
+            args.window,
+            arm_setup(c, drives),
+            path.desired,
+            path.duration_s,
+        )
+    print("\n".join(table_rows(results)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
