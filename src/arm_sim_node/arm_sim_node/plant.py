@@ -297,10 +297,9 @@ class FlexibleArmPlant:
         Td = g(q) into the model-following loops. Used while no controller is active."""
         if self._kind == "velocity":
             return np.zeros(7)
-        gravity = pin.computeGeneralizedGravity(self.model, self.data, self.x[:7])
         if self._kind == "torque_demand":
-            return gravity
-        return self._hold_scale * gravity
+            return pin.computeGeneralizedGravity(self.model, self.data, self.x[:7])
+        return self._static_load()
 
     def _expm_store(self) -> None:
         self._stacks[self.mode] = (self.stack, self._kernel)
