@@ -12,6 +12,11 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 _OWN_CACHE = "RRCSIM_CACHE_DIR" not in os.environ
 if _OWN_CACHE:
     os.environ["RRCSIM_CACHE_DIR"] = tempfile.mkdtemp(prefix="rrcsim-test-cache-")
+# What the suite's workers build once and share (built_once), in one directory per suite run,
+# made the same way
+_OWN_SHARED = "RRCSIM_TEST_SHARED" not in os.environ
+if _OWN_SHARED:
+    os.environ["RRCSIM_TEST_SHARED"] = tempfile.mkdtemp(prefix="rrcsim-test-shared-")
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
@@ -61,10 +66,32 @@ def _uses_shared_fixture(item) -> bool:
 
 
 def pytest_sessionfinish(session):
-    if _OWN_CACHE:
-        import shutil
+    import shutil
 
-        shutil.rmtree(os.environ["RRCSIM_CACHE_DIR"], ignore_errors=True)
+    for own, var in ((_OWN_CACHE, "RRCSIM_CACHE_DIR"), (_OWN_SHARED, "RRCSIM_TEST_SHARED")):
+        if own:
+            shutil.rmtree(os.environ[var], ignore_errors=True)
+
+
+def built_once(name: str, build) -> "os.PathLike":
+    """The directory `name` that build(directory) fills once per suite run, whichever xdist
+    worker asks first (an exclusive lock; the others wait for it and read the same files): a
+    session fixture is otherwise built again by every worker that runs one of its tests. A build
+    that raised is tried again by the next test that asks (and fails there with its own error)."""
+    import fcntl
+    import shutil
+    from pathlib import Path
+
+    root = Path(os.environ["RRCSIM_TEST_SHARED"])
+    out, done = root / name, root / f"{name}.done"
+    with open(root / f"{name}.lock", "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        if not done.exists():
+            shutil.rmtree(out, ignore_errors=True)  # what a failed build left
+            out.mkdir()
+            build(out)
+            done.touch()
+    return out
 
 
 @pytest.hookimpl(hookwrapper=True)
@@ -280,11 +307,18 @@ def run_bringup(tmp, *args, timeout=400):
 
 
 @pytest.fixture(scope="session")
-def recorded(tmp_path_factory):
-    """A recorded lockstep graph run (ECT, baseline, 1 repetition): (bring-up record, bag path)."""
-    tmp = tmp_path_factory.mktemp("recorded")
-    run, record = run_bringup(
-        tmp, "--controller", "ect", "--record", str(tmp / "bag"), timeout=300
-    )
-    assert run.returncode == 0, run.stderr[-3000:]
-    return record, tmp / "bag"
+def recorded():
+    """A recorded lockstep graph run (ECT, baseline, 1 repetition): (bring-up record, bag path),
+    recorded once per suite run for every worker (read only: a test that changes a bag copies
+    it)."""
+    import json
+
+    def record(tmp):
+        run, record = run_bringup(
+            tmp, "--controller", "ect", "--record", str(tmp / "bag"), timeout=300
+        )
+        assert run.returncode == 0, run.stderr[-3000:]
+        (tmp / "record.json").write_text(json.dumps(record))
+
+    tmp = built_once("recorded", record)
+    return json.loads((tmp / "record.json").read_text()), tmp / "bag"
