@@ -234,3 +234,45 @@ def test_the_parser_does_not_import_the_simulator():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]", out.stdout
+
+
+def _markdown_anchors(text):
+    """GitHub's heading anchors: lower case, punctuation but - and _ dropped, spaces to -."""
+    import re
+
+    return {
+        re.sub(r"[^\w\- ]", "", h.strip().lower()).replace(" ", "-")
+        for h in re.findall(r"^#+ (.*)$", text, re.M)
+    }
+
+
+def test_the_readme_is_short_and_every_relative_link_resolves():
+    """README.md is the user's guide (under 300 lines); the reference is in docs/. Every relative
+    link of README.md and docs/*.md names a file that exists, and its #anchor a heading there."""
+    import re
+
+    readme = ROOT / "README.md"
+    assert len(readme.read_text().splitlines()) < 300
+    pages = [readme, *sorted((ROOT / "docs").glob("*.md"))]
+    assert len(pages) > 2
+    broken = []
+    for page in pages:
+        text = re.sub(r"^```.*?^```", "", page.read_text(), flags=re.M | re.S)
+        for target in re.findall(r"\]\(([^)\s]+)\)", text):
+            if re.match(r"[a-z]+:", target):
+                continue  # http(s), mailto: not a file of the repository
+            path, _, anchor = target.partition("#")
+            linked = (page.parent / path).resolve() if path else page
+            if not linked.is_file():
+                broken.append(f"{page.name}: {target} (no file)")
+            elif anchor and linked.suffix == ".md":
+                if anchor not in _markdown_anchors(linked.read_text()):
+                    broken.append(f"{page.name}: {target} (no such heading)")
+    assert broken == [], broken
+
+
+def test_the_readme_links_every_reference_page():
+    """Every docs/ page is reachable from the README."""
+    text = (ROOT / "README.md").read_text()
+    missing = [p.name for p in (ROOT / "docs").glob("*.md") if f"(docs/{p.name}" not in text]
+    assert missing == [], missing
