@@ -52,7 +52,7 @@ def test_switching_carries_a_moving_arms_mechanical_state(drives):
 
 
 # Not "cmf": the analog model-following loop at the wrist is itself unstable away from its design
-# inertia (README, findings), so any command but its exact equilibrium runs away within ~70 ms.
+# inertia (docs/findings.md), so any command but its exact equilibrium runs away within ~70 ms.
 @pytest.mark.parametrize("mode", ["torque", "velocity"])
 def test_holding_command_holds_the_arm(drives, mode):
     plant = FlexibleArmPlant(drives, PlantConfig(mode=mode))

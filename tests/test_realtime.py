@@ -1,7 +1,7 @@
 """Real time (issue 10): SCHED_FIFO and mlockall are tried and a refusal is reported, never fatal;
 CTDMF, whose 1 kHz loop answers every tick, runs in real time with the loop composed into the
 plant's process and accounts for every tick. Whether it holds real time, its speed and jitter are
-the host's, measured (README), never asserted here."""
+the host's, measured (docs/realtime.md), never asserted here."""
 
 import json
 import os
@@ -58,7 +58,7 @@ def test_ctdmf_in_real_time_composed_completes_or_trips_safely_and_accounts_for_
     tmp_path,
 ):
     """Only where the host grants SCHED_FIFO. Whether CTDMF holds real time depends on the host,
-    so it is measured (README, "Real time on this host"), not asserted: on this 2-core VM,
+    so it is measured (docs/realtime.md), not asserted: on this 2-core VM,
     2026-12-14, the composed run completed 1 of 4 times near idle and 0 of 4 with a core kept
     busy (the 1 kHz loop's answers came late, 2-7% of commands held, and a safety limit tripped,
     joint 7's rate mostly), with this code and the code of before the compiled plant alike. What

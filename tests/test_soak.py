@@ -1,6 +1,6 @@
 """`rrcsim soak`'s arithmetic and verdicts (rrc_bringup.soak): the path is long enough, and each
 check fails on the drift it is there for (a leak, misses, a lost message, a bag off the headless
-run). The long runs themselves are a command, not a suite test (README: their figures)."""
+run). The long runs themselves are a command, not a suite test (docs/soak.md: their figures)."""
 
 import pytest
 

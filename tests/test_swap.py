@@ -298,8 +298,8 @@ def test_the_past_swap_rule():
 @pytest.mark.realtime
 def test_one_swap_in_real_time(tmp_path):
     """ECT -> PD in real time at 3 s (queued at start: a request waiting in the plant's service
-    costs its 1 kHz loop on this 2-core host, README). The watchdog is tested elsewhere: here a
-    stall of a loaded host (seen: 1.4 s) must not disable the arm."""
+    costs its 1 kHz loop on this 2-core host, docs/realtime.md). The watchdog is tested
+    elsewhere: here a stall of a loaded host (seen: 1.4 s) must not disable the arm."""
     patient = tmp_path / "patient.yaml"
     patient.write_text("arm_sim_node:\n  ros__parameters:\n    watchdog_timeout_s: 60.0\n")
     run, record = run_bringup(

@@ -399,8 +399,8 @@ def test_resume_runs_only_what_the_table_lacks(swept, tmp_path):
 
 def test_resume_refuses_rows_of_another_build_of_the_simulation(swept, tmp_path):
     """A table written by other code or other numeric libraries (its `build` stamp) is not
-    resumed into: its rows would not reproduce with this build's (README "Speed": a last-bit
-    change moves the hardware cases' figures)."""
+    resumed into: its rows would not reproduce with this build's (docs/numerics.md,
+    "Re-baselines": a last-bit change moves the hardware cases' figures)."""
     from rrc_bringup.sweep import META_KEY, simulation_build
 
     d, _, _ = swept

@@ -8,7 +8,7 @@ squaring count), every product contracting over the states only (so a few sums i
 order: within 1e-12 of it, tests/test_lanes.py); the matrix products are BLAS dgemm/dgemv
 (scipy's, called with row strides, so no slice is copied). Why compiled: in numpy a lane's
 refresh made ~40 array passes and calls, ~2x its BLAS time, and a tick ~15 calls of ~1 us each
-(see the README's "Speed").
+(see docs/speed.md).
 
 Arrays are C-contiguous float64 with the lane axis first; every output is written in place.
 """

@@ -187,7 +187,8 @@ def robustness_section(result: dict) -> list[str]:
     if none:
         lines += [
             "",
-            "Holding on no plausible arm: " + "; ".join(none) + " (the reasons: README, "
-            '"The ISO 9283 test").',
+            "Holding on no plausible arm: "
+            + "; ".join(none)
+            + " (the reasons: docs/findings.md).",
         ]
     return lines

@@ -59,7 +59,7 @@ SUMMARY = "summary.json"
 PARTS = "parts"
 META_KEY = b"rrcsim.sweep"
 # default runs per task: they run as lanes of one batch (32 ECT lanes: ~2.8x the aggregate speed
-# of one at a time, 16: ~2.3x; README "lanes"); a killed worker loses at most these (~1 min of
+# of one at a time, 16: ~2.3x; docs/speed.md); a killed worker loses at most these (~1 min of
 # CPU at 5 repetitions)
 MAX_CHUNK = 32
 _FLAGS = ("use_acceleration", "use_velocity")
@@ -185,7 +185,8 @@ def command(spec: SweepSpec, c: Case, case_name: str | None = None) -> str:
 
 # What a run's numbers depend on besides its spec: the packages that simulate and score it, the
 # bring-up modules that build and draw it, the arm's data files, and the numeric libraries (a
-# last-bit change moves the hardware cases' figures by up to a few percent: README "Speed").
+# last-bit change moves the hardware cases' figures by up to a few percent: docs/numerics.md,
+# "Re-baselines").
 SIMULATION_PACKAGES = (
     "arm_sim_node",
     "ct_controller_node",

@@ -1,5 +1,5 @@
 # The thesis's Chapter 5 question as a distribution: how much of each controller's advantage
-# survives when the real arm differs from the model. `rrcsim sweep` reads it (README, "Sweeps").
+# survives when the real arm differs from the model. `rrcsim sweep` reads it (docs/sweeps.md).
 name: chapter5
 description: >
   Ch. 5 robustness: the real torque-loop gains Kc within +/-20% of the drive file's (each joint

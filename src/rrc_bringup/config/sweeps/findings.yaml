@@ -2,7 +2,7 @@
 # tested on many plausible arms: the unknowns the thesis does not state (the drive parameters
 # are proprietary, Ch. 3.3.1) drawn within the ranges below, every drawn arm known to the
 # controllers as in the thesis's simulation (Ch. 4). `rrcsim reproduce --robustness` runs it
-# (README, "The ISO 9283 test"); each arm runs only the (controller, case) pairs its findings
+# (docs/findings.md); each arm runs only the (controller, case) pairs its findings
 # compare (rrc_bringup.findings.COMPARISONS).
 name: findings
 description: >
