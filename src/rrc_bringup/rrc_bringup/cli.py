@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
+
+from .cli_options import add_case_options, parse_settings, with_model
+from .cli_output import emit_json, say_on_stderr
 
 __all__ = [
     "cmd_model",
@@ -29,31 +31,6 @@ __all__ = [
 ]
 
 
-def _plain(obj):
-    """numpy scalars and arrays as plain JSON values."""
-    if hasattr(obj, "tolist"):
-        return obj.tolist()
-    raise TypeError(f"cannot write {type(obj).__name__} as JSON")
-
-
-def _emit_json(obj, target: str | None) -> None:
-    if target is None:
-        return
-    text = json.dumps(obj, indent=2, default=_plain)
-    if target == "-":
-        print(text)
-    else:
-        Path(target).write_text(text + "\n")
-
-
-def _say(quiet: bool):
-    def say(msg: str) -> None:
-        if not quiet:
-            print(msg, file=sys.stderr, flush=True)
-
-    return say
-
-
 def cmd_model(args) -> int:
     from .model_facts import facts
 
@@ -68,7 +45,7 @@ def cmd_model(args) -> int:
             print(f"{'holds  ' if c.holds else 'FAILS  '} {c.name:<{width}}  {c.detail}")
         failed = [c for c in checks if not c.holds]
         print(f"\n{len(checks) - len(failed)} of {len(checks)} stated facts hold")
-    _emit_json(numbers, args.json)
+    emit_json(numbers, args.json)
     if args.check and any(not c.holds for c in checks):
         return 1
     return 0
@@ -77,7 +54,7 @@ def cmd_model(args) -> int:
 def cmd_analyze(args) -> int:
     from .analysis import write_analysis
 
-    paths = write_analysis(args.out, progress=_say(False))
+    paths = write_analysis(args.out, progress=say_on_stderr(False))
     print(f"wrote {len(paths)} files to {args.out} (see {Path(args.out) / 'index.md'})")
     return 0
 
@@ -99,14 +76,14 @@ def cmd_bench(args) -> int:
     from .bench import graph_costs, run_bench
 
     if args.graph:
-        costs = graph_costs(progress=_say(args.json == "-"))
+        costs = graph_costs(progress=say_on_stderr(args.json == "-"))
         if args.json != "-":
             _print_graph_costs(costs)
-        _emit_json({"graph": costs}, args.json)
+        emit_json({"graph": costs}, args.json)
         return 0
     result = run_bench(
         args.duration,
-        progress=_say(args.json == "-"),
+        progress=say_on_stderr(args.json == "-"),
         lane_counts=None if args.lanes is None else tuple(args.lanes),
         batch_scheme=args.batch_scheme,
     )
@@ -133,7 +110,7 @@ def cmd_bench(args) -> int:
                 f"one process (cpu share {share:.2f}; "
                 f"{result['batch_cpu_rtf'][k]:.1f} x per CPU second)"
             )
-    _emit_json(result, args.json)
+    emit_json(result, args.json)
     return 0
 
 
@@ -145,9 +122,9 @@ def cmd_run(args) -> int:
 
     from .iso_run import run_iso
 
-    say = _say(args.json == "-")
-    settings = _settings(args.set or [])
-    the_case = _with_model(with_settings(case(args.case, args.controller), settings), args)
+    say = say_on_stderr(args.json == "-")
+    settings = parse_settings(args.set or [])
+    the_case = with_model(with_settings(case(args.case, args.controller), settings), args)
     if settings:
         the_case = replace(
             the_case, description=f"{the_case.description}; set: {', '.join(settings)}"
@@ -183,30 +160,8 @@ def cmd_run(args) -> int:
 
         for path in run_plots(run, args.plot):
             say(f"wrote {path}")
-    _emit_json(record, args.json)
+    emit_json(record, args.json)
     return 0 if run.metrics else 1
-
-
-def _settings(items: list[str]) -> dict[str, str]:
-    """`--set KEY=VALUE ...` as {key: text}; a key given twice is an error."""
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise ValueError(f"--set {item!r}: expected KEY=VALUE")
-        if key in out:
-            raise ValueError(f"--set {key}: given twice")
-        out[key] = value
-    return out
-
-
-def _with_model(c, args):
-    """Case `c` with the controllers' model from --model-from, if given."""
-    if getattr(args, "model_from", None):
-        from .identify import load_identification, model_from
-
-        c = model_from(c, load_identification(args.model_from))
-    return c
 
 
 def cmd_identify(args) -> int:
@@ -242,9 +197,10 @@ def cmd_identify(args) -> int:
         )
     if args.out:
         path = residual_plot(ident, args.out)
-        _emit_json(record, str(Path(args.out) / "identification.json"))
-        _say(args.json == "-")(f"wrote {path} and {Path(args.out) / 'identification.json'}")
-    _emit_json(record, args.json)
+        written = Path(args.out) / "identification.json"
+        emit_json(record, str(written))
+        say_on_stderr(args.json == "-")(f"wrote {path} and {written}")
+    emit_json(record, args.json)
     return 0
 
 
@@ -257,7 +213,7 @@ def cmd_demo(args) -> int:
     from .plots import LABELS
     from .reproduce import run_record
 
-    say = _say(False)
+    say = say_on_stderr(False)
     say(
         f"running PD and ECT on the baseline ISO 9283 test ({args.repetitions} circle "
         f"repetitions, both cores)"
@@ -315,18 +271,18 @@ def cmd_bringup(args) -> int:
         raise SystemExit(f"rrcsim bringup: --interface goes with --controller {FOREIGN}")
     interface = args.interface or "pd"
     scheme = interface if args.controller == FOREIGN else args.controller
-    settings = _settings(args.set or [])
+    settings = parse_settings(args.set or [])
     case = (
         args.case
     )  # a named case goes to the nodes as its parameters; a changed one as its value
     if args.model_from or settings:
-        case = _with_model(with_settings(named_case(args.case, scheme), settings), args)
+        case = with_model(with_settings(named_case(args.case, scheme), settings), args)
     record = run_graph(
         args.controller,
         case,
         args.repetitions,
         args.mode,
-        say=_say(False),
+        say=say_on_stderr(False),
         log_dir=args.logs,
         params_file=args.params,
         record_dir=args.record,
@@ -367,7 +323,7 @@ def cmd_bringup(args) -> int:
             print(f"  {sw['reason']}")
         if "bag" in record:
             print(f"  bag {record['bag']['path']}: written {record['bag']['written']}")
-    _emit_json(record, args.json)
+    emit_json(record, args.json)
     return 0 if record["metrics"] or (excitation is not None and not record["faults"]) else 1
 
 
@@ -380,7 +336,7 @@ def cmd_soak(args) -> int:
         args.case,
         args.mode,
         record_dir=args.record,
-        say=_say(False),
+        say=say_on_stderr(False),
         log_dir=args.logs,
         compose=args.compose,
         rt_priority=DEFAULT_RT_PRIORITY[args.mode],
@@ -392,7 +348,7 @@ def cmd_soak(args) -> int:
         )
         for c in record["checks"]:
             print(f"  {'PASS' if c['passed'] else 'FAIL'}  {c['check']}: {c['figures']}")
-    _emit_json(record, args.json)
+    emit_json(record, args.json)
     return 0 if all(c["passed"] for c in record["checks"]) else 1
 
 
@@ -445,7 +401,7 @@ def cmd_score(args) -> int:
                     f"{seg['rms_T_mm']:9.3f} {seg['max_T_mm']:9.3f} "
                     f"{seg['rms_O_mrad']:10.3f} {seg['max_O_mrad']:10.3f}"
                 )
-    _emit_json(out, args.json)
+    emit_json(out, args.json)
     return 0
 
 
@@ -540,7 +496,7 @@ def cmd_sweep(args) -> int:
     spec = load_spec(args.spec)
     if args.samples is not None:
         spec = spec.with_samples(args.samples)
-    say = _say(args.json == "-")
+    say = say_on_stderr(args.json == "-")
     say(
         f"sweep {spec.name}: {spec.n_samples} samples x {len(spec.controllers)} controllers, "
         f"{spec.repetitions} repetitions, on "
@@ -576,7 +532,7 @@ def cmd_sweep(args) -> int:
                 f"  {c.upper():<6} median [5%, 95%]: {cells}"
                 + (f"; {entry['faulted']} faulted" if entry["faulted"] else "")
             )
-    _emit_json(summary, args.json)
+    emit_json(summary, args.json)
     if summary["interrupted"]:
         return 130
     return 0 if summary["lost"] == 0 else 1
@@ -638,7 +594,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--json", metavar="FILE|-", help="write the run record as JSON to FILE or stdout"
     )
     p.add_argument("--plot", metavar="DIR", help="write path and error plots (PNG) into DIR")
-    _case_arguments(p)
+    add_case_options(p)
     p.set_defaults(func=cmd_run)
     p = sub.add_parser(
         "sweep",
@@ -699,7 +655,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="ros__parameters YAML (see src/rrc_bringup/config/); its keys win over the case's",
     )
     p.set_defaults(func=cmd_bringup)
-    _case_arguments(p)
+    add_case_options(p)
     p.add_argument(
         "--excitation",
         action="store_true",
@@ -940,25 +896,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="Dask workers for --robustness (default: --jobs)")
     p.set_defaults(func=cmd_reproduce)
     return parser
-
-
-def _case_arguments(p) -> None:
-    """--model-from and --set: the controllers' model from an identification, and any change of
-    the case's fields (`rrcsim run` and `rrcsim bringup` take both: any case runs in the graph as
-    headless)."""
-    p.add_argument(
-        "--model-from",
-        metavar="IDENT.json",
-        help="the controllers' model of Kc and friction from `rrcsim identify --json`",
-    )
-    p.add_argument(
-        "--set",
-        nargs="+",
-        action="extend",
-        metavar="KEY=VALUE",
-        help="change fields of the case (e.g. friction_scale=0.5 kc_scale=1.1,0.9,1,1,1,1,1); "
-        "a sweep's row gives the exact command in its `command` column",
-    )
 
 
 def main(argv: list[str] | None = None) -> int:
