@@ -234,3 +234,17 @@ def test_the_parser_does_not_import_the_simulator():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]", out.stdout
+
+
+def test_every_command_is_in_one_group_and_listed_once():
+    """cli.py only dispatches: each command's parser is in one group module (cli_<group>.py),
+    and HELP_ORDER lists each once, so `rrcsim --help` shows every command."""
+    from rrc_bringup import cli
+
+    names = [name for group in cli.GROUPS for name in group.PARSERS]
+    assert len(names) == len(set(names)), names
+    assert sorted(names) == sorted(cli.HELP_ORDER) and len(set(cli.HELP_ORDER)) == len(names)
+    listed = cli.build_parser()._subparsers._group_actions[0].choices
+    assert list(listed) == list(cli.HELP_ORDER)
+    for group in cli.GROUPS:
+        assert set(group.SELF_PARSING) <= set(group.PARSERS), group.__name__

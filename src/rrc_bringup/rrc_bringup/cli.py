@@ -1,13 +1,55 @@
-"""rrcsim: the project's one command. `rrcsim --help` lists the subcommands."""
+"""rrcsim: the project's one command. `rrcsim --help` lists the subcommands.
+
+This module only builds the top-level parser from the command groups and dispatches; each
+group's module holds its subcommands, each parser beside its command:
+
+    cli_model          model, analyze, identify            the arm's model
+    cli_headless       run, demo, reproduce, sweep, bench  headless runs and studies
+    cli_graph          bringup, soak, swap, foxglove       the node graph
+    cli_bags           record, replay, info, score, plot,  bags
+                       recover
+    cli_introspection  param, lifecycle                    a running graph's services
+
+A group's PARSERS maps each command's name to the function adding its parser; its SELF_PARSING
+maps the commands that parse their own options to their main(argv) (run here before any parser
+is built). Building
+the parser imports no simulator: a command's heavy imports are inside its function.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from . import cli_bags, cli_graph, cli_headless, cli_model
+from . import cli_bags, cli_graph, cli_headless, cli_introspection, cli_model
 
-__all__ = ["build_parser", "main"]
+__all__ = ["GROUPS", "HELP_ORDER", "build_parser", "main"]
+
+GROUPS = (cli_model, cli_headless, cli_graph, cli_bags, cli_introspection)
+
+# the order `rrcsim --help` lists the commands in (the order they had before the groups)
+HELP_ORDER = (
+    "model",
+    "analyze",
+    "bench",
+    "run",
+    "sweep",
+    "bringup",
+    "soak",
+    "swap",
+    "replay",
+    "param",
+    "lifecycle",
+    "record",
+    "foxglove",
+    "plot",
+    "score",
+    "identify",
+    "info",
+    "recover",
+    "demo",
+    "reproduce",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -16,52 +58,22 @@ def build_parser() -> argparse.ArgumentParser:
         description="Emulation of the RRC K-1607 arm and its computed-torque controllers.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    cli_model.add_model_parser(sub)
-    cli_model.add_analyze_parser(sub)
-    cli_headless.add_bench_parser(sub)
-    cli_headless.add_run_parser(sub)
-    cli_headless.add_sweep_parser(sub)
-    cli_graph.add_bringup_parser(sub)
-    cli_graph.add_soak_parser(sub)
-    cli_graph.add_swap_parser(sub)
-    cli_bags.add_replay_parser(sub)
-    for name, what in (
-        (
-            "param",
-            "list, get, describe or set a running node's parameters (standard parameter "
-            "services); "
-            "see rrcsim param -h",
-        ),
-        (
-            "lifecycle",
-            "a controller's lifecycle state and transitions (standard lifecycle services); "
-            "see rrcsim lifecycle -h",
-        ),
-    ):
-        p = sub.add_parser(name, help=what, add_help=False)
-        p.add_argument("args", nargs=argparse.REMAINDER)
-    cli_bags.add_record_parser(sub)
-    cli_graph.add_foxglove_parser(sub)
-    cli_bags.add_plot_parser(sub)
-    cli_bags.add_score_parser(sub)
-    cli_model.add_identify_parser(sub)
-    cli_bags.add_info_parser(sub)
-    cli_bags.add_recover_parser(sub)
-    cli_headless.add_demo_parser(sub)
-    cli_headless.add_reproduce_parser(sub)
+    adders = {name: add for group in GROUPS for name, add in group.PARSERS.items()}
+    for name in HELP_ORDER:
+        adders[name](sub)
     return parser
+
+
+def _self_parsing() -> dict:
+    """{command: its main(argv)} of the commands that parse their own options."""
+    return {name: run for group in GROUPS for name, run in group.SELF_PARSING.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["swap"]:  # its own options (argparse cannot hand them through a subparser)
-        return cli_graph.run_swap(argv[1:])
-    if argv[:1] == ["replay"]:
-        return cli_bags.run_replay(argv[1:])
-    if argv[:1] in (["param"], ["lifecycle"]):  # the standard parameter and lifecycle services
-        from .ros_introspect import main as introspect_main
-
-        return introspect_main(argv[0], argv[1:])
+    own = _self_parsing().get(argv[0]) if argv else None
+    if own:  # its own options (argparse cannot hand them through a subparser)
+        return own(argv[1:])
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

@@ -344,3 +344,4 @@ PARSERS = {
     "sweep": add_sweep_parser,
     "bench": add_bench_parser,
 }
+SELF_PARSING = {}  # none of these parses its own options

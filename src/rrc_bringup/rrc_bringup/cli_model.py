@@ -128,3 +128,4 @@ PARSERS = {
     "analyze": add_analyze_parser,
     "identify": add_identify_parser,
 }
+SELF_PARSING = {}  # none of these parses its own options
