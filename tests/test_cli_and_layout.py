@@ -276,3 +276,17 @@ def test_the_readme_links_every_reference_page():
     text = (ROOT / "README.md").read_text()
     missing = [p.name for p in (ROOT / "docs").glob("*.md") if f"(docs/{p.name}" not in text]
     assert missing == [], missing
+
+
+def test_every_command_is_in_one_group_and_listed_once():
+    """cli.py only dispatches: each command's parser is in one group module (cli_<group>.py),
+    and HELP_ORDER lists each once, so `rrcsim --help` shows every command."""
+    from rrc_bringup import cli
+
+    names = [name for group in cli.GROUPS for name in group.PARSERS]
+    assert len(names) == len(set(names)), names
+    assert sorted(names) == sorted(cli.HELP_ORDER) and len(set(cli.HELP_ORDER)) == len(names)
+    listed = cli.build_parser()._subparsers._group_actions[0].choices
+    assert list(listed) == list(cli.HELP_ORDER)
+    for group in cli.GROUPS:
+        assert set(group.SELF_PARSING) <= set(group.PARSERS), group.__name__
