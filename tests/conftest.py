@@ -306,6 +306,22 @@ def run_bringup(tmp, *args, timeout=400):
     return run, (json.loads(run.stdout) if run.stdout.strip().startswith("{") else None)
 
 
+def headless_record(controller: str, case: str = "baseline") -> dict:
+    """run_iso(controller, case, repetitions=1).record(), the headless reference a graph run is
+    compared with, computed once per suite run for every worker (built_once; the JSON keeps each
+    float exactly)."""
+    import json
+
+    def run(tmp):
+        from rrc_bringup.iso_run import run_iso
+
+        record = run_iso(controller, case, repetitions=1).record()
+        (tmp / "record.json").write_text(json.dumps(record))
+
+    out = built_once(f"headless-{controller}-{case}", run)
+    return json.loads((out / "record.json").read_text())
+
+
 @pytest.fixture(scope="session")
 def recorded():
     """A recorded lockstep graph run (ECT, baseline, 1 repetition): (bring-up record, bag path),

@@ -9,6 +9,7 @@ import time
 
 import pytest
 
+from conftest import headless_record
 from conftest import ros_env as _env  # noqa: E402  every test its own DDS domain
 from rrc_bringup.iso_run import run_iso
 
@@ -77,7 +78,7 @@ def test_lockstep_graph_matches_headless_run(controller, case, compose, tmp_path
         *(["--compose"] if compose else []),
     )
     graph = json.loads(run.stdout)
-    ref = run_iso(controller, case, repetitions=1).record()
+    ref = headless_record(controller, case)
     assert ref["faults"] == [] and graph["faults"] == [], (ref["faults"], graph["faults"])
     assert run.returncode == 0, run.stderr
     for key, value in ref["metrics"].items():

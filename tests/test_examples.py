@@ -9,8 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import rclpy_in_test, ros_env, start_node, stop_nodes
-from rrc_bringup.iso_run import run_iso
+from conftest import headless_record, rclpy_in_test, ros_env, start_node, stop_nodes
 from rrc_description.drive_params import load_drives
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
@@ -68,7 +67,7 @@ def test_a_users_velocity_pd_drives_the_plant_and_scores_as_the_built_in_pd(tmp_
     assert plant.returncode == 0, log
     assert procs[1].returncode == 0, procs[1].stdout.read()
     got = json.loads(metrics_json.read_text())
-    ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
+    ref = headless_record("pd")["metrics"]
     for key, value in ref.items():  # the same law on the same plant: the built-in PD's numbers
         assert got[key] == pytest.approx(value, rel=1e-9), key
 
@@ -114,7 +113,7 @@ def test_bringup_with_no_controller_waits_for_the_users_and_scores_it(tmp_path):
     record, err = _bringup_with("velocity_pd.py", tmp_path)
     assert record["controller"] == "none" and record["interface"] == "pd", record
     assert "waiting up to 120 s for your controller on /velocity_command" in err, err
-    ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
+    ref = headless_record("pd")["metrics"]
     for key, value in ref.items():
         assert record["metrics"][key] == pytest.approx(value, rel=1e-9), key
 
@@ -129,8 +128,8 @@ def test_a_users_gravity_compensating_pd_drives_the_torque_loops_between_pd_and_
     record, err = _bringup_with("gravity_pd.py", tmp_path, "--interface", "ect")
     assert "waiting up to 120 s for your controller on /torque_command" in err, err
     assert record["faults"] == [], record["faults"]
-    pd = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
-    ect = run_iso("ect", "baseline", repetitions=1).record()["metrics"]
+    pd = headless_record("pd")["metrics"]
+    ect = headless_record("ect")["metrics"]
     for key, value in record["metrics"].items():
         assert ect[key] < value < pd[key], (key, ect[key], value, pd[key])
     for key, value in GRAVITY_PD_LOCKSTEP.items():  # the figures docs/interface.md gives
@@ -222,7 +221,7 @@ def test_a_swap_to_a_users_lifecycle_node_and_back_refusing_what_it_cannot_activ
     assert "deactivated: answered 120 states, t=3.000 to 5.975 s" in said, said
     pd_log = (tmp_path / "logs" / "pd_controller.log").read_text()
     assert "inactive after t=2.975 s" in pd_log and "active at t=6.000 s" in pd_log, pd_log
-    ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
+    ref = headless_record("pd")["metrics"]
     for key, value in ref.items():
         assert record["metrics"][key] == pytest.approx(value, rel=1e-9), key
 
@@ -296,7 +295,7 @@ def test_the_examples_in_real_time_complete_near_their_lockstep_figures_or_trip_
         return
     assert record["exit_code"] == 0 and ticks == 21600, record
     if example == "velocity_pd.py":
-        ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
+        ref = headless_record("pd")["metrics"]
     else:
         ref = GRAVITY_PD_LOCKSTEP
     for key in ("L2_T_mm", "L2_O_mrad"):

@@ -11,8 +11,7 @@ import sys
 
 import pytest
 
-from conftest import ros_env
-from rrc_bringup.iso_run import run_iso
+from conftest import headless_record, ros_env
 
 pytestmark = [
     pytest.mark.hang_guard(
@@ -116,5 +115,5 @@ def test_ctdmf_in_real_time_composed_completes_or_trips_safely_and_accounts_for_
         assert ticks == round(float(tripped[1]) * 1000) - 1
     else:
         assert run.returncode == 0 and ticks == 21600
-        ref = run_iso("ctdmf", "baseline", repetitions=1).record()["metrics"]
+        ref = headless_record("ctdmf")["metrics"]
         assert record["metrics"]["L2_T_mm"] == pytest.approx(ref["L2_T_mm"], rel=0.25)

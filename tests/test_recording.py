@@ -13,10 +13,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from conftest import ros_env, run_bringup
+from conftest import headless_record, ros_env, run_bringup
 from rrc_bringup.bag_tools import BagError, info, recover, score
 from rrc_bringup.bringup import RECORD_HISTORY
-from rrc_bringup.iso_run import run_iso
 
 pytestmark = pytest.mark.hang_guard(
     600,
@@ -98,7 +97,7 @@ def test_recorded_bag_is_jazzy_mcap_with_offered_qos(recorded):
 
 def test_recorded_bag_scores_like_the_live_run_and_the_headless_run(recorded):
     record, bag = recorded
-    ref = run_iso("ect", "baseline", repetitions=1).record()["metrics"]
+    ref = headless_record("ect")["metrics"]
     from_bag = score(bag)
     for key, value in ref.items():
         assert record["metrics"][key] == pytest.approx(value, rel=1e-9), key
@@ -126,7 +125,7 @@ def test_a_recorded_composed_ctdmf_run_has_every_ticks_command_and_scores_as_hea
         <= set(range(0, 21_601 * 1_000_000, 1_000_000))
     )  # each tick 0 .. 21.599 s (the final state's answer may come as the plant stops)
     assert set(range(0, 21_600 * 1_000_000, 25_000_000)) <= _mcap_stamps(bag, "/torque_demand")
-    ref = run_iso("ctdmf", "baseline", repetitions=1).record()["metrics"]
+    ref = headless_record("ctdmf")["metrics"]
     from_bag = score(bag)
     for key, value in ref.items():
         assert from_bag[key] == pytest.approx(value, rel=1e-9), key

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from arm_sim_node.safety import SafetyLimits
-from conftest import rclpy_in_test, ros_env, run_bringup, stop_bringup
+from conftest import headless_record, rclpy_in_test, ros_env, run_bringup, stop_bringup
 from ct_controller_node.control_laws import MotionController
 from rrc_bringup.bag_tools import TYPESTORE, path_errors, segment_scores, swaps, write_run_bag
 from rrc_bringup.iso_run import run_iso
@@ -162,7 +162,7 @@ def test_swap_to_ctdmf_hands_over_at_s_ts_then_runs_the_path_like_its_unswapped_
     assert run.returncode == 0, run.stderr[-3000:]
     assert record["swaps"][0]["result"] == "ok", record
     assert record["faults"] == []
-    own = run_iso("ctdmf", "baseline", repetitions=1).record()["metrics"]
+    own = headless_record("ctdmf")["metrics"]
     for key, value in own.items():
         assert record["metrics"][key] == pytest.approx(value, rel=0.02), key
     bag = tmp_path / "bag"
@@ -269,7 +269,7 @@ def test_a_swap_to_a_controller_with_invalid_gains_is_refused_and_the_old_one_ke
         absent["reason"],
     ), absent
     record = json.loads(out)
-    ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
+    ref = headless_record("pd")["metrics"]
     for key, value in ref.items():  # the refused swaps changed nothing
         assert record["metrics"][key] == pytest.approx(value, rel=1e-9), key
 
@@ -316,7 +316,7 @@ def test_one_swap_in_real_time(tmp_path):
     assert run.returncode == 0, run.stderr[-2000:]
     answer = record["swaps"][0]
     assert answer["result"] == "ok" and "swap ect -> pd at t=3." in answer["reason"]
-    ref = run_iso("pd", "baseline", repetitions=1).record()["metrics"]
+    ref = headless_record("pd")["metrics"]
     assert record["metrics"]["L2_T_mm"] == pytest.approx(ref["L2_T_mm"], rel=0.2)
     assert record["realtime"]["ticks"] == 21600
 
