@@ -180,6 +180,50 @@ def test_a_refused_node_exits_2_with_its_line_even_if_the_teardown_hangs():
     assert "in <lambda>" in run.stderr  # the hung call's stack
 
 
+def test_the_plant_refuses_an_unknown_name_before_it_builds_anything(monkeypatch):
+    """Both refused nodes seen to hang were a plant refusing an unknown name: the only refusal
+    made after the node had built its plant, publishers, subscriptions and an EventsExecutor with
+    itself added (never spun), by run_node's check. The plant now refuses as soon as its table is
+    declared, with the same line, and leaves with nothing but its parameters, as every other
+    refused node does (issue 22)."""
+    import rclpy
+    from rclpy.context import Context
+
+    from arm_sim_node import arm_sim_node as plant_module
+    from rrc_description.validation import ParameterError
+
+    def never(what):
+        def build(*args, **kwargs):
+            raise AssertionError(f"the refused plant built its {what}")
+
+        return build
+
+    monkeypatch.setattr(plant_module, "FlexibleArmPlant", never("plant"))
+    monkeypatch.setattr(plant_module, "make_executor", never("executor"))
+    ctx = Context()
+    rclpy.init(
+        args=["x"], context=ctx, domain_id=int(_ENV.setdefault("env", ros_env())["ROS_DOMAIN_ID"])
+    )
+    try:
+        with pytest.raises(ParameterError) as refused:
+            plant_module.ArmSimNode(
+                context=ctx,
+                cli_args=[
+                    "--ros-args",
+                    "-p",
+                    "no_such_param:=1.0",
+                    "-p",
+                    "qos_overrides./clock.publisher.depth:=5",
+                ],
+                start_parameter_services=False,
+            )
+    finally:
+        ctx.try_shutdown()
+    assert str(refused.value).startswith(
+        "arm_sim_node: unknown parameter no_such_param; it takes case, dac_bits, "
+    )  # the qos_overrides name is left to the check once the node is built
+
+
 def _bringup(*args):
     return subprocess.run(
         [

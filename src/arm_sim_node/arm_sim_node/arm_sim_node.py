@@ -48,7 +48,7 @@ from rrc_ros.messages import (
     to_time,
 )
 from rrc_ros.ros_main import executor_kind, graph_subscribers, make_executor, run_node
-from rrc_ros.ros_parameters import NodeParameters
+from rrc_ros.ros_parameters import NodeParameters, refuse_unknown
 from rrc_ros.ros_qos import (
     CLOCK_QOS,
     COMMAND_QOS,
@@ -96,6 +96,11 @@ class ArmSimNode(Node):
     ):  # node_kwargs: e.g. cli_args of a composed process (rrc_bringup.ros_compose)
         super().__init__("arm_sim_node", **node_kwargs)
         v = NodeParameters(self, PARAMETERS)
+        # a name it does not take is refused here, not by run_node once it is built: a refused
+        # plant leaves with nothing but its parameters, like every other refused node (no plant,
+        # publishers, subscriptions or EventsExecutor with itself added, never spun, in the
+        # teardown of a participant still in discovery), and ~1 s sooner (issue 22)
+        refuse_unknown(self, later=("qos_overrides.",))
         self.mode, self.case = v["mode"], v["case"]
         start_scheme = scheme_record(v["scheme"])
         self.tick_s, self.hc_s = v["tick_s"], v["hc_s"]

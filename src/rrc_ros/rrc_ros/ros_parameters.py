@@ -2,7 +2,8 @@
 ParameterDescriptor (description with unit, FloatingPointRange/IntegerRange, read_only), checked
 by one function in an on-set-parameters callback, so `-p` overrides, parameter files and a
 `ros2 param set` while running are refused the same way; names a node does not take are refused
-too (`refuse_unknown`, called by `ros_main.run_node` once the node is built).
+too (`refuse_unknown`, called by `ros_main.run_node` once the node is built; the plant calls it
+as soon as its table is declared, before it builds anything).
 
 A refusal names the node, the parameter, the value and what is allowed, e.g.
 ``arm_sim_node: parameter watchdog_timeout_s = -3.0 refused: must be > 0; allowed (0, inf] s``.
@@ -306,12 +307,17 @@ class NodeParameters:
         return SetParametersResult(successful=True)
 
 
-def refuse_unknown(node) -> None:
+def refuse_unknown(node, later: tuple[str, ...] = ()) -> None:
     """Refuse parameter names given to `node` (-p, --params-file) that it never declared: rclpy
-    would ignore them silently. Raises ParameterError naming them and the node."""
+    would ignore them silently. Raises ParameterError naming them and the node.
+
+    later: prefixes of names the node may still declare (``qos_overrides.``: rclpy declares them
+    with each publisher), left to the check once it is built; the same line either way."""
     overrides = getattr(node, "_parameter_overrides", {})
     declared = set(node._parameters)
-    unknown = sorted(name for name in overrides if name not in declared)
+    unknown = sorted(
+        name for name in overrides if name not in declared and not name.startswith(later)
+    )
     if not unknown:
         return
     takes = sorted(
