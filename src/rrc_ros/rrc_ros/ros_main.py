@@ -43,8 +43,18 @@ __all__ = [
 # rclpy.init or node construction (normally 1-3 s) dumps every thread's stack into the node's log
 # and exits 1; a refused node's middleware teardown that has not ended after REFUSED_EXIT_GUARD_S
 # is abandoned (stacks dumped), and the node still exits 2 with its one line said. Seen twice in
-# ~15 suite runs: an arm_sim_node refusing an unknown parameter never exited (180 s), where is
-# not known (Fast DDS teardown is the suspect: eProsima/Fast-DDS#1144, #2051).
+# ~15 suite runs: an arm_sim_node refusing an unknown parameter never exited (180 s).
+# Where (issue 22): that exit was sys.exit with the node still alive (never destroyed). exit()'s
+# handlers then run Fast DDS's static DomainParticipantFactory destructor, which deletes the live
+# participant (~DomainParticipantImpl -> ~DataWriterImpl -> RTPSParticipantImpl::
+# deleteUserEndpoint, waiting on the participant's endpoint lock) while its receive threads still
+# run discovery for the other participants of the domain (EDP pairing a remote reader with that
+# same writer: StatefulWriter::matched_reader_add). That race crashed 5 of ~990 such exits here
+# (SIGSEGV in matched_reader_add, core dumps), beside a graph that publishes and calls the node's
+# services. The hang is most likely the same race ending on a lock instead of on freed memory
+# (no hang was seen here). rclpy's try_shutdown does not delete the participant, and it ended
+# within 0.25 s in every run here. os._exit below skips exit()'s handlers, so a refused node
+# never runs that destructor; the join is only a guard.
 STARTUP_GUARD_S = 120.0
 REFUSED_EXIT_GUARD_S = 10.0
 
