@@ -115,6 +115,7 @@ class ControllerTable:
         return next(c.name for c in self.controllers.values() if node in c.nodes)
 
     def steps(self, current: str, target: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
-        """(nodes to deactivate, nodes to activate) to go from `current` to `target`."""
+        """(nodes to deactivate, nodes to activate) to go from `current` to `target`; a node
+        both run on (none today) stays active."""
         old, new = self.get(current).nodes, self.get(target).nodes
         return tuple(n for n in old if n not in new), tuple(n for n in new if n not in old)

@@ -146,9 +146,12 @@ class ClosedLoop:
         self.plant, self.controller, self.loop, self.cmd, self.schedule, self.n_ticks = start(
             self.scheme, setup, desired, duration_s, gains, q_start
         )
-        self.pending = sorted(
-            (swap_tick(at_s, self.controller.period_s, self.plant.config.dt_s), SCHEMES[name])
-            for at_s, name in swaps
+        self.pending = sorted(  # by tick alone: swaps at one tick keep their given order
+            (
+                (swap_tick(at_s, self.controller.period_s, self.plant.config.dt_s), SCHEMES[name])
+                for at_s, name in swaps
+            ),
+            key=lambda swap: swap[0],
         )
         self.k = 0
         self.demand = None

@@ -21,7 +21,6 @@ __all__ = [
     "CONTROLLERS",
     "scheme",
     "plant_command",
-    "swap_steps",
     "LIFECYCLE_NODES",
     "TORQUE_DEMAND_TOPIC",
     "PLANT_COMMAND_TOPICS",
@@ -127,13 +126,6 @@ def scheme(name: str) -> Scheme:
     if name not in SCHEMES:
         raise ValueError(f"unknown controller {name!r}; choose one of {', '.join(SCHEMES)}")
     return SCHEMES[name]
-
-
-def swap_steps(current: str, target: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """(nodes to deactivate, nodes to activate) to go from scheme `current` to `target`; a node
-    both need (none today) stays active."""
-    old, new = scheme(current).nodes, scheme(target).nodes
-    return tuple(n for n in old if n not in new), tuple(n for n in new if n not in old)
 
 
 # Every lifecycle node some scheme runs (the controller manager talks to these).
