@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 
+import psutil
 import pytest
 
 from conftest import headless_record
@@ -86,9 +87,12 @@ def test_lockstep_graph_matches_headless_run(controller, case, compose, tmp_path
     assert graph["lockstep_speed"] > 0
 
 
-def _children_of(pid: int) -> list[int]:
-    out = subprocess.run(["ps", "-eo", "pid,ppid"], capture_output=True, text=True).stdout
-    return [int(a) for a, b in (line.split() for line in out.splitlines()[1:]) if int(b) == pid]
+def _nodes_under(pid: int) -> list[int]:
+    """The node processes under bring-up `pid`: its children (--spawn exec) or its zygote's
+    (--spawn zygote), by the command line each shows (`python -m MODULE --ros-args ...`)."""
+    return [
+        p.pid for p in psutil.Process(pid).children(recursive=True) if "--ros-args" in p.cmdline()
+    ]
 
 
 def _alive(pid: int) -> bool:
@@ -102,8 +106,11 @@ def _alive(pid: int) -> bool:
     return bool(state) and not state.startswith("Z")
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_bringup_leaves_no_orphans_on_signal(tmp_path, sig):
+@pytest.mark.parametrize(
+    "sig, spawn",
+    [(signal.SIGTERM, "zygote"), (signal.SIGINT, "zygote"), (signal.SIGTERM, "exec")],
+)
+def test_bringup_leaves_no_orphans_on_signal(tmp_path, sig, spawn):
     env = _env()
     logs = tmp_path / f"graphtest{os.getpid()}"
     proc = subprocess.Popen(
@@ -118,6 +125,8 @@ def test_bringup_leaves_no_orphans_on_signal(tmp_path, sig):
             "1",
             "--logs",
             str(logs),
+            "--spawn",
+            spawn,
         ],
         env=env,
         stdout=subprocess.PIPE,
@@ -128,12 +137,13 @@ def test_bringup_leaves_no_orphans_on_signal(tmp_path, sig):
     while time.monotonic() < deadline and not (logs / "arm_sim_node.log").exists():
         time.sleep(0.2)
     time.sleep(2.0)  # the graph is running
-    nodes = _children_of(proc.pid)
+    nodes = _nodes_under(proc.pid)
+    everyone = [p.pid for p in psutil.Process(proc.pid).children(recursive=True)]
     assert len(nodes) == 4  # trajectory, metrics, controller, plant
     proc.send_signal(sig)
     proc.wait(timeout=30)
     time.sleep(0.5)
-    assert [p for p in nodes if _alive(p)] == []
+    assert [p for p in everyone if _alive(p)] == []  # the nodes, and the zygote with them
     assert proc.returncode != 0
 
 

@@ -17,6 +17,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-control</exec_depend>
   <exec_depend>python3-psutil</exec_depend>
+  <exec_depend>python3-setproctitle</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>controller_manager_msgs</exec_depend>

@@ -27,6 +27,7 @@ from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 
 from .node_cpu import CpuSamples
+from .node_zygote import ForkedProcess, Zygote
 
 __all__ = [
     "GRAPH_CASES",
@@ -316,12 +317,27 @@ def ros_args(params: list[str]) -> list[str]:
     return args
 
 
-class Graph:
-    """The running processes; `teardown()` ends them all (SIGTERM, then SIGKILL after a grace)."""
+SPAWNS = ("zygote", "exec")
+PLANT_MODULE = "arm_sim_node."  # how bring-up starts its node processes (run_graph's spawn)
 
-    def __init__(self, env: dict):
+
+class Graph:
+    """The running processes; `teardown()` ends them all (SIGTERM, then SIGKILL after a grace).
+    preload: the node modules the graph will start; given, its nodes are forked from one process
+    that imported them once (node_zygote), else each is its own `python -m` from scratch."""
+
+    def __init__(self, env: dict, preload: tuple[str, ...] = (), log_dir: Path | None = None):
         self.env = env
-        self.procs: list[tuple[str, subprocess.Popen]] = []
+        self.procs: list[tuple[str, subprocess.Popen | ForkedProcess]] = []
+        self.zygote = (
+            Zygote(
+                sorted(set(preload)),
+                env,
+                Path(log_dir or tempfile.gettempdir()) / "node_zygote.log",
+            )
+            if preload
+            else None
+        )
 
     def start(
         self,
@@ -330,24 +346,29 @@ class Graph:
         log_dir: Path,
         env: dict | None = None,
         composed: list[tuple[str, list[str]]] = (),
-    ) -> subprocess.Popen:
+    ) -> subprocess.Popen | ForkedProcess:
         """One node's process, or (composed: the nodes joining it) one rrc_bringup.ros_compose
         process holding them and this one, logged under this node's name."""
-        if composed:
-            spec = [[m, ros_args(p)] for m, p in [*composed, (module, params)]]
-            args = [sys.executable, "-m", "rrc_bringup.ros_compose", json.dumps(spec)]
-        else:
-            args = [sys.executable, "-m", module] + ros_args(params)
         renamed = [p.split(":=", 1)[1] for p in params if p.startswith("__node:=")]
         path = log_dir / f"{renamed[0] if renamed else module.split('.')[-1]}.log"
-        log = open(path, "w")
-        proc = subprocess.Popen(
-            args,
-            env=dict(self.env, **(env or {})),
-            stdout=log,
-            stderr=subprocess.STDOUT,
-            start_new_session=True,
-        )
+        run, argv = module, ros_args(params)
+        if composed:
+            run, argv = (
+                "rrc_bringup.ros_compose",
+                [json.dumps([[m, ros_args(p)] for m, p in [*composed, (module, params)]])],
+            )
+        node_env = dict(self.env, **(env or {}))
+        if self.zygote is not None:
+            proc = self.zygote.start(run, argv, node_env, path)
+        else:
+            with open(path, "w") as log:
+                proc = subprocess.Popen(
+                    [sys.executable, "-m", run, *argv],
+                    env=node_env,
+                    stdout=log,
+                    stderr=subprocess.STDOUT,
+                    start_new_session=True,
+                )
         proc.log_path, proc.node_name = path, renamed[0] if renamed else module.split(".")[0]
         self.procs.append((module, proc))
         return proc
@@ -363,6 +384,8 @@ class Graph:
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, signal.SIGKILL)
                 p.wait()
+        if self.zygote is not None:
+            self.zygote.close()
 
 
 METRICS_HANG_GUARD_S = (
@@ -471,6 +494,7 @@ def run_graph(
     launched_unix_s: float | None = None,
     foxglove: tuple[str, int] | None = None,
     user_controllers: tuple[str, ...] = (),
+    spawn: str = "zygote",
 ) -> dict:
     """launched_unix_s: when the command that runs the graph started (s, Unix time; default:
     this call), the start of startup_s; executor: every node's (ros_main.EXECUTORS);
@@ -484,13 +508,17 @@ def run_graph(
     scheme `interface` from one of the user's, waited for FOREIGN_WAIT_S;
     foxglove (host, port): a Foxglove WebSocket server on the graph (rrc_bringup.ros_foxglove, a
     process of its own, started first; the address refused before any node starts);
-    user_controllers: the user's lifecycle nodes ('NODE:INTERFACE') swaps may name (graph_nodes).
+    user_controllers: the user's lifecycle nodes ('NODE:INTERFACE') swaps may name (graph_nodes);
+    spawn: "zygote" forks every node from one process that imported the graph's modules once
+    (node_zygote), "exec" starts each as its own `python -m` (SPAWNS).
     """
     from rrc_ros.realtime import MLOCK_ENV, SCHED_ENV
     from rrc_ros.ros_main import EXECUTOR_ENV, EXECUTORS
 
     from .ros_compose import COMPOSABLE
 
+    if spawn not in SPAWNS:
+        raise ValueError(f"spawn must be one of {', '.join(SPAWNS)}, got {spawn!r}")
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
     if executor not in EXECUTORS:
@@ -540,7 +568,20 @@ def run_graph(
     env[EXECUTOR_ENV] = executor
     rt_env = {SCHED_ENV: str(rt_priority), MLOCK_ENV: "1"} if rt_priority else {}
     on_path = ("arm_sim_node", "ct_controller_node", "torque_loop_node", "trajectory_node")
-    graph = Graph(env)
+    preload = ()
+    if spawn == "zygote":
+        # what the graph's processes share (rclpy, numpy, Pinocchio, messages) is imported once;
+        # the plant's own (numba, scipy, its kernels: ~1 s) it imports itself, beside the others
+        preload = tuple(
+            m
+            for m in (
+                *(m for m, _ in nodes),
+                *(("rrc_bringup.ros_recorder",) if record_dir else ()),
+                *(("rrc_bringup.ros_foxglove",) if foxglove is not None else ()),
+            )
+            if not m.startswith(PLANT_MODULE)
+        )
+    graph = Graph(env, preload, logs)
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
 
     def on_signal(signum, frame):

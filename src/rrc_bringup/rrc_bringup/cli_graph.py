@@ -120,6 +120,14 @@ def add_bringup_parser(sub) -> None:
         "SingleThreadedExecutor",
     )
     p.add_argument(
+        "--spawn",
+        default="zygote",
+        choices=("zygote", "exec"),
+        help="how the node processes start: forked from one process that imported the graph's "
+        "modules once (zygote, default: ~1 s of CPU less a node) or each as its own `python -m` "
+        "(exec, as ros2 run starts it)",
+    )
+    p.add_argument(
         "--compose",
         action="store_true",
         help="run the controllers (the motion controllers and CTDMF's 1 kHz loop) in the plant's "
@@ -199,6 +207,7 @@ def cmd_bringup(args) -> int:
         launched_unix_s=_started_unix_s(),
         foxglove=None if args.foxglove is None else (args.foxglove_host, args.foxglove),
         user_controllers=tuple(args.user_controller or ()),
+        spawn=args.spawn,
     )
     if args.json != "-":
         if record["metrics"]:
