@@ -5,6 +5,8 @@ reported in one line on stderr (exit 2) instead of a traceback."""
 
 from __future__ import annotations
 
+import atexit
+import ctypes
 import faulthandler
 import gc
 import os
@@ -12,6 +14,7 @@ import signal
 import sys
 import threading
 from collections.abc import Callable
+from typing import NoReturn
 
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException
@@ -26,6 +29,7 @@ __all__ = [
     "SIGNALLED",
     "shutdown_on_signals",
     "run_node",
+    "end_process",
     "graph_subscribers",
     "EXECUTORS",
     "EXECUTOR_ENV",
@@ -94,10 +98,15 @@ def shutdown_on_signals() -> None:
 
 def run_node(
     make_node: Callable, body: Callable | None = None, argv=None, own_signals: bool = False
-) -> int:
-    """Build the node with make_node(); run body(node) -> exit code, or spin until shut down.
+) -> NoReturn:
+    """Build the node with make_node(); run body(node) -> exit code, or spin until shut down;
+    then end the process with that code (`end_process`; an exception propagates as before).
     SIGINT/SIGTERM at any moment end it with exit code 130 (`shutdown_on_signals`), unless the
     body handles them itself (`own_signals`: the recorder drains and closes its bag first)."""
+    end_process(_run_node(make_node, body, argv, own_signals))
+
+
+def _run_node(make_node: Callable, body: Callable | None, argv, own_signals: bool) -> int:
     # before rclpy.init: the middleware's threads, created by it, inherit the policy, the lock
     # and the blocked signals
     realtime.apply_from_environment()
@@ -136,6 +145,20 @@ def run_node(
     finally:
         faulthandler.cancel_dump_traceback_later()  # a start that ended by a signal or an error
         rclpy.try_shutdown()
+
+
+def end_process(code: int) -> None:
+    """End a node's process once its node is shut down, as the refused one does: Python's exit
+    handlers run and every stdio buffer is flushed, then os._exit. Why not the interpreter's
+    exit: exit()'s C++ static destructors race the middleware's receive threads (see
+    STARTUP_GUARD_S: 5 SIGSEGV in ~990 exits), and its module teardown costs the plant 0.2-0.6 s
+    of CPU, every graph run. Nothing is left to save: summaries and bags are closed by then."""
+    faulthandler.cancel_dump_traceback_later()
+    atexit._run_exitfuncs()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    ctypes.CDLL(None).fflush(None)  # C stdio (rcutils' console output)
+    os._exit(0 if code is None else code if isinstance(code, int) else 1)
 
 
 def _leave_refused(code: int) -> None:
