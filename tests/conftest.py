@@ -313,7 +313,7 @@ def headless_record(controller: str, case: str = "baseline") -> dict:
     import json
 
     def run(tmp):
-        from rrc_bringup.iso_run import run_iso
+        from rrc_sim.iso_run import run_iso
 
         record = run_iso(controller, case, repetitions=1).record()
         (tmp / "record.json").write_text(json.dumps(record))

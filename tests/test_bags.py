@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from rrc_bringup.bag_tools import BagError, info, score, write_run_bag
-from rrc_bringup.iso_run import run_iso
+from rrc_sim.iso_run import run_iso
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,7 @@ import pytest
 
 from conftest import headless_record
 from conftest import ros_env as _env  # noqa: E402  every test its own DDS domain
-from rrc_bringup.iso_run import run_iso
+from rrc_sim.iso_run import run_iso
 
 pytestmark = pytest.mark.hang_guard(
     600, "rrcsim bringup's processes to end (a full graph run, or the teardown after a signal)"

@@ -18,6 +18,7 @@ PACKAGES = (
     "ct_controller_node",
     "trajectory_node",
     "metrics_node",
+    "rrc_sim",
     "rrc_bringup",
 )
 

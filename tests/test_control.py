@@ -8,11 +8,11 @@ from arm_sim_node.plant import PlantConfig
 from ct_controller_node.backward_difference import BackwardDifference
 from ct_controller_node.control_laws import MotionController
 from metrics_node.iso_metrics import PathSamples, circle_metrics
-from rrc_bringup.closed_loop import ArmSetup, simulate
 from rrc_control.gains import ControllerGains, GainError
 from rrc_control.schemes import Scheme
 from rrc_description.payload import load_payload
 from rrc_description.robot_model import build_model, tool_pose
+from rrc_sim.closed_loop import ArmSetup, simulate
 
 POSE = np.array([0.3, 0.7, 0.2, 1.3, 0.2, 0.9, 0.1])
 

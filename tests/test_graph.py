@@ -14,8 +14,8 @@ import pytest
 # noqa: E402  every test its own DDS domain
 from conftest import rclpy_in_test, start_node, stop_nodes
 from conftest import ros_env as _env
-from rrc_bringup.closed_loop import ArmSetup, simulate
 from rrc_description.drive_params import load_drives
+from rrc_sim.closed_loop import ArmSetup, simulate
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 

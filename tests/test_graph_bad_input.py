@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from ct_controller_node.control_laws import MotionController
-from rrc_bringup.closed_loop import ArmSetup, simulate
 from rrc_control.gains import CT_BASELINE
 from rrc_description.drive_params import load_drives
 from rrc_ros.messages import joint_state, joint_vector, to_ns
+from rrc_sim.closed_loop import ArmSetup, simulate
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 import yaml
 
-from rrc_bringup.closed_loop import ArmSetup, simulate
 from rrc_description.drive_params import load_drives
 from rrc_ros.messages import joint_state, to_ns
+from rrc_sim.closed_loop import ArmSetup, simulate
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import plan
 

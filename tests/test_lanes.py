@@ -13,12 +13,12 @@ import pytest
 
 from arm_sim_node.lanes import PlantLanes
 from arm_sim_node.plant import FlexibleArmPlant, PlantConfig
-from rrc_bringup.batch_run import Lane, group_key, run_iso_batch, simulate_batch, simulate_lanes
-from rrc_bringup.cases import arm_setup
-from rrc_bringup.cases import case as named_case
-from rrc_bringup.closed_loop import simulate
-from rrc_bringup.iso_run import run_iso
 from rrc_control.schemes import SCHEMES
+from rrc_sim.batch_run import Lane, group_key, run_iso_batch, simulate_batch, simulate_lanes
+from rrc_sim.cases import arm_setup
+from rrc_sim.cases import case as named_case
+from rrc_sim.closed_loop import simulate
+from rrc_sim.iso_run import run_iso
 from torque_loop_node.discrete_loop import loop_tick
 
 POSE = np.array([0.0, -1.2, 0.1, 1.4, 0.2, 1.3, 0.1])

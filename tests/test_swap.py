@@ -13,11 +13,11 @@ from arm_sim_node.safety import SafetyLimits
 from conftest import headless_record, rclpy_in_test, ros_env, run_bringup, stop_bringup
 from ct_controller_node.control_laws import MotionController
 from rrc_bringup.bag_tools import TYPESTORE, path_errors, segment_scores, swaps, write_run_bag
-from rrc_bringup.iso_run import run_iso
 from rrc_control.drive_tf import disturbance_scale
 from rrc_control.gains import CT_BASELINE, PD_BASELINE
 from rrc_description.drive_params import load_drives
 from rrc_description.robot_model import build_model, inertia_matrix
+from rrc_sim.iso_run import run_iso
 from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
 
 pytestmark = pytest.mark.hang_guard(

@@ -9,9 +9,9 @@ import pinocchio as pin
 import pytest
 
 from arm_sim_node.plant import FlexibleArmPlant, PlantConfig
-from rrc_bringup.cases import arm_setup, case
 from rrc_bringup.swap_survey import survey
 from rrc_control.drive_tf import disturbance_scale
+from rrc_sim.cases import arm_setup, case
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import START_POSTURE, plan
 

@@ -31,8 +31,7 @@ from arm_sim_node.plant_reference import continuous_rhs
 from rrc_control.schemes import CONTROLLERS
 from rrc_description import k1607_reference as ref
 from rrc_description.drive_params import load_drives
-
-from .closed_loop import ArmSetup, simulate
+from rrc_sim.closed_loop import ArmSetup, simulate
 
 __all__ = [
     "BENCH_POSE",
@@ -97,7 +96,7 @@ def batch_rtf(
     lane_counts=BATCH_LANES, duration_s: float = 5.0, scheme: str = "ect", progress=None
 ) -> dict:
     """Aggregate real-time factor of K identical-cost lanes holding BENCH_POSE, per K."""
-    from .batch_run import Lane, simulate_lanes
+    from rrc_sim.batch_run import Lane, simulate_lanes
 
     drives = load_drives()
     rtf, cpu_rtf, share = {}, {}, {}

@@ -32,8 +32,7 @@ def cmd_run(args) -> int:
 
     from metrics_node.iso_metrics import KEYS
     from rrc_control.case import case, with_settings
-
-    from .iso_run import run_iso
+    from rrc_sim.iso_run import run_iso
 
     say = say_on_stderr(args.json == "-")
     settings = parse_settings(args.set or [])

@@ -21,10 +21,9 @@ from rrc_control.case import Case
 from rrc_control.identification import Identification, IdentificationError, RunSignals, identify
 from rrc_description.drive_params import DriveSet, load_drives
 from rrc_description.k1607_reference import JOINT_NAMES
+from rrc_sim.cases import arm_setup
+from rrc_sim.closed_loop import simulate
 from trajectory_node.excitation import ExcitationSpec, plan_excitation
-
-from .cases import arm_setup
-from .closed_loop import simulate
 
 __all__ = [
     "signals_from_bag",
@@ -244,8 +243,7 @@ def identify_and_rerun(
     "identified": metrics, "faults": [...]}}}. A refused identification raises IdentificationError.
     """
     from rrc_control.case import for_scheme
-
-    from .iso_run import run_iso
+    from rrc_sim.iso_run import run_iso
 
     drives = drives or load_drives()
     _, ident = identified_case(c, spec, drives)

@@ -15,8 +15,8 @@ from pathlib import Path
 
 from metrics_node.iso_metrics import KEYS
 from rrc_control.schemes import CONTROLLERS
+from rrc_sim.cases import CASES
 
-from .cases import CASES
 from .findings import evaluate
 from .plots import LABELS, case_bar_chart
 
@@ -39,7 +39,7 @@ def run_record(job: tuple[str, str, int]) -> dict:
     """The `rrcsim run --json` record of one (controller, case, repetitions) job (a pool worker's
     unit)."""
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    from .iso_run import run_iso
+    from rrc_sim.iso_run import run_iso
 
     controller, case, repetitions = job
     return run_iso(controller, case, repetitions).record()

@@ -116,7 +116,7 @@ def checks(record: dict, controller: str, case: str, reps: int) -> list[dict]:
             }
         )
         if not record["faults"] and record["mode"] == "lockstep":
-            from .iso_run import run_iso
+            from rrc_sim.iso_run import run_iso
 
             ref = run_iso(controller, case, repetitions=reps).record()["metrics"]
             got = score(bag["path"])

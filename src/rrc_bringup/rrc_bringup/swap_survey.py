@@ -18,8 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rrc_description.k1607_reference import JOINT_NAMES
-
-from .closed_loop import ArmSetup, ClosedLoop, DesiredSource, swap_tick
+from rrc_sim.closed_loop import ArmSetup, ClosedLoop, DesiredSource, swap_tick
 
 __all__ = ["SwapOutcome", "survey"]
 
@@ -132,10 +131,9 @@ def main(argv=None) -> int:
     import argparse
 
     from rrc_description.drive_params import load_drives
+    from rrc_sim.cases import arm_setup, case
     from trajectory_node.iso_path import PathSpec
     from trajectory_node.joint_path import plan
-
-    from .cases import arm_setup, case
 
     parser = argparse.ArgumentParser(prog="python -m rrc_bringup.swap_survey")
     names = ("pd", "ect", "ctcmf", "ctdmf")

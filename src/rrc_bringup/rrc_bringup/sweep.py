@@ -76,9 +76,8 @@ def run_chunk(cases: list[Case], repetitions: int, identify: bool = False) -> li
     (batch_run.run_iso_batch: each lane bit for bit its `run_iso`); if the batch cannot run, the
     cases run one by one, and an exception in a run is that run's fault, never the chunk's."""
     from rrc_description.drive_params import load_drives
-
-    from .batch_run import run_iso_batch
-    from .iso_run import run_iso
+    from rrc_sim.batch_run import run_iso_batch
+    from rrc_sim.iso_run import run_iso
 
     drives = load_drives()
     worker = f"{socket.gethostname()}:{os.getpid()}"
@@ -196,7 +195,14 @@ SIMULATION_PACKAGES = (
     "rrc_control",
     "rrc_description",
 )
-SIMULATION_MODULES = ("closed_loop", "batch_run", "iso_run", "cases", "identify", "sweep_spec")
+SIMULATION_MODULES = (
+    "rrc_sim.closed_loop",
+    "rrc_sim.batch_run",
+    "rrc_sim.iso_run",
+    "rrc_sim.cases",
+    "rrc_bringup.identify",
+    "rrc_bringup.sweep_spec",
+)
 NUMERIC_LIBRARIES = ("numpy", "scipy", "pin", "numba", "llvmlite")
 
 
@@ -212,8 +218,10 @@ def simulation_build() -> str:
             for f in root.rglob("*")
             if f.is_file() and "__pycache__" not in f.parts
         ]
-    here = Path(__file__).resolve().parent
-    files += [(f"rrc_bringup/{m}.py", here / f"{m}.py") for m in SIMULATION_MODULES]
+    files += [
+        (f"{m.replace('.', '/')}.py", Path(importlib.util.find_spec(m).origin))
+        for m in SIMULATION_MODULES
+    ]
     h = hashlib.sha256()
     for name, f in sorted(files):
         h.update(name.encode() + b"\0" + f.read_bytes())

@@ -1,7 +1,7 @@
 """A test case as one value: what the simulated arm is, what its controllers believe, and the
 controller's gains (thesis Ch. 4.3 and Ch. 5), for one control scheme.
 
-Plain numbers only, so that the same value runs headless (`rrc_bringup.cases.arm_setup`) and in
+Plain numbers only, so that the same value runs headless (`rrc_sim.cases.arm_setup`) and in
 the node graph: `to_parameters()` gives each node's ROS parameters and `from_parameters()` reads
 them back to an equal Case (a tested round trip), and every node builds its block from its own
 part with the same functions the headless runner uses (`real_drives`, `model_drives`,

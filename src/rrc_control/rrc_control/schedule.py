@@ -1,5 +1,5 @@
 """The control schedule on the plant's tick grid: which tick is a control instant, when a command
-is due, and the order of the work within a tick. The headless runner (rrc_bringup.closed_loop)
+is due, and the order of the work within a tick. The headless runner (rrc_sim.closed_loop)
 and the plant node's two pacers (lockstep and real time) step the same schedule.
 
 Within tick k (time k tick_s):

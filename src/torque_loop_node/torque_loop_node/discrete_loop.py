@@ -150,7 +150,7 @@ def loop_tick(hist: np.ndarray, coef: np.ndarray, td: np.ndarray, ts: np.ndarray
     """R Tc[k] = T Td[k] - S Ts[k] for one 1 kHz tick, any leading lane axes: `hist` (..., 7, 12)
     (columns Td[k..k-3], Ts[k..k-3], Tc[k..k-3]) is shifted in place, `coef` as
     `DiscreteModelFollowingLoop.coefficients`; Td, Ts (..., 7) N m in, Tc (..., 7) N m out.
-    The single loop and the lane batch (rrc_bringup.batch_run) both step through here."""
+    The single loop and the lane batch (rrc_sim.batch_run) both step through here."""
     h = hist
     h[..., 1:4] = h[..., 0:3]
     h[..., 5:8] = h[..., 4:7]
