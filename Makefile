@@ -2,7 +2,7 @@
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 BIN := $(VENV)/bin
-PACKAGES := rrc_description rrc_control rrc_ros torque_loop_node arm_sim_node ct_controller_node trajectory_node metrics_node rrc_sim rrc_bringup
+PACKAGES := rrc_description rrc_control rrc_ros torque_loop_node arm_sim_node ct_controller_node trajectory_node metrics_node rrc_sim rrc_bags rrc_bringup
 STAMP := $(VENV)/.rrcsim-setup
 # tf2_msgs and controller_manager_msgs have no wheel on PyPI: built here with rosidl (cmake, gcc,
 # the generator wheels of requirements.txt) into the venv's prefix, where the ROS 2 wheels keep

@@ -6,8 +6,8 @@ import sys
 
 import pytest
 
-from rrc_bringup.bag_plots import joint_series, plot_bag
-from rrc_bringup.bag_tools import BagError
+from rrc_bags.bag_plots import joint_series, plot_bag
+from rrc_bags.bag_tools import BagError
 
 pytestmark = pytest.mark.hang_guard(600, "a recorded graph run (the session's `recorded` bag)")
 

@@ -9,7 +9,7 @@ import sys
 import pytest
 import yaml
 
-from rrc_bringup.bag_tools import BagError, info, score, write_run_bag
+from rrc_bags.bag_tools import BagError, info, score, write_run_bag
 from rrc_sim.iso_run import run_iso
 
 
@@ -76,7 +76,7 @@ def _copy_without(bag, tmp_path, topic):
     from rosbags.highlevel import AnyReader
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    from rrc_bringup.bag_tools import GRAPH_TOPICS, TYPESTORE
+    from rrc_bags.bag_tools import GRAPH_TOPICS, TYPESTORE
 
     out = tmp_path / f"without{topic.replace('/', '_')}"
     with (
@@ -115,7 +115,7 @@ def test_bad_bags_are_refused_by_name(bag, tmp_path):
         r"NEW`",
     ):
         score(truncated)
-    from rrc_bringup.bag_tools import recover
+    from rrc_bags.bag_tools import recover
 
     fixed = recover(
         truncated, tmp_path / "recovered"
@@ -127,7 +127,7 @@ def test_bad_bags_are_refused_by_name(bag, tmp_path):
 
 
 def test_other_robot_is_refused(run, tmp_path, monkeypatch):
-    import rrc_bringup.bag_tools as bt
+    import rrc_bags.bag_tools as bt
 
     monkeypatch.setattr(bt, "JOINT_NAMES", tuple(f"j{i}" for i in range(7)))
     other = write_run_bag(tmp_path / "other", run)

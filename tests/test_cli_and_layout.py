@@ -19,6 +19,7 @@ PACKAGES = (
     "trajectory_node",
     "metrics_node",
     "rrc_sim",
+    "rrc_bags",
     "rrc_bringup",
 )
 
@@ -200,7 +201,7 @@ def test_the_interface_document_has_a_row_for_every_topic_of_the_graph():
     states and the recorder's two topics each have their row (type, publisher, rate, QoS)."""
     import re
 
-    from rrc_bringup.bag_tools import GRAPH_TOPICS
+    from rrc_bags.bag_tools import GRAPH_TOPICS
     from rrc_bringup.ros_recorder import MATCHED_TOPIC, PROGRESS_TOPIC
     from rrc_ros.messages import CONTROL_STATES
 

@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from rrc_bringup.bag_tools import GRAPH_TOPICS, TYPESTORE
+from rrc_bags.bag_tools import GRAPH_TOPICS, TYPESTORE
 from rrc_bringup.foxglove_layout import LAYOUT_PATH, PATH_ERROR_TOPIC, layout, message_paths, text
 
 

@@ -18,7 +18,7 @@ import psutil
 import pytest
 
 from conftest import rclpy_in_test, ros_env, stop_nodes
-from rrc_bringup.bag_tools import GRAPH_TOPICS, TYPESTORE, bag_messages
+from rrc_bags.bag_tools import GRAPH_TOPICS, TYPESTORE, bag_messages
 from rrc_bringup.foxglove_layout import layout, message_paths
 from rrc_bringup.foxglove_live import DEFAULT_HOST, LIVE_TOPICS, schema_text
 
@@ -107,7 +107,7 @@ def _bag_schema(tmp_path, msgtype: str) -> str:
     independent mcap reader)."""
     from mcap.reader import make_reader
 
-    from rrc_bringup.bag_writer import BagWriter
+    from rrc_bags.bag_writer import BagWriter
 
     bag = tmp_path / f"schema-{msgtype.replace('/', '_')}"
     with BagWriter(bag) as writer:

@@ -110,7 +110,7 @@ def _rewrite(bag, out, drop=(), fault_at_ns=None):
     from rosbags.highlevel import AnyReader
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    from rrc_bringup.bag_tools import GRAPH_TOPICS, TYPESTORE
+    from rrc_bags.bag_tools import GRAPH_TOPICS, TYPESTORE
 
     ts = TYPESTORE
     with (

@@ -205,7 +205,7 @@ def small_bag(tmp_path_factory):
     /desired_pose."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    from rrc_bringup.bag_tools import GRAPH_TOPICS, TYPESTORE
+    from rrc_bags.bag_tools import GRAPH_TOPICS, TYPESTORE
 
     ts = TYPESTORE
     Header, Time = ts.types["std_msgs/msg/Header"], ts.types["builtin_interfaces/msg/Time"]
@@ -257,7 +257,7 @@ def small_bag(tmp_path_factory):
 
 def _read_all(bag):
     """Every reader of the CLI on one bag: each returns or raises BagError, nothing else."""
-    from rrc_bringup.bag_tools import BagError, bag_messages, info, score, swaps
+    from rrc_bags.bag_tools import BagError, bag_messages, info, score, swaps
 
     for read in (info, score, bag_messages, swaps):
         try:
@@ -268,7 +268,7 @@ def _read_all(bag):
 
 
 def test_small_bag_reads(small_bag, tmp_path):
-    from rrc_bringup.bag_tools import info, score
+    from rrc_bags.bag_tools import info, score
 
     assert info(small_bag)["messages"] == 13
     assert score(small_bag)["L2_T_mm"] == pytest.approx(
@@ -288,7 +288,7 @@ def test_small_bag_reads(small_bag, tmp_path):
 def test_bag_reader_refuses_cut_and_corrupted_bags_by_name(
     small_bag, tmp_path_factory, cut, edits
 ):
-    from rrc_bringup.bag_tools import BagError, score
+    from rrc_bags.bag_tools import BagError, score
 
     bag = tmp_path_factory.mktemp("damaged") / "bag"
     shutil.copytree(small_bag, bag)
@@ -301,7 +301,7 @@ def test_bag_reader_refuses_cut_and_corrupted_bags_by_name(
     if cut:
         del data[len(data) - cut :]
     mcap.write_bytes(bytes(data))
-    from rrc_bringup.bag_tools import MCAP_MAGIC
+    from rrc_bags.bag_tools import MCAP_MAGIC
 
     if (
         cut and data[:8] == MCAP_MAGIC

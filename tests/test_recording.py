@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 from conftest import headless_record, ros_env, run_bringup
-from rrc_bringup.bag_tools import BagError, info, recover, score
+from rrc_bags.bag_tools import BagError, info, recover, score
 from rrc_bringup.bringup import RECORD_HISTORY
 
 pytestmark = pytest.mark.hang_guard(

@@ -10,7 +10,7 @@ import time
 import pytest
 
 from conftest import ros_env
-from rrc_bringup.bag_tools import bag_messages, score
+from rrc_bags.bag_tools import bag_messages, score
 from rrc_bringup.bringup import Graph, graph_nodes
 
 pytestmark = pytest.mark.hang_guard(

@@ -216,7 +216,7 @@ def test_recorded_bag_offers_robot_state_qos_and_names_jazzy(recorded):
 
 
 def test_info_lists_the_robot_state_topics(recorded):
-    from rrc_bringup.bag_tools import info
+    from rrc_bags.bag_tools import info
 
     out = info(recorded[1])
     assert (
@@ -228,7 +228,7 @@ def test_info_lists_the_robot_state_topics(recorded):
 
 
 def test_headless_bag_names_jazzy(tmp_path):
-    from rrc_bringup.bag_writer import BagWriter, ros_distro
+    from rrc_bags.bag_writer import BagWriter, ros_distro
 
     assert ros_distro() == "jazzy"  # this machine's rclpy is the ros-jazzy wheel
     with BagWriter(tmp_path / "bag", distro="rolling"):

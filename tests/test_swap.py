@@ -12,7 +12,7 @@ import pytest
 from arm_sim_node.safety import SafetyLimits
 from conftest import headless_record, rclpy_in_test, ros_env, run_bringup, stop_bringup
 from ct_controller_node.control_laws import MotionController
-from rrc_bringup.bag_tools import TYPESTORE, path_errors, segment_scores, swaps, write_run_bag
+from rrc_bags.bag_tools import TYPESTORE, path_errors, segment_scores, swaps, write_run_bag
 from rrc_control.drive_tf import disturbance_scale
 from rrc_control.gains import CT_BASELINE, PD_BASELINE
 from rrc_description.drive_params import load_drives

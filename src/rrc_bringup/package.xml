@@ -15,6 +15,7 @@
   <exec_depend>trajectory_node</exec_depend>
   <exec_depend>metrics_node</exec_depend>
   <exec_depend>rrc_sim</exec_depend>
+  <exec_depend>rrc_bags</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-control</exec_depend>
   <exec_depend>python3-psutil</exec_depend>

@@ -70,7 +70,7 @@ def add_info_parser(sub) -> None:
 
 
 def cmd_info(args) -> int:
-    from .bag_tools import info
+    from rrc_bags.bag_tools import info
 
     out = info(args.bag)
     print(
@@ -119,7 +119,7 @@ def add_score_parser(sub) -> None:
 
 
 def cmd_score(args) -> int:
-    from .bag_tools import score, segment_scores, swaps
+    from rrc_bags.bag_tools import score, segment_scores, swaps
 
     metrics = score(args.bag)
     out = dict(metrics)
@@ -154,7 +154,7 @@ def add_plot_parser(sub) -> None:
 
 
 def cmd_plot(args) -> int:
-    from .bag_plots import plot_bag
+    from rrc_bags.bag_plots import plot_bag
 
     for path in plot_bag(args.bag, args.out):
         print(path)
@@ -172,7 +172,7 @@ def add_recover_parser(sub) -> None:
 
 
 def cmd_recover(args) -> int:
-    from .bag_tools import recover
+    from rrc_bags.bag_tools import recover
 
     out = recover(args.bag, args.out)
     print(

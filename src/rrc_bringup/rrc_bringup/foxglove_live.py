@@ -23,7 +23,7 @@ import threading
 
 from rosbags.interfaces import QosDurability
 
-from .bag_tools import GRAPH_TOPICS, TYPESTORE, message_stamp_ns
+from rrc_bags.bag_tools import GRAPH_TOPICS, TYPESTORE, message_stamp_ns
 
 __all__ = [
     "DEFAULT_HOST",

@@ -42,7 +42,7 @@ __all__ = [
 def signals_from_bag(bag: str | Path) -> RunSignals:
     """RunSignals of a recorded run: every /joint_states tick and the /torque_command Tc held
     over it. Refuses a bag without Tc on the wire (PD: /velocity_command; CTCMF: only Td)."""
-    from .bag_tools import _reading
+    from rrc_bags.bag_tools import _reading
 
     refusal = None
     states: dict[int, tuple] = {}

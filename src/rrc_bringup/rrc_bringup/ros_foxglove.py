@@ -28,11 +28,11 @@ import time
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from rrc_bags.bag_tools import GRAPH_TOPICS
 from rrc_ros.messages import message_type
 from rrc_ros.ros_main import SIGNALLED, QuietCollector, make_executor, run_node
 from rrc_ros.ros_parameters import NodeParameters, Param
 
-from .bag_tools import GRAPH_TOPICS
 from .foxglove_live import DEFAULT_HOST, DEFAULT_PORT, LATCHED_TOPICS, LIVE_TOPICS, LiveServer
 
 __all__ = ["NODE_NAME", "STREAM_QOS", "LATCHED_QOS", "PARAMETERS", "FoxgloveServer", "main"]

@@ -58,14 +58,13 @@ from rosbags.interfaces import (
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
+from rrc_bags.bag_tools import GRAPH_TOPICS, TICK_TOPICS, TYPESTORE, message_stamp_ns, stamp_gaps
+from rrc_bags.bag_writer import BagWriter
 from rrc_ros.messages import RECORDER_MATCHED, message_type
 from rrc_ros.ros_main import run_node
 from rrc_ros.ros_parameters import NodeParameters, Param
 from rrc_ros.ros_qos import LATCHED_QOS, PROGRESS_QOS
 from rrc_ros.summary import finished, write_summary
-
-from .bag_tools import GRAPH_TOPICS, TICK_TOPICS, TYPESTORE, message_stamp_ns, stamp_gaps
-from .bag_writer import BagWriter
 
 __all__ = [
     "MATCHED_TOPIC",

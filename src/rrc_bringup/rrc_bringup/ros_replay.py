@@ -22,11 +22,10 @@ from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from rrc_bags.bag_tools import GRAPH_TOPICS, BagError, bag_messages
 from rrc_control.schemes import COMMAND_TOPICS
 from rrc_ros.messages import message_type, to_ns, to_time
 from rrc_ros.ros_qos import CLOCK_QOS
-
-from .bag_tools import GRAPH_TOPICS, BagError, bag_messages
 
 __all__ = ["ACK_HANG_GUARD_S", "DEPTH", "Replayer", "main"]
 

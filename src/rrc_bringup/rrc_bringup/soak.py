@@ -94,7 +94,7 @@ def checks(record: dict, controller: str, case: str, reps: int) -> list[dict]:
         )
     bag = record.get("bag")
     if bag:
-        from .bag_tools import recording_losses, score
+        from rrc_bags.bag_tools import recording_losses, score
 
         # the plant's own recorded topics, sent against written (/tf and /diagnostics have other
         # publishers too; /control_joint_states is not recorded), and what the recorder counted
