@@ -13,10 +13,7 @@ One process, one core (BLAS single-threaded). kernels_load_s: loading (on a fres
 compiling) the compiled kernels first, apart from every timed figure (warm_up; `make setup` runs
 it, so a user's first run does not compile either).
 
-`--graph` (graph_costs): the lockstep node graph of each scheme instead (`rrcsim bringup`, one
-repetition of the ISO path, 21.6 s simulated; each also with its controllers composed into the
-plant's process): graph_rtf from t = 0 to the end, startup_s, and each node's CPU in us per
-simulated ms (rrc_bringup.node_cpu), so anyone can see where the graph's time goes.
+`--graph`: the node graph's figures instead (rrc_bringup.graph_bench).
 """
 
 from __future__ import annotations
@@ -42,8 +39,6 @@ __all__ = [
     "BATCH_LANES",
     "batch_rtf",
     "run_bench",
-    "GRAPH_RUNS",
-    "graph_costs",
 ]
 
 BENCH_POSE = np.array(ref.CHECK_POSE_NOMINAL)
@@ -143,31 +138,4 @@ def run_bench(
         out.update(batch_rtf(lane_counts, duration_s, batch_scheme, progress))
     out["duration_s"] = duration_s
     out["load_average_end"] = list(os.getloadavg())
-    return out
-
-
-# (label, scheme, composed): every scheme in separate processes, then with its controllers in
-# the plant's process (--compose)
-GRAPH_RUNS = (
-    *((c, c, False) for c in CONTROLLERS),
-    *((f"{c} composed", c, True) for c in CONTROLLERS),
-)
-
-
-def graph_costs(runs=GRAPH_RUNS, repetitions: int = 1, progress=None) -> dict:
-    """{label: {graph_rtf, startup_s, cpu_us_per_sim_ms: {node: us}, fault}} of lockstep graph
-    runs (the environment's ROS_DOMAIN_ID)."""
-    from .bringup import run_graph
-
-    out = {}
-    for label, scheme, composed in runs:
-        if progress:
-            progress(f"graph {label}")
-        record = run_graph(scheme, repetitions=repetitions, compose=composed)
-        out[label] = {
-            "graph_rtf": record["graph_rtf"],
-            "startup_s": record["startup_s"],
-            "cpu_us_per_sim_ms": record.get("cpu_us_per_sim_ms", {}),
-            "fault": record["faults"][0]["message"] if record["faults"] else None,
-        }
     return out

@@ -282,7 +282,8 @@ def add_bench_parser(sub) -> None:
 
 
 def cmd_bench(args) -> int:
-    from .bench import graph_costs, run_bench
+    from .bench import run_bench
+    from .graph_bench import graph_costs
 
     if args.graph:
         costs = graph_costs(progress=say_on_stderr(args.json == "-"))
