@@ -20,6 +20,7 @@ PACKAGES = (
     "metrics_node",
     "rrc_sim",
     "rrc_bags",
+    "rrc_studies",
     "rrc_bringup",
 )
 
@@ -231,7 +232,7 @@ def test_the_parser_does_not_import_the_simulator():
     code = (
         "import sys; from rrc_bringup.cli import build_parser; build_parser(); "
         "print(sorted(m for m in ('numba', 'scipy.linalg', 'arm_sim_node.plant', "
-        "'rrc_bringup.sweep') if m in sys.modules))"
+        "'rrc_studies.sweep') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr

@@ -7,10 +7,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from rrc_bringup.identify import identify_and_rerun, identify_case, model_from, run_excitation
 from rrc_control.case import KC_HARDWARE_FACTOR, NODE_FIELDS, Case, case
 from rrc_control.identification import IdentificationError, RunSignals, identify
 from rrc_sim.iso_run import run_iso
+from rrc_studies.identify import identify_and_rerun, identify_case, model_from, run_excitation
 from trajectory_node.excitation import ExcitationError, ExcitationSpec, plan_excitation
 
 # A hidden pattern unlike the hardware case's (joint by joint the other side of nominal), with

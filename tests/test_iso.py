@@ -8,10 +8,10 @@ import sys
 import numpy as np
 import pytest
 
-from rrc_bringup.findings import evaluate
 from rrc_description.drive_params import DriveSet
 from rrc_description.robot_model import build_model, tool_pose
 from rrc_sim.iso_run import run_iso
+from rrc_studies.findings import evaluate
 from trajectory_node.inverse_kinematics import PathError
 from trajectory_node.iso_path import CENTRE_M, RADIUS_M, PathSpec, U, V
 from trajectory_node.joint_path import StreamingPath, plan

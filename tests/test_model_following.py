@@ -5,7 +5,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rrc_bringup.model_facts import disturbance_inertias
 from rrc_control import drive_tf
 from rrc_control.disturbance import discrete_disturbance_step
 from rrc_control.model_following import (
@@ -17,6 +16,7 @@ from rrc_control.model_following import (
     robustness_M,
 )
 from rrc_control.pole_placement import DesignError, solve_diophantine
+from rrc_studies.model_facts import disturbance_inertias
 from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
 
 W = np.geomspace(1.0, 1e5, 3000)

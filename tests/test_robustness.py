@@ -6,12 +6,12 @@ import shlex
 
 import pytest
 
-from rrc_bringup.findings import FINDINGS, runs_of
-from rrc_bringup.reproduce import add_robustness
-from rrc_bringup.robustness import FINDINGS_SPEC, robustness_section, run_robustness
-from rrc_bringup.sweep import plan
-from rrc_bringup.sweep_spec import SpecError, load_spec, parse_spec
 from rrc_control.case import case, model_drives, real_drives, with_settings
+from rrc_studies.findings import FINDINGS, runs_of
+from rrc_studies.reproduce import add_robustness
+from rrc_studies.robustness import FINDINGS_SPEC, robustness_section, run_robustness
+from rrc_studies.sweep import plan
+from rrc_studies.sweep_spec import SpecError, load_spec, parse_spec
 
 pytestmark = pytest.mark.hang_guard(300, "a tiny robustness sweep on a local Dask cluster")
 
@@ -30,7 +30,7 @@ parameters:
 
 
 def test_every_finding_names_its_runs_and_the_shipped_spec_loads():
-    assert {s for s, _ in FINDINGS} == set(__import__("rrc_bringup.findings").findings.COMPARISONS)
+    assert {s for s, _ in FINDINGS} == set(__import__("rrc_studies.findings").findings.COMPARISONS)
     assert runs_of("100 Hz: CTDMF about unchanged") == [
         ("ctdmf", "rate100"),
         ("ctdmf", "baseline"),

@@ -1,4 +1,4 @@
-"""The single-joint sampled closed loops (rrc_bringup.single_joint) behind the stability map:
+"""The single-joint sampled closed loops (rrc_studies.single_joint) behind the stability map:
 checked against the full plant and against transfer functions computed another way."""
 
 import dataclasses
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from scipy.signal import ss2tf
 
-from rrc_bringup.single_joint import discrete_disturbance_gain, period_map
 from rrc_control import drive_tf
+from rrc_studies.single_joint import discrete_disturbance_gain, period_map
 
 
 def test_disturbance_numerator_equals_the_state_space_transfer_function(drives):

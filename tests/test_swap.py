@@ -94,7 +94,7 @@ def test_swaps_happen_at_the_requested_instants_and_are_recorded(swapped):
 
 def test_the_swapped_graph_is_the_headless_swapped_run(swapped):
     """Headless swaps (closed_loop.simulate(swaps=...)) are the lockstep graph's: the same
-    metrics to 1e-9, so swaps can be surveyed headless (rrc_bringup.swap_survey)."""
+    metrics to 1e-9, so swaps can be surveyed headless (rrc_studies.swap_survey)."""
     record, _ = swapped
     headless = run_iso(
         "pd", "baseline", repetitions=1, swaps=[(7.0, "ect"), (12.0, "pd"), (15.0, "ect")]

@@ -2,16 +2,16 @@
 tripped joint_3's rate at 7.134 s in the graph). The velocity loop's integrator takes the static
 load S g(q), not the last Tc, which at the ISO path's corners holds a model-based law's
 feed-forward of q_d'' for one period. Headless swaps (closed_loop.ClosedLoop, as the lockstep
-graph swaps), forked from one unswapped run at each instant (rrc_bringup.swap_survey)."""
+graph swaps), forked from one unswapped run at each instant (rrc_studies.swap_survey)."""
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from arm_sim_node.plant import FlexibleArmPlant, PlantConfig
-from rrc_bringup.swap_survey import survey
 from rrc_control.drive_tf import disturbance_scale
 from rrc_sim.cases import arm_setup, case
+from rrc_studies.swap_survey import survey
 from trajectory_node.iso_path import PathSpec
 from trajectory_node.joint_path import START_POSTURE, plan
 
@@ -74,7 +74,7 @@ def test_the_velocity_loops_integrator_takes_the_holding_torque_not_the_last_com
 
 
 def test_the_survey_prints_its_table(capsys):
-    from rrc_bringup.swap_survey import main
+    from rrc_studies.swap_survey import main
 
     assert main(["--pairs", "ect:pd", "--from", "7.025", "--to", "7.075", "--window", "0.2"]) == 0
     rows = capsys.readouterr().out.splitlines()

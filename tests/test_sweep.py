@@ -18,7 +18,8 @@ import pytest
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from metrics_node.iso_metrics import KEYS
-from rrc_bringup.sweep import (
+from rrc_control.case import case, setting_text, settings_of, with_settings
+from rrc_studies.sweep import (
     TABLE,
     SweepError,
     explained,
@@ -28,13 +29,12 @@ from rrc_bringup.sweep import (
     run_chunk,
     run_sweep,
 )
-from rrc_bringup.sweep_spec import SpecError, load_spec, parse_spec
-from rrc_control.case import case, setting_text, settings_of, with_settings
+from rrc_studies.sweep_spec import SpecError, load_spec, parse_spec
 
 pytestmark = pytest.mark.hang_guard(600, "tiny sweeps on a local Dask cluster")
 
 BIN = Path(sys.executable).parent
-SWEEPS = Path(__file__).resolve().parents[1] / "src" / "rrc_bringup" / "config" / "sweeps"
+SWEEPS = Path(__file__).resolve().parents[1] / "src" / "rrc_studies" / "config" / "sweeps"
 BASE = """
 name: tiny
 controllers: [ect, pd]
@@ -401,7 +401,7 @@ def test_resume_refuses_rows_of_another_build_of_the_simulation(swept, tmp_path)
     """A table written by other code or other numeric libraries (its `build` stamp) is not
     resumed into: its rows would not reproduce with this build's (docs/numerics.md,
     "Re-baselines": a last-bit change moves the hardware cases' figures)."""
-    from rrc_bringup.sweep import META_KEY, simulation_build
+    from rrc_studies.sweep import META_KEY, simulation_build
 
     d, _, _ = swept
     table = pq.read_table(d / "out" / TABLE)

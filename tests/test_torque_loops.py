@@ -5,9 +5,9 @@ import math
 
 import pytest
 
-from rrc_bringup.analysis import dc_gain_table, write_dc_gains
-from rrc_bringup.torque_loops import LOOPS, dc_gains, joint_loop
 from rrc_control.model_following import CTCMF_BASELINE, CTDMF_BASELINE
+from rrc_studies.analysis import dc_gain_table, write_dc_gains
+from rrc_studies.torque_loops import LOOPS, dc_gains, joint_loop
 
 
 @pytest.fixture(scope="module")

@@ -16,8 +16,7 @@
   <exec_depend>metrics_node</exec_depend>
   <exec_depend>rrc_sim</exec_depend>
   <exec_depend>rrc_bags</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-control</exec_depend>
+  <exec_depend>rrc_studies</exec_depend>
   <exec_depend>python3-psutil</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>

@@ -19,10 +19,6 @@ setup(
         (f"share/{PACKAGE}/launch", [str(p) for p in sorted(Path("launch").glob("*.launch.xml"))]),
         (f"share/{PACKAGE}/foxglove", ["foxglove/rrcsim.json"]),
         (f"share/{PACKAGE}/rviz", ["rviz/rrcsim.rviz"]),
-        (
-            f"share/{PACKAGE}/config/sweeps",
-            [str(p) for p in sorted(Path("config/sweeps").glob("*.yaml"))],
-        ),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

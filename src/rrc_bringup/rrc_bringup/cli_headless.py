@@ -68,7 +68,7 @@ def cmd_run(args) -> int:
             f"({run.sim_time_s / run.wall_time_s:.1f}x real time)"
         )
     if args.plot:
-        from .plots import run_plots
+        from rrc_studies.plots import run_plots
 
         for path in run_plots(run, args.plot):
             say(f"wrote {path}")
@@ -87,9 +87,8 @@ def cmd_demo(args) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
     from metrics_node.iso_metrics import KEYS
-
-    from .plots import LABELS
-    from .reproduce import run_record
+    from rrc_studies.plots import LABELS
+    from rrc_studies.reproduce import run_record
 
     say = say_on_stderr(False)
     say(
@@ -139,7 +138,7 @@ def add_reproduce_parser(sub) -> None:
 
 
 def cmd_reproduce(args) -> int:
-    from .reproduce import run_matrix, write_report
+    from rrc_studies.reproduce import run_matrix, write_report
 
     records, wall = run_matrix(jobs=args.jobs, repetitions=args.repetitions)
     report = write_report(records, wall, args.out, args.jobs)
@@ -147,8 +146,8 @@ def cmd_reproduce(args) -> int:
         f"{len(records)} runs in {wall:.1f} s; wrote {report}, {Path(args.out) / 'results.json'}"
     )
     if args.robustness:
-        from .reproduce import add_robustness
-        from .robustness import FINDINGS_SPEC, run_robustness
+        from rrc_studies.reproduce import add_robustness
+        from rrc_studies.robustness import FINDINGS_SPEC, run_robustness
 
         result = run_robustness(
             Path(args.out) / "robustness",
@@ -171,7 +170,7 @@ def add_sweep_parser(sub) -> None:
         "sweep",
         help="many runs with parameters drawn from a spec (YAML), on Dask, into a Parquet table",
     )
-    p.add_argument("spec", help="the sweep's YAML (see src/rrc_bringup/config/sweeps/)")
+    p.add_argument("spec", help="the sweep's YAML (see src/rrc_studies/config/sweeps/)")
     p.add_argument(
         "--out", required=True, metavar="DIR", help="DIR/runs.parquet, DIR/summary.json, plots"
     )
@@ -200,10 +199,9 @@ def add_sweep_parser(sub) -> None:
 
 def cmd_sweep(args) -> int:
     from metrics_node.iso_metrics import KEYS
-
-    from .plots import LABELS
-    from .sweep import run_sweep
-    from .sweep_spec import load_spec
+    from rrc_studies.plots import LABELS
+    from rrc_studies.sweep import run_sweep
+    from rrc_studies.sweep_spec import load_spec
 
     spec = load_spec(args.spec)
     if args.samples is not None:
@@ -282,7 +280,8 @@ def add_bench_parser(sub) -> None:
 
 
 def cmd_bench(args) -> int:
-    from .bench import run_bench
+    from rrc_studies.bench import run_bench
+
     from .graph_bench import graph_costs
 
     if args.graph:

@@ -20,7 +20,7 @@ def add_model_parser(sub) -> None:
 
 
 def cmd_model(args) -> int:
-    from .model_facts import facts
+    from rrc_studies.model_facts import facts
 
     numbers, checks = facts()
     numbers["checks"] = [
@@ -46,7 +46,7 @@ def add_analyze_parser(sub) -> None:
 
 
 def cmd_analyze(args) -> int:
-    from .analysis import write_analysis
+    from rrc_studies.analysis import write_analysis
 
     paths = write_analysis(args.out, progress=say_on_stderr(False))
     print(f"wrote {len(paths)} files to {args.out} (see {Path(args.out) / 'index.md'})")
@@ -84,7 +84,7 @@ def add_identify_parser(sub) -> None:
 
 
 def cmd_identify(args) -> int:
-    from .identify import IdentificationError, identify_bag, residual_plot
+    from rrc_studies.identify import IdentificationError, identify_bag, residual_plot
 
     try:
         ident = identify_bag(args.bag, fit_motor_inertia=args.fit_motor_inertia)

@@ -42,7 +42,7 @@ def parse_settings(items: list[str]) -> dict[str, str]:
 def with_model(c, args):
     """Case `c` with the controllers' model from --model-from, if given."""
     if getattr(args, "model_from", None):
-        from .identify import load_identification, model_from
+        from rrc_studies.identify import load_identification, model_from
 
         c = model_from(c, load_identification(args.model_from))
     return c

@@ -128,7 +128,7 @@ def simulate(
 class ClosedLoop:
     """One headless run: its blocks, where it is (tick k, the held command, the newest Td) and
     its log; `run` steps it as the hardware runs (module docstring). A copy (copy.deepcopy) is
-    an independent run from the same instant: rrc_bringup.swap_survey forks one at each swap
+    an independent run from the same instant: rrc_studies.swap_survey forks one at each swap
     instant it tries."""
 
     def __init__(

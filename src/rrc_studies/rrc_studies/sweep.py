@@ -200,8 +200,8 @@ SIMULATION_MODULES = (
     "rrc_sim.batch_run",
     "rrc_sim.iso_run",
     "rrc_sim.cases",
-    "rrc_bringup.identify",
-    "rrc_bringup.sweep_spec",
+    "rrc_studies.identify",
+    "rrc_studies.sweep_spec",
 )
 NUMERIC_LIBRARIES = ("numpy", "scipy", "pin", "numba", "llvmlite")
 

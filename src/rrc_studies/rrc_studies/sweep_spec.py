@@ -37,7 +37,7 @@ varies the unknowns the thesis does not state: jm_factor -> jm_scale and kf_fact
 thesis's simulation; `joints: [..]` draws only those joints, a list of entries gives each set of
 joints its own range), motor_inertia_estimate_error e -> model_jm_scale = 1 + e (the
 controllers' Jm: ECT's N Jm/Kc feed-forward; `controllers: [..]` says whose), path_speed_m_s ->
-speed_m_s. `findings: [statement, ...]` (SPEC section 8, rrc_bringup.findings) makes each drawn
+speed_m_s. `findings: [statement, ...]` (SPEC section 8, rrc_studies.findings) makes each drawn
 arm run every (controller, named case) those findings compare (`controllers` is then derived);
 `cases: {case: [controller, ...]}` (or a list of cases: every controller) names the runs
 directly. Their run ids are sample/controller/case.

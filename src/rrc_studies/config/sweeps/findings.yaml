@@ -3,7 +3,7 @@
 # are proprietary, Ch. 3.3.1) drawn within the ranges below, every drawn arm known to the
 # controllers as in the thesis's simulation (Ch. 4). `rrcsim reproduce --robustness` runs it
 # (docs/findings.md); each arm runs only the (controller, case) pairs its findings
-# compare (rrc_bringup.findings.COMPARISONS).
+# compare (rrc_studies.findings.COMPARISONS).
 name: findings
 description: >
   Robustness of the findings that do not hold: motor inertias (joints 2-7), the wrist drives'

@@ -311,7 +311,7 @@ def stability_table(drives: DriveSet, smap: StabilityMap) -> list[str]:
     return [
         "## Stability map: worst spectral radius per control period over each joint's Jl range",
         "",
-        "Each joint alone, linearised at rest (rrc_bringup.single_joint); >= 1 (bold) means the "
+        "Each joint alone, linearised at rest (rrc_studies.single_joint); >= 1 (bold) means the "
         "scheme diverges there.",
         "",
         *rows,
@@ -345,7 +345,7 @@ def dc_gain_table(gains: list[DcGain]) -> list[str]:
         "## DC gain of each scheme's torque or velocity loop, free and held link",
         "",
         f"Command -> output at DC, each joint alone ({DC_CSV} has every value beside its closed "
-        "form, rrc_bringup.torque_loops). Free: the link turns (the plant the loops are designed "
+        "form, rrc_studies.torque_loops). Free: the link turns (the plant the loops are designed "
         "for, Eq. 3.25); held: q = q' = 0 (a posture held against gravity). Jl: each joint's "
         "minimum / median / maximum (joint 7: no payload / the beam / rated payload). PD's held "
         "value is 0 by construction (its output q' is held; its PI integrator winds up). "

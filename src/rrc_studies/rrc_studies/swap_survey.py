@@ -7,7 +7,7 @@ v_max and the peak transducer torque as a fraction of tau_max (the plant's state
 arm_sim_node.safety), and the hand-over's torque bump: Tc into the RRC loops in the first tick
 after the swap minus Tc in the last tick before, per joint as a fraction of tau_max (and that
 first Tc against the one the first scheme would have applied in that tick, unswapped).
-`python -m rrc_bringup.swap_survey` prints the table of every pair (`main`).
+`python -m rrc_studies.swap_survey` prints the table of every pair (`main`).
 """
 
 from __future__ import annotations
@@ -126,7 +126,7 @@ def table_rows(results: dict[str, list[SwapOutcome]]) -> list[str]:
 
 
 def main(argv=None) -> int:
-    """python -m rrc_bringup.swap_survey: the table for the baseline arm on one repetition of the
+    """python -m rrc_studies.swap_survey: the table for the baseline arm on one repetition of the
     ISO path (every pair of schemes by default; ~1 min a pair on one core at the defaults)."""
     import argparse
 
@@ -135,7 +135,7 @@ def main(argv=None) -> int:
     from trajectory_node.iso_path import PathSpec
     from trajectory_node.joint_path import plan
 
-    parser = argparse.ArgumentParser(prog="python -m rrc_bringup.swap_survey")
+    parser = argparse.ArgumentParser(prog="python -m rrc_studies.swap_survey")
     names = ("pd", "ect", "ctcmf", "ctdmf")
     every = ",".join(f"{a}:{b}" for a in names for b in names if a != b)
     parser.add_argument("--pairs", default=every, help="FIRST:TARGET,... (default: all 12)")
