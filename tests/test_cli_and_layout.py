@@ -9,6 +9,10 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+# Bottom-up: each package imports only packages listed before it (the layering, tested):
+# the library (description, control, ROS helpers), one package per hardware block, the headless
+# simulator, bags, the studies on the simulator, and bring-up (the graph's tooling and the
+# `rrcsim` command, which dispatches to everything) on top.
 PACKAGES = (
     "rrc_description",
     "rrc_control",
@@ -147,14 +151,10 @@ def test_numerics_never_import_rclpy():
     assert offenders == []
 
 
-@pytest.mark.parametrize("pkg", PACKAGES)
-def test_package_xml_states_every_project_package_it_imports(pkg):
-    """The dependency graph follows the hardware: each package.xml lists (exec_depend) every
-    project package its modules import, and no node package is imported by the plant or by a
-    library package (rrc_description, rrc_control, rrc_ros)."""
-    base = ROOT / "src" / pkg
+def _project_imports(pkg: str) -> set[str]:
+    """The other project packages the modules of `pkg` import (at the top or in a function)."""
     imported = set()
-    for path in (base / pkg).glob("*.py"):
+    for path in (ROOT / "src" / pkg / pkg).glob("*.py"):
         for other in PACKAGES:
             if other != pkg and re.search(
                 rf"^\s*(from\s+{other}(\.\w+)*\s+import\b|import\s+{other}\b)",
@@ -162,6 +162,28 @@ def test_package_xml_states_every_project_package_it_imports(pkg):
                 re.M,
             ):
                 imported.add(other)
+    return imported
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_each_package_imports_only_the_packages_below_it(pkg):
+    """The layering is acyclic: a package imports only those before it in PACKAGES (bottom-up),
+    so neither the headless simulator nor bags import a study or bring-up, and no study imports
+    bring-up; every package of the source tree is in PACKAGES."""
+    assert sorted(PACKAGES) == sorted(p.parent.name for p in (ROOT / "src").glob("*/package.xml"))
+    below = set(PACKAGES[: PACKAGES.index(pkg)])
+    assert _project_imports(pkg) <= below, (
+        f"{pkg} imports {sorted(_project_imports(pkg) - below)}, not below it"
+    )
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_package_xml_states_every_project_package_it_imports(pkg):
+    """The dependency graph follows the hardware: each package.xml lists (exec_depend) every
+    project package its modules import, and no node package is imported by the plant or by a
+    library package (rrc_description, rrc_control, rrc_ros)."""
+    base = ROOT / "src" / pkg
+    imported = _project_imports(pkg)
     declared = set(
         re.findall(
             r"<(?:exec_)?depend>([a-z_0-9]+)</(?:exec_)?depend>",
