@@ -3,7 +3,7 @@
 <package format="3">
   <name>rrc_bringup</name>
   <version>0.1.0</version>
-  <description>The rrcsim command: model checks, Chapter 3 analysis, benchmarks, headless runs and graph bring-up.</description>
+  <description>The node graph's tooling (bring-up, launch files, recorder, replay, introspection, swaps, composition, Foxglove, soak) and the rrcsim command, which dispatches to the simulator, the studies and the bags.</description>
   <maintainer email="rrcsim@example.org">rrcsim team</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rrc_control</exec_depend>

@@ -24,8 +24,9 @@ setup(
     zip_safe=True,
     maintainer="rrcsim team",
     maintainer_email="rrcsim@example.org",
-    description="The rrcsim command: model checks, Chapter 3 analysis, benchmarks, headless runs "
-    "and graph bring-up.",
+    description="The node graph's tooling (bring-up, launch files, recorder, replay, "
+    "introspection, swaps, composition, Foxglove, soak) and the rrcsim command, which dispatches "
+    "to the simulator, the studies and the bags.",
     license="Apache-2.0",
     entry_points={"console_scripts": ["rrcsim = rrc_bringup.cli:main"]},
 )

@@ -1,2 +1,3 @@
-"""The rrcsim command: model checks, Chapter 3 analysis, benchmarks, headless runs and graph
-bring-up."""
+"""The node graph's tooling (bring-up, launch files, recorder, replay, introspection, swaps,
+composition, Foxglove, soak) and the rrcsim command, which dispatches to the simulator, the
+studies and the bags."""
