@@ -12,12 +12,12 @@ import pytest
 from arm_sim_node.safety import SafetyLimits
 from conftest import headless_record, rclpy_in_test, ros_env, run_bringup, stop_bringup
 from ct_controller_node.control_laws import MotionController
-from rrc_bringup.bag_tools import TYPESTORE, path_errors, segment_scores, swaps, write_run_bag
-from rrc_bringup.iso_run import run_iso
+from rrc_bags.bag_tools import TYPESTORE, path_errors, segment_scores, swaps, write_run_bag
 from rrc_control.drive_tf import disturbance_scale
 from rrc_control.gains import CT_BASELINE, PD_BASELINE
 from rrc_description.drive_params import load_drives
 from rrc_description.robot_model import build_model, inertia_matrix
+from rrc_sim.iso_run import run_iso
 from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
 
 pytestmark = pytest.mark.hang_guard(
@@ -94,7 +94,7 @@ def test_swaps_happen_at_the_requested_instants_and_are_recorded(swapped):
 
 def test_the_swapped_graph_is_the_headless_swapped_run(swapped):
     """Headless swaps (closed_loop.simulate(swaps=...)) are the lockstep graph's: the same
-    metrics to 1e-9, so swaps can be surveyed headless (rrc_bringup.swap_survey)."""
+    metrics to 1e-9, so swaps can be surveyed headless (rrc_studies.swap_survey)."""
     record, _ = swapped
     headless = run_iso(
         "pd", "baseline", repetitions=1, swaps=[(7.0, "ect"), (12.0, "pd"), (15.0, "ect")]

@@ -3,7 +3,7 @@
 <package format="3">
   <name>rrc_bringup</name>
   <version>0.1.0</version>
-  <description>The rrcsim command: model checks, Chapter 3 analysis, benchmarks, headless runs and graph bring-up.</description>
+  <description>The node graph's tooling (bring-up, launch files, recorder, replay, introspection, swaps, composition, Foxglove, soak) and the rrcsim command, which dispatches to the simulator, the studies and the bags.</description>
   <maintainer email="rrcsim@example.org">rrcsim team</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rrc_control</exec_depend>
@@ -14,8 +14,9 @@
   <exec_depend>ct_controller_node</exec_depend>
   <exec_depend>trajectory_node</exec_depend>
   <exec_depend>metrics_node</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-control</exec_depend>
+  <exec_depend>rrc_sim</exec_depend>
+  <exec_depend>rrc_bags</exec_depend>
+  <exec_depend>rrc_studies</exec_depend>
   <exec_depend>python3-psutil</exec_depend>
   <exec_depend>python3-setproctitle</exec_depend>
   <exec_depend>rclpy</exec_depend>

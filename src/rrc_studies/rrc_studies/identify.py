@@ -21,10 +21,9 @@ from rrc_control.case import Case
 from rrc_control.identification import Identification, IdentificationError, RunSignals, identify
 from rrc_description.drive_params import DriveSet, load_drives
 from rrc_description.k1607_reference import JOINT_NAMES
+from rrc_sim.cases import arm_setup
+from rrc_sim.closed_loop import simulate
 from trajectory_node.excitation import ExcitationSpec, plan_excitation
-
-from .cases import arm_setup
-from .closed_loop import simulate
 
 __all__ = [
     "signals_from_bag",
@@ -43,7 +42,7 @@ __all__ = [
 def signals_from_bag(bag: str | Path) -> RunSignals:
     """RunSignals of a recorded run: every /joint_states tick and the /torque_command Tc held
     over it. Refuses a bag without Tc on the wire (PD: /velocity_command; CTCMF: only Td)."""
-    from .bag_tools import _reading
+    from rrc_bags.bag_tools import _reading
 
     refusal = None
     states: dict[int, tuple] = {}
@@ -244,8 +243,7 @@ def identify_and_rerun(
     "identified": metrics, "faults": [...]}}}. A refused identification raises IdentificationError.
     """
     from rrc_control.case import for_scheme
-
-    from .iso_run import run_iso
+    from rrc_sim.iso_run import run_iso
 
     drives = drives or load_drives()
     _, ident = identified_case(c, spec, drives)
