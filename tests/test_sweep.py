@@ -397,6 +397,36 @@ def test_resume_runs_only_what_the_table_lacks(swept, tmp_path):
         run_sweep(other, out, workers=1, resume=True, progress=False)
 
 
+def test_a_sweep_in_this_process_writes_the_rows_the_dask_path_does(swept, tmp_path):
+    """`in_process` (no cluster: `rrcsim reproduce --jobs 1`): the same chunks of lanes, the same
+    rows (the worker and wall time aside), and it resumes as the Dask path does."""
+    d, _, rows = swept
+    spec = load_spec(d / "tiny.yaml")
+    out = tmp_path / "out"
+    out.mkdir()
+    table = pq.read_table(d / "out" / TABLE)
+    pq.write_table(table.take([0, 3, 4]), out / TABLE)  # a stopped sweep's rows
+    summary = run_sweep(
+        spec, out, workers=1, resume=True, progress=False, plots=False, in_process=True
+    )
+    assert (summary["skipped"], summary["executed"], summary["runs"]) == (3, 5, 8)
+    assert summary["in_process"] and summary["workers"] == 1 and summary["lost"] == 0
+    again = pq.read_table(out / TABLE).to_pylist()
+    assert [r["run_id"] for r in again] == [r["run_id"] for r in rows]
+    here = f":{os.getpid()}"
+    for i, (r, before) in enumerate(zip(again, rows)):
+        if i in (0, 3, 4):
+            assert _same(r, before)  # kept, not run again
+            continue
+        assert r["worker"].endswith(here)
+        assert _same(
+            {k: v for k, v in r.items() if k not in ("worker", "wall_s")},
+            {k: v for k, v in before.items() if k not in ("worker", "wall_s")},
+        )  # bit for bit the Dask worker's row
+    with pytest.raises(SweepError, match="no Dask scheduler, workers or plugins"):
+        run_sweep(spec, out, workers=2, resume=True, progress=False, in_process=True)
+
+
 def test_resume_refuses_rows_of_another_build_of_the_simulation(swept, tmp_path):
     """A table written by other code or other numeric libraries (its `build` stamp) is not
     resumed into: its rows would not reproduce with this build's (docs/numerics.md,

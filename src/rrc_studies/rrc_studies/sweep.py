@@ -12,7 +12,9 @@ one) and a stopped driver costs nothing written; the parts are merged into DIR/r
 the end (and on Ctrl-C). A run that trips is a row with its fault. Every row carries the exact
 `rrcsim run ... --set ...` command that reproduces its measures.
 
-Not a job system of its own: scheduling, retries and worker restarts are Dask's.
+Not a job system of its own: scheduling, retries and worker restarts are Dask's. `in_process`
+runs the same chunks one after another in the driver's own process instead (no cluster to start:
+a small sweep, `rrcsim reproduce --jobs 1`), written and resumed alike.
 """
 
 from __future__ import annotations
@@ -370,6 +372,46 @@ def _client(workers: int | None, scheduler: str | None):
     return Client(cluster), cluster
 
 
+def _run_here(chunks: list, spec: SweepSpec):
+    """(chunk, cases, rows, None) of each chunk run in this process, in order; a chunk that
+    raises (not a run: run_chunk keeps a run's error as its fault) is (chunk, cases, None, exc)."""
+    for chunk, cases in chunks:
+        try:
+            rows = run_chunk(cases, spec.repetitions, spec.identify)
+        except Exception as exc:  # noqa: BLE001  lost, as a chunk Dask gives up on
+            yield chunk, cases, None, exc
+            continue
+        yield chunk, cases, rows, None
+
+
+def _run_on_dask(client, chunks: list, spec: SweepSpec, token: str, worker_plugins=()):
+    """Submit every chunk to Dask; (chunk, cases, rows, None) of each as it finishes, or
+    (chunk, cases, None, exc) for one Dask gave up on (KilledWorker, ...)."""
+    from dask.distributed import as_completed
+
+    for plugin in worker_plugins:
+        client.register_plugin(plugin)
+    futures = {}
+    for i, (chunk, cases) in enumerate(chunks):
+        fut = client.submit(
+            run_chunk,
+            cases,
+            spec.repetitions,
+            spec.identify,
+            key=f"{spec.name}-chunk-{i:05d}-{token}",
+            pure=False,
+        )
+        futures[fut] = (chunk, cases)
+    for fut in as_completed(futures):
+        chunk, cases = futures.pop(fut)
+        try:
+            rows = fut.result()
+        except Exception as exc:  # noqa: BLE001  e.g. KilledWorker: Dask gave up on the chunk
+            yield chunk, cases, None, exc
+            continue
+        yield chunk, cases, rows, None
+
+
 def run_sweep(
     spec: SweepSpec,
     out_dir: Path | str,
@@ -380,15 +422,17 @@ def run_sweep(
     progress: bool = True,
     worker_plugins=(),
     plots: bool = True,
+    in_process: bool = False,
 ) -> dict:
     """Run every run of `spec` not yet in `out_dir` and write the table, summary.json and plots;
-    return the summary."""
-    from dask.distributed import as_completed
-
+    return the summary. `in_process`: the chunks run in this process, one after another, not on
+    Dask (no `workers`, `scheduler` or `worker_plugins` then)."""
     wall0 = time.perf_counter()
     out = Path(out_dir)
     if chunk_size is not None and chunk_size < 1:
         raise SweepError(f"--chunk-size must be >= 1, got {chunk_size}")
+    if in_process and (scheduler or worker_plugins or (workers or 1) > 1):
+        raise SweepError("a sweep in this process has no Dask scheduler, workers or plugins")
     done = read_table(out, spec) if out.exists() else None
     if done is not None and not resume:
         raise SweepError(
@@ -397,12 +441,22 @@ def run_sweep(
         )
     (out / PARTS).mkdir(parents=True, exist_ok=True)
     done_ids = set(done.column("run_id").to_pylist()) if done is not None else set()
-    # a chunk's runs share one lane batch when they share a plant loop: chunks are cut from the
-    # runs ordered by controller (the run ids, and so the table, do not depend on it)
+    # a chunk's runs share one lane batch when they share a plant loop and control period
+    # (batch_run.group_key; ECT's and CTDMF's torque loops share one): chunks are cut from the
+    # runs ordered by those, then by controller (the run ids, and so the table, do not depend
+    # on it)
+    from rrc_control.schemes import SCHEMES
+
     order = {c: i for i, c in enumerate(spec.controllers)}
     todo = sorted(
-        (r for r in plan(spec) if r[0] not in done_ids),
-        key=lambda r: (order[r[2]], r[3] or "", r[1]),
+        ((r, spec.case_of(r[1], r[2], r[3])) for r in plan(spec) if r[0] not in done_ids),
+        key=lambda rc: (
+            SCHEMES[rc[0][2]].plant_loop,
+            rc[1].hc_s,
+            order[rc[0][2]],
+            rc[0][3] or "",
+            rc[0][1],
+        ),
     )
     token = uuid.uuid4().hex[:8]
     executed = lost = faulted = 0
@@ -415,25 +469,22 @@ def run_sweep(
         if todo:
             from tqdm import tqdm
 
-            client, cluster = _client(workers, scheduler)
-            slots = sum(client.nthreads().values()) or 1
+            if in_process:
+                slots = 1
+            else:
+                client, cluster = _client(workers, scheduler)
+                slots = sum(client.nthreads().values()) or 1
             # small tasks: a lost worker costs little, and every worker gets at least two
             size = chunk_size or max(1, min(MAX_CHUNK, len(todo) // (2 * slots)))
-            chunks = [todo[i : i + size] for i in range(0, len(todo), size)]
-            for plugin in worker_plugins:
-                client.register_plugin(plugin)
-            futures = {}
-            for i, chunk in enumerate(chunks):
-                cases = [spec.case_of(k, c, cn) for _, k, c, cn in chunk]
-                fut = client.submit(
-                    run_chunk,
-                    cases,
-                    spec.repetitions,
-                    spec.identify,
-                    key=f"{spec.name}-chunk-{i:05d}-{token}",
-                    pure=False,
-                )
-                futures[fut] = (chunk, cases)
+            chunks = [
+                ([r for r, _ in todo[i : i + size]], [c for _, c in todo[i : i + size]])
+                for i in range(0, len(todo), size)
+            ]
+            finished = (
+                _run_here(chunks, spec)
+                if in_process
+                else _run_on_dask(client, chunks, spec, token, worker_plugins)
+            )
             bar = tqdm(
                 total=len(todo),
                 unit="run",
@@ -442,13 +493,11 @@ def run_sweep(
                 disable=not progress,
                 dynamic_ncols=True,
             )
+            pending = len(chunks)
             try:
-                for fut in as_completed(futures):
-                    chunk, cases = futures.pop(fut)
-                    try:
-                        rows = fut.result()
-                    # noqa: BLE001  e.g. KilledWorker: Dask gave up on the chunk
-                    except Exception as exc:
+                for chunk, cases, rows, exc in finished:
+                    pending -= 1
+                    if exc is not None:  # e.g. KilledWorker: Dask gave up on the chunk
                         lost += len(chunk)
                         lost_ids += [rid for rid, *_ in chunk]
                         bar.write(
@@ -481,8 +530,7 @@ def run_sweep(
                 interrupted = True
                 if bar is not None:
                     bar.write(
-                        f"interrupted: {len(futures)} tasks not finished; --resume continues the "
-                        f"sweep"
+                        f"interrupted: {pending} tasks not finished; --resume continues the sweep"
                     )
     finally:
         if bar is not None:
@@ -512,7 +560,8 @@ def run_sweep(
         "wall_s": wall_s,
         "simulated_s": sim_s,
         "aggregate_rtf": sim_s / wall_s if wall_s > 0 else 0.0,
-        "workers": (scheduler or workers or os.cpu_count()),
+        "workers": 1 if in_process else (scheduler or workers or os.cpu_count()),
+        "in_process": in_process,
         "per_controller": statistics(rows, spec),
         "table": str(out / TABLE),
     }
