@@ -5,6 +5,7 @@ every case, against the thesis's findings), `sweep` (many runs drawn from a spec
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from .cli_options import add_case_options, parse_settings, with_model
@@ -82,13 +83,22 @@ def add_demo_parser(sub) -> None:
     p.set_defaults(func=cmd_demo)
 
 
+def _demo_record(job: tuple[str, str, int]) -> dict:
+    """The `rrcsim run --json` record of one (controller, case, repetitions): a demo process's
+    run."""
+    from rrc_sim.iso_run import run_iso
+
+    controller, case, repetitions = job
+    return run_iso(controller, case, repetitions).record()
+
+
 def cmd_demo(args) -> int:
-    """PD and ECT on the baseline ISO test, metrics side by side (what `make demo` shows)."""
+    """PD and ECT on the baseline ISO test, metrics side by side (what `make demo` shows): two
+    runs, one process each (PD's and ECT's plant loops differ, so they share no lane batch)."""
     from concurrent.futures import ProcessPoolExecutor
 
     from metrics_node.iso_metrics import KEYS
     from rrc_studies.plots import LABELS
-    from rrc_studies.reproduce import run_record
 
     say = say_on_stderr(False)
     say(
@@ -97,7 +107,7 @@ def cmd_demo(args) -> int:
     )
     with ProcessPoolExecutor(max_workers=2) as pool:
         pd, ect = pool.map(
-            run_record,
+            _demo_record,
             [("pd", "baseline", args.repetitions), ("ect", "baseline", args.repetitions)],
         )
     print(f"{'measure':<14}{'PD':>10}{'ECT':>10}{'ECT vs PD':>12}")
@@ -115,8 +125,20 @@ def add_reproduce_parser(sub) -> None:
     p = sub.add_parser(
         "reproduce", help="every controller on every case, report with the thesis's findings"
     )
-    p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2: both cores)")
+    p.add_argument(
+        "--out",
+        required=True,
+        help="output directory: DIR/runs.parquet (the matrix's table, as `rrcsim sweep`'s), "
+        "report.md, findings.json, results.json, charts; a stopped reproduce keeps the runs it "
+        "wrote and the next into DIR runs the rest",
+    )
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=2,
+        help="Dask workers, one process each (default 2: both cores); 1: the runs in this "
+        "process, no Dask cluster",
+    )
     p.add_argument(
         "--repetitions", type=int, default=5, help="circle repetitions per run (default 5)"
     )
@@ -133,27 +155,46 @@ def add_reproduce_parser(sub) -> None:
     p.add_argument(
         "--samples", type=int, help="arms to draw for --robustness (default: the spec's)"
     )
-    p.add_argument("--workers", type=int, help="Dask workers for --robustness (default: --jobs)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        help="Dask workers for --robustness (default: --jobs; 1: in this process, no cluster)",
+    )
     p.set_defaults(func=cmd_reproduce)
 
 
 def cmd_reproduce(args) -> int:
     from rrc_studies.reproduce import run_matrix, write_report
 
-    records, wall = run_matrix(jobs=args.jobs, repetitions=args.repetitions)
+    records, summary = run_matrix(args.out, jobs=args.jobs, repetitions=args.repetitions)
+    table = Path(args.out) / "runs.parquet"
+    if summary["interrupted"] or summary["lost"] or len(records) < summary["planned"]:
+        print(
+            ("interrupted; " if summary["interrupted"] else "")
+            + f"{len(records)} of {summary['planned']} runs in {table}"
+            + (f", {summary['lost']} lost" if summary["lost"] else "")
+            + ": no report; the same command again runs the rest",
+            file=sys.stderr,
+        )
+        return 130 if summary["interrupted"] else 1
+    wall = summary["wall_s"]
     report = write_report(records, wall, args.out, args.jobs)
     print(
-        f"{len(records)} runs in {wall:.1f} s; wrote {report}, {Path(args.out) / 'results.json'}"
+        f"{len(records)} runs in {wall:.1f} s"
+        + (f" ({summary['skipped']} already there)" if summary["skipped"] else "")
+        + f"; wrote {report}, {Path(args.out) / 'results.json'}, {table}"
     )
     if args.robustness:
         from rrc_studies.reproduce import add_robustness
         from rrc_studies.robustness import FINDINGS_SPEC, run_robustness
 
+        workers = args.workers or args.jobs
         result = run_robustness(
             Path(args.out) / "robustness",
             FINDINGS_SPEC if args.robustness is True else args.robustness,
             samples=args.samples,
-            workers=args.workers or args.jobs,
+            workers=max(1, workers),
+            in_process=workers <= 1,
         )
         add_robustness(args.out, result)
         for f in result["findings"]:

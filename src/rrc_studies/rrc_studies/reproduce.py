@@ -1,26 +1,37 @@
-"""`rrcsim reproduce --out DIR`: every controller on every case, both cores, with a report.
+"""`rrcsim reproduce --out DIR`: every controller on every case, with a report.
 
-Writes DIR/results.json (one record per run), DIR/report.md (tables, the findings of SPEC
-section 8 with holds / does not hold, the wall time) and one bar chart per case (PNG).
+The matrix is a sweep spec (config/sweeps/matrix.yaml: a grid of controller x named case, one
+sample) run on the sweep's path (`sweep.run_sweep`: chunks of runs as lanes, on Dask workers or,
+with one job, in this process) into DIR/runs.parquet; a stopped reproduce keeps the rows written
+and the next one into DIR runs only the rest. The report is made from that table: DIR/report.md
+(tables, the findings of SPEC section 8 with holds / does not hold, the wall time), one bar chart
+per case and per controller (PNG), DIR/findings.json and DIR/results.json (one record per run).
 """
 
 from __future__ import annotations
 
 import json
-import os
 import sys
-import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from metrics_node.iso_metrics import KEYS
-from rrc_control.schemes import CONTROLLERS
-from rrc_sim.cases import CASES
 
 from .findings import evaluate
 from .plots import LABELS, case_bar_chart
+from .sweep import META_KEY, PARTS, SUMMARY, TABLE, SweepError, read_table, run_sweep
+from .sweep_spec import SweepSpec, load_spec
 
-__all__ = ["THESIS_FIGURES", "run_record", "run_matrix", "write_report", "add_robustness"]
+__all__ = [
+    "THESIS_FIGURES",
+    "MATRIX_SPEC",
+    "matrix_spec",
+    "records",
+    "run_matrix",
+    "write_report",
+    "add_robustness",
+]
+
+MATRIX_SPEC = Path(__file__).resolve().parent.parent / "config" / "sweeps" / "matrix.yaml"
 
 THESIS_FIGURES = {
     "baseline": "Fig. 4.6",
@@ -35,53 +46,100 @@ THESIS_FIGURES = {
 }
 
 
-def run_record(job: tuple[str, str, int]) -> dict:
-    """The `rrcsim run --json` record of one (controller, case, repetitions) job (a pool worker's
-    unit)."""
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    from rrc_sim.iso_run import run_iso
+def matrix_spec(repetitions: int | None = None) -> SweepSpec:
+    """The matrix's sweep spec (config/sweeps/matrix.yaml), at `repetitions` circle repetitions
+    if given."""
+    spec = load_spec(MATRIX_SPEC)
+    if repetitions is not None and repetitions != spec.repetitions:
+        if isinstance(repetitions, bool) or not isinstance(repetitions, int) or repetitions < 1:
+            raise SweepError(f"--repetitions: must be an integer >= 1, got {repetitions!r}")
+        spec = SweepSpec(**{**spec.__dict__, "repetitions": repetitions})
+    return spec
 
-    controller, case, repetitions = job
-    return run_iso(controller, case, repetitions).record()
+
+def records(rows: list[dict], spec: SweepSpec) -> list[dict]:
+    """The matrix table's rows (plan order) as `rrcsim run --json` records: controller, case,
+    description, metrics (None if it tripped), faults ([{message}] if it tripped), sim_time_s,
+    wall_time_s (its share of its chunk's wall time), parameters (the named case's true values,
+    repetitions, plant tick)."""
+    from arm_sim_node.plant import PlantConfig
+    from rrc_description.drive_params import load_drives
+    from rrc_sim.cases import case
+
+    drives = load_drives()
+    out = []
+    for r in rows:
+        c = case(r["case"], r["controller"])
+        params = dict(
+            c.parameters_record(drives),
+            repetitions=spec.repetitions,
+            plant_dt_s=PlantConfig().dt_s,
+        )
+        out.append(
+            {
+                "controller": r["controller"],
+                "case": r["case"],
+                "description": c.description,
+                "metrics": None if r["fault"] is not None else {k: r[k] for k in KEYS},
+                "faults": [{"message": r["fault"]}] if r["fault"] is not None else [],
+                "sim_time_s": r["sim_time_s"],
+                "wall_time_s": r["wall_s"],
+                "parameters": params,
+                "command": r["command"],
+            }
+        )
+    return out
 
 
-def _bar(done: int, total: int, t0: float) -> None:
-    width = 30
-    filled = int(width * done / total)
-    sys.stderr.write(
-        f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} runs, "
-        f"{time.perf_counter() - t0:5.1f} s"
-    )
-    sys.stderr.flush()
+def _clear_older_matrix(out: Path, spec: SweepSpec) -> None:
+    """A matrix table in `out` of other repetitions or another build is replaced, as reproduce
+    always replaced its results; the table of any other sweep is refused (choose another --out)."""
+    import pyarrow.parquet as pq
+
+    try:
+        read_table(out, spec)
+    except SweepError:
+        files = [f for f in [out / TABLE, *sorted((out / PARTS).glob("*.parquet"))] if f.exists()]
+        names = {
+            json.loads((pq.read_schema(f).metadata or {}).get(META_KEY, b"{}")).get("name")
+            for f in files
+        }
+        if names != {spec.name}:
+            raise
+        sys.stderr.write(f"{out}: replacing its matrix of other repetitions or another build\n")
+        for f in files:
+            f.unlink()
+        (out / SUMMARY).unlink(missing_ok=True)
 
 
 def run_matrix(
+    out_dir: Path | str,
     jobs: int = 2,
     repetitions: int = 5,
-    controllers=CONTROLLERS,
-    cases=CASES,
     progress: bool = True,
-) -> tuple[list[dict], float]:
-    work = [(c, k, repetitions) for k in cases for c in controllers]
-    t0 = time.perf_counter()
-    records = []
-    if jobs <= 1:
-        for i, job in enumerate(work):
-            records.append(run_record(job))
-            if progress:
-                _bar(i + 1, len(work), t0)
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = [pool.submit(run_record, job) for job in work]
-            for i, fut in enumerate(as_completed(futures)):
-                records.append(fut.result())
-                if progress:
-                    _bar(i + 1, len(work), t0)
-    if progress:
-        sys.stderr.write("\n")
-    order = {(c, k): i for i, (c, k, _) in enumerate(work)}
-    records.sort(key=lambda r: order[(r["controller"], r["case"])])
-    return records, time.perf_counter() - t0
+    spec: SweepSpec | None = None,
+) -> tuple[list[dict], dict]:
+    """Every controller on every case (the matrix spec at `repetitions`; or `spec`, a spec of
+    named cases with `cases:`) into out_dir/runs.parquet on the sweep's path: `jobs` Dask
+    workers, or in this process with `jobs` 1; the runs the table already holds are kept.
+    Returns the records (plan order: case-major, controllers in CONTROLLERS order; `records`)
+    and the sweep's summary."""
+    spec = spec or matrix_spec(repetitions)
+    out = Path(out_dir)
+    if out.exists():
+        _clear_older_matrix(out, spec)
+    summary = run_sweep(
+        spec,
+        out,
+        workers=max(1, jobs),
+        resume=True,
+        progress=progress,
+        plots=False,
+        in_process=jobs <= 1,
+    )
+    table = read_table(out, spec)
+    rows = table.to_pylist() if table is not None else []
+    return records(rows, spec), summary
 
 
 def write_report(records: list[dict], wall_s: float, out_dir: Path | str, jobs: int) -> Path:

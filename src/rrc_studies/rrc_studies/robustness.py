@@ -97,9 +97,11 @@ def run_robustness(
     workers: int | None = 1,
     progress: bool = True,
     chunk_size: int | None = None,
+    in_process: bool = False,
 ) -> dict:
     """Run the spec's arms into out_dir (resuming what is there), judge each finding on each
-    arm; write out_dir/robustness.json and return it."""
+    arm; write out_dir/robustness.json and return it. `workers` Dask workers, or with
+    `in_process` the runs in this process (`sweep.run_sweep`)."""
     spec = load_spec(spec_path)
     if not spec.findings:
         raise SweepError(f"{spec_path}: a robustness spec needs `findings:` (SPEC 8 statements)")
@@ -115,6 +117,7 @@ def run_robustness(
         chunk_size=chunk_size,
         progress=progress,
         plots=False,
+        in_process=in_process,
     )
     table = read_table(out, spec)
     rows = table.to_pylist() if table is not None else []
