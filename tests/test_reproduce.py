@@ -99,6 +99,8 @@ def test_a_stopped_reproduce_keeps_its_rows_and_the_next_runs_the_rest(tiny, tmp
     again, summary = run_matrix(out, jobs=2, progress=False, spec=spec)
     assert not summary["in_process"] and (summary["skipped"], summary["executed"]) == (3, 1)
     assert [r["metrics"] for r in again] == [r["metrics"] for r in records]
+    report = write_report(again, summary["wall_s"], out, 2, kept=summary["skipped"]).read_text()
+    assert "on 2 process(es) (3 of them kept from an earlier run in this directory)." in report
     # a matrix of other repetitions (or another build) is replaced, as reproduce replaced its
     # results; another sweep's table is refused
     other = parse_spec(TINY.replace("repetitions: 1", "repetitions: 2"))

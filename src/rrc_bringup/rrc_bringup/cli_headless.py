@@ -178,7 +178,7 @@ def cmd_reproduce(args) -> int:
         )
         return 130 if summary["interrupted"] else 1
     wall = summary["wall_s"]
-    report = write_report(records, wall, args.out, args.jobs)
+    report = write_report(records, wall, args.out, args.jobs, kept=summary["skipped"])
     print(
         f"{len(records)} runs in {wall:.1f} s"
         + (f" ({summary['skipped']} already there)" if summary["skipped"] else "")

@@ -25,7 +25,7 @@ __all__ = [
     "THESIS_FIGURES",
     "MATRIX_SPEC",
     "matrix_spec",
-    "records",
+    "run_records",
     "run_matrix",
     "write_report",
     "add_robustness",
@@ -57,7 +57,7 @@ def matrix_spec(repetitions: int | None = None) -> SweepSpec:
     return spec
 
 
-def records(rows: list[dict], spec: SweepSpec) -> list[dict]:
+def run_records(rows: list[dict], spec: SweepSpec) -> list[dict]:
     """The matrix table's rows (plan order) as `rrcsim run --json` records: controller, case,
     description, metrics (None if it tripped), faults ([{message}] if it tripped), sim_time_s,
     wall_time_s (its share of its chunk's wall time), parameters (the named case's true values,
@@ -122,7 +122,7 @@ def run_matrix(
     """Every controller on every case (the matrix spec at `repetitions`; or `spec`, a spec of
     named cases with `cases:`) into out_dir/runs.parquet on the sweep's path: `jobs` Dask
     workers, or in this process with `jobs` 1; the runs the table already holds are kept.
-    Returns the records (plan order: case-major, controllers in CONTROLLERS order; `records`)
+    Returns the records (plan order: case-major, controllers in CONTROLLERS order; `run_records`)
     and the sweep's summary."""
     spec = spec or matrix_spec(repetitions)
     out = Path(out_dir)
@@ -139,10 +139,15 @@ def run_matrix(
     )
     table = read_table(out, spec)
     rows = table.to_pylist() if table is not None else []
-    return records(rows, spec), summary
+    return run_records(rows, spec), summary
 
 
-def write_report(records: list[dict], wall_s: float, out_dir: Path | str, jobs: int) -> Path:
+def write_report(
+    records: list[dict], wall_s: float, out_dir: Path | str, jobs: int, kept: int = 0
+) -> Path:
+    """DIR/results.json, findings.json, report.md and the charts from the matrix's records
+    (`run_matrix`); `kept`: how many of them an earlier, stopped reproduce ran (said in the
+    report beside the wall time)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(
@@ -155,7 +160,9 @@ def write_report(records: list[dict], wall_s: float, out_dir: Path | str, jobs: 
         "",
         f"{len(records)} runs (ISO 9283 path, {records[0]['parameters']['repetitions']} circle "
         f"repetitions each) in "
-        f"{wall_s:.1f} s wall time on {jobs} process(es). Units: mm and 10^-3 rad.",
+        f"{wall_s:.1f} s wall time on {jobs} process(es)"
+        + (f" ({kept} of them kept from an earlier run in this directory)" if kept else "")
+        + ". Units: mm and 10^-3 rad.",
         "",
     ]
     lines += [
