@@ -61,6 +61,7 @@ interval is narrow (gravity torques must vary with the wrist's pose).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -234,12 +235,26 @@ def _lowpass() -> np.ndarray:
 def _filter(num, den, x: np.ndarray, dt: float, hold: str) -> np.ndarray:
     """num/den (s) applied to samples x (n,) with hold 'foh' (linear between samples) or 'zoh',
     started at rest at x[0] (steady state)."""
-    num_d, den_d, _ = signal.cont2discrete(
-        (np.atleast_1d(num), np.atleast_1d(den)), dt, method=hold
+    num_d, den_d, zi_unit = _discrete(
+        tuple(np.atleast_1d(num).astype(float).tolist()),
+        tuple(np.atleast_1d(den).astype(float).tolist()),
+        float(dt),
+        hold,
     )
+    return signal.lfilter(num_d, den_d, x, zi=zi_unit * x[0])[0]
+
+
+@functools.lru_cache(maxsize=256)
+def _discrete(num: tuple, den: tuple, dt: float, hold: str):
+    """num/den (s) discretized at dt with `hold`, and the steady-state initial condition of a unit
+    input (scipy's, computed once: an identification filters the same few transfer functions
+    hundreds of times, the Coulomb regressor once per smoothing tried)."""
+    num_d, den_d, _ = signal.cont2discrete((np.array(num), np.array(den)), dt, method=hold)
     num_d = np.ravel(num_d)
-    zi = signal.lfilter_zi(num_d, den_d) * x[0]
-    return signal.lfilter(num_d, den_d, x, zi=zi)[0]
+    zi_unit = signal.lfilter_zi(num_d, den_d)
+    for a in (num_d, den_d, zi_unit):
+        a.flags.writeable = False
+    return num_d, den_d, zi_unit
 
 
 def _hac_covariance(a: np.ndarray, r: np.ndarray, lags: int) -> np.ndarray:
