@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,10 +22,9 @@ from rrc_control.case import Case
 from rrc_control.identification import Identification, IdentificationError, RunSignals, identify
 from rrc_description.drive_params import DriveSet, load_drives
 from rrc_description.k1607_reference import JOINT_NAMES
-from trajectory_node.excitation import ExcitationSpec, plan_excitation
 
-from .cases import arm_setup
-from .closed_loop import simulate
+if TYPE_CHECKING:
+    from trajectory_node.excitation import ExcitationSpec
 
 __all__ = [
     "signals_from_bag",
@@ -136,6 +136,12 @@ def run_excitation(c: Case, spec: ExcitationSpec | None = None, drives: DriveSet
     """The excitation path under case `c`, headless, every tick logged: (RunSignals, fault or
     None).
     What a sweep calls per sampled arm (no bag: the same signals the graph would record)."""
+    # here, not at the top: `rrcsim identify BAG` needs none of the plant (numba) or the path
+    from trajectory_node.excitation import ExcitationSpec, plan_excitation
+
+    from .cases import arm_setup
+    from .closed_loop import simulate
+
     drives = drives or load_drives()
     spec = spec or ExcitationSpec(hc_s=c.hc_s)
     path = plan_excitation(replace(spec, hc_s=c.hc_s), drives)
