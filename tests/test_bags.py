@@ -166,3 +166,71 @@ def test_rrcsim_score_and_info_cli(bag, tmp_path):
     assert (
         shown.returncode == 0 and "/tool_pose" in shown.stdout and "controller=ect" in shown.stdout
     )
+
+
+def test_joint_states_of_the_graphs_layouts_decode_as_rosbags_does_the_rest_is_left_to_it():
+    """bag_tools.joint_state_values (ros_wire's offsets, at once) gives rosbags' stamp and values
+    bit for bit for the layouts the graph publishes, and leaves any other JointState (another
+    robot's names, a frame_id, 6 values, padding rosbags refuses) to rosbags' deserializer."""
+    import numpy as np
+
+    from rrc_bringup.bag_tools import TYPESTORE, joint_state_values
+    from rrc_ros.ros_wire import JointStateWire
+
+    ts = TYPESTORE
+    JointState, Header, Time = (
+        ts.types[t]
+        for t in (
+            "sensor_msgs/msg/JointState",
+            "std_msgs/msg/Header",
+            "builtin_interfaces/msg/Time",
+        )
+    )
+    rng = np.random.default_rng(5)
+    names = [f"joint_{j + 1}" for j in range(7)]
+
+    def ours(fields, ns):
+        return JointStateWire(fields).write(ns, *(rng.normal(size=7) for _ in fields))
+
+    def rosbags(ns, frame_id="", name=names, n=7, fields=("position", "velocity", "effort")):
+        values = {
+            f: rng.normal(size=n) if f in fields else np.zeros(0)
+            for f in ("position", "velocity", "effort")
+        }
+        msg = JointState(
+            header=Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=frame_id),
+            name=name,
+            **values,
+        )
+        return bytes(ts.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
+
+    everything = ("position", "velocity", "effort")
+    raws = [
+        ours(everything, 1_000_000),
+        ours(("effort",), 2_000_000),
+        ours(("position",), 3_000_000),
+        rosbags(4_000_000),
+        rosbags(5_000_000, fields=("effort",)),
+        rosbags(6_000_000, frame_id="base_link"),
+        rosbags(7_000_000, name=[f"j{i}" for i in range(7)]),
+        rosbags(8_000_000, n=6),
+        ours(("effort",), 9_000_000) + b"\0" * 8,  # rclpy reads it, rosbags refuses it
+    ]
+    # the layouts that carry the fields (rosbags serializes the graph's layouts byte for byte)
+    expected = {
+        everything: [1, 0, 0, 1, 0, 0, 0, 0, 0],
+        ("position", "effort"): [1, 0, 0, 1, 0, 0, 0, 0, 0],
+        ("effort",): [1, 1, 0, 1, 1, 0, 0, 0, 0],
+        ("position",): [1, 0, 1, 1, 0, 0, 0, 0, 0],
+    }
+    for fields, decoded in expected.items():
+        done, stamps, values = joint_state_values(raws, fields)
+        assert done.astype(int).tolist() == decoded, fields
+        for k in np.flatnonzero(done):
+            msg = ts.deserialize_cdr(raws[k], "sensor_msgs/msg/JointState")
+            assert list(msg.name) == names and msg.header.frame_id == ""
+            assert stamps[k] == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            for f in fields:
+                assert values[f][k].tobytes() == np.asarray(getattr(msg, f), float).tobytes()
+    with pytest.raises(Exception, match="size mismatch"):
+        ts.deserialize_cdr(raws[-1], "sensor_msgs/msg/JointState")

@@ -81,3 +81,55 @@ def test_joint_state_wire_round_trips_through_rclpy(stamp, values):
     got = wire.read(serialize_message(msg))
     assert got is not None and got[0] == stamp
     assert [list(got[1][f]) for f in wire.fields] == [a.tolist() for a in arrays]
+
+
+def _joint_state_msg(stamp_ns, frame_id="", names=None, **fields):
+    from sensor_msgs.msg import JointState
+
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+    msg.header.frame_id = frame_id
+    msg.name = names if names is not None else [f"joint_{j + 1}" for j in range(7)]
+    for f, v in fields.items():
+        setattr(msg, f, [float(x) for x in v])
+    return msg
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    stamp=stamps,
+    values=st.lists(st.floats(width=64), min_size=21, max_size=21),
+    frame_id=st.text(max_size=8).filter(lambda f: "\0" not in f),
+)
+def test_read_many_reads_what_read_reads_and_nothing_else(stamp, values, frame_id):
+    """read_many (numpy over a bag's messages) gives read's stamp and values, bit for bit, where
+    read reads a message, and marks every other message (another layout, padding read accepts
+    or not, a stub) unread."""
+    from rclpy.serialization import serialize_message
+
+    from rrc_ros.ros_wire import JointStateWire
+
+    p, v, e = (values[7 * i : 7 * i + 7] for i in range(3))
+    raws = [
+        serialize_message(_joint_state_msg(stamp, position=p, velocity=v, effort=e)),
+        serialize_message(_joint_state_msg(stamp, frame_id=frame_id, position=p, velocity=v)),
+        serialize_message(_joint_state_msg(stamp + 1, position=p)),
+        serialize_message(_joint_state_msg(stamp, names=["a"] * 7, effort=e)),
+        serialize_message(_joint_state_msg(stamp, effort=e[:6])),
+        serialize_message(_joint_state_msg(stamp, effort=e)) + b"\0" * 4,
+        serialize_message(_joint_state_msg(stamp, effort=e)) + b"\0" * 9,
+        b"\0\1\0\0",
+        b"",
+    ]
+    for fields in (("position", "velocity", "effort"), ("position",), ("effort",)):
+        wire = JointStateWire(fields)
+        raws.append(wire.write(stamp, *(np.array(values[7 * i : 7 * i + 7]) for i in range(3))))
+        ok, got_stamps, got = wire.read_many(raws)
+        for k, raw in enumerate(raws):
+            one = wire.read(raw)
+            assert ok[k] == (one is not None), (fields, k)
+            if one is not None:
+                assert got_stamps[k] == one[0]
+                for f in fields:
+                    assert got[f][k].tobytes() == np.array(one[1][f]).tobytes()
+        assert ok[-1] and ok.sum() >= 1

@@ -8,7 +8,8 @@ against sim time (s):
 - path_errors.png: the tool's translation (mm) and orientation (10^-3 rad) errors at each control
   instant (`bag_tools.path_errors`), when the bag holds the whole ISO path.
 Every controller swap the plant reported is a vertical line on every panel (solid and labelled:
-done; dotted: refused). Reads the bag with bag_tools (rosbags); no rclpy.
+done; dotted: refused). Reads the bag with bag_tools (rosbags; the graph's JointStates decoded at
+rrc_ros.ros_wire's offsets).
 """
 
 from __future__ import annotations
@@ -23,7 +24,14 @@ import numpy as np  # noqa: E402
 
 from rrc_description.k1607_reference import JOINT_NAMES  # noqa: E402
 
-from .bag_tools import TYPESTORE, BagError, bag_messages, path_errors, swaps  # noqa: E402
+from .bag_tools import (  # noqa: E402
+    TYPESTORE,
+    BagError,
+    bag_messages,
+    joint_state_values,
+    path_errors,
+    swaps,
+)
 
 __all__ = ["TOPICS", "joint_series", "plot_bag"]
 
@@ -40,22 +48,49 @@ def joint_series(bag: Path | str) -> dict:
         "/desired_joint_states": ("position",),
         "/torque_command": ("effort",),
     }
+    # the JointStates of the graph's layouts decoded at once (bag_tools.joint_state_values: a
+    # row index below), every other message by rosbags, in the bag's order
+    fast = {
+        t: joint_state_values([raw for topic, _, raw in messages if topic == t], fields[t])
+        for t in types
+        if types[t] == "sensor_msgs/msg/JointState"
+    }
+    seen = dict.fromkeys(fast, 0)
     rows: dict[str, dict[int, object]] = {t: {} for t in types}
     for topic, stamp, raw in messages:
         if topic in types:
+            if topic in fast:
+                k = seen[topic]
+                seen[topic] += 1
+                if fast[topic][0][k]:
+                    rows[topic][stamp] = k
+                    continue
             rows[topic][stamp] = TYPESTORE.deserialize_cdr(raw, types[topic])
     out = {}
     for topic, by_stamp in rows.items():
         stamps = sorted(by_stamp)
         msgs = [by_stamp[s] for s in stamps]
-        names = list(msgs[0].name) if msgs else []
+        names = [] if not msgs else _names(msgs[0])
         if msgs and names != list(JOINT_NAMES):
             raise BagError(f"{bag}: {topic} names {names}: a bag of another robot")
-        out[topic] = (
-            np.array(stamps, dtype=float) / 1e9,
-            {f: np.array([getattr(m, f) for m in msgs], dtype=float) for f in fields[topic]},
-        )
+        decoded = fast[topic][2] if topic in fast else {}
+        if msgs and all(isinstance(m, int) for m in msgs):
+            columns = {f: decoded[f][np.array(msgs)] for f in fields[topic]}
+        else:
+            columns = {
+                f: np.array(
+                    [decoded[f][m] if isinstance(m, int) else getattr(m, f) for m in msgs],
+                    dtype=float,
+                )
+                for f in fields[topic]
+            }
+        out[topic] = (np.array(stamps, dtype=float) / 1e9, columns)
     return out
+
+
+def _names(msg) -> list:
+    """A JointState's names; a row of joint_state_values has joint_1..joint_7 (its layout's)."""
+    return list(JOINT_NAMES) if isinstance(msg, int) else list(msg.name)
 
 
 def _mark_swaps(axes, done: list[dict], refused: list[dict], label: bool) -> None:

@@ -1,8 +1,12 @@
 """Bags of rrcsim runs (rosbag2 as Jazzy writes it: MCAP, metadata v9): topics, QoS, and the
-ISO score of a bag alone (`rrcsim score`, `rrcsim info`). Uses rosbags only, never rclpy."""
+ISO score of a bag alone (`rrcsim score`, `rrcsim info`). Reads bags with rosbags only; the
+JointStates of the graph's own layouts are decoded at rrc_ros.ros_wire's offsets
+(`joint_state_values`, whose templates are rclpy's serialization), every other message by rosbags.
+"""
 
 from __future__ import annotations
 
+import functools
 import json
 from contextlib import contextmanager
 from pathlib import Path
@@ -37,6 +41,8 @@ __all__ = [
     "message_stamp_ns",
     "MCAP_MAGIC",
     "bag_messages",
+    "JOINT_STATE_LAYOUTS",
+    "joint_state_values",
     "info",
     "bag_distro",
     "tick_gaps",
@@ -202,6 +208,54 @@ def bag_messages(
         ]
     out.sort(key=lambda m: (m[0] != "/run_info", m[1]))
     return out, types, offered
+
+
+# the fields the graph's publishers send in their JointStates (rrc_ros.ros_wire.JointStateWire in
+# arm_sim_node, torque_loop_node, ct_controller_node and trajectory_node): /joint_states carries
+# all three, a command or /desired_joint_states one
+JOINT_STATE_LAYOUTS = (
+    ("position", "velocity", "effort"),
+    ("position",),
+    ("velocity",),
+    ("effort",),
+)
+
+
+@functools.lru_cache(maxsize=None)
+def _joint_state_wire(fields: tuple[str, ...]):
+    from rrc_ros.ros_wire import JointStateWire  # rclpy's serialization makes its template
+
+    return JointStateWire(fields)
+
+
+def joint_state_values(
+    raws: list[bytes], fields: tuple[str, ...]
+) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """The `fields` of serialized sensor_msgs/JointStates, at once for those of a layout of
+    JOINT_STATE_LAYOUTS that carries them (joint_1..joint_7, 7 values a field: ros_wire's
+    read_many): (decoded (n,) bool, header stamps ns (n,), {field: (n, 7) float64}). The rows of
+    the others are not decoded: another publisher's layout, a damaged message, are for rosbags'
+    deserializer and the caller's checks, as any message."""
+    n = len(raws)
+    done = np.zeros(n, dtype=bool)
+    stamps = np.zeros(n, dtype=np.int64)
+    values = {f: np.zeros((n, len(JOINT_NAMES))) for f in fields}
+    for layout in JOINT_STATE_LAYOUTS:
+        left = np.flatnonzero(~done)
+        if not len(left):
+            break
+        if not set(fields) <= set(layout):
+            continue
+        wire = _joint_state_wire(layout)
+        ok, st, vals = wire.read_many([raws[i] for i in left])
+        # rclpy reads trailing padding of up to 7 bytes, rosbags up to 3: refused by rosbags
+        ok &= np.fromiter((len(raws[i]) for i in left), dtype=np.int64) <= wire.size + 3
+        at = left[ok]
+        done[at] = True
+        stamps[at] = st[ok]
+        for f in fields:
+            values[f][at] = vals[f][ok]
+    return done, stamps, values
 
 
 def info(bag: Path | str) -> dict:

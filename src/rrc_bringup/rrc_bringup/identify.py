@@ -43,7 +43,7 @@ __all__ = [
 def signals_from_bag(bag: str | Path) -> RunSignals:
     """RunSignals of a recorded run: every /joint_states tick and the /torque_command Tc held
     over it. Refuses a bag without Tc on the wire (PD: /velocity_command; CTCMF: only Td)."""
-    from .bag_tools import _reading
+    from .bag_tools import _reading, joint_state_values
 
     refusal = None
     states: dict[int, tuple] = {}
@@ -78,7 +78,34 @@ def signals_from_bag(bag: str | Path) -> RunSignals:
                 for c in reader.connections
                 if c.topic in ("/joint_states", "/torque_command", "/diagnostics")
             ]
-            for conn, _, raw in reader.messages(connections=conns):
+            # every message's bytes first, the JointStates of the graph's layouts then decoded
+            # at once (bag_tools.joint_state_values); a damaged chunk is raised where the loop
+            # below reaches it (a refusal before it stands, as when it was read message by
+            # message)
+            messages, damage = [], None
+            try:
+                for conn, _, raw in reader.messages(connections=conns):
+                    messages.append((conn, bytes(raw)))
+            except Exception as exc:  # what _reading names "damaged bag"
+                damage = exc
+            fast = {
+                topic: joint_state_values(
+                    [raw for conn, raw in messages if conn.topic == topic], fields
+                )
+                for topic, fields in _SIGNAL_FIELDS.items()
+            }
+            seen = dict.fromkeys(_SIGNAL_FIELDS, 0)
+            for conn, raw in messages:
+                if conn.topic in fast and conn.msgtype == "sensor_msgs/msg/JointState":
+                    k = seen[conn.topic]
+                    seen[conn.topic] += 1
+                    done, stamps, values = fast[conn.topic]
+                    if done[k]:  # joint_1..joint_7, as the check below asks
+                        if conn.topic == "/joint_states":
+                            states[int(stamps[k])] = tuple(values[f][k] for f in _STATE_FIELDS)
+                        else:
+                            commands[int(stamps[k])] = values["effort"][k]
+                        continue
                 msg = reader.deserialize(raw, conn.msgtype)
                 if conn.topic == "/diagnostics":
                     tripped = [
@@ -106,6 +133,9 @@ def signals_from_bag(bag: str | Path) -> RunSignals:
                     commands[stamp] = np.asarray(
                         msg.effort, float
                     )  # a re-sent command (lockstep) has the same value
+            else:
+                if damage is not None:
+                    raise damage
     if refusal:
         raise IdentificationError(refusal)
     t_ns = np.array(sorted(states))
@@ -118,6 +148,10 @@ def signals_from_bag(bag: str | Path) -> RunSignals:
     t_ns = t_ns[:-1]
     q, qd, ts = (np.array([states[t][i] for t in t_ns]) for i in range(3))
     return RunSignals(t_ns / 1e9, q, qd, ts, cmd[idx[:-1]], source=str(bag))
+
+
+_STATE_FIELDS = ("position", "velocity", "effort")  # q, q', Ts
+_SIGNAL_FIELDS = {"/joint_states": _STATE_FIELDS, "/torque_command": ("effort",)}  # and Tc
 
 
 def _level(status) -> int:

@@ -137,6 +137,8 @@ class _Template:
         del self.buffer[end:]
         template = bytes(self.buffer)
         self._fixed = [(a, b + 1, template[a : b + 1]) for a, b in _runs(compared)]
+        self._compared = np.array(compared, dtype=np.intp)  # read_many's columns to compare
+        self._compared_bytes = np.frombuffer(template, dtype=np.uint8)[self._compared]
         self.size, self._padded_size = end, padded_size
         if any((o - STAMP_AT) % 8 for o in self.offsets.values()):
             raise RuntimeError(f"ros_wire: {what} doubles not 8-aligned in the payload")
@@ -165,6 +167,31 @@ class _Template:
         return header_stamp_ns(raw), {
             b: reader.unpack_from(raw, o) for b, (reader, o) in self._readers.items()
         }
+
+    def read_many(self, raws: list[bytes]) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """`read` of many messages at once, with numpy over the messages of each length (a bag's
+        tens of thousands): (read (n,) bool: the message has this layout, stamps ns (n,) int64,
+        {block: (n, count) float64}), a row as read() gives it where read (zeros elsewhere: a
+        message of another layout is for the caller's generic decoder)."""
+        n = len(raws)
+        lengths = np.fromiter(map(len, raws), dtype=np.int64, count=n)
+        ok = np.zeros(n, dtype=bool)
+        stamps = np.zeros(n, dtype=np.int64)
+        values = {b: np.zeros((n, c)) for b, c in self.counts.items()}
+        for size in np.unique(lengths[(lengths >= self.size) & (lengths <= self._padded_size)]):
+            at = np.flatnonzero(lengths == size)
+            rows = np.frombuffer(b"".join([raws[i] for i in at]), dtype=np.uint8)
+            rows = rows.reshape(len(at), int(size))
+            same = (rows[:, self._compared] == self._compared_bytes).all(axis=1)
+            at, rows = at[same], rows[same]
+            ok[at] = True  # the encapsulation bytes are compared: little-endian, as the template
+            sec = np.ascontiguousarray(rows[:, STAMP_AT : STAMP_AT + 4]).view("<i4")[:, 0]
+            nanosec = np.ascontiguousarray(rows[:, STAMP_AT + 4 : STAMP_AT + 8]).view("<u4")
+            stamps[at] = sec.astype(np.int64) * NS + nanosec[:, 0].astype(np.int64)
+            for b, o in self.offsets.items():
+                block = rows[:, o : o + 8 * self.counts[b]]
+                values[b][at] = np.ascontiguousarray(block).view("<f8")
+        return ok, stamps, values
 
 
 class JointStateWire(_Template):
