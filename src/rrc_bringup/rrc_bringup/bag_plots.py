@@ -27,6 +27,8 @@ from rrc_description.k1607_reference import JOINT_NAMES  # noqa: E402
 from .bag_tools import (  # noqa: E402
     TYPESTORE,
     BagError,
+    _bag_name,
+    _open,
     bag_messages,
     joint_state_values,
     path_errors,
@@ -40,7 +42,8 @@ TOPICS = ("/joint_states", "/desired_joint_states", "/torque_command")
 
 def joint_series(bag: Path | str) -> dict:
     """{topic: (t s (n,), {field: (n, 7) array})} of the JointState topics of TOPICS the bag
-    has, in stamp order (a state the plant re-sent while it waited appears once)."""
+    (a path or an open reader) has, in stamp order (a state the plant re-sent while it waited
+    appears once)."""
     messages, types, _ = bag_messages(bag)  # every topic (one pass), TOPICS kept
     types = {t: v for t, v in types.items() if t in TOPICS}
     fields = {
@@ -72,7 +75,7 @@ def joint_series(bag: Path | str) -> dict:
         msgs = [by_stamp[s] for s in stamps]
         names = [] if not msgs else _names(msgs[0])
         if msgs and names != list(JOINT_NAMES):
-            raise BagError(f"{bag}: {topic} names {names}: a bag of another robot")
+            raise BagError(f"{_bag_name(bag)}: {topic} names {names}: a bag of another robot")
         decoded = fast[topic][2] if topic in fast else {}
         if msgs and all(isinstance(m, int) for m in msgs):
             columns = {f: decoded[f][np.array(msgs)] for f in fields[topic]}
@@ -122,12 +125,19 @@ def _joint_figure(title: str):
 def plot_bag(bag: Path | str, out_dir: Path | str) -> list[Path]:
     """Write the PNGs of the module docstring for `bag` into out_dir (created); returns their
     paths. A bag without /joint_states is refused (BagError, named)."""
-    series = joint_series(bag)
+    reader = _open(bag)  # one reader for every figure's data (each open parses the metadata)
+    try:
+        return _plot(bag, reader, Path(out_dir))
+    finally:
+        reader.close()
+
+
+def _plot(bag: Path | str, reader, out: Path) -> list[Path]:
+    series = joint_series(reader)
     if "/joint_states" not in series or not len(series["/joint_states"][0]):
         raise BagError(f"{bag}: no /joint_states in the bag: nothing to plot")
-    out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    reported = swaps(bag)
+    reported = swaps(reader)
     done = [s for s in reported if s["result"] == "ok"]
     refused = [s for s in reported if s["result"] != "ok"]
     t, state = series["/joint_states"]
@@ -166,7 +176,7 @@ def plot_bag(bag: Path | str, out_dir: Path | str) -> list[Path]:
     written.append(_save(fig, out / "torques.png"))
 
     try:
-        errors = path_errors(bag)
+        errors = path_errors(reader)
     except BagError:  # not the whole ISO path (an excitation run, a run that tripped)
         errors = None
     if errors is not None:

@@ -172,6 +172,11 @@ def _check_mcap_ends(bag: Path, data: Path) -> None:
         )
 
 
+def _bag_name(bag) -> Path | str:
+    """What a message names: the bag's path, also of a reader given for it."""
+    return bag.paths[0] if isinstance(bag, AnyReader) else bag
+
+
 @contextmanager
 def _reading(bag):
     """An open reader of `bag` (or the reader given); any failure while reading a damaged bag
@@ -183,7 +188,8 @@ def _reading(bag):
         raise
     except Exception as exc:  # a chunk or message damaged inside an otherwise whole file
         raise BagError(
-            f"{bag}: damaged bag, cannot read its messages ({type(exc).__name__}: {exc})"
+            f"{_bag_name(bag)}: damaged bag, cannot read its messages "
+            f"({type(exc).__name__}: {exc})"
         ) from exc
     finally:
         if reader is not bag:
@@ -194,12 +200,13 @@ def bag_messages(
     bag: Path | str, topics: list[str] | None = None
 ) -> tuple[list[tuple[str, int, bytes]], dict, dict]:
     """Every message of `topics` (default all) as (topic, timestamp ns, serialized bytes) in
-    time order, /run_info first; with each topic's type and its publishers' offered QoS."""
+    time order, /run_info first; with each topic's type and its publishers' offered QoS. `bag`:
+    a path, or an open reader (as every reading function here takes)."""
     with _reading(bag) as reader:
         conns = [c for c in reader.connections if topics is None or c.topic in topics]
         missing = sorted(set(topics or ()) - {c.topic for c in conns})
         if missing:
-            raise BagError(f"{bag}: no topic {', '.join(missing)} in the bag")
+            raise BagError(f"{_bag_name(bag)}: no topic {', '.join(missing)} in the bag")
         types = {c.topic: c.msgtype for c in conns}
         offered = {c.topic: list(getattr(c.ext, "offered_qos_profiles", []) or []) for c in conns}
         out = [
