@@ -67,12 +67,21 @@ def bags(tmp_path_factory):
     return out
 
 
-def _truth(case="hardware"):
-    run = _rrcsim(
-        "run", "--controller", "ect", "--case", case, "--repetitions", "1", "--json", "-"
-    )
+NOMINAL = ("--controller", "ect", "--case", "hardware", "--repetitions", "1", "--json", "-")
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    """`rrcsim run --json` of the hardware case under ECT with the nominal model, run once: its
+    parameters are the truth the estimates are held to, its metrics the nominal model's (the
+    same command gives the same record)."""
+    run = _rrcsim("run", *NOMINAL)
     assert run.returncode == 0, run.stderr[-2000:]
-    return json.loads(run.stdout)["parameters"]
+    return json.loads(run.stdout)
+
+
+def _truth(nominal):
+    return nominal["parameters"]
 
 
 def _identify(bag, tmp_path):
@@ -82,8 +91,10 @@ def _identify(bag, tmp_path):
     return json.loads(run.stdout)
 
 
-def test_identify_recovers_the_hardware_cases_hidden_kc_and_friction_from_the_bag(bags, tmp_path):
-    truth = _truth()
+def test_identify_recovers_the_hardware_cases_hidden_kc_and_friction_from_the_bag(
+    bags, nominal, tmp_path
+):
+    truth = _truth(nominal)
     est = _identify(bags["hardware"], tmp_path)
     for j in range(7):
         e = est[f"joint_{j + 1}"]
@@ -94,9 +105,9 @@ def test_identify_recovers_the_hardware_cases_hidden_kc_and_friction_from_the_ba
     assert est["payload"]["identified"] and abs(est["payload"]["mass_kg"]) < 0.1  # none carried
 
 
-def test_another_hidden_pattern_in_the_plant_gives_that_pattern(bags, tmp_path):
+def test_another_hidden_pattern_in_the_plant_gives_that_pattern(bags, nominal, tmp_path):
     est = _identify(bags["other"], tmp_path)
-    truth = _truth()
+    truth = _truth(nominal)
     for j in range(7):
         e = est[f"joint_{j + 1}"]
         assert e["kc_scale"] == pytest.approx(OTHER_KC[j], rel=0.03), j
@@ -171,18 +182,17 @@ def test_a_bag_without_the_torque_command_or_that_tripped_is_refused_with_the_re
     assert "the run tripped (joint_7: rate limit): identify a run that completed" in run.stderr
 
 
-def test_bringup_with_the_identified_model_runs_as_the_headless_run_does(bags, tmp_path):
+def test_bringup_with_the_identified_model_runs_as_the_headless_run_does(bags, nominal, tmp_path):
     """`--model-from` reaches the controller node (model_kc_scale, model_coulomb_nm): the graph's
     metrics equal `rrcsim run --model-from`'s, and the orientation error falls far below the
     nominal model's."""
     ident = tmp_path / "ident.json"
     assert _rrcsim("identify", str(bags["hardware"]), "--json", str(ident)).returncode == 0
-    common = ("--controller", "ect", "--case", "hardware", "--repetitions", "1", "--json", "-")
-    graph = _rrcsim("bringup", *common, "--model-from", str(ident), env=ros_env())
+    graph = _rrcsim("bringup", *NOMINAL, "--model-from", str(ident), env=ros_env())
     assert graph.returncode == 0, graph.stderr[-3000:]
-    headless = _rrcsim("run", *common, "--model-from", str(ident))
-    nominal = _rrcsim("run", *common)
-    g, h, n = (json.loads(r.stdout)["metrics"] for r in (graph, headless, nominal))
+    headless = _rrcsim("run", *NOMINAL, "--model-from", str(ident))
+    g, h = (json.loads(r.stdout)["metrics"] for r in (graph, headless))
+    n = nominal["metrics"]
     assert g == pytest.approx(h, rel=1e-9)
     assert h["L2_O_mrad"] < 0.1 * n["L2_O_mrad"]
     assert json.loads(headless.stdout)["parameters"]["model_coulomb_nm"] == pytest.approx(
