@@ -43,7 +43,7 @@ __all__ = [
 def signals_from_bag(bag: str | Path) -> RunSignals:
     """RunSignals of a recorded run: every /joint_states tick and the /torque_command Tc held
     over it. Refuses a bag without Tc on the wire (PD: /velocity_command; CTCMF: only Td)."""
-    from .bag_tools import _reading, joint_state_values
+    from rrc_bags.bag_tools import _reading, joint_state_values
 
     refusal = None
     states: dict[int, tuple] = {}
@@ -171,10 +171,9 @@ def run_excitation(c: Case, spec: ExcitationSpec | None = None, drives: DriveSet
     None).
     What a sweep calls per sampled arm (no bag: the same signals the graph would record)."""
     # here, not at the top: `rrcsim identify BAG` needs none of the plant (numba) or the path
+    from rrc_sim.cases import arm_setup
+    from rrc_sim.closed_loop import simulate
     from trajectory_node.excitation import ExcitationSpec, plan_excitation
-
-    from .cases import arm_setup
-    from .closed_loop import simulate
 
     drives = drives or load_drives()
     spec = spec or ExcitationSpec(hc_s=c.hc_s)
@@ -284,8 +283,7 @@ def identify_and_rerun(
     "identified": metrics, "faults": [...]}}}. A refused identification raises IdentificationError.
     """
     from rrc_control.case import for_scheme
-
-    from .iso_run import run_iso
+    from rrc_sim.iso_run import run_iso
 
     drives = drives or load_drives()
     _, ident = identified_case(c, spec, drives)

@@ -7,7 +7,7 @@ v_max and the peak transducer torque as a fraction of tau_max (the plant's state
 arm_sim_node.safety), and the hand-over's torque bump: Tc into the RRC loops in the first tick
 after the swap minus Tc in the last tick before, per joint as a fraction of tau_max (and that
 first Tc against the one the first scheme would have applied in that tick, unswapped).
-`python -m rrc_bringup.swap_survey` prints the table of every pair (`main`).
+`python -m rrc_studies.swap_survey` prints the table of every pair (`main`).
 """
 
 from __future__ import annotations
@@ -18,8 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rrc_description.k1607_reference import JOINT_NAMES
-
-from .closed_loop import ArmSetup, ClosedLoop, DesiredSource, swap_tick
+from rrc_sim.closed_loop import ArmSetup, ClosedLoop, DesiredSource, swap_tick
 
 __all__ = ["SwapOutcome", "survey"]
 
@@ -127,17 +126,16 @@ def table_rows(results: dict[str, list[SwapOutcome]]) -> list[str]:
 
 
 def main(argv=None) -> int:
-    """python -m rrc_bringup.swap_survey: the table for the baseline arm on one repetition of the
+    """python -m rrc_studies.swap_survey: the table for the baseline arm on one repetition of the
     ISO path (every pair of schemes by default; ~1 min a pair on one core at the defaults)."""
     import argparse
 
     from rrc_description.drive_params import load_drives
+    from rrc_sim.cases import arm_setup, case
     from trajectory_node.iso_path import PathSpec
     from trajectory_node.joint_path import plan
 
-    from .cases import arm_setup, case
-
-    parser = argparse.ArgumentParser(prog="python -m rrc_bringup.swap_survey")
+    parser = argparse.ArgumentParser(prog="python -m rrc_studies.swap_survey")
     names = ("pd", "ect", "ctcmf", "ctdmf")
     every = ",".join(f"{a}:{b}" for a in names for b in names if a != b)
     parser.add_argument("--pairs", default=every, help="FIRST:TARGET,... (default: all 12)")
