@@ -8,7 +8,8 @@ against sim time (s):
 - path_errors.png: the tool's translation (mm) and orientation (10^-3 rad) errors at each control
   instant (`bag_tools.path_errors`), when the bag holds the whole ISO path.
 Every controller swap the plant reported is a vertical line on every panel (solid and labelled:
-done; dotted: refused). Reads the bag with bag_tools (rosbags); no rclpy.
+done; dotted: refused). Reads the bag with bag_tools (rosbags; the graph's JointStates decoded at
+rrc_ros.ros_wire's offsets).
 """
 
 from __future__ import annotations
@@ -23,7 +24,16 @@ import numpy as np  # noqa: E402
 
 from rrc_description.k1607_reference import JOINT_NAMES  # noqa: E402
 
-from .bag_tools import TYPESTORE, BagError, bag_messages, path_errors, swaps  # noqa: E402
+from .bag_tools import (  # noqa: E402
+    TYPESTORE,
+    BagError,
+    _bag_name,
+    _open,
+    bag_messages,
+    joint_state_values,
+    path_errors,
+    swaps,
+)
 
 __all__ = ["TOPICS", "joint_series", "plot_bag"]
 
@@ -32,7 +42,8 @@ TOPICS = ("/joint_states", "/desired_joint_states", "/torque_command")
 
 def joint_series(bag: Path | str) -> dict:
     """{topic: (t s (n,), {field: (n, 7) array})} of the JointState topics of TOPICS the bag
-    has, in stamp order (a state the plant re-sent while it waited appears once)."""
+    (a path or an open reader) has, in stamp order (a state the plant re-sent while it waited
+    appears once)."""
     messages, types, _ = bag_messages(bag)  # every topic (one pass), TOPICS kept
     types = {t: v for t, v in types.items() if t in TOPICS}
     fields = {
@@ -40,22 +51,49 @@ def joint_series(bag: Path | str) -> dict:
         "/desired_joint_states": ("position",),
         "/torque_command": ("effort",),
     }
+    # the JointStates of the graph's layouts decoded at once (bag_tools.joint_state_values: a
+    # row index below), every other message by rosbags, in the bag's order
+    fast = {
+        t: joint_state_values([raw for topic, _, raw in messages if topic == t], fields[t])
+        for t in types
+        if types[t] == "sensor_msgs/msg/JointState"
+    }
+    seen = dict.fromkeys(fast, 0)
     rows: dict[str, dict[int, object]] = {t: {} for t in types}
     for topic, stamp, raw in messages:
         if topic in types:
+            if topic in fast:
+                k = seen[topic]
+                seen[topic] += 1
+                if fast[topic][0][k]:
+                    rows[topic][stamp] = k
+                    continue
             rows[topic][stamp] = TYPESTORE.deserialize_cdr(raw, types[topic])
     out = {}
     for topic, by_stamp in rows.items():
         stamps = sorted(by_stamp)
         msgs = [by_stamp[s] for s in stamps]
-        names = list(msgs[0].name) if msgs else []
+        names = [] if not msgs else _names(msgs[0])
         if msgs and names != list(JOINT_NAMES):
-            raise BagError(f"{bag}: {topic} names {names}: a bag of another robot")
-        out[topic] = (
-            np.array(stamps, dtype=float) / 1e9,
-            {f: np.array([getattr(m, f) for m in msgs], dtype=float) for f in fields[topic]},
-        )
+            raise BagError(f"{_bag_name(bag)}: {topic} names {names}: a bag of another robot")
+        decoded = fast[topic][2] if topic in fast else {}
+        if msgs and all(isinstance(m, int) for m in msgs):
+            columns = {f: decoded[f][np.array(msgs)] for f in fields[topic]}
+        else:
+            columns = {
+                f: np.array(
+                    [decoded[f][m] if isinstance(m, int) else getattr(m, f) for m in msgs],
+                    dtype=float,
+                )
+                for f in fields[topic]
+            }
+        out[topic] = (np.array(stamps, dtype=float) / 1e9, columns)
     return out
+
+
+def _names(msg) -> list:
+    """A JointState's names; a row of joint_state_values has joint_1..joint_7 (its layout's)."""
+    return list(JOINT_NAMES) if isinstance(msg, int) else list(msg.name)
 
 
 def _mark_swaps(axes, done: list[dict], refused: list[dict], label: bool) -> None:
@@ -87,12 +125,19 @@ def _joint_figure(title: str):
 def plot_bag(bag: Path | str, out_dir: Path | str) -> list[Path]:
     """Write the PNGs of the module docstring for `bag` into out_dir (created); returns their
     paths. A bag without /joint_states is refused (BagError, named)."""
-    series = joint_series(bag)
+    reader = _open(bag)  # one reader for every figure's data (each open parses the metadata)
+    try:
+        return _plot(bag, reader, Path(out_dir))
+    finally:
+        reader.close()
+
+
+def _plot(bag: Path | str, reader, out: Path) -> list[Path]:
+    series = joint_series(reader)
     if "/joint_states" not in series or not len(series["/joint_states"][0]):
         raise BagError(f"{bag}: no /joint_states in the bag: nothing to plot")
-    out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    reported = swaps(bag)
+    reported = swaps(reader)
     done = [s for s in reported if s["result"] == "ok"]
     refused = [s for s in reported if s["result"] != "ok"]
     t, state = series["/joint_states"]
@@ -131,7 +176,7 @@ def plot_bag(bag: Path | str, out_dir: Path | str) -> list[Path]:
     written.append(_save(fig, out / "torques.png"))
 
     try:
-        errors = path_errors(bag)
+        errors = path_errors(reader)
     except BagError:  # not the whole ISO path (an excitation run, a run that tripped)
         errors = None
     if errors is not None:
