@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .pole_placement import polymul
+
 __all__ = [
     "drive_denominator",
     "drive_numerator",
@@ -32,7 +34,7 @@ __all__ = [
 def _mul(*polys) -> np.ndarray:
     out = np.array([1.0])
     for p in polys:
-        out = np.polymul(out, np.asarray(p, dtype=float))
+        out = polymul(out, p)
     return out
 
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import drive_tf
-from .pole_placement import DesignError, solve_diophantine, trim, tustin_polynomials
+from .pole_placement import DesignError, polymul, solve_diophantine, trim, tustin_polynomials
 
 __all__ = [
     "ModelFollowingSpec",
@@ -73,7 +73,7 @@ class RSTDesign:
         """Ts/Td = B T / (A R + B S) for the design plant, or for another plant B/A (mismatch)."""
         b = self.plant_num if plant_num is None else plant_num
         a = self.plant_den if plant_den is None else plant_den
-        return np.polymul(b, self.T), np.polyadd(np.polymul(a, self.R), np.polymul(b, self.S))
+        return polymul(b, self.T), np.polyadd(polymul(a, self.R), polymul(b, self.S))
 
 
 def _check_stable(poly: np.ndarray, discrete: bool, what: str) -> None:
@@ -93,12 +93,10 @@ def continuous_design(drive, jl: float, spec: ModelFollowingSpec = CTCMF_BASELIN
     b_lead = b[0]
     b_plus = b / b_lead
     am = np.array([1.0, 2.0 * spec.zeta * spec.wn, spec.wn**2])
-    a0 = np.polymul([1.0, spec.a], [1.0, spec.a])
-    r_prime, s = solve_diophantine(a, [b_lead], np.polymul(a0, am), deg_x=0, deg_y=3)
+    a0 = polymul([1.0, spec.a], [1.0, spec.a])
+    r_prime, s = solve_diophantine(a, [b_lead], polymul(a0, am), deg_x=0, deg_y=3)
     t = a0 * (spec.wn**2 / b_lead)  # Bm = B- Bm', Bm = wn^2
-    design = RSTDesign(
-        np.polymul(r_prime, b_plus), s, t, b, a, np.array([spec.wn**2]), am, jl, 0.0
-    )
+    design = RSTDesign(polymul(r_prime, b_plus), s, t, b, a, np.array([spec.wn**2]), am, jl, 0.0)
     _check_stable(design.closed_loop()[1], False, f"{drive.name}: CTCMF closed loop")
     return design
 
@@ -136,10 +134,10 @@ def discrete_design(drive, jl: float, spec: ModelFollowingSpec = CTDMF_BASELINE)
     _check_stable(b_plus, True, f"{drive.name}: cancelled zeros B+ of the discrete RRC loop")
     bm_prime, am, a0 = zoh_model(spec)
     b_minus = b_lead * np.array([1.0, 1.0])
-    r_prime, s = solve_diophantine(az, b_minus, np.polymul(a0, am), deg_x=0, deg_y=3)
-    t = np.polymul(a0, bm_prime / b_lead)
-    model_num = np.polymul([1.0, 1.0], bm_prime)
-    design = RSTDesign(np.polymul(r_prime, b_plus), s, t, bz, az, model_num, am, jl, spec.h_s)
+    r_prime, s = solve_diophantine(az, b_minus, polymul(a0, am), deg_x=0, deg_y=3)
+    t = polymul(a0, bm_prime / b_lead)
+    model_num = polymul([1.0, 1.0], bm_prime)
+    design = RSTDesign(polymul(r_prime, b_plus), s, t, bz, az, model_num, am, jl, spec.h_s)
     _check_stable(design.closed_loop()[1], True, f"{drive.name}: CTDMF closed loop")
     return design
 

@@ -7,9 +7,18 @@ coefficient arrays, highest power first.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
-__all__ = ["DesignError", "trim", "sylvester_matrix", "solve_diophantine", "tustin_polynomials"]
+__all__ = [
+    "DesignError",
+    "trim",
+    "polymul",
+    "sylvester_matrix",
+    "solve_diophantine",
+    "tustin_polynomials",
+]
 
 
 class DesignError(ValueError):
@@ -21,6 +30,35 @@ def trim(p) -> np.ndarray:
     p = np.atleast_1d(np.asarray(p, dtype=float))
     nz = np.flatnonzero(p)
     return p[nz[0] :] if nz.size else p[-1:]
+
+
+def polymul(a, b) -> np.ndarray:
+    """The product of two polynomials, as ``np.polymul``: the convolution of the two after their
+    leading zeros are dropped (the same values, bit for bit). ``np.polymul`` builds two
+    ``np.poly1d`` for that, about 50 times the cost of the convolution on these short
+    polynomials; the design code multiplies thousands of them."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    if a.ndim != 1 or a.size == 0 or a[0] == 0.0:
+        a = trim(a)
+    if b.ndim != 1 or b.size == 0 or b[0] == 0.0:
+        b = trim(b)
+    return np.convolve(a, b)
+
+
+@lru_cache(maxsize=8)
+def _tustin_factors(n: int) -> tuple[np.ndarray, ...]:
+    """(z - 1)^k (z + 1)^(n - k) for k = 0..n, highest power first (read-only)."""
+    zm1, zp1 = np.array([1.0, -1.0]), np.array([1.0, 1.0])
+    pow_m = [np.array([1.0])]
+    pow_p = [np.array([1.0])]
+    for _ in range(n):
+        pow_m.append(polymul(pow_m[-1], zm1))
+        pow_p.append(polymul(pow_p[-1], zp1))
+    out = tuple(polymul(pow_m[k], pow_p[n - k]) for k in range(n + 1))
+    for f in out:
+        f.flags.writeable = False
+    return out
 
 
 def sylvester_matrix(a: np.ndarray, b: np.ndarray, deg_x: int, deg_y: int) -> np.ndarray:
@@ -87,19 +125,14 @@ def tustin_polynomials(num_s, den_s, h: float) -> tuple[np.ndarray, np.ndarray]:
     num_s, den_s = trim(num_s), trim(den_s)
     n = len(den_s) - 1
     k_fac = 2.0 / h
-    zm1, zp1 = np.array([1.0, -1.0]), np.array([1.0, 1.0])
-    pow_m = [np.array([1.0])]
-    pow_p = [np.array([1.0])]
-    for _ in range(n):
-        pow_m.append(np.polymul(pow_m[-1], zm1))
-        pow_p.append(np.polymul(pow_p[-1], zp1))
+    factors = _tustin_factors(n)  # (z - 1)^k (z + 1)^(n - k), computed once per degree
 
     def convert(p):
         out = np.zeros(n + 1)  # always n + 1 coefficients (leading ones may be zero)
         deg = len(p) - 1
         for i, coef in enumerate(p):
             k = deg - i  # power of s
-            out = np.polyadd(out, coef * k_fac**k * np.polymul(pow_m[k], pow_p[n - k]))
+            out = out + coef * k_fac**k * factors[k]  # np.polyadd of equal lengths: the same sum
         return out
 
     return convert(num_s), convert(den_s)
