@@ -127,12 +127,17 @@ def period_map(
     jl_model: np.ndarray | None = None,
     gains: ControllerGains | None = None,
     cmf_design_jl: np.ndarray | None = None,
+    cmf_designs: list | None = None,
+    discrete_loop: DiscreteModelFollowingLoop | None = None,
 ) -> PeriodMap:
     """The sampled closed loop of every joint alone over one control period hc.
 
     jl: the arm's link inertias (7,), kg m^2; jl_model: the controller's (default jl);
     cmf_design_jl: where CTCMF's fixed gains were designed (default: jl_model, the caller passes
-    each joint's minimum Jl as the plant does).
+    each joint's minimum Jl as the plant does). cmf_designs: those designs already made (the
+    scheme's ``continuous_design`` per joint at cmf_design_jl), discrete_loop: the scheme's
+    ``DiscreteModelFollowingLoop`` (rescheduled here): a caller mapping many jl passes them
+    rather than redesigning per call.
     """
     scheme = SCHEMES[scheme_name]
     gains = gains or scheme.gains
@@ -140,10 +145,13 @@ def period_map(
     jl_model = jl if jl_model is None else np.asarray(jl_model, dtype=float)
     designs = None
     if scheme.plant_loop == "cmf":
-        at = jl_model if cmf_design_jl is None else np.asarray(cmf_design_jl, dtype=float)
-        designs = [
-            continuous_design(d, float(x), scheme.analog_loop) for d, x in zip(drives.joints, at)
-        ]
+        designs = cmf_designs
+        if designs is None:
+            at = jl_model if cmf_design_jl is None else np.asarray(cmf_design_jl, dtype=float)
+            designs = [
+                continuous_design(d, float(x), scheme.analog_loop)
+                for d, x in zip(drives.joints, at)
+            ]
     stack = AnalogStack(drives, scheme.plant_loop, designs)
     phi, gam, _ = _tick_matrices(stack, jl)
     n = stack.layout.size
@@ -155,7 +163,7 @@ def period_map(
         reset = np.block([[np.eye(n), np.zeros((n, NJ))], [law, np.zeros((NJ, NJ))]])
         extra = 0
     else:
-        loop = DiscreteModelFollowingLoop(drives, scheme.discrete_loop)
+        loop = discrete_loop or DiscreteModelFollowingLoop(drives, scheme.discrete_loop)
         loop.schedule(jl_model)
         coef = (
             loop.coefficients
@@ -233,7 +241,7 @@ def discrete_disturbance_gain(
         _, am, a0 = zoh_model(spec)
         design[j] = lfilter(r_prime * nz, np.polymul(a0, am), np.ones(n + 1))[-1]
         sampled[j] = simulate_discrete_loop(
-            d, float(jl[j]), 0.0, 1.0, spec, duration_s=horizon_s + spec.h_s
+            d, float(jl[j]), 0.0, 1.0, spec, duration_s=horizon_s + spec.h_s, design=rst
         )[1][-1]
     return DisturbanceGain(design, sampled, horizon_s)
 
@@ -269,10 +277,30 @@ def stability_map(
         return np.exp((1.0 - x) * np.log(jl_min) + x * np.log(jl_max))
 
     jl = grid(points)
-    radius = {
-        s: np.array([period_map(s, drives, row, cmf_design_jl=jl_min).radius for row in jl])
-        for s in SCHEMES
-    }
+    radius = {}
+    for s, scheme in SCHEMES.items():
+        # designed once per scheme, not per row: CTCMF's at jl_min, CTDMF's loop rescheduled
+        cmf = (
+            [
+                continuous_design(d, float(x), scheme.analog_loop)
+                for d, x in zip(drives.joints, jl_min)
+            ]
+            if scheme.plant_loop == "cmf"
+            else None
+        )
+        dloop = (
+            None
+            if scheme.discrete_loop is None
+            else DiscreteModelFollowingLoop(drives, scheme.discrete_loop)
+        )
+        radius[s] = np.array(
+            [
+                period_map(
+                    s, drives, row, cmf_design_jl=jl_min, cmf_designs=cmf, discrete_loop=dloop
+                ).radius
+                for row in jl
+            ]
+        )
     djl = grid(disturbance_points)
     gains = [discrete_disturbance_gain(drives, row) for row in djl]
     dist = DisturbanceGain(
