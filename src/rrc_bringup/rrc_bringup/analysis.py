@@ -36,6 +36,7 @@ from .torque_loops import (  # noqa: E402
     DcGain,
     dc_gains,
     joint_loop,
+    loop_designs,
     model_response,
     stable,
 )
@@ -373,6 +374,7 @@ def step_figures(drives: DriveSet, env, out: Path) -> list[tuple[str, str]]:
     (solid), on a held link (dashed, median Jl), and the model (model-following schemes; the
     thesis's Figs. 3.20-3.21 for CTCMF). Returns (file name, title) pairs."""
     written = []
+    designs = loop_designs(drives, env.minimum)  # designed once, not per system
     for loop in ("pd", "ect", "ctcmf", "ctdmf"):
         t_end = STEP_WINDOW_S[loop]
         fig, axes = plt.subplots(4, 2, figsize=(11, 12))
@@ -382,7 +384,7 @@ def step_figures(drives: DriveSet, env, out: Path) -> list[tuple[str, str]]:
             if loop != "pd":
                 links.append(("held", "median", env.median[j]))
             for link, name, jl in links:
-                sys = joint_loop(loop, drives, j, float(jl), link, env.minimum)
+                sys = joint_loop(loop, drives, j, float(jl), link, env.minimum, designs)
                 if sys.dt:
                     n = int(round(t_end / sys.dt))
                     resp = control.step_response(sys, np.arange(n + 1) * sys.dt)

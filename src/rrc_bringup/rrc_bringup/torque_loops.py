@@ -44,6 +44,8 @@ __all__ = [
     "LOOPS",
     "LOOP_TEXT",
     "JL_CASES",
+    "LoopDesigns",
+    "loop_designs",
     "joint_loop",
     "closed_form",
     "DcGain",
@@ -105,18 +107,47 @@ def _held(a, b, c):
     return a[2:, 2:], b[2:], c[:, 2:]
 
 
+@dataclass(frozen=True)
+class LoopDesigns:
+    """What `joint_loop` designs once per drive set: CTCMF's fixed designs (each joint at its
+    `jl_min`) and CTDMF's 1 kHz loop (rescheduled per call). `loop_designs` builds it; pass one
+    to every `joint_loop` call of a batch rather than redesigning per call."""
+
+    cmf: list | None
+    discrete: DiscreteModelFollowingLoop
+
+
+def loop_designs(drives: DriveSet, jl_min: np.ndarray | None = None) -> LoopDesigns:
+    """CTCMF designed at each joint's jl_min (None: no ctcmf loops) and CTDMF's loop."""
+    cmf = (
+        None
+        if jl_min is None
+        else [continuous_design(x, float(m)) for x, m in zip(drives.joints, jl_min)]
+    )
+    return LoopDesigns(cmf, DiscreteModelFollowingLoop(drives))
+
+
 def joint_loop(
-    loop: str, drives: DriveSet, j: int, jl: float, link: str, jl_min: np.ndarray | None = None
+    loop: str,
+    drives: DriveSet,
+    j: int,
+    jl: float,
+    link: str,
+    jl_min: np.ndarray | None = None,
+    designs: LoopDesigns | None = None,
 ):
     """The python-control system of `loop` (LOOPS) at joint j (0-based), link inertia jl (kg m^2),
-    link "free" or "held". jl_min: CTCMF's design inertias (each joint's minimum Jl)."""
+    link "free" or "held". jl_min: CTCMF's design inertias (each joint's minimum Jl); designs:
+    `loop_designs(drives, jl_min)`, built here when not given."""
     d = drives[j]
-    designs = None
+    cmf = None
     if loop == "ctcmf":
-        if jl_min is None:
-            raise ValueError("ctcmf needs the design inertias jl_min")
-        designs = [continuous_design(x, float(m)) for x, m in zip(drives.joints, jl_min)]
-    stack = AnalogStack(drives, _MODE[loop], designs)
+        cmf = designs.cmf if designs is not None else None
+        if cmf is None:
+            if jl_min is None:
+                raise ValueError("ctcmf needs the design inertias jl_min")
+            cmf = [continuous_design(x, float(m)) for x, m in zip(drives.joints, jl_min)]
+    stack = AnalogStack(drives, _MODE[loop], cmf)
     a, b, c = _single_joint(stack, jl, j, "qd" if loop == "pd" else "ts")
     if loop.startswith("ect"):
         if loop == "ect+rate":  # Tc += (N Bm/Kc) q'
@@ -127,7 +158,7 @@ def joint_loop(
     if loop != "ctdmf":
         return plant
     h = CTDMF_BASELINE.h_s
-    dloop = DiscreteModelFollowingLoop(drives)
+    dloop = designs.discrete if designs is not None else DiscreteModelFollowingLoop(drives)
     sched = np.ones(7)
     sched[j] = jl
     dloop.schedule(sched)
@@ -185,13 +216,16 @@ def dc_gains(drives: DriveSet, env) -> list[DcGain]:
     inertia_envelope()), free and held, and whether the loop is stable there. PD's held value is
     0 by construction (q' held; its integrator winds up, which is not counted as unstable)."""
     out = []
+    designs = loop_designs(drives, env.minimum)
     for loop in LOOPS:
         for j in range(7):
             for name, jl in zip(JL_CASES, (env.minimum[j], env.median[j], env.maximum[j])):
                 jl = float(jl)
-                free_sys = joint_loop(loop, drives, j, jl, "free", env.minimum)
+                free_sys = joint_loop(loop, drives, j, jl, "free", env.minimum, designs)
                 held_sys = (
-                    None if loop == "pd" else joint_loop(loop, drives, j, jl, "held", env.minimum)
+                    None
+                    if loop == "pd"
+                    else joint_loop(loop, drives, j, jl, "held", env.minimum, designs)
                 )
                 free = _dc(free_sys)
                 held = 0.0 if held_sys is None else _dc(held_sys)
