@@ -39,6 +39,7 @@ from .torque_loops import (  # noqa: E402
     loop_designs,
     model_response,
     stable,
+    step_responses,
 )
 
 
@@ -57,6 +58,8 @@ def _label(name: str, jl: float) -> str:
 
 
 def _step_plot(ax, systems: list[tuple[str, control.TransferFunction]], t_end: float) -> None:
+    # one step_response per system: 1-4 transfer functions whose companion-form realisations
+    # are ill-conditioned (CTCMF's closed loop); simulated together they differ by 2e-9
     t = np.linspace(0.0, t_end, 2000)
     for label, sys in systems:
         resp = control.step_response(sys, t)
@@ -377,39 +380,56 @@ def step_figures(drives: DriveSet, env, out: Path) -> list[tuple[str, str]]:
     designs = loop_designs(drives, env.minimum)  # designed once, not per system
     for loop in ("pd", "ect", "ctcmf", "ctdmf"):
         t_end = STEP_WINDOW_S[loop]
-        fig, axes = plt.subplots(4, 2, figsize=(11, 12))
-        for j, ax in enumerate(axes.flat[:7]):
+        # every joint's systems first, then one simulation per time grid (step_responses)
+        lines = []  # (joint, link, Jl case, Jl, system)
+        for j in range(7):
             jls = (env.minimum[j], env.median[j], env.maximum[j])
             links = [("free", n, jl) for n, jl in zip(("min", "median", "max"), jls)]
             if loop != "pd":
                 links.append(("held", "median", env.median[j]))
             for link, name, jl in links:
                 sys = joint_loop(loop, drives, j, float(jl), link, env.minimum, designs)
-                if sys.dt:
-                    n = int(round(t_end / sys.dt))
-                    resp = control.step_response(sys, np.arange(n + 1) * sys.dt)
-                else:
-                    resp = control.step_response(
-                        sys, np.linspace(0.0, t_end, 6000 if loop == "pd" else 1500)
-                    )
+                lines.append((j, link, name, jl, sys))
+        grids: dict = {}  # dt -> (t, indices into lines)
+        for k, (*_, sys) in enumerate(lines):
+            if sys.dt not in grids:
+                t = (
+                    np.arange(int(round(t_end / sys.dt)) + 1) * sys.dt
+                    if sys.dt
+                    else np.linspace(0.0, t_end, 6000 if loop == "pd" else 1500)
+                )
+                grids[sys.dt] = (t, [])
+            grids[sys.dt][1].append(k)
+        responses = [None] * len(lines)
+        for t, ks in grids.values():
+            for k, y in zip(ks, step_responses([lines[k][-1] for k in ks], t)):
+                responses[k] = (t, y)
+        model = None
+        if loop in ("ctcmf", "ctdmf"):  # the same for every joint
+            m = model_response(loop)
+            t = (
+                np.arange(int(round(t_end / m.dt)) + 1) * m.dt
+                if m.dt
+                else np.linspace(0.0, t_end, 1500)
+            )
+            model = (m, control.step_response(m, t))
+        fig, axes = plt.subplots(4, 2, figsize=(11, 12))
+        for j, ax in enumerate(axes.flat[:7]):
+            for (_, link, name, jl, sys), (t, y) in (
+                (line, resp) for line, resp in zip(lines, responses) if line[0] == j
+            ):
                 ok = stable(sys)
                 ax.plot(
-                    resp.time * 1e3,
-                    np.squeeze(resp.outputs),
+                    t * 1e3,
+                    y,
                     "--" if link == "held" else "-",
                     drawstyle="steps-post" if sys.dt else "default",
                     label=f"{link}, {name} Jl {float(jl):.3g}" + ("" if ok else " (UNSTABLE)"),
                 )
                 if not ok:
                     ax.set_ylim(-1.0, 3.0)
-            if loop in ("ctcmf", "ctdmf"):
-                m = model_response(loop)
-                t = (
-                    np.arange(int(round(t_end / m.dt)) + 1) * m.dt
-                    if m.dt
-                    else np.linspace(0.0, t_end, 1500)
-                )
-                resp = control.step_response(m, t)
+            if model is not None:
+                m, resp = model
                 ax.plot(
                     resp.time * 1e3,
                     np.squeeze(resp.outputs),

@@ -27,13 +27,15 @@ from scipy.signal import lfilter
 
 from arm_sim_node.analog_model import BIAS_LINK, CMD, AnalogStack
 from rrc_control import drive_tf
-from rrc_control.disturbance import simulate_discrete_loop
+from rrc_control.disturbance import discrete_loop_system
 from rrc_control.gains import ControllerGains
 from rrc_control.model_following import continuous_design, discrete_design, zoh_model
 from rrc_control.pole_placement import tustin_polynomials
 from rrc_control.schemes import SCHEMES
 from rrc_description.drive_params import DriveSet
 from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
+
+from .torque_loops import step_responses
 
 __all__ = [
     "NJ",
@@ -227,7 +229,8 @@ def discrete_disturbance_gain(
     spec = SCHEMES[scheme_name].discrete_loop
     jl = np.asarray(jl, dtype=float)
     n = int(round(horizon_s / spec.h_s))
-    design, sampled = np.empty(NJ), np.empty(NJ)
+    design = np.empty(NJ)
+    loops = []  # each joint's closed loop on its sampled plant, Tdist -> Ts
     for j, d in enumerate(drives.joints):
         rst = discrete_design(d, float(jl[j]), spec)
         rrc = drive_tf.rrc_loop(d, float(jl[j]))
@@ -240,9 +243,10 @@ def discrete_disturbance_gain(
         r_prime = rst.R[0]
         _, am, a0 = zoh_model(spec)
         design[j] = lfilter(r_prime * nz, np.polymul(a0, am), np.ones(n + 1))[-1]
-        sampled[j] = simulate_discrete_loop(
-            d, float(jl[j]), 0.0, 1.0, spec, duration_s=horizon_s + spec.h_s, design=rst
-        )[1][-1]
+        loops.append(discrete_loop_system(d, float(jl[j]), spec, design=rst)[0, 1])
+    # Ts at k = n after the step at k = 0: the seven simulated together (step_responses)
+    responses = step_responses(loops, np.arange(n + 1) * spec.h_s)
+    sampled = np.array([y[-1] for y in responses])
     return DisturbanceGain(design, sampled, horizon_s)
 
 

@@ -51,6 +51,8 @@ __all__ = [
     "DcGain",
     "dc_gains",
     "model_response",
+    "stable",
+    "step_responses",
 ]
 
 LOOPS = ("pd", "ect", "ect+rate", "ctcmf", "ctdmf")
@@ -209,6 +211,28 @@ def stable(sys) -> bool:
     """Every pole inside the unit circle (discrete) or the left half plane (continuous)."""
     poles = np.asarray(sys.poles())
     return bool(np.all(np.abs(poles) < 1.0) if sys.dt else np.all(poles.real < 0.0))
+
+
+def step_responses(systems: list, t: np.ndarray) -> list[np.ndarray]:
+    """The unit-step response of each SISO python-control system (all continuous, or all
+    discrete with one dt) on the time grid t (s), as ``control.step_response(sys, t)`` gives it.
+
+    The stable ones are simulated together: one ``control.forced_response`` of their
+    block-diagonal union (``control.append``), every input stepped at once. Its simulation is a
+    per-sample Python loop, so one loop over the grid for all systems costs about what one did
+    for each. The samples agree with one simulation per system to rounding (the union's matrix
+    exponential and products round differently). An unstable system runs alone: its growth must
+    not reach the others through the shared products."""
+    out: list[np.ndarray | None] = [None] * len(systems)
+    ok = [k for k, sys in enumerate(systems) if stable(sys)]
+    groups = [ok] if ok else []
+    groups += [[k] for k in range(len(systems)) if k not in ok]
+    for group in groups:
+        union = control.append(*(control.ss(systems[k]) for k in group))
+        resp = control.forced_response(union, t, np.ones((len(group), len(t))), squeeze=False)
+        for row, k in enumerate(group):
+            out[k] = resp.outputs[row]
+    return out
 
 
 def dc_gains(drives: DriveSet, env) -> list[DcGain]:
