@@ -36,8 +36,10 @@ def test_every_finding_names_its_runs_and_the_shipped_spec_loads():
         ("ctdmf", "baseline"),
     ]
     spec = load_spec(FINDINGS_SPEC)
-    assert len(spec.findings) == 4 and spec.controllers == ("ctdmf", "ect", "ctcmf")
-    assert len(spec.runs) == 9  # the pairs the four findings compare, each once
+    # the 4 that do not hold and the 3 that hold in direction only (`rrcsim reproduce`)
+    assert len(spec.findings) == 7 and spec.controllers == ("ctdmf", "ect", "ctcmf", "pd")
+    assert len(spec.runs) == 14  # the pairs the seven findings compare, each once
+    assert ("pd", "hardware") in spec.runs and ("ect", "hardware_payload") in spec.runs
     assert [rid for rid, *_ in plan(spec)][:2] == ["000000/ctdmf/rate100", "000000/ctdmf/baseline"]
     labels = spec.sampled_labels()
     assert "jm_factor_1" not in labels and "kf_factor_7" in labels and "kf_factor_4" not in labels
@@ -49,6 +51,19 @@ def test_every_finding_names_its_runs_and_the_shipped_spec_loads():
         assert 0.7 <= ect.model_jm_scale[0] <= 1.3 and ctcmf.model_jm_scale == (1.0,) * 7
         assert 0.2 <= ect.speed_m_s <= 0.25 and 0.0 <= ect.friction_scale <= 1.0
         assert not ctcmf.use_acceleration and ect.use_acceleration
+        # the hardware runs: the real arm's Kc and friction drawn (their own ranges), the rest
+        # of the hardware case kept; the simulation runs keep Kc exact
+        hw, pd = spec.case_of(k, "ect", "hardware_payload"), spec.case_of(k, "pd", "hardware")
+        assert all(0.8 <= f <= 1.2 for f in hw.kc_scale) and hw.kc_scale == pd.kc_scale
+        assert ect.kc_scale == (1.0,) * 7 and hw.model_kc_scale == (1.0,) * 7
+        assert 0.0 <= hw.friction_scale <= 2.0 and hw.friction_scale == pd.friction_scale
+        assert hw.friction_scale != ect.friction_scale and hw.jm_scale == ect.jm_scale
+        assert hw.dac_bits == 12 and hw.resolver_lsb_rad > 0 and hw.payload_scale == 1.0
+        assert not hw.use_acceleration and pd.payload_scale == 0.0
+    columns = spec.sampled_columns(0, "pd", "hardware")
+    assert columns["friction_scale"] != columns["friction_scale"]  # NaN: not this run's
+    assert 0.8 <= columns["kc_factor_7[hardware,hardware_payload]"] <= 1.2
+    assert spec.sampled_columns(0, "ect", "baseline")["friction_scale"] <= 1.0
 
 
 @pytest.mark.parametrize(
@@ -64,6 +79,32 @@ def test_every_finding_names_its_runs_and_the_shipped_spec_loads():
                 "joints: [7]}]", "joints: [7]}, {uniform: {low: 1, high: 2}, joints: [7]}]"
             ),
             "two entries draw the same joint",
+        ),
+        (
+            TINY + "  kc_factor: {uniform: {low: 0.8, high: 1.2}, cases: [hardware]}\n",
+            "kc_factor.cases: 'hardware' is not a case of the spec's runs",
+        ),
+        (
+            TINY
+            + "  friction_scale: [{uniform: {low: 0, high: 1}, cases: [payload]},\n"
+            + "    {uniform: {low: 0, high: 2}, cases: [baseline, payload]}]\n",
+            "case payload is in two entries for friction_scale",
+        ),
+        (
+            TINY
+            + "  friction_scale: [{uniform: {low: 0, high: 1}},\n"
+            + "    {uniform: {low: 0, high: 2}, cases: [payload, baseline]}]\n",
+            "the entry without `cases` for friction_scale is left no runs",
+        ),
+        (
+            TINY
+            + "  friction_scale: [{uniform: {low: 0, high: 1}}, {uniform: {low: 0, high: 2}}]\n",
+            "two entries draw for the same runs",
+        ),
+        (  # `cases` is for a spec with runs (findings or cases)
+            "controllers: [ect]\nseed: 1\nparameters:\n"
+            + "  friction_scale: {uniform: {low: 0, high: 1}, cases: [baseline]}\n",
+            "parameters.friction_scale.cases: unknown key",
         ),
     ],
 )

@@ -273,7 +273,12 @@ def full_row(
     out = {"run_id": rid, "sample": k, "controller": c.scheme}
     if spec.runs:
         out["case"] = case_name
-    out.update({f"sampled.{label}": v for label, v in spec.sampled_columns(k, c.scheme).items()})
+    out.update(
+        {
+            f"sampled.{label}": v
+            for label, v in spec.sampled_columns(k, c.scheme, case_name).items()
+        }
+    )
     out.update(
         {
             f"case.{f}": (list(getattr(c, f)) if f in VECTOR_FIELDS else getattr(c, f))

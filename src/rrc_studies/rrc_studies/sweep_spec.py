@@ -40,7 +40,11 @@ controllers' Jm: ECT's N Jm/Kc feed-forward; `controllers: [..]` says whose), pa
 speed_m_s. `findings: [statement, ...]` (SPEC section 8, rrc_studies.findings) makes each drawn
 arm run every (controller, named case) those findings compare (`controllers` is then derived);
 `cases: {case: [controller, ...]}` (or a list of cases: every controller) names the runs
-directly. Their run ids are sample/controller/case.
+directly. Their run ids are sample/controller/case. With runs, a parameter's entry may name
+`cases: [..]`: only those named cases' runs take its draw (its label gains `[case,...]`), and a
+list of entries gives each set of cases its own range; an entry without `cases` beside them
+takes the other runs (its label, hence its draws, unchanged). The findings' spec draws the real
+arm's kc_factor and friction_scale this way on the Chapter 5 hardware runs only.
 """
 
 from __future__ import annotations
@@ -152,6 +156,13 @@ class Dimension:
     controllers: tuple[str, ...] = ()
     joint: int | None = None
     scoped: bool = False  # True: only the runs of `controllers` take it
+    cases: tuple[str, ...] = ()  # non-empty: only the runs of these named cases take it
+
+    def applies(self, controller: str, case_name: str | None) -> bool:
+        """Whether run (controller, named case) takes this dimension's value."""
+        if self.scoped and controller not in self.controllers:
+            return False
+        return not self.cases or case_name in self.cases
 
     def draw(self, seed: int, draw: int) -> float:
         """This dimension's value in random draw `draw` (depends only on seed, draw and label)."""
@@ -233,8 +244,9 @@ class SweepSpec:
             "repetitions": self.repetitions,
             "seed": self.seed,
             "identify": self.identify,
-            "dimensions": [
-                [d.label, d.values, d.kind, d.args, d.controllers] for d in self.dimensions
+            "dimensions": [  # (a dimension without `cases` keeps its fingerprint)
+                [d.label, d.values, d.kind, d.args, d.controllers] + ([d.cases] if d.cases else [])
+                for d in self.dimensions
             ],
         }
         if self.runs:  # (a spec without them keeps its fingerprint)
@@ -269,7 +281,7 @@ class SweepSpec:
         error = None
         for d in self.dimensions:
             v = values[d.label]
-            if d.scoped and controller not in d.controllers:
+            if not d.applies(controller, case_name or self.base_case):
                 continue
             if d.parameter in PER_JOINT:
                 vec = vectors[PER_JOINT[d.parameter]]
@@ -304,11 +316,13 @@ class SweepSpec:
             description=f"sweep {self.name}, sample {k}{where}",
         )
 
-    def sampled_columns(self, k: int, controller: str) -> dict[str, float]:
-        """Sample k's drawn numbers as columns (a gain the controller does not take: NaN)."""
+    def sampled_columns(
+        self, k: int, controller: str, case_name: str | None = None
+    ) -> dict[str, float]:
+        """Sample k's drawn numbers as columns (a number the run does not take: NaN)."""
         out = {}
         for d, v in zip(self.dimensions, self.sample(k).values()):
-            if d.scoped and controller not in d.controllers:
+            if not d.applies(controller, case_name or self.base_case):
                 v = math.nan
             if isinstance(v, (list, tuple)):
                 for j, x in enumerate(v, 1):
@@ -414,7 +428,7 @@ def parse_spec(text: str, default_name: str = "sweep", where: str = "spec") -> S
         entries = (
             entry
             if (
-                (pname in SCOPED or pname in PER_JOINT)
+                (pname in SCOPED or pname in PER_JOINT or runs)
                 and isinstance(entry, list)
                 and entry
                 and isinstance(entry[0], dict)
@@ -423,16 +437,24 @@ def parse_spec(text: str, default_name: str = "sweep", where: str = "spec") -> S
         )
         dims = []
         taken: set[str] = set()
+        run_cases = tuple(dict.fromkeys(k for _, k in runs))
         for i, e in enumerate(entries):
             key = f"parameters.{pname}" + (f"[{i}]" if len(entries) > 1 else "")
-            dims += _dimensions(pname, e, key, controllers, len(entries) > 1, fail)
-            for c in dims[-1].controllers:
+            new = _dimensions(pname, e, key, controllers, len(entries) > 1, fail, run_cases)
+            dims += new
+            for c in new[-1].controllers:
                 if c in taken:
                     fail(key, f"controller {c} already has a {pname} entry")
                 taken.add(c)
         labels = [d.label for d in dims]
         if len(set(labels)) != len(labels):
-            fail(f"parameters.{pname}", "two entries draw the same joint")
+            fail(
+                f"parameters.{pname}",
+                "two entries draw the same joint"
+                if pname in PER_JOINT
+                else "two entries draw for the same runs: tell them apart by controllers or cases",
+            )
+        dims = _rest_of_the_cases(dims, run_cases, f"parameters.{pname}", fail)
         parameters.append(Parameter(pname, tuple(dims)))
     if "payload_estimate_error" in params_raw and "payload_mass_kg" not in params_raw:
         scales = {case(base_name, c).payload_scale for c in controllers}
@@ -512,6 +534,27 @@ def _runs(raw: dict, fail) -> tuple[tuple[tuple[str, str], ...], tuple[str, ...]
     return tuple(dict.fromkeys(runs)), ()
 
 
+def _rest_of_the_cases(dims: list, run_cases: tuple, key: str, fail) -> list:
+    """An entry without `cases` beside entries with them (the same joint) takes the other runs'
+    cases; no case may be in two entries of the same joint."""
+    cased: dict[str, set[str]] = {}
+    for d in dims:
+        base = d.label.removesuffix(f"[{','.join(d.cases)}]") if d.cases else d.label
+        for c in d.cases:
+            if c in cased.setdefault(base, set()):
+                fail(key, f"case {c} is in two entries for {base}")
+            cased[base].add(c)
+    out = []
+    for d in dims:
+        if not d.cases and cased.get(d.label):
+            rest = tuple(c for c in run_cases if c not in cased[d.label])
+            if not rest:
+                fail(key, f"the entry without `cases` for {d.label} is left no runs")
+            d = replace(d, cases=rest)
+        out.append(d)
+    return out
+
+
 def _number(v, key: str, fail) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         fail(key, f"must be a finite number, got {v!r}")
@@ -527,7 +570,9 @@ def _in_domain(pname: str, v: float, key: str, fail) -> None:
         )
 
 
-def _dimensions(pname: str, entry, key: str, controllers, several: bool, fail) -> list[Dimension]:
+def _dimensions(
+    pname: str, entry, key: str, controllers, several: bool, fail, run_cases=()
+) -> list[Dimension]:
     if isinstance(entry, list):
         entry = {"grid": entry}
     if not isinstance(entry, dict):
@@ -536,6 +581,7 @@ def _dimensions(pname: str, entry, key: str, controllers, several: bool, fail) -
         ("grid", *DISTRIBUTIONS)
         + (("controllers",) if pname in SCOPED else ())
         + (("joints",) if pname in PER_JOINT else ())
+        + (("cases",) if run_cases else ())
     )
     for k in entry:
         if k not in allowed:
@@ -559,6 +605,20 @@ def _dimensions(pname: str, entry, key: str, controllers, several: bool, fail) -
                 )
         if several:
             label = f"{pname}[{','.join(applies)}]"
+    cases: tuple[str, ...] = ()
+    if "cases" in entry:
+        cases = entry["cases"]
+        cskey = f"{key}.cases"
+        if not isinstance(cases, list) or not cases or len(set(cases)) != len(cases):
+            fail(cskey, f"must be a list of distinct cases of the spec's runs, got {cases!r}")
+        for c in cases:
+            if c not in run_cases:
+                fail(cskey, f"{c!r} is not a case of the spec's runs ({', '.join(run_cases)})")
+        cases = tuple(cases)
+        suffix = f"[{','.join(cases)}]"
+    else:
+        suffix = ""
+    label += suffix
     joints = tuple(range(1, 8))
     if "joints" in entry:
         joints = entry["joints"]
@@ -621,7 +681,14 @@ def _dimensions(pname: str, entry, key: str, controllers, several: bool, fail) -
         if len(set(out)) != len(out):
             fail(f"{key}.grid", "lists a value twice")
         return [
-            Dimension(label, pname, values=tuple(out), controllers=applies, scoped=pname in SCOPED)
+            Dimension(
+                label,
+                pname,
+                values=tuple(out),
+                controllers=applies,
+                scoped=pname in SCOPED,
+                cases=cases,
+            )
         ]
     if pname == "command_rate_hz":
         fail(
@@ -663,9 +730,18 @@ def _dimensions(pname: str, entry, key: str, controllers, several: bool, fail) -
         fail(f"{dkey}.high", f"must be > low ({low!r}), got {high!r}")
     _in_domain(pname, low, f"{dkey}.low", fail)
     if pname in PER_JOINT:
-        return [Dimension(f"{pname}_{j}", pname, kind=kind, args=values, joint=j) for j in joints]
+        return [
+            Dimension(f"{pname}_{j}{suffix}", pname, kind=kind, args=values, joint=j, cases=cases)
+            for j in joints
+        ]
     return [
         Dimension(
-            label, pname, kind=kind, args=values, controllers=applies, scoped=pname in SCOPED
+            label,
+            pname,
+            kind=kind,
+            args=values,
+            controllers=applies,
+            scoped=pname in SCOPED,
+            cases=cases,
         )
     ]
