@@ -126,9 +126,9 @@ def add_reproduce_parser(sub) -> None:
         const=True,  # the shipped spec, robustness.FINDINGS_SPEC (its module is not imported
         # here: it imports the plant, which every command's parser would then wait for)
         metavar="SPEC",
-        help="then test each finding that does not hold on plausible arms: a sweep spec with "
-        "`findings:` (default config/sweeps/findings.yaml) into DIR/robustness, the share per "
-        "finding in report.md and findings.json",
+        help="then test each finding that does not fully hold on plausible arms: a sweep spec "
+        "with `findings:` (default config/sweeps/findings.yaml) into DIR/robustness, the share "
+        "per finding in report.md and findings.json",
     )
     p.add_argument(
         "--samples", type=int, help="arms to draw for --robustness (default: the spec's)"

@@ -1,5 +1,5 @@
-"""`rrcsim reproduce --robustness [SPEC]`: each finding of SPEC section 8 that does not hold on
-our arm, tested on many plausible arms (issue 24 item 2).
+"""`rrcsim reproduce --robustness [SPEC]`: each finding of SPEC section 8 that does not fully
+hold on our arm, tested on many plausible arms (issue 24 item 2).
 
 The spec (default config/sweeps/findings.yaml) is a sweep spec with `findings:`: its parameters
 draw the unknowns the thesis does not state (motor inertias, the wrist drives, friction, path
@@ -44,6 +44,7 @@ def _ranges(spec: SweepSpec) -> list[dict]:
                 "label": d.label,
                 "range": rng,
                 "controllers": list(d.controllers) if d.scoped else "all",
+                "cases": list(d.cases) if d.cases else "all",
             }
         )
     return out
@@ -147,7 +148,7 @@ def robustness_section(result: dict) -> list[str]:
     """Markdown lines: the share of plausible arms on which each finding holds, with the ranges
     drawn and the spread of what each finding compares."""
     lines = [
-        "## Robustness: the findings that do not hold, on plausible arms",
+        "## Robustness: the findings that do not fully hold, on plausible arms",
         "",
         f"{result['arms']} arms drawn from `{Path(result['spec']).name}` (seed {result['seed']}), "
         f"each run as {', '.join(result['runs_per_arm'])} ({result['repetitions']} circle "
@@ -160,6 +161,8 @@ def robustness_section(result: dict) -> list[str]:
     ]
     for r in result["ranges"]:
         who = r["controllers"] if r["controllers"] == "all" else ", ".join(r["controllers"])
+        if r.get("cases", "all") != "all":
+            who += " (cases " + ", ".join(r["cases"]) + ")"
         lines.append(f"| {r['label']} | {r['range']} | {who} |")
     lines += [
         "",
