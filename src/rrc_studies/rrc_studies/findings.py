@@ -368,10 +368,11 @@ def _motor_share() -> np.ndarray:
 # quotes the runs and model quantities it rests on, computed when the report is written.
 REASONS: dict[str, Callable] = {
     "100 Hz: ECT improves by 60-90% on every measure": lambda r: (
-        f"measured: CO improves less ({_pct(r, 'ect/rate100', 'ect/baseline', 'CO_mm')}); likely: "
-        f"at 100 Hz the "
-        "backward-difference q_d'' at the corner is 2.5x larger (dv/hc), offsetting the faster "
-        "loop"
+        f"measured: CO improves less ({_pct(r, 'ect/rate100', 'ect/baseline', 'CO_mm')}); on 24 "
+        "plausible arms (rrcsim reproduce --robustness) CO's gain stays +43 to +54%, joint 3's "
+        "motor inertia moving it most, and the other measures' gains fall with the Coulomb "
+        "friction the controllers do not model (the thesis's simulation had none). Not the "
+        "corner's larger q_d'' at 100 Hz: without q_d'' ECT gains less from 100 Hz, not more"
     ),
     "100 Hz: CTDMF about unchanged": _r_rate_ctdmf,
     "Payload: ECT about unchanged": _r_ect_payload,
