@@ -27,13 +27,15 @@ from scipy.signal import lfilter
 
 from arm_sim_node.analog_model import BIAS_LINK, CMD, AnalogStack
 from rrc_control import drive_tf
-from rrc_control.disturbance import simulate_discrete_loop
+from rrc_control.disturbance import discrete_loop_system
 from rrc_control.gains import ControllerGains
 from rrc_control.model_following import continuous_design, discrete_design, zoh_model
 from rrc_control.pole_placement import tustin_polynomials
 from rrc_control.schemes import SCHEMES
 from rrc_description.drive_params import DriveSet
 from torque_loop_node.discrete_loop import DiscreteModelFollowingLoop
+
+from .torque_loops import step_responses
 
 __all__ = [
     "NJ",
@@ -127,12 +129,17 @@ def period_map(
     jl_model: np.ndarray | None = None,
     gains: ControllerGains | None = None,
     cmf_design_jl: np.ndarray | None = None,
+    cmf_designs: list | None = None,
+    discrete_loop: DiscreteModelFollowingLoop | None = None,
 ) -> PeriodMap:
     """The sampled closed loop of every joint alone over one control period hc.
 
     jl: the arm's link inertias (7,), kg m^2; jl_model: the controller's (default jl);
     cmf_design_jl: where CTCMF's fixed gains were designed (default: jl_model, the caller passes
-    each joint's minimum Jl as the plant does).
+    each joint's minimum Jl as the plant does). cmf_designs: those designs already made (the
+    scheme's ``continuous_design`` per joint at cmf_design_jl), discrete_loop: the scheme's
+    ``DiscreteModelFollowingLoop`` (rescheduled here): a caller mapping many jl passes them
+    rather than redesigning per call.
     """
     scheme = SCHEMES[scheme_name]
     gains = gains or scheme.gains
@@ -140,10 +147,13 @@ def period_map(
     jl_model = jl if jl_model is None else np.asarray(jl_model, dtype=float)
     designs = None
     if scheme.plant_loop == "cmf":
-        at = jl_model if cmf_design_jl is None else np.asarray(cmf_design_jl, dtype=float)
-        designs = [
-            continuous_design(d, float(x), scheme.analog_loop) for d, x in zip(drives.joints, at)
-        ]
+        designs = cmf_designs
+        if designs is None:
+            at = jl_model if cmf_design_jl is None else np.asarray(cmf_design_jl, dtype=float)
+            designs = [
+                continuous_design(d, float(x), scheme.analog_loop)
+                for d, x in zip(drives.joints, at)
+            ]
     stack = AnalogStack(drives, scheme.plant_loop, designs)
     phi, gam, _ = _tick_matrices(stack, jl)
     n = stack.layout.size
@@ -155,7 +165,7 @@ def period_map(
         reset = np.block([[np.eye(n), np.zeros((n, NJ))], [law, np.zeros((NJ, NJ))]])
         extra = 0
     else:
-        loop = DiscreteModelFollowingLoop(drives, scheme.discrete_loop)
+        loop = discrete_loop or DiscreteModelFollowingLoop(drives, scheme.discrete_loop)
         loop.schedule(jl_model)
         coef = (
             loop.coefficients
@@ -219,7 +229,8 @@ def discrete_disturbance_gain(
     spec = SCHEMES[scheme_name].discrete_loop
     jl = np.asarray(jl, dtype=float)
     n = int(round(horizon_s / spec.h_s))
-    design, sampled = np.empty(NJ), np.empty(NJ)
+    design = np.empty(NJ)
+    loops = []  # each joint's closed loop on its sampled plant, Tdist -> Ts
     for j, d in enumerate(drives.joints):
         rst = discrete_design(d, float(jl[j]), spec)
         rrc = drive_tf.rrc_loop(d, float(jl[j]))
@@ -232,9 +243,10 @@ def discrete_disturbance_gain(
         r_prime = rst.R[0]
         _, am, a0 = zoh_model(spec)
         design[j] = lfilter(r_prime * nz, np.polymul(a0, am), np.ones(n + 1))[-1]
-        sampled[j] = simulate_discrete_loop(
-            d, float(jl[j]), 0.0, 1.0, spec, duration_s=horizon_s + spec.h_s
-        )[1][-1]
+        loops.append(discrete_loop_system(d, float(jl[j]), spec, design=rst)[0, 1])
+    # Ts at k = n after the step at k = 0: the seven simulated together (step_responses)
+    responses = step_responses(loops, np.arange(n + 1) * spec.h_s)
+    sampled = np.array([y[-1] for y in responses])
     return DisturbanceGain(design, sampled, horizon_s)
 
 
@@ -269,10 +281,30 @@ def stability_map(
         return np.exp((1.0 - x) * np.log(jl_min) + x * np.log(jl_max))
 
     jl = grid(points)
-    radius = {
-        s: np.array([period_map(s, drives, row, cmf_design_jl=jl_min).radius for row in jl])
-        for s in SCHEMES
-    }
+    radius = {}
+    for s, scheme in SCHEMES.items():
+        # designed once per scheme, not per row: CTCMF's at jl_min, CTDMF's loop rescheduled
+        cmf = (
+            [
+                continuous_design(d, float(x), scheme.analog_loop)
+                for d, x in zip(drives.joints, jl_min)
+            ]
+            if scheme.plant_loop == "cmf"
+            else None
+        )
+        dloop = (
+            None
+            if scheme.discrete_loop is None
+            else DiscreteModelFollowingLoop(drives, scheme.discrete_loop)
+        )
+        radius[s] = np.array(
+            [
+                period_map(
+                    s, drives, row, cmf_design_jl=jl_min, cmf_designs=cmf, discrete_loop=dloop
+                ).radius
+                for row in jl
+            ]
+        )
     djl = grid(disturbance_points)
     gains = [discrete_disturbance_gain(drives, row) for row in djl]
     dist = DisturbanceGain(

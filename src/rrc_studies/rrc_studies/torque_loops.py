@@ -44,11 +44,15 @@ __all__ = [
     "LOOPS",
     "LOOP_TEXT",
     "JL_CASES",
+    "LoopDesigns",
+    "loop_designs",
     "joint_loop",
     "closed_form",
     "DcGain",
     "dc_gains",
     "model_response",
+    "stable",
+    "step_responses",
 ]
 
 LOOPS = ("pd", "ect", "ect+rate", "ctcmf", "ctdmf")
@@ -105,18 +109,47 @@ def _held(a, b, c):
     return a[2:, 2:], b[2:], c[:, 2:]
 
 
+@dataclass(frozen=True)
+class LoopDesigns:
+    """What `joint_loop` designs once per drive set: CTCMF's fixed designs (each joint at its
+    `jl_min`) and CTDMF's 1 kHz loop (rescheduled per call). `loop_designs` builds it; pass one
+    to every `joint_loop` call of a batch rather than redesigning per call."""
+
+    cmf: list | None
+    discrete: DiscreteModelFollowingLoop
+
+
+def loop_designs(drives: DriveSet, jl_min: np.ndarray | None = None) -> LoopDesigns:
+    """CTCMF designed at each joint's jl_min (None: no ctcmf loops) and CTDMF's loop."""
+    cmf = (
+        None
+        if jl_min is None
+        else [continuous_design(x, float(m)) for x, m in zip(drives.joints, jl_min)]
+    )
+    return LoopDesigns(cmf, DiscreteModelFollowingLoop(drives))
+
+
 def joint_loop(
-    loop: str, drives: DriveSet, j: int, jl: float, link: str, jl_min: np.ndarray | None = None
+    loop: str,
+    drives: DriveSet,
+    j: int,
+    jl: float,
+    link: str,
+    jl_min: np.ndarray | None = None,
+    designs: LoopDesigns | None = None,
 ):
     """The python-control system of `loop` (LOOPS) at joint j (0-based), link inertia jl (kg m^2),
-    link "free" or "held". jl_min: CTCMF's design inertias (each joint's minimum Jl)."""
+    link "free" or "held". jl_min: CTCMF's design inertias (each joint's minimum Jl); designs:
+    `loop_designs(drives, jl_min)`, built here when not given."""
     d = drives[j]
-    designs = None
+    cmf = None
     if loop == "ctcmf":
-        if jl_min is None:
-            raise ValueError("ctcmf needs the design inertias jl_min")
-        designs = [continuous_design(x, float(m)) for x, m in zip(drives.joints, jl_min)]
-    stack = AnalogStack(drives, _MODE[loop], designs)
+        cmf = designs.cmf if designs is not None else None
+        if cmf is None:
+            if jl_min is None:
+                raise ValueError("ctcmf needs the design inertias jl_min")
+            cmf = [continuous_design(x, float(m)) for x, m in zip(drives.joints, jl_min)]
+    stack = AnalogStack(drives, _MODE[loop], cmf)
     a, b, c = _single_joint(stack, jl, j, "qd" if loop == "pd" else "ts")
     if loop.startswith("ect"):
         if loop == "ect+rate":  # Tc += (N Bm/Kc) q'
@@ -127,7 +160,7 @@ def joint_loop(
     if loop != "ctdmf":
         return plant
     h = CTDMF_BASELINE.h_s
-    dloop = DiscreteModelFollowingLoop(drives)
+    dloop = designs.discrete if designs is not None else DiscreteModelFollowingLoop(drives)
     sched = np.ones(7)
     sched[j] = jl
     dloop.schedule(sched)
@@ -180,18 +213,43 @@ def stable(sys) -> bool:
     return bool(np.all(np.abs(poles) < 1.0) if sys.dt else np.all(poles.real < 0.0))
 
 
+def step_responses(systems: list, t: np.ndarray) -> list[np.ndarray]:
+    """The unit-step response of each SISO python-control system (all continuous, or all
+    discrete with one dt) on the time grid t (s), as ``control.step_response(sys, t)`` gives it.
+
+    The stable ones are simulated together: one ``control.forced_response`` of their
+    block-diagonal union (``control.append``), every input stepped at once. Its simulation is a
+    per-sample Python loop, so one loop over the grid for all systems costs about what one did
+    for each. The samples agree with one simulation per system to rounding (the union's matrix
+    exponential and products round differently). An unstable system runs alone: its growth must
+    not reach the others through the shared products."""
+    out: list[np.ndarray | None] = [None] * len(systems)
+    ok = [k for k, sys in enumerate(systems) if stable(sys)]
+    groups = [ok] if ok else []
+    groups += [[k] for k in range(len(systems)) if k not in ok]
+    for group in groups:
+        union = control.append(*(control.ss(systems[k]) for k in group))
+        resp = control.forced_response(union, t, np.ones((len(group), len(t))), squeeze=False)
+        for row, k in enumerate(group):
+            out[k] = resp.outputs[row]
+    return out
+
+
 def dc_gains(drives: DriveSet, env) -> list[DcGain]:
     """Every loop at every joint at its minimum, median and maximum Jl (`env`:
     inertia_envelope()), free and held, and whether the loop is stable there. PD's held value is
     0 by construction (q' held; its integrator winds up, which is not counted as unstable)."""
     out = []
+    designs = loop_designs(drives, env.minimum)
     for loop in LOOPS:
         for j in range(7):
             for name, jl in zip(JL_CASES, (env.minimum[j], env.median[j], env.maximum[j])):
                 jl = float(jl)
-                free_sys = joint_loop(loop, drives, j, jl, "free", env.minimum)
+                free_sys = joint_loop(loop, drives, j, jl, "free", env.minimum, designs)
                 held_sys = (
-                    None if loop == "pd" else joint_loop(loop, drives, j, jl, "held", env.minimum)
+                    None
+                    if loop == "pd"
+                    else joint_loop(loop, drives, j, jl, "held", env.minimum, designs)
                 )
                 free = _dc(free_sys)
                 held = 0.0 if held_sys is None else _dc(held_sys)
