@@ -43,10 +43,17 @@ def _metrics_with_a_user_peer(params, send):
             node.create_publisher(PoseStamped, "/desired_pose", 10),
             node.create_publisher(DiagnosticArray, "/diagnostics", 10),
         ]
-        deadline = time.monotonic() + 60  # hang guard: the metrics node's three subscriptions
-        while any(p.get_subscription_count() < 1 for p in pubs) and time.monotonic() < deadline:
+        # hang guard: the metrics node's four subscriptions, /run_info's too (matched late, the
+        # latched description reached it after its short hang guard had fired: seen under load)
+        deadline = time.monotonic() + 60
+        while (
+            any(p.get_subscription_count() < 1 for p in [info, *pubs])
+            and time.monotonic() < deadline
+        ):
             rclpy.spin_once(node, timeout_sec=0.05)
-        assert all(p.get_subscription_count() for p in pubs), "metrics_node never subscribed"
+        assert all(p.get_subscription_count() for p in [info, *pubs]), (
+            "metrics_node never subscribed"
+        )
         info.publish(String(data=yaml.safe_dump(RUN_INFO)))
         send(*pubs)
         deadline = time.monotonic() + 60  # hang guard: the metrics node's exit
@@ -97,9 +104,10 @@ def test_the_hang_guard_names_what_never_came():
             desired.publish(_pose(0.025 * k))
         tool.publish(_pose(0.0))
 
-    code, log = _metrics_with_a_user_peer(["hang_guard_s:=2.0"], send)
+    # the guard counts from the node's start too: 5 s leave the peer's discovery a margin
+    code, log = _metrics_with_a_user_peer(["hang_guard_s:=5.0"], send)
     assert code == 1, log
     assert (
-        f"cannot score the run: waited 2 s for a pose (hang guard): 1 of {NEED} pose pairs in; "
+        f"cannot score the run: waited 5 s for a pose (hang guard): 1 of {NEED} pose pairs in; "
         "the first missing is t=0.025 s (/tool_pose)"
     ) in log, log
