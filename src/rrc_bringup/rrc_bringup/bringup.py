@@ -317,8 +317,8 @@ def ros_args(params: list[str]) -> list[str]:
     return args
 
 
-SPAWNS = ("zygote", "exec")
-PLANT_MODULE = "arm_sim_node."  # how bring-up starts its node processes (run_graph's spawn)
+SPAWNS = ("zygote", "exec")  # how bring-up starts its node processes (run_graph's spawn)
+PLANT_MODULE = "arm_sim_node."  # the one process that imports its own (numba, scipy) itself
 
 
 class Graph:
